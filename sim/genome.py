@@ -1,0 +1,149 @@
+"""Rule sets (SPEC §3): a genome is a plain float array of ten genes.
+
+| index | gene (α / k) | name        | values                                               |
+|-------|--------------|-------------|------------------------------------------------------|
+| 0 / 5 | 1 / 6        | direction   | 1 = Increase (moves with the signal), 0 = Decrease   |
+| 1 / 6 | 2 / 7        | rise mode   | 1 = Fixed, 0 = Unfixed: step size when r > 0         |
+| 2 / 7 | 3 / 8        | fall mode   | the same when r <= 0                                 |
+| 3 / 8 | 4 / 9        | rise amount | real in [0.01, 0.99]: fixed amount or learning rate  |
+| 4 / 9 | 5 / 10       | fall amount | the same when r <= 0                                 |
+
+A population is an array of shape (n, 10). The update of one parameter p for a relative change r
+of the learning signal is Δp = s·m with s = +1 when (direction is Increase) == (r > 0), else −1,
+and m = amount·F_p (Fixed) or amount·|r|·U_p (Unfixed).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from sim.params import Rules
+
+N_GENES = 10
+BINARY_GENES = (0, 1, 2, 5, 6, 7)
+REAL_GENES = (3, 4, 8, 9)
+AMOUNT_MIN, AMOUNT_MAX = 0.01, 0.99
+ANGLE, STIFFNESS = 0, 5  # offset of each parameter's five genes
+
+#: A genome that is valid but is only ever used with adaptation switched off.
+BASELINE = np.array([0, 0, 0, 0.01, 0.01, 0, 0, 0, 0.01, 0.01], dtype=float)
+
+
+class GenomeError(ValueError):
+    """A genome that is not a valid rule set; the message says which gene and why."""
+
+
+def validate(genomes: object) -> np.ndarray:
+    """Return ``genomes`` as a float array of shape (n, 10), or raise GenomeError.
+
+    Accepts one genome (shape (10,)) or many (shape (n, 10)); the result is always 2-D.
+    """
+    try:
+        arr = np.array(genomes, dtype=float)
+    except (TypeError, ValueError):
+        raise GenomeError("a genome must be ten numbers") from None
+    if arr.ndim == 1:
+        arr = arr[None, :]
+    if arr.ndim != 2 or arr.shape[1] != N_GENES:
+        raise GenomeError(f"a genome must have {N_GENES} genes, got shape {np.shape(genomes)}")
+    if not np.all(np.isfinite(arr)):
+        raise GenomeError("genes must be finite numbers")
+    binary = arr[:, BINARY_GENES]
+    bad = ~np.isin(binary, (0.0, 1.0))
+    if bad.any():
+        row, col = np.argwhere(bad)[0]
+        gene = BINARY_GENES[col] + 1
+        raise GenomeError(f"gene {gene} must be 0 or 1, got {binary[row, col]:g}")
+    real = arr[:, REAL_GENES]
+    bad = (real < AMOUNT_MIN) | (real > AMOUNT_MAX)
+    if bad.any():
+        row, col = np.argwhere(bad)[0]
+        gene = REAL_GENES[col] + 1
+        raise GenomeError(
+            f"gene {gene} must be in [{AMOUNT_MIN}, {AMOUNT_MAX}], got {real[row, col]:g}"
+        )
+    return arr
+
+
+def parse(text: str) -> np.ndarray:
+    """Parse ten comma-separated numbers into a validated genome of shape (10,)."""
+    try:
+        values = [float(v) for v in text.split(",")]
+    except ValueError:
+        raise GenomeError(f"a genome is ten comma-separated numbers, got {text!r}") from None
+    return validate(values)[0]
+
+
+class ParameterRule(NamedTuple):
+    """The five genes that adapt one parameter, by name."""
+
+    increase: bool
+    rise_fixed: bool
+    fall_fixed: bool
+    rise_amount: float
+    fall_amount: float
+
+
+def angle_rule(genome: np.ndarray) -> ParameterRule:
+    """Genes 1–5 of one genome, shape (10,)."""
+    return _rule(genome, ANGLE)
+
+
+def stiffness_rule(genome: np.ndarray) -> ParameterRule:
+    """Genes 6–10 of one genome, shape (10,)."""
+    return _rule(genome, STIFFNESS)
+
+
+def _rule(genome: np.ndarray, offset: int) -> ParameterRule:
+    g = validate(genome)[0, offset : offset + 5]
+    return ParameterRule(bool(g[0]), bool(g[1]), bool(g[2]), float(g[3]), float(g[4]))
+
+
+def render(genome: np.ndarray) -> str:
+    """Readable form, e.g. 'angle: Decrease, rise Unfixed 0.10, fall Unfixed 0.42; stiffness: …'."""
+
+    def part(name: str, rule: ParameterRule) -> str:
+        direction = "Increase" if rule.increase else "Decrease"
+        rise = "Fixed" if rule.rise_fixed else "Unfixed"
+        fall = "Fixed" if rule.fall_fixed else "Unfixed"
+        return (
+            f"{name}: {direction}, rise {rise} {rule.rise_amount:.2f}, "
+            f"fall {fall} {rule.fall_amount:.2f}"
+        )
+
+    return f"{part('angle', angle_rule(genome))}; {part('stiffness', stiffness_rule(genome))}"
+
+
+def parameter_delta(
+    genes: np.ndarray, r: np.ndarray, *, fixed_step: float, gain: float
+) -> np.ndarray:
+    """Δp for one parameter from its five genes.
+
+    genes: shape (n, 5), the parameter's genes per lane; r: shape (n,), the relative change of the
+    learning signal. r > 0 takes the rise branch, r <= 0 the fall branch (r = 0 is the offline
+    "fallen with size zero" case: a Fixed step applies, an Unfixed one is zero).
+    Returns shape (n,), in the parameter's unit (fixed_step and gain carry it).
+    """
+    rose = r > 0
+    increase = genes[:, 0] == 1.0
+    sign = np.where(increase == rose, 1.0, -1.0)
+    fixed = np.where(rose, genes[:, 1], genes[:, 2]) == 1.0
+    amount = np.where(rose, genes[:, 3], genes[:, 4])
+    size = np.where(fixed, amount * fixed_step, amount * np.abs(r) * gain)
+    return sign * size
+
+
+def rule_deltas(genomes: np.ndarray, r: np.ndarray, rules: Rules) -> tuple[np.ndarray, np.ndarray]:
+    """(Δα in degrees, Δk in N/m) for genomes of shape (n, 10) and signals r of shape (n,)."""
+    d_angle = parameter_delta(
+        genomes[:, ANGLE : ANGLE + 5], r, fixed_step=rules.fixed_step_angle, gain=rules.gain_angle
+    )
+    d_stiffness = parameter_delta(
+        genomes[:, STIFFNESS : STIFFNESS + 5],
+        r,
+        fixed_step=rules.fixed_step_stiffness,
+        gain=rules.gain_stiffness,
+    )
+    return d_angle, d_stiffness

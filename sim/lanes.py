@@ -1,0 +1,129 @@
+"""The lane pool: per-lane bookkeeping arrays and the double-buffered stance state.
+
+A lane is one (rule set, start condition) pair. Every live lane is always in stance: flights are
+solved exactly at the events, so one loop iteration is one RK4 step of every live lane. A finished
+lane is parked at a static equilibrium (it raises no events) until the next compaction removes it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+#: Per-lane 1-D fields, all shape (n,). Compaction keeps them aligned.
+FIELDS = (
+    "lane",  # int: index of the lane in the caller's arrays
+    "alpha",  # deg: current angle of attack
+    "k",  # N/m: current stiffness
+    "w",  # 1/s²: k/m of the stance in progress
+    "wl0",  # m/s²: w·l0
+    "foot",  # m: x of the foot in the stance in progress
+    "ground",  # m: ground level of the flight/stance in progress
+    "t_td",  # s: time of the last touchdown
+    "step0",  # int: global step index at that touchdown
+    "deadline",  # int: global step index at which t >= t_max
+    "ke_prev",  # J: kinetic energy at the previous apex (online)
+    "last_change",  # s: time of the last apex that changed a parameter (online)
+    "failures",  # int: failed episodes so far (offline)
+    "d_prev",  # m: distance of the previous failed episode (offline, D_0 = 0)
+    "prev_t",  # s: previous apex time (shortcut)
+    "prev_x",  # m: previous apex x
+    "prev_y",  # m: previous apex height
+    "prev_vx",  # m/s: previous apex speed
+    "prev_ground",  # m: ground seen by the previous apex
+    "has_prev",  # bool: a previous apex exists in this episode
+    "alive",  # bool: the lane is still running
+)
+
+NEVER = np.iinfo(np.int64).max
+
+
+class StanceState:
+    """One buffer of stance state for up to ``capacity`` lanes (see sim.stance for the rows)."""
+
+    def __init__(self, capacity: int) -> None:
+        self.P = np.zeros((2, capacity))
+        self.V = np.zeros((2, capacity))
+        self.A = np.zeros((2, capacity))
+        self.r2 = np.zeros(capacity)
+
+    def compact(self, keep: np.ndarray) -> None:
+        """Move the lanes ``keep`` (ascending indices) to the front, in order."""
+        m = keep.size
+        self.P[:, :m] = self.P[:, keep]
+        self.V[:, :m] = self.V[:, keep]
+        self.A[:, :m] = self.A[:, keep]
+        self.r2[:m] = self.r2[keep]
+
+
+class LanePool:
+    """All per-lane arrays of a kernel run; ``n`` lanes are live or parked, in slots [0, n)."""
+
+    lane: np.ndarray
+    alpha: np.ndarray
+    k: np.ndarray
+    w: np.ndarray
+    wl0: np.ndarray
+    foot: np.ndarray
+    ground: np.ndarray
+    t_td: np.ndarray
+    step0: np.ndarray
+    deadline: np.ndarray
+    ke_prev: np.ndarray
+    last_change: np.ndarray
+    failures: np.ndarray
+    d_prev: np.ndarray
+    prev_t: np.ndarray
+    prev_x: np.ndarray
+    prev_y: np.ndarray
+    prev_vx: np.ndarray
+    prev_ground: np.ndarray
+    has_prev: np.ndarray
+    alive: np.ndarray
+
+    def __init__(self, alpha0: np.ndarray, k0: np.ndarray) -> None:
+        n = alpha0.size
+        self.n = n
+        self.dead = 0
+        for name in FIELDS:
+            setattr(self, name, np.zeros(n))
+        self.lane = np.arange(n)
+        self.alpha = np.array(alpha0, dtype=float)
+        self.k = np.array(k0, dtype=float)
+        for name in ("step0", "deadline", "failures"):
+            setattr(self, name, np.zeros(n, dtype=np.int64))
+        self.deadline[:] = NEVER
+        self.has_prev = np.zeros(n, dtype=bool)
+        self.alive = np.ones(n, dtype=bool)
+        self.cur = StanceState(n)
+        self.nxt = StanceState(n)
+
+    def swap(self) -> None:
+        """The state just computed becomes the current one."""
+        self.cur, self.nxt = self.nxt, self.cur
+
+    def park(self, idx: np.ndarray, gravity: float, leg_length: float) -> None:
+        """Retire lanes ``idx``: a static equilibrium at X = 0, Y = l0/2 that raises no events.
+
+        With w = 0 and wl0 = g the spring force cancels gravity there exactly (see sim.stance).
+        """
+        self.alive[idx] = False
+        self.dead += idx.size
+        self.deadline[idx] = NEVER
+        self.w[idx] = 0.0
+        self.wl0[idx] = gravity
+        s = self.nxt
+        s.P[0, idx] = 0.0
+        s.P[1, idx] = leg_length / 2
+        s.V[:, idx] = 0.0
+        s.A[:, idx] = 0.0
+        s.r2[idx] = leg_length * leg_length / 4
+
+    def compact(self) -> None:
+        """Drop parked lanes from the arrays, so that cost follows the lanes still running."""
+        keep = np.flatnonzero(self.alive)
+        for name in FIELDS:
+            setattr(self, name, getattr(self, name)[keep])
+        self.cur.compact(keep)
+        self.nxt.compact(keep)
+        self.n = keep.size
+        self.dead = 0

@@ -1,0 +1,165 @@
+"""Stance phase: the spring-mass dynamics, one classic RK4 step over many lanes at once.
+
+State per lane, relative to the foot on the ground (SPEC §1):
+
+| row  | symbol | meaning                                 | unit |
+|------|--------|-----------------------------------------|------|
+| P[0] | X      | x − x_foot                              | m    |
+| P[1] | Y      | y − ground                              | m    |
+| V[0] | U      | horizontal velocity                     | m/s  |
+| V[1] | W      | vertical velocity                       | m/s  |
+
+Acceleration: a = (k/m)(l0/l − 1)·(X, Y) − (0, g) with l = |(X, Y)|. Per lane the constants are
+``w = k/m`` (1/s²) and ``wl0 = w·l0`` (m/s²). Arrays P, V, A are shape (2, n); w, wl0, r2 are (n,).
+
+Classic RK4 on the first-order system (P, V) for a second-order ODE P'' = a(P) reduces exactly to
+    P2 = P + h/2·V,             a2 = a(P2)
+    P3 = P2 + h²/4·a1,          a3 = a(P3)
+    P4 = P + h·V + h²/2·a2,     a4 = a(P4)
+    P' = P + h·V + h²/6·(a1 + a2 + a3)
+    V' = V + h/6·(a1 + 2a2 + 2a3 + a4)
+(the velocity stages of classic RK4 substituted into the position stages), which is the same
+scheme with fewer array operations.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def acceleration(
+    P: np.ndarray, w: np.ndarray, wl0: np.ndarray, gravity: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Spring-mass acceleration (2, n) and squared leg length r2 = X² + Y² (n,), allocating."""
+    r2 = P[0] * P[0] + P[1] * P[1]
+    f = wl0 / np.sqrt(r2) - w
+    A = P * f
+    A[1] -= gravity
+    return A, r2
+
+
+def rk4_step(
+    P: np.ndarray,
+    V: np.ndarray,
+    A1: np.ndarray,
+    w: np.ndarray,
+    wl0: np.ndarray,
+    h: float | np.ndarray,
+    gravity: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """One RK4 step of size h (s; a scalar or one per lane) from (P, V) with a1 = A1 = a(P).
+
+    Returns (P', V', a(P'), r2(P')). Allocates; used for partial steps on small lane subsets.
+    The hot loop uses :class:`Stepper`, the same formulas without allocation.
+    """
+    P2 = P + (h / 2) * V
+    A2, _ = acceleration(P2, w, wl0, gravity)
+    P3 = P2 + (h * h / 4) * A1
+    A3, _ = acceleration(P3, w, wl0, gravity)
+    PhV = P + h * V
+    P4 = PhV + (h * h / 2) * A2
+    A4, _ = acceleration(P4, w, wl0, gravity)
+    Pn = PhV + (h * h / 6) * (A1 + A2 + A3)
+    Vn = V + (h / 6) * (A1 + 2 * (A2 + A3) + A4)
+    An, r2n = acceleration(Pn, w, wl0, gravity)
+    return Pn, Vn, An, r2n
+
+
+class Stepper:
+    """Preallocated buffers for full RK4 steps of size ``dt`` over up to ``capacity`` lanes.
+
+    ``step`` writes into caller-owned output arrays so that the pool can double-buffer its state
+    and never copy it. Arithmetic is the same as :func:`rk4_step` with a scalar h.
+    """
+
+    def __init__(self, capacity: int, dt: float, gravity: float) -> None:
+        self.dt = dt
+        self.gravity = gravity
+        self._buf2 = np.empty((5, 2, capacity))
+        self._buf1 = np.empty((2, capacity))
+
+    def step(
+        self,
+        P: np.ndarray,
+        V: np.ndarray,
+        A1: np.ndarray,
+        w: np.ndarray,
+        wl0: np.ndarray,
+        out_P: np.ndarray,
+        out_V: np.ndarray,
+        out_A: np.ndarray,
+        out_r2: np.ndarray,
+    ) -> None:
+        """Advance n = P.shape[1] lanes by dt; the results go to the ``out_*`` arrays."""
+        n = P.shape[1]
+        h = self.dt
+        Ps, A2, A3, A4, T = (b[:, :n] for b in self._buf2)
+        r2, f = (b[:n] for b in self._buf1)
+        mul, add = np.multiply, np.add
+
+        mul(V, h / 2, out=T)
+        add(P, T, out=Ps)  # P2
+        self._acc(Ps, w, wl0, A2, r2, f)
+        mul(A1, h * h / 4, out=T)
+        add(Ps, T, out=Ps)  # P3
+        self._acc(Ps, w, wl0, A3, r2, f)
+        mul(V, h, out=T)
+        add(P, T, out=out_P)  # P + hV, kept in out_P
+        mul(A2, h * h / 2, out=T)
+        add(out_P, T, out=Ps)  # P4
+        self._acc(Ps, w, wl0, A4, r2, f)
+        add(A2, A3, out=A2)  # a2 + a3
+        add(A1, A2, out=T)  # a1 + a2 + a3
+        mul(T, h * h / 6, out=T)
+        add(out_P, T, out=out_P)  # P'
+        add(A1, A4, out=A3)
+        add(A3, A2, out=A3)
+        add(A3, A2, out=A3)  # a1 + 2(a2 + a3) + a4
+        mul(A3, h / 6, out=A3)
+        add(V, A3, out=out_V)  # V'
+        self._acc(out_P, w, wl0, out_A, out_r2, f)
+
+    def _acc(
+        self,
+        P: np.ndarray,
+        w: np.ndarray,
+        wl0: np.ndarray,
+        out_A: np.ndarray,
+        out_r2: np.ndarray,
+        f: np.ndarray,
+    ) -> None:
+        np.multiply(P[0], P[0], out=out_r2)
+        np.multiply(P[1], P[1], out=f)
+        np.add(out_r2, f, out=out_r2)
+        np.sqrt(out_r2, out=f)
+        np.divide(wl0, f, out=f)
+        np.subtract(f, w, out=f)
+        np.multiply(P, f, out=out_A)
+        np.subtract(out_A[1], self.gravity, out=out_A[1])
+
+
+def hermite_root(q0: np.ndarray, dq0: np.ndarray, q1: np.ndarray, dq1: np.ndarray) -> np.ndarray:
+    """Fraction θ ∈ [0, 1] of a step where q crosses zero, from a cubic Hermite interpolant.
+
+    q0, q1: the function at the step's ends; dq0, dq1: its derivative there times the step
+    length (so all four share q's unit). Starts from the linear guess and takes Newton steps.
+    Shapes (n,).
+    """
+    theta = np.clip(q0 / np.where(q0 == q1, 1.0, q0 - q1), 0.0, 1.0)
+    for _ in range(4):
+        t2, t3 = theta * theta, theta * theta * theta
+        q = (
+            (2 * t3 - 3 * t2 + 1) * q0
+            + (t3 - 2 * t2 + theta) * dq0
+            + (-2 * t3 + 3 * t2) * q1
+            + (t3 - t2) * dq1
+        )
+        dq = (
+            (6 * t2 - 6 * theta) * q0
+            + (3 * t2 - 4 * theta + 1) * dq0
+            + (-6 * t2 + 6 * theta) * q1
+            + (3 * t2 - 2 * theta) * dq1
+        )
+        safe = np.abs(dq) > 1e-300
+        theta = np.clip(theta - np.where(safe, q / np.where(safe, dq, 1.0), 0.0), 0.0, 1.0)
+    return theta
