@@ -13,6 +13,7 @@ from sim import genome
 from sim.evaluate import Evaluation, assemble, evaluate, evaluate_lanes, lanes, make_problem
 from sim.kernel import Outcome, Problem
 from sim.params import Adapt, Axis, Body, Grid, Mode, Rules, Scenario
+from sim.trajectory import Trajectory, trace
 
 __all__ = [
     "Adapt",
@@ -25,10 +26,12 @@ __all__ = [
     "Problem",
     "Rules",
     "Scenario",
+    "Trajectory",
     "assemble",
     "evaluate",
     "evaluate_lanes",
     "genome",
     "lanes",
     "make_problem",
+    "trace",
 ]

@@ -30,6 +30,7 @@ from sim.params import Adapt, Body, Mode, Rules, Scenario
 from sim.stance import Stepper, acceleration, hermite_root, rk4_step
 
 PERIODIC_TOL = 1e-9  # SPEC §6: |Δy| (m) and |Δvx| (m/s) between consecutive apexes
+HOLD_STEPS = 8  # steps between handler runs: batches events, costs lanes ~HOLD_STEPS/2 idle steps
 
 
 @dataclass(frozen=True)
@@ -68,10 +69,12 @@ class Recorder(Protocol):
 
     def event(
         self, kind: str, lane: np.ndarray, t: np.ndarray, x: np.ndarray, y: np.ndarray,
-        alpha: np.ndarray, k: np.ndarray, episode: np.ndarray,
+        vx: np.ndarray, alpha: np.ndarray, k: np.ndarray, episode: np.ndarray,
     ) -> None: ...
 
-    def stance(self, lane: np.ndarray, t: np.ndarray, x: np.ndarray, y: np.ndarray) -> None: ...
+    def stance(
+        self, lane: np.ndarray, t: np.ndarray, x: np.ndarray, y: np.ndarray, episode: np.ndarray
+    ) -> None: ...
 
 
 def run_lanes(
@@ -105,6 +108,9 @@ class _Kernel:
         self.stepper = Stepper(n, problem.scenario.dt, problem.body.gravity)
         self.step = 0
         self.min_deadline = 0
+        self.stash: list[tuple[np.ndarray, ...]] = []  # one entry per step with held lanes
+        self.held = 0  # lanes in the stash
+        self.handled_at = 0  # step of the last handler run
         self.out_success = np.zeros(n, dtype=bool)
         self.out_recovery = np.zeros(n)
         self.out_alpha = np.zeros(n)
@@ -117,7 +123,7 @@ class _Kernel:
     def run(self) -> Outcome:
         pool = self.pool
         self._start_episode(np.arange(pool.n))
-        pool.swap()
+        self.min_deadline = int(pool.deadline.min())
         l0sq = self.body.leg_length**2
         while pool.n - pool.dead > 0:
             n, cur, nxt = pool.n, pool.cur, pool.nxt
@@ -132,63 +138,89 @@ class _Kernel:
                 flags |= pool.deadline <= self.step
             idx = np.flatnonzero(flags)
             if idx.size:
-                self._stance_events(idx)
-                self.min_deadline = int(pool.deadline.min()) if pool.n else 0
+                self._hold(idx)
+            pool.swap()
+            if self.held and (
+                self.step - self.handled_at >= HOLD_STEPS or self.held >= pool.n - pool.dead
+            ):
+                self._handle_held()
+                self.handled_at = self.step
+                self.min_deadline = int(pool.deadline.min())
+                if pool.dead * 4 > pool.n:
+                    pool.compact()
             if self.rec is not None:
                 self._record_stance()
-            pool.swap()
-            if pool.dead * 4 > pool.n:
-                pool.compact()
         return Outcome(
             self.out_success, self.out_recovery, self.out_alpha, self.out_k,
             self.out_distance, self.out_episodes, self.out_hops,
         )  # fmt: skip
 
     # ---------------------------------------------------------------- stance events
-    def _stance_events(self, idx: np.ndarray) -> None:
-        """Lanes whose last step crossed liftoff, the ground or t_max."""
+    def _hold(self, idx: np.ndarray) -> None:
+        """Lanes whose last step crossed liftoff, the ground or t_max: keep both ends of the
+        step and park the lanes until the handlers run (each lane keeps its own clock, so the
+        wait changes nothing in its results)."""
         pool, cur, nxt = self.pool, self.pool.cur, self.pool.nxt
-        dt, l0sq = self.sc.dt, self.body.leg_length**2
-        P0, V0, A0 = cur.P[:, idx], cur.V[:, idx], cur.A[:, idx]
-        P1, V1 = nxt.P[:, idx], nxt.V[:, idx]
+        t_start = pool.t_td[idx] + (self.step - 1 - pool.step0[idx]) * self.sc.dt
+        self.stash.append(
+            (idx, t_start, cur.P[:, idx], cur.V[:, idx],
+             cur.A[:, idx], cur.r2[idx], nxt.P[:, idx], nxt.V[:, idx], nxt.r2[idx],
+             pool.w[idx], pool.wl0[idx])
+        )  # fmt: skip
+        pool.park(idx, nxt, self.body.gravity, self.body.leg_length)
+        pool.held[idx] = True
+        self.held += idx.size
+
+    def _handle_held(self) -> None:
+        """Locate the event inside each held lane's step and run the handlers, all at once."""
+        pool, dt, l0sq = self.pool, self.sc.dt, self.body.leg_length**2
+        parts = list(zip(*self.stash, strict=True))
+        self.stash.clear()
+        self.held = 0
+        idx, t_start = np.concatenate(parts[0]), np.concatenate(parts[1])
+        P0, V0, A0 = (np.concatenate(parts[i], axis=1) for i in (2, 3, 4))
+        r2_0 = np.concatenate(parts[5])
+        P1, V1 = (np.concatenate(parts[i], axis=1) for i in (6, 7))
+        r2_1, w, wl0 = (np.concatenate(parts[i]) for i in (8, 9, 10))
+        pool.held[idx] = False
+        pool.w[idx], pool.wl0[idx] = w, wl0
+
         theta = np.full(idx.size, np.inf)
-        lifted = nxt.r2[idx] >= l0sq
+        lifted = r2_1 >= l0sq
         if lifted.any():  # q = l² − l0², dq/dt = 2 (X U + Y W)
-            q0 = cur.r2[idx] - l0sq
-            q1 = nxt.r2[idx] - l0sq
             dq0 = 2 * dt * (P0[0] * V0[0] + P0[1] * V0[1])
             dq1 = 2 * dt * (P1[0] * V1[0] + P1[1] * V1[1])
-            theta = np.where(lifted, hermite_root(q0, dq0, q1, dq1), theta)
+            root = hermite_root(r2_0 - l0sq, dq0, r2_1 - l0sq, dq1)
+            theta = np.where(lifted, root, theta)
         grounded = P1[1] <= 0.0
         hit_ground = np.zeros(idx.size, dtype=bool)
         if grounded.any():  # q = Y, dq/dt = W
-            th = hermite_root(P0[1], dt * V0[1], P1[1], dt * V1[1])
-            hit_ground = grounded & (th < theta)
-            theta = np.where(hit_ground, th, theta)
-        t_start = pool.t_td[idx] + (self.step - 1 - pool.step0[idx]) * dt
+            root = hermite_root(P0[1], dt * V0[1], P1[1], dt * V1[1])
+            hit_ground = grounded & (root < theta)
+            theta = np.where(hit_ground, root, theta)
         t_event = t_start + theta * dt
         happens = np.isfinite(theta) & (t_event <= self.sc.t_max)
 
-        timeout = idx[~happens]
-        if timeout.size:
-            t_end = np.full(timeout.size, self.sc.t_max)
-            self._end(timeout, pool.foot[timeout] + nxt.P[0, timeout], t_end, survived=True)
-        ev, theta, t_event, hit_ground = idx[happens], theta[happens], t_event[happens], hit_ground[happens]
-        if not ev.size:
+        over = ~happens
+        if over.any():  # t_max came first: the run survives, at x after the step
+            t_end = np.full(int(over.sum()), self.sc.t_max)
+            self._end(idx[over], pool.foot[idx[over]] + P1[0, over], t_end, survived=True)
+        if not happens.any():
             return
+        ev, theta, t_event, hit_ground = (
+            idx[happens], theta[happens], t_event[happens], hit_ground[happens]
+        )  # fmt: skip
         Pe, Ve, _, _ = rk4_step(
-            cur.P[:, ev], cur.V[:, ev], cur.A[:, ev], pool.w[ev], pool.wl0[ev], theta * dt,
-            self.body.gravity,
+            P0[:, happens], V0[:, happens], A0[:, happens], w[happens], wl0[happens],
+            theta * dt, self.body.gravity,
         )  # fmt: skip
         x_event = pool.foot[ev] + Pe[0]
-        fell = ev[hit_ground]
-        if fell.size:
-            self._end(fell, x_event[hit_ground], t_event[hit_ground], survived=False)
+        if hit_ground.any():
+            self._end(ev[hit_ground], x_event[hit_ground], t_event[hit_ground], survived=False)
         up = ~hit_ground
         if up.any():
-            self._liftoff(
-                ev[up], t_event[up], x_event[up], pool.ground[ev[up]] + Pe[1, up], Ve[0, up], Ve[1, up]
-            )
+            y = pool.ground[ev[up]] + Pe[1, up]
+            self._liftoff(ev[up], t_event[up], x_event[up], y, Ve[0, up], Ve[1, up])
 
     def _liftoff(
         self, idx: np.ndarray, t: np.ndarray, x: np.ndarray, y: np.ndarray, vx: np.ndarray,
@@ -197,7 +229,7 @@ class _Kernel:
         """Fall 2, else the exact ballistic rise to the apex."""
         pool, g = self.pool, self.body.gravity
         self.out_hops[pool.lane[idx]] += 1
-        self._record("liftoff", idx, t, x, y)
+        self._record("liftoff", idx, t, x, y, vx)
         bad = (vy <= 0.0) | (vx <= 0.0)
         if bad.any():
             self._end(idx[bad], x[bad], t[bad], survived=False)
@@ -236,7 +268,7 @@ class _Kernel:
         if self.online and not start:
             changed = self._learn_online(idx, t, vx)
         alpha, k = pool.alpha[idx], pool.k[idx]
-        self._record("apex", idx, t, x, y)
+        self._record("apex", idx, t, x, y, vx)
         out_of_range = (alpha <= 0.0) | (alpha >= 90.0) | (k <= 0.0)
         leg_height = b.leg_length * np.sin(np.radians(alpha))
         bad = out_of_range | (y - ground <= leg_height)
@@ -335,12 +367,12 @@ class _Kernel:
         pool.deadline[idx] = self.step + np.ceil((sc.t_max - t_td) / sc.dt).astype(np.int64)
         w = k / b.mass
         pool.w[idx], pool.wl0[idx] = w, w * b.leg_length
-        s = pool.nxt
+        s = pool.cur
         s.P[0, idx], s.P[1, idx] = X, Y
         s.V[0, idx], s.V[1, idx] = vx, -b.gravity * fall_time
         A, r2 = acceleration(s.P[:, idx], w, w * b.leg_length, b.gravity)
         s.A[:, idx], s.r2[idx] = A, r2
-        self._record("touchdown", idx, t_td, x + vx * fall_time, ground + Y)
+        self._record("touchdown", idx, t_td, x + vx * fall_time, ground + Y, vx)
 
     # ---------------------------------------------------------------- run and episode end
     def _end(self, idx: np.ndarray, x: np.ndarray, t: np.ndarray, survived: bool) -> None:
@@ -384,23 +416,26 @@ class _Kernel:
         self.out_k[lanes] = pool.k[idx]
         self.out_distance[lanes] = distance
         self.out_episodes[lanes] = episodes
-        pool.park(idx, self.body.gravity, self.body.leg_length)
+        pool.retire(idx, pool.cur, self.body.gravity, self.body.leg_length)
 
     # ---------------------------------------------------------------- recording
-    def _record(self, kind: str, idx: np.ndarray, t: np.ndarray, x: np.ndarray, y: np.ndarray) -> None:
+    def _record(
+        self, kind: str, idx: np.ndarray, t: np.ndarray, x: np.ndarray, y: np.ndarray,
+        vx: np.ndarray | None = None,
+    ) -> None:  # fmt: skip
         if self.rec is None or not idx.size:
             return
         pool = self.pool
+        vx = np.full(idx.size, np.nan) if vx is None else vx
         episode = pool.failures[idx] + 1
-        self.rec.event(kind, pool.lane[idx], t, x, y, pool.alpha[idx], pool.k[idx], episode)
+        self.rec.event(kind, pool.lane[idx], t, x, y, vx, pool.alpha[idx], pool.k[idx], episode)
 
     def _record_stance(self) -> None:
         assert self.rec is not None
         pool = self.pool
-        live = np.flatnonzero(pool.alive)
+        live = np.flatnonzero(pool.alive & ~pool.held)
         if live.size:
-            s = pool.nxt
+            s = pool.cur
             t = pool.t_td[live] + (self.step - pool.step0[live]) * self.sc.dt
-            self.rec.stance(
-                pool.lane[live], t, pool.foot[live] + s.P[0, live], pool.ground[live] + s.P[1, live]
-            )
+            x, y = pool.foot[live] + s.P[0, live], pool.ground[live] + s.P[1, live]
+            self.rec.stance(pool.lane[live], t, x, y, pool.failures[live] + 1)

@@ -32,6 +32,7 @@ FIELDS = (
     "prev_ground",  # m: ground seen by the previous apex
     "has_prev",  # bool: a previous apex exists in this episode
     "alive",  # bool: the lane is still running
+    "held",  # bool: the lane crossed an event and waits, parked, for the event handlers
 )
 
 NEVER = np.iinfo(np.int64).max
@@ -79,6 +80,7 @@ class LanePool:
     prev_ground: np.ndarray
     has_prev: np.ndarray
     alive: np.ndarray
+    held: np.ndarray
 
     def __init__(self, alpha0: np.ndarray, k0: np.ndarray) -> None:
         n = alpha0.size
@@ -94,6 +96,7 @@ class LanePool:
         self.deadline[:] = NEVER
         self.has_prev = np.zeros(n, dtype=bool)
         self.alive = np.ones(n, dtype=bool)
+        self.held = np.zeros(n, dtype=bool)
         self.cur = StanceState(n)
         self.nxt = StanceState(n)
 
@@ -101,22 +104,27 @@ class LanePool:
         """The state just computed becomes the current one."""
         self.cur, self.nxt = self.nxt, self.cur
 
-    def park(self, idx: np.ndarray, gravity: float, leg_length: float) -> None:
-        """Retire lanes ``idx``: a static equilibrium at X = 0, Y = l0/2 that raises no events.
+    def park(self, idx: np.ndarray, state: StanceState, gravity: float, leg_length: float) -> None:
+        """Put lanes ``idx`` of ``state`` at a static equilibrium that raises no events.
 
-        With w = 0 and wl0 = g the spring force cancels gravity there exactly (see sim.stance).
+        At X = 0, Y = l0/2, at rest, with w = 0 and wl0 = g the spring force cancels gravity
+        exactly, so RK4 keeps the lane there (see sim.stance). Used for finished lanes (until the
+        next compaction) and for lanes waiting for their events to be handled.
         """
-        self.alive[idx] = False
-        self.dead += idx.size
         self.deadline[idx] = NEVER
         self.w[idx] = 0.0
         self.wl0[idx] = gravity
-        s = self.nxt
-        s.P[0, idx] = 0.0
-        s.P[1, idx] = leg_length / 2
-        s.V[:, idx] = 0.0
-        s.A[:, idx] = 0.0
-        s.r2[idx] = leg_length * leg_length / 4
+        state.P[0, idx] = 0.0
+        state.P[1, idx] = leg_length / 2
+        state.V[:, idx] = 0.0
+        state.A[:, idx] = 0.0
+        state.r2[idx] = leg_length * leg_length / 4
+
+    def retire(self, idx: np.ndarray, state: StanceState, gravity: float, leg_length: float) -> None:
+        """Lanes ``idx`` have finished: park them for good."""
+        self.park(idx, state, gravity, leg_length)
+        self.alive[idx] = False
+        self.dead += idx.size
 
     def compact(self) -> None:
         """Drop parked lanes from the arrays, so that cost follows the lanes still running."""

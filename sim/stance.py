@@ -72,11 +72,15 @@ class Stepper:
     and never copy it. Arithmetic is the same as :func:`rk4_step` with a scalar h.
     """
 
+    #: Lanes per block: the step's working set (about 20 arrays of a block) then stays in cache.
+    BLOCK = 8192
+
     def __init__(self, capacity: int, dt: float, gravity: float) -> None:
         self.dt = dt
         self.gravity = gravity
-        self._buf2 = np.empty((5, 2, capacity))
-        self._buf1 = np.empty((2, capacity))
+        size = max(1, min(capacity, self.BLOCK))
+        self._buf2 = np.empty((5, 2, size))
+        self._buf1 = np.empty((2, size))
 
     def step(
         self,
@@ -91,6 +95,29 @@ class Stepper:
         out_r2: np.ndarray,
     ) -> None:
         """Advance n = P.shape[1] lanes by dt; the results go to the ``out_*`` arrays."""
+        n = P.shape[1]
+        if n <= self.BLOCK:
+            self._step_block(P, V, A1, w, wl0, out_P, out_V, out_A, out_r2)
+            return
+        for lo in range(0, n, self.BLOCK):
+            b = slice(lo, lo + self.BLOCK)
+            self._step_block(
+                P[:, b], V[:, b], A1[:, b], w[b], wl0[b], out_P[:, b], out_V[:, b], out_A[:, b],
+                out_r2[b],
+            )  # fmt: skip
+
+    def _step_block(
+        self,
+        P: np.ndarray,
+        V: np.ndarray,
+        A1: np.ndarray,
+        w: np.ndarray,
+        wl0: np.ndarray,
+        out_P: np.ndarray,
+        out_V: np.ndarray,
+        out_A: np.ndarray,
+        out_r2: np.ndarray,
+    ) -> None:
         n = P.shape[1]
         h = self.dt
         Ps, A2, A3, A4, T = (b[:, :n] for b in self._buf2)
@@ -142,24 +169,17 @@ def hermite_root(q0: np.ndarray, dq0: np.ndarray, q1: np.ndarray, dq1: np.ndarra
     """Fraction θ ∈ [0, 1] of a step where q crosses zero, from a cubic Hermite interpolant.
 
     q0, q1: the function at the step's ends; dq0, dq1: its derivative there times the step
-    length (so all four share q's unit). Starts from the linear guess and takes Newton steps.
-    Shapes (n,).
+    length (so all four share q's unit). The cubic c0 + c1·θ + c2·θ² + c3·θ³ matches all four;
+    Newton's method starts from the linear guess. Shapes (n,). The interpolant's error is
+    O(dt⁴), far below the RK4 step's own.
     """
-    theta = np.clip(q0 / np.where(q0 == q1, 1.0, q0 - q1), 0.0, 1.0)
-    for _ in range(4):
-        t2, t3 = theta * theta, theta * theta * theta
-        q = (
-            (2 * t3 - 3 * t2 + 1) * q0
-            + (t3 - 2 * t2 + theta) * dq0
-            + (-2 * t3 + 3 * t2) * q1
-            + (t3 - t2) * dq1
-        )
-        dq = (
-            (6 * t2 - 6 * theta) * q0
-            + (3 * t2 - 4 * theta + 1) * dq0
-            + (-6 * t2 + 6 * theta) * q1
-            + (3 * t2 - 2 * theta) * dq1
-        )
-        safe = np.abs(dq) > 1e-300
-        theta = np.clip(theta - np.where(safe, q / np.where(safe, dq, 1.0), 0.0), 0.0, 1.0)
+    c2 = 3.0 * (q1 - q0) - 2.0 * dq0 - dq1
+    c3 = 2.0 * (q0 - q1) + dq0 + dq1
+    span = q0 - q1
+    theta = np.minimum(np.maximum(q0 / np.where(span == 0.0, 1.0, span), 0.0), 1.0)
+    for _ in range(3):
+        q = ((c3 * theta + c2) * theta + dq0) * theta + q0
+        dq = (3.0 * c3 * theta + 2.0 * c2) * theta + dq0
+        dq = np.where(dq == 0.0, 1.0, dq)
+        theta = np.minimum(np.maximum(theta - q / dq, 0.0), 1.0)
     return theta

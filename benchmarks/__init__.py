@@ -1,0 +1,1 @@
+"""Speed benchmarks (``make bench``); figures are recorded in BENCHMARKS.md."""

@@ -1,0 +1,82 @@
+"""``slipevo evaluate``: one or more rule sets (or the baseline) over the start grid."""
+
+import json
+import time
+from contextlib import nullcontext
+
+import typer
+from rich.console import Console
+from rich.text import Text
+
+import sim
+from clients.cli import options, render, summary
+from clients.cli.inputs import GenomeOption, GenomesFileOption, genomes_from_options
+
+
+def evaluate(
+    mode: options.Mode,
+    genome: GenomeOption = None,
+    genomes_file: GenomesFileOption = None,
+    angles: options.Angles = options.DEFAULT_GRID.angles,
+    stiffness: options.Stiffness = options.DEFAULT_GRID.stiffness,
+    t_max: options.TMax = options.DEFAULT_SCENARIO.t_max,
+    dt: options.Dt = options.DEFAULT_SCENARIO.dt,
+    step_height: options.StepHeight = options.DEFAULT_SCENARIO.step_height,
+    step_time: options.StepTime = options.DEFAULT_SCENARIO.step_time,
+    shortcut: options.Shortcut = options.DEFAULT_SCENARIO.shortcut,
+    json_lines: options.Json = False,
+) -> None:
+    """Evaluate rule sets over the start grid: success rate, mean recovery, stability map.
+
+    Give one genome with --genome (or 'baseline', the non-adapting model) or several in a
+    JSON file with --genomes-file. Without --json each genome gets a header and a map of the
+    grid: a row per start angle, a column per start stiffness, successful starts shaded by
+    their recovery, failed starts grey.
+    """
+    genomes = genomes_from_options(genome, genomes_file)
+    grid = options.make_grid(angles, stiffness)
+    scenario = options.make_scenario(t_max, dt, step_height, step_time, shortcut)
+    console = Console(highlight=False)
+    status = Console(stderr=True)
+    waiting = status.status(f"evaluating {grid.size:,} starts …") if status.is_terminal else None
+    start = time.perf_counter()
+    with waiting or nullcontext():
+        evaluation = sim.evaluate(genomes, mode, grid=grid, scenario=scenario)
+    elapsed = time.perf_counter() - start
+    records = summary.records(evaluation)
+    if json_lines:
+        for record in records:
+            typer.echo(json.dumps(record))
+        return
+    width = render.cell_width_for(console.width, grid)
+    for i, record in enumerate(records):
+        if i:
+            console.print()
+        print_header(console, record)
+        success, recovery = evaluation.success[i], evaluation.recovery[i]
+        console.print(
+            render.stability_map(success, recovery, grid, cell_width=width), soft_wrap=True
+        )
+        unit = record["recovery_unit"]
+        console.print(render.legend(success, recovery, unit, width=console.width), soft_wrap=True)
+    console.print(
+        Text(f"{len(records)} × {grid.size:,} starts evaluated in {elapsed:.2f} s", style="dim")
+    )
+
+
+def print_header(console: Console, record: dict[str, object]) -> None:
+    """Two lines: the rule set, then mode, success rate and mean recovery."""
+    if record["genome"] is None:
+        console.print(Text("baseline", style="bold") + Text(" — the non-adapting model"))
+    else:
+        console.print(Text(str(record["rendering"]), style="bold"), soft_wrap=True)
+    line = Text(f"{record['mode']}  ·  success ")
+    line.append(f"{record['success_rate']:.2f}%", style="bold")
+    line.append(f" ({record['successes']:,} of {record['starts']:,} starts)  ·  mean recovery ")
+    line.append(f"{record['mean_recovery']:.2f} {record['recovery_unit']}", style="bold")
+    console.print(line)
+
+
+def register(app: typer.Typer) -> None:
+    """Add ``evaluate`` to the app."""
+    app.command("evaluate")(evaluate)

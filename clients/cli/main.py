@@ -1,0 +1,35 @@
+"""The ``slipevo`` app (console script ``slipevo = "clients.cli.main:app"``).
+
+Each command lives in its own module of :mod:`clients.cli` with a ``register(app)`` function;
+to add one, write the module and append it to :data:`COMMANDS`. Usage errors of every command
+are one line on stderr with exit status 2 (:class:`clients.cli.errors.OneLineErrors`).
+"""
+
+from types import ModuleType
+
+import typer
+
+from clients.cli import evaluate
+from clients.cli.errors import OneLineErrors
+
+#: Command modules, in the order of ``slipevo --help``.
+COMMANDS: tuple[ModuleType, ...] = (evaluate,)
+
+app = typer.Typer(
+    name="slipevo",
+    cls=OneLineErrors,
+    no_args_is_help=True,
+    rich_markup_mode="markdown",  # docstring paragraphs are reflowed, not broken at each line
+    add_completion=False,
+    pretty_exceptions_show_locals=False,
+    context_settings={"help_option_names": ["-h", "--help"]},
+)
+
+
+@app.callback()
+def main() -> None:
+    """Evolve adaptation rules for the SLIP hopper (Walker & Hauser 2019; model: SPEC.md)."""
+
+
+for _module in COMMANDS:
+    _module.register(app)

@@ -1,0 +1,163 @@
+"""Options shared by the commands that run the model (evaluate, evolve, ...).
+
+Each option is an ``Annotated`` type to use in a command's signature with the default given
+here, so that every command spells, documents and validates it the same way::
+
+    def evolve(
+        mode: options.Mode,
+        angles: options.Angles = options.DEFAULT_GRID.angles,
+        stiffness: options.Stiffness = options.DEFAULT_GRID.stiffness,
+        t_max: options.TMax = options.DEFAULT_SCENARIO.t_max,
+        dt: options.Dt = options.DEFAULT_SCENARIO.dt,
+        step_height: options.StepHeight = options.DEFAULT_SCENARIO.step_height,
+        step_time: options.StepTime = options.DEFAULT_SCENARIO.step_time,
+        shortcut: options.Shortcut = options.DEFAULT_SCENARIO.shortcut,
+    ) -> None:
+        grid = options.make_grid(angles, stiffness)
+        scenario = options.make_scenario(t_max, dt, step_height, step_time, shortcut)
+
+Bad values become ``typer.BadParameter`` naming the option (one line, exit status 2, see
+:mod:`clients.cli.errors`).
+"""
+
+import math
+from typing import Annotated
+
+import typer
+
+import sim
+
+DEFAULT_GRID = sim.Grid()
+DEFAULT_SCENARIO = sim.Scenario()
+
+GRID_PANEL = "Start grid (SPEC §2)"
+SCENARIO_PANEL = "Scenario (SPEC §1)"
+
+
+def axis_text(axis: sim.Axis) -> str:
+    """``MIN:MAX:COUNT``, the command-line form of an axis."""
+    return f"{axis.min:g}:{axis.max:g}:{axis.count}"
+
+
+def parse_axis(value: str | sim.Axis) -> sim.Axis:
+    """Parse ``MIN:MAX:COUNT`` (an :class:`sim.Axis` default is passed through)."""
+    if isinstance(value, sim.Axis):
+        return value
+    return sim.Axis.parse(value)
+
+
+Mode = Annotated[
+    sim.Mode,
+    typer.Option(
+        "--mode",
+        help="When the rules learn: offline (between episodes) or online (at every apex).",
+        case_sensitive=False,
+    ),
+]
+Angles = Annotated[
+    sim.Axis,
+    typer.Option(
+        "--angles",
+        parser=parse_axis,
+        metavar="MIN:MAX:COUNT",
+        show_default=axis_text(DEFAULT_GRID.angles),
+        help="Start angles of attack, degrees from the horizontal.",
+        rich_help_panel=GRID_PANEL,
+    ),
+]
+Stiffness = Annotated[
+    sim.Axis,
+    typer.Option(
+        "--stiffness",
+        parser=parse_axis,
+        metavar="MIN:MAX:COUNT",
+        show_default=axis_text(DEFAULT_GRID.stiffness),
+        help="Start leg stiffnesses, N/m.",
+        rich_help_panel=GRID_PANEL,
+    ),
+]
+TMax = Annotated[
+    float,
+    typer.Option(
+        "--t-max",
+        metavar="SECONDS",
+        help="A run that has not fallen by then survives.",
+        rich_help_panel=SCENARIO_PANEL,
+    ),
+]
+Dt = Annotated[
+    float,
+    typer.Option(
+        "--dt",
+        metavar="SECONDS",
+        help="RK4 step of the stance phase, in (0, 0.01].",
+        rich_help_panel=SCENARIO_PANEL,
+    ),
+]
+StepHeight = Annotated[
+    float,
+    typer.Option(
+        "--step-height",
+        metavar="METRES",
+        help="Ground level after --step-time (negative is a step down).",
+        rich_help_panel=SCENARIO_PANEL,
+    ),
+]
+StepTime = Annotated[
+    float,
+    typer.Option(
+        "--step-time",
+        metavar="SECONDS",
+        help="Flights with an apex at or after this time see --step-height.",
+        rich_help_panel=SCENARIO_PANEL,
+    ),
+]
+Shortcut = Annotated[
+    bool,
+    typer.Option(
+        "--shortcut/--no-shortcut",
+        help="Skip ahead on periodic gaits (exact, SPEC §6).",
+        rich_help_panel=SCENARIO_PANEL,
+    ),
+]
+Json = Annotated[
+    bool,
+    typer.Option("--json", help="Print one JSON object per genome per line instead."),
+]
+
+
+def make_grid(angles: sim.Axis, stiffness: sim.Axis) -> sim.Grid:
+    """The start grid of the ``--angles`` and ``--stiffness`` options."""
+    return sim.Grid(angles=angles, stiffness=stiffness)
+
+
+#: Scenario field → the option that sets it.
+SCENARIO_OPTIONS = {
+    "t_max": "--t-max",
+    "dt": "--dt",
+    "step_height": "--step-height",
+    "step_time": "--step-time",
+}
+
+
+def make_scenario(
+    t_max: float, dt: float, step_height: float, step_time: float, shortcut: bool
+) -> sim.Scenario:
+    """The scenario of the scenario options, or ``typer.BadParameter`` naming the bad one."""
+    values = {"t_max": t_max, "dt": dt, "step_height": step_height, "step_time": step_time}
+    for name, value in values.items():
+        if not math.isfinite(value):
+            raise typer.BadParameter(
+                f"must be a finite number, got {value}", param_hint=f"'{SCENARIO_OPTIONS[name]}'"
+            )
+    try:
+        return sim.Scenario(**values, shortcut=shortcut)
+    except ValueError as exc:
+        message = str(exc)
+        for name, option in SCENARIO_OPTIONS.items():
+            prefix = f"Scenario.{name} "
+            if message.startswith(prefix):
+                raise typer.BadParameter(
+                    message.removeprefix(prefix), param_hint=f"'{option}'"
+                ) from None
+        raise typer.BadParameter(message) from None
