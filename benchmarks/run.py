@@ -51,7 +51,9 @@ def main() -> None:
     args = parser.parse_args()
     grid = sim.Grid(sim.Axis(20, 90, 10), sim.Axis(2000, 80000, 10)) if args.quick else sim.Grid()
     print(f"kernel: 50 rule sets x {grid.size} starts, t_max 100 s, dt 1 ms, one core")
-    print(f"{'mode':8} {'shortcut':8} {'wall s':>8} {'lane-hops':>11} {'hops/s':>10} {'success %':>9}")
+    print(
+        f"{'mode':8} {'shortcut':8} {'wall s':>8} {'lane-hops':>11} {'hops/s':>10} {'success %':>9}"
+    )
     for mode in args.modes.split(","):
         for shortcut in (False, True):
             r = bench_kernel(mode, shortcut, grid)

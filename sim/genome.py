@@ -46,8 +46,10 @@ def validate(genomes: object) -> np.ndarray:
         raise GenomeError("a genome must be ten numbers") from None
     if arr.ndim == 1:
         arr = arr[None, :]
-    if arr.ndim != 2 or arr.shape[1] != N_GENES:
-        raise GenomeError(f"a genome must have {N_GENES} genes, got shape {np.shape(genomes)}")
+    if arr.ndim != 2:
+        raise GenomeError(f"genomes must be a list of {N_GENES} numbers each, got shape {arr.shape}")
+    if arr.shape[1] != N_GENES:
+        raise GenomeError(f"a genome must have {N_GENES} genes, got {arr.shape[1]}")
     if not np.all(np.isfinite(arr)):
         raise GenomeError("genes must be finite numbers")
     binary = arr[:, BINARY_GENES]

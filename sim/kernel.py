@@ -19,7 +19,7 @@ finish are parked and compacted away once they are a quarter of the pool.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Protocol
 
 import numpy as np
@@ -39,9 +39,9 @@ class Problem:
 
     mode: Mode
     adapt: Adapt = Adapt.BOTH
-    body: Body = Body()
-    rules: Rules = Rules()
-    scenario: Scenario = Scenario()
+    body: Body = field(default_factory=Body)
+    rules: Rules = field(default_factory=Rules)
+    scenario: Scenario = field(default_factory=Scenario)
 
 
 @dataclass(frozen=True)
@@ -68,8 +68,16 @@ class Recorder(Protocol):
     """Receives the events of a run (used for single-lane trajectories, never in evolution)."""
 
     def event(
-        self, kind: str, lane: np.ndarray, t: np.ndarray, x: np.ndarray, y: np.ndarray,
-        vx: np.ndarray, alpha: np.ndarray, k: np.ndarray, episode: np.ndarray,
+        self,
+        kind: str,
+        lane: np.ndarray,
+        t: np.ndarray,
+        x: np.ndarray,
+        y: np.ndarray,
+        vx: np.ndarray,
+        alpha: np.ndarray,
+        k: np.ndarray,
+        episode: np.ndarray,
     ) -> None: ...
 
     def stance(
@@ -84,7 +92,10 @@ def run_lanes(
     problem: Problem,
     recorder: Recorder | None = None,
 ) -> Outcome:
-    """Run every lane to its end. genes: (n, 10) validated rule sets; alpha0 (deg), k0 (N/m): (n,)."""
+    """Run every lane to its end.
+
+    genes: (n, 10) validated rule sets; alpha0 (deg) and k0 (N/m): (n,) start parameters.
+    """
     return _Kernel(genes, alpha0, k0, problem, recorder).run()
 
 
@@ -242,7 +253,15 @@ class _Kernel:
             t_end = np.full(int(late.sum()), self.sc.t_max)
             self._end(idx[late], x[late] + vx[late] * (t_end - t[late]), t_end, survived=True)
             ok = ~late
-            idx, t, x, y, vx, rise, t_apex = idx[ok], t[ok], x[ok], y[ok], vx[ok], rise[ok], t_apex[ok]
+            idx, t, x, y, vx, rise, t_apex = (
+                idx[ok],
+                t[ok],
+                x[ok],
+                y[ok],
+                vx[ok],
+                rise[ok],
+                t_apex[ok],
+            )
         self._apex(idx, t_apex, x + vx * rise, y + 0.5 * g * rise * rise, vx, start=False)
 
     # ---------------------------------------------------------------- apex and flight

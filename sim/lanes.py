@@ -120,7 +120,9 @@ class LanePool:
         state.A[:, idx] = 0.0
         state.r2[idx] = leg_length * leg_length / 4
 
-    def retire(self, idx: np.ndarray, state: StanceState, gravity: float, leg_length: float) -> None:
+    def retire(
+        self, idx: np.ndarray, state: StanceState, gravity: float, leg_length: float
+    ) -> None:
         """Lanes ``idx`` have finished: park them for good."""
         self.park(idx, state, gravity, leg_length)
         self.alive[idx] = False

@@ -8,6 +8,7 @@ recorded liftoff, apex and touchdown points.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -15,6 +16,19 @@ from sim import genome as gn
 from sim.evaluate import make_problem
 from sim.kernel import run_lanes
 from sim.params import Adapt, Body, Mode, Rules, Scenario
+
+
+class Event(NamedTuple):
+    """One event of a run: kind is apex, touchdown, liftoff, fall or survive."""
+
+    kind: str
+    t: float  # s
+    x: float  # m
+    y: float  # m (NaN for fall and survive)
+    vx: float  # m/s (NaN where not recorded)
+    alpha: float  # deg, in force after the event
+    k: float  # N/m
+    episode: int
 
 
 @dataclass(frozen=True)
@@ -38,6 +52,7 @@ class Trajectory:
     path_x: np.ndarray
     path_y: np.ndarray
     path_episode: np.ndarray
+    events: tuple[Event, ...]
     success: bool
     recovery: float
     final_alpha: float
@@ -49,7 +64,7 @@ class _Log:
     """A :class:`sim.kernel.Recorder` that keeps everything of a one-lane run in lists."""
 
     def __init__(self) -> None:
-        self.events: list[tuple[str, float, float, float, float, float, float, int]] = []
+        self.events: list[Event] = []
         self.samples: list[tuple[int, float, float, float]] = []
 
     def event(
@@ -58,8 +73,8 @@ class _Log:
     ) -> None:  # fmt: skip
         for i in range(lane.size):
             self.events.append(
-                (kind, float(t[i]), float(x[i]), float(y[i]), float(vx[i]), float(alpha[i]),
-                 float(k[i]), int(episode[i]))
+                Event(kind, float(t[i]), float(x[i]), float(y[i]), float(vx[i]),
+                      float(alpha[i]), float(k[i]), int(episode[i]))
             )  # fmt: skip
 
     def stance(
@@ -90,20 +105,21 @@ def trace(
     problem = make_problem(mode, scenario=scenario, adapt=adapt, body=body, rules=rules)
     log = _Log()
     out = run_lanes(genes, np.array([start[0]], float), np.array([start[1]], float), problem, log)
-    apexes = [e for e in log.events if e[0] == "apex"]
+    apexes = [e for e in log.events if e.kind == "apex"]
     path = _path(log, problem.body.gravity, flight_samples)
     return Trajectory(
-        apex_t=np.array([e[1] for e in apexes]),
-        apex_x=np.array([e[2] for e in apexes]),
-        apex_y=np.array([e[3] for e in apexes]),
-        apex_vx=np.array([e[4] for e in apexes]),
-        alpha=np.array([e[5] for e in apexes]),
-        k=np.array([e[6] for e in apexes]),
-        episode=np.array([e[7] for e in apexes], dtype=int),
+        apex_t=np.array([e.t for e in apexes]),
+        apex_x=np.array([e.x for e in apexes]),
+        apex_y=np.array([e.y for e in apexes]),
+        apex_vx=np.array([e.vx for e in apexes]),
+        alpha=np.array([e.alpha for e in apexes]),
+        k=np.array([e.k for e in apexes]),
+        episode=np.array([e.episode for e in apexes], dtype=int),
         path_t=path[:, 0],
         path_x=path[:, 1],
         path_y=path[:, 2],
         path_episode=path[:, 3].astype(int),
+        events=tuple(log.events),
         success=bool(out.success[0]),
         recovery=float(out.recovery[0]),
         final_alpha=float(out.alpha[0]),
