@@ -47,7 +47,7 @@ def validate(genomes: object) -> np.ndarray:
     if arr.ndim == 1:
         arr = arr[None, :]
     if arr.ndim != 2:
-        raise GenomeError(f"genomes must be a list of {N_GENES} numbers each, got shape {arr.shape}")
+        raise GenomeError(f"genomes must be lists of {N_GENES} numbers, got shape {arr.shape}")
     if arr.shape[1] != N_GENES:
         raise GenomeError(f"a genome must have {N_GENES} genes, got {arr.shape[1]}")
     if not np.all(np.isfinite(arr)):
