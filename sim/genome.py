@@ -50,8 +50,10 @@ def validate(genomes: object) -> np.ndarray:
         raise GenomeError(f"genomes must be lists of {N_GENES} numbers, got shape {arr.shape}")
     if arr.shape[1] != N_GENES:
         raise GenomeError(f"a genome must have {N_GENES} genes, got {arr.shape[1]}")
-    if not np.all(np.isfinite(arr)):
-        raise GenomeError("genes must be finite numbers")
+    finite = np.isfinite(arr)
+    if not finite.all():
+        row, col = np.argwhere(~finite)[0]
+        raise GenomeError(f"gene {col + 1} must be a finite number, got {arr[row, col]}")
     binary = arr[:, BINARY_GENES]
     bad = ~np.isin(binary, (0.0, 1.0))
     if bad.any():

@@ -201,7 +201,9 @@ class _Kernel:
         if lifted.any():  # q = l² − l0², dq/dt = 2 (X U + Y W)
             dq0 = 2 * dt * (P0[0] * V0[0] + P0[1] * V0[1])
             dq1 = 2 * dt * (P1[0] * V1[0] + P1[1] * V1[1])
-            root = hermite_root(r2_0 - l0sq, dq0, r2_1 - l0sq, dq1)
+            # A leg still shortening at the step's start (a stance shorter than one step) has
+            # two crossings, touchdown and liftoff: search for the later one, from the end.
+            root = hermite_root(r2_0 - l0sq, dq0, r2_1 - l0sq, dq1, from_end=dq0 < 0.0)
             theta = np.where(lifted, root, theta)
         grounded = P1[1] <= 0.0
         hit_ground = np.zeros(idx.size, dtype=bool)
@@ -211,27 +213,22 @@ class _Kernel:
             theta = np.where(hit_ground, root, theta)
         t_event = t_start + theta * dt
         happens = np.isfinite(theta) & (t_event <= self.sc.t_max)
+        # Lanes without an event by t_max survive; their state is taken at t_max itself.
+        theta = np.where(happens, theta, np.clip((self.sc.t_max - t_start) / dt, 0.0, 1.0))
+        Pe, Ve, _, _ = rk4_step(P0, V0, A0, w, wl0, theta * dt, self.body.gravity)
+        x_event = pool.foot[idx] + Pe[0]
 
         over = ~happens
-        if over.any():  # t_max came first: the run survives, at x after the step
+        if over.any():
             t_end = np.full(int(over.sum()), self.sc.t_max)
-            self._end(idx[over], pool.foot[idx[over]] + P1[0, over], t_end, survived=True)
-        if not happens.any():
-            return
-        ev, theta, t_event, hit_ground = (
-            idx[happens], theta[happens], t_event[happens], hit_ground[happens]
-        )  # fmt: skip
-        Pe, Ve, _, _ = rk4_step(
-            P0[:, happens], V0[:, happens], A0[:, happens], w[happens], wl0[happens],
-            theta * dt, self.body.gravity,
-        )  # fmt: skip
-        x_event = pool.foot[ev] + Pe[0]
-        if hit_ground.any():
-            self._end(ev[hit_ground], x_event[hit_ground], t_event[hit_ground], survived=False)
-        up = ~hit_ground
+            self._end(idx[over], x_event[over], t_end, survived=True)
+        fell = happens & hit_ground
+        if fell.any():
+            self._end(idx[fell], x_event[fell], t_event[fell], survived=False)
+        up = happens & ~hit_ground
         if up.any():
-            y = pool.ground[ev[up]] + Pe[1, up]
-            self._liftoff(ev[up], t_event[up], x_event[up], y, Ve[0, up], Ve[1, up])
+            y = pool.ground[idx[up]] + Pe[1, up]
+            self._liftoff(idx[up], t_event[up], x_event[up], y, Ve[0, up], Ve[1, up])
 
     def _liftoff(
         self, idx: np.ndarray, t: np.ndarray, x: np.ndarray, y: np.ndarray, vx: np.ndarray,

@@ -165,19 +165,28 @@ class Stepper:
         np.subtract(out_A[1], self.gravity, out=out_A[1])
 
 
-def hermite_root(q0: np.ndarray, dq0: np.ndarray, q1: np.ndarray, dq1: np.ndarray) -> np.ndarray:
+def hermite_root(
+    q0: np.ndarray,
+    dq0: np.ndarray,
+    q1: np.ndarray,
+    dq1: np.ndarray,
+    from_end: np.ndarray | None = None,
+) -> np.ndarray:
     """Fraction θ ∈ [0, 1] of a step where q crosses zero, from a cubic Hermite interpolant.
 
     q0, q1: the function at the step's ends; dq0, dq1: its derivative there times the step
     length (so all four share q's unit). The cubic c0 + c1·θ + c2·θ² + c3·θ³ matches all four;
-    Newton's method starts from the linear guess. Shapes (n,). The interpolant's error is
-    O(dt⁴), far below the RK4 step's own.
+    Newton's method starts from the linear guess, or from θ = 1 where ``from_end`` is set (to
+    find the later of two crossings). Shapes (n,). The interpolant's error is O(dt⁴), far below
+    the RK4 step's own.
     """
     c2 = 3.0 * (q1 - q0) - 2.0 * dq0 - dq1
     c3 = 2.0 * (q0 - q1) + dq0 + dq1
     span = q0 - q1
     theta = np.minimum(np.maximum(q0 / np.where(span == 0.0, 1.0, span), 0.0), 1.0)
-    for _ in range(3):
+    if from_end is not None:
+        theta = np.where(from_end, 1.0, theta)
+    for _ in range(5):
         q = ((c3 * theta + c2) * theta + dq0) * theta + q0
         dq = (3.0 * c3 * theta + 2.0 * c2) * theta + dq0
         dq = np.where(dq == 0.0, 1.0, dq)

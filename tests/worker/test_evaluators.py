@@ -1,0 +1,122 @@
+"""The in-process evaluator, the cache and lane chunking: all bit-identical to sim.evaluate."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+
+import sim
+from worker.evaluators import (
+    CachingEvaluator,
+    Evaluator,
+    LocalEvaluator,
+    chunk_bounds,
+    concatenate_outcomes,
+    evaluate_chunk,
+    fitness_of,
+)
+from worker.fitness import Fitness
+
+
+class CountingEvaluator:
+    """Records the genomes it is asked to evaluate; fitness from the real local evaluator."""
+
+    def __init__(self, inner: Evaluator) -> None:
+        self.inner = inner
+        self.calls: list[np.ndarray] = []
+
+    def evaluate(self, genomes: np.ndarray) -> Fitness:
+        self.calls.append(np.array(genomes))
+        return self.inner.evaluate(genomes)
+
+
+def _bits(fitness: Fitness) -> tuple[bytes, bytes]:
+    return fitness.success_rate.tobytes(), fitness.mean_recovery.tobytes()
+
+
+@pytest.mark.parametrize("mode", ["online", "offline"])
+def test_local_evaluator_matches_sim_evaluate(
+    mode: str, genomes: np.ndarray, small_grid: sim.Grid
+) -> None:
+    scenario = sim.Scenario(t_max=5.0)
+    rules = sim.Rules(max_episodes=10)
+    problem = sim.make_problem(mode, scenario=scenario, rules=rules)
+    got = LocalEvaluator(problem, small_grid).evaluate(genomes)
+    ref = sim.evaluate(genomes, mode, grid=small_grid, scenario=scenario, rules=rules)
+    assert isinstance(LocalEvaluator(problem, small_grid), Evaluator)
+    assert _bits(got) == (ref.success_rate.tobytes(), ref.mean_recovery.tobytes())
+    assert len(got) == len(genomes)
+    # The small grid must discriminate, or the other tests prove little.
+    assert len(np.unique(got.success_rate)) >= 2 and len(np.unique(got.mean_recovery)) >= 3
+
+
+@pytest.mark.parametrize(("lanes", "chunks"), [(10, 3), (16, 4), (5, 8), (1, 1), (160, 7)])
+def test_chunk_bounds_are_balanced_and_contiguous(lanes: int, chunks: int) -> None:
+    bounds = chunk_bounds(lanes, chunks)
+    assert len(bounds) == min(lanes, chunks)
+    assert bounds[0][0] == 0 and bounds[-1][1] == lanes
+    assert all(a[1] == b[0] for a, b in itertools.pairwise(bounds))
+    sizes = [stop - start for start, stop in bounds]
+    assert min(sizes) >= 1 and max(sizes) - min(sizes) <= 1
+    assert sizes == sorted(sizes, reverse=True)
+
+
+@pytest.mark.parametrize("chunks", [3, 11])
+def test_any_chunking_gives_identical_fitness(
+    chunks: int, genomes: np.ndarray, small_grid: sim.Grid
+) -> None:
+    problem = sim.make_problem("online", scenario=sim.Scenario(t_max=5.0))
+    whole = LocalEvaluator(problem, small_grid).evaluate(genomes)
+    lanes = len(genomes) * small_grid.size
+    parts = [
+        evaluate_chunk(genomes, problem, small_grid, start, stop)
+        for start, stop in chunk_bounds(lanes, chunks)
+    ]
+    outcome = concatenate_outcomes(parts)
+    assert len(outcome.success) == lanes
+    assert _bits(fitness_of(genomes, small_grid, problem, outcome)) == _bits(whole)
+
+
+def test_cache_evaluates_each_distinct_genome_once(
+    genomes: np.ndarray, small_grid: sim.Grid
+) -> None:
+    problem = sim.make_problem("online", scenario=sim.Scenario(t_max=5.0))
+    local = LocalEvaluator(problem, small_grid)
+    counting = CountingEvaluator(local)
+    cached = CachingEvaluator(counting)
+
+    first = cached.evaluate(genomes)  # rows 2 and 5 are the same genome
+    assert _bits(first) == _bits(local.evaluate(genomes))
+    assert len(counting.calls) == 1 and len(counting.calls[0]) == 7
+    assert (cached.misses, cached.hits, len(cached)) == (7, 1, 7)
+
+    again = genomes[[4, 0, 4, 7]]
+    assert _bits(cached.evaluate(again)) == _bits(local.evaluate(again))
+    assert len(counting.calls) == 1  # nothing new to evaluate
+
+    fresh = genomes.copy()
+    fresh[:, 3] = 0.5
+    mixed = np.concatenate([genomes[:2], fresh[:3]])
+    assert _bits(cached.evaluate(mixed)) == _bits(local.evaluate(mixed))
+    assert len(counting.calls) == 2
+    assert np.array_equal(counting.calls[1], fresh[:3])
+
+
+def test_cache_key_ignores_the_sign_of_zero(genomes: np.ndarray, small_grid: sim.Grid) -> None:
+    problem = sim.make_problem("online", scenario=sim.Scenario(t_max=5.0))
+    counting = CountingEvaluator(LocalEvaluator(problem, small_grid))
+    cached = CachingEvaluator(counting)
+    one = genomes[:1].copy()
+    one[0, [0, 1, 2, 5, 6, 7]] = 0.0
+    cached.evaluate(one)
+    cached.evaluate(-0.0 * (one == 0) + one)  # same genome, zeros negated
+    assert len(counting.calls) == 1
+
+
+def test_empty_input(small_grid: sim.Grid) -> None:
+    problem = sim.make_problem("online", scenario=sim.Scenario(t_max=5.0))
+    empty = np.empty((0, 10))
+    assert len(LocalEvaluator(problem, small_grid).evaluate(empty)) == 0
+    assert len(CachingEvaluator(LocalEvaluator(problem, small_grid)).evaluate(empty)) == 0

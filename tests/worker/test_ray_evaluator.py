@@ -1,0 +1,159 @@
+"""The Ray evaluator on a local 2-CPU cluster: identical to the local one, and fault tolerant."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable, Iterator
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import sim
+from worker.evaluators import (
+    CachingEvaluator,
+    ChunkRunner,
+    LocalEvaluator,
+    RayEvaluator,
+    evaluate_chunk,
+)
+from worker.fitness import Fitness
+from worker.ga import evolve
+from worker.settings import EvolutionSettings
+
+ray = pytest.importorskip("ray")
+
+SettingsFactory = Callable[..., EvolutionSettings]
+
+
+@pytest.fixture(scope="module")
+def cluster() -> Iterator[None]:
+    """A fresh local Ray with 2 CPUs for this module."""
+    with pytest.MonkeyPatch.context() as patch:
+        patch.delenv("RAY_ADDRESS", raising=False)
+        if ray.is_initialized():
+            ray.shutdown()
+        ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+        try:
+            yield
+        finally:
+            ray.shutdown()
+
+
+def _bits(fitness: Fitness) -> tuple[bytes, bytes]:
+    return fitness.success_rate.tobytes(), fitness.mean_recovery.tobytes()
+
+
+def _attempts(log: Path) -> list[int]:
+    return [int(line) for line in log.read_text().split()] if log.exists() else []
+
+
+def crashing_runner(marker: Path, log: Path, *, always: bool = False) -> ChunkRunner:
+    """A chunk runner whose worker process dies (os._exit) on the first attempt of one chunk.
+
+    The first attempt to create ``marker`` wins and crashes; every attempt appends its chunk's
+    start lane to ``log``. With ``always``, every attempt crashes. (A closure, so Ray pickles it
+    by value: the workers cannot import this test module.)
+    """
+
+    def run(
+        genomes: np.ndarray, problem: sim.Problem, grid: sim.Grid, start: int, stop: int
+    ) -> sim.Outcome:
+        with open(log, "a") as out:
+            out.write(f"{start}\n")
+        try:
+            os.close(os.open(marker, os.O_CREAT | os.O_EXCL | os.O_WRONLY))
+            crash = True
+        except FileExistsError:
+            crash = always
+        if crash:
+            os._exit(1)
+        return evaluate_chunk(genomes, problem, grid, start, stop)
+
+    return run
+
+
+@pytest.mark.parametrize("mode", ["online", "offline"])
+def test_ray_fitness_is_bit_identical_to_local(
+    cluster: None, mode: str, genomes: np.ndarray, small_grid: sim.Grid
+) -> None:
+    problem = sim.make_problem(
+        mode, scenario=sim.Scenario(t_max=5.0), rules=sim.Rules(max_episodes=10)
+    )
+    local = LocalEvaluator(problem, small_grid).evaluate(genomes)
+    evaluator = RayEvaluator(problem, small_grid, chunks_per_cpu=3)
+    assert evaluator.cluster_cpus() == 2
+    assert _bits(evaluator.evaluate(genomes)) == _bits(local)
+    # 8 genomes × 16 starts in 2 CPUs × 3 chunks, all run on this machine's one node.
+    node = ray.get_runtime_context().get_node_id()
+    assert evaluator.last_node_ids == (node,) * 6
+    evaluator.close()
+    assert ray.is_initialized()  # it did not start Ray, so it does not stop it
+
+
+def test_ray_evolution_equals_local_evolution(
+    cluster: None, small_settings: SettingsFactory
+) -> None:
+    settings = small_settings()
+    local = evolve(settings, CachingEvaluator(LocalEvaluator(settings.problem(), settings.grid)))
+    remote = evolve(settings, CachingEvaluator(RayEvaluator(settings.problem(), settings.grid)))
+    assert remote.to_json() == local.to_json()
+
+
+def test_a_worker_killed_mid_evaluation_is_retried_by_ray(
+    cluster: None, genomes: np.ndarray, tmp_path: Path, small_grid: sim.Grid
+) -> None:
+    problem = sim.make_problem("online", scenario=sim.Scenario(t_max=5.0))
+    marker, log = tmp_path / "crashed", tmp_path / "attempts"
+    evaluator = RayEvaluator(
+        problem, small_grid, max_retries=2, resubmits=0, run_chunk=crashing_runner(marker, log)
+    )
+    fitness = evaluator.evaluate(genomes)
+    assert marker.exists()
+    attempts = _attempts(log)
+    assert len(attempts) == 4 + 1  # 4 chunks, one of them twice
+    assert len(set(attempts)) == 4
+    assert _bits(fitness) == _bits(LocalEvaluator(problem, small_grid).evaluate(genomes))
+
+
+def test_a_crashed_chunk_is_resubmitted_by_the_driver(
+    cluster: None, genomes: np.ndarray, tmp_path: Path, small_grid: sim.Grid
+) -> None:
+    problem = sim.make_problem("online", scenario=sim.Scenario(t_max=5.0))
+    marker, log = tmp_path / "crashed", tmp_path / "attempts"
+    evaluator = RayEvaluator(
+        problem, small_grid, max_retries=0, resubmits=1, run_chunk=crashing_runner(marker, log)
+    )
+    fitness = evaluator.evaluate(genomes)
+    assert marker.exists() and len(_attempts(log)) == 5
+    assert _bits(fitness) == _bits(LocalEvaluator(problem, small_grid).evaluate(genomes))
+
+
+def test_a_chunk_that_always_crashes_fails_the_evaluation(
+    cluster: None, genomes: np.ndarray, tmp_path: Path, small_grid: sim.Grid
+) -> None:
+    problem = sim.make_problem("online", scenario=sim.Scenario(t_max=5.0))
+    marker, log = tmp_path / "crashed", tmp_path / "attempts"
+    runner = crashing_runner(marker, log, always=True)
+    evaluator = RayEvaluator(problem, small_grid, max_retries=0, resubmits=1, run_chunk=runner)
+    with pytest.raises(ray.exceptions.WorkerCrashedError):
+        evaluator.evaluate(genomes[:2])
+
+
+def test_simulation_errors_are_not_retried(cluster: None, tmp_path: Path) -> None:
+    log = tmp_path / "attempts"
+
+    def broken(
+        genomes: np.ndarray, problem: sim.Problem, grid: sim.Grid, start: int, stop: int
+    ) -> sim.Outcome:
+        with open(log, "a") as out:
+            out.write(f"{start}\n")
+        raise RuntimeError("kernel bug")
+
+    problem = sim.make_problem("online", scenario=sim.Scenario(t_max=5.0))
+    one_start = sim.Grid(sim.Axis(70.0, 70.0, 1), sim.Axis(20_000.0, 20_000.0, 1))
+    evaluator = RayEvaluator(problem, one_start, run_chunk=broken)  # 1 lane: 1 chunk
+    genome = np.array([[1, 0, 0, 0.5, 0.5, 1, 0, 0, 0.5, 0.5]], dtype=float)
+    with pytest.raises(ray.exceptions.RayTaskError, match="kernel bug"):
+        evaluator.evaluate(genome)
+    assert _attempts(log) == [0]  # tried once: neither Ray nor the driver retried it

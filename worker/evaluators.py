@@ -1,0 +1,270 @@
+"""Evaluators: the one seam between the genetic algorithm and the simulation.
+
+An :class:`Evaluator` turns genomes of shape (n, 10) into a :class:`Fitness` (two arrays of
+shape (n,)). Every evaluator gives bit-identical fitness for the same genomes, because every
+lane's outcome depends only on its own inputs (``sim.evaluate_lanes``) and the fitness is
+computed from the concatenated outcome by ``sim.assemble`` in the same way everywhere.
+
+- :class:`LocalEvaluator` runs all lanes in this process;
+- :class:`RayEvaluator` splits the lanes (genome × start, genome-major) into balanced contiguous
+  chunks and runs them as Ray tasks on whatever cluster ``ray.init`` finds;
+- :class:`CachingEvaluator` wraps either and evaluates each distinct genome once per run.
+
+Ray is imported only when a :class:`RayEvaluator` is made.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable
+from types import TracebackType
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+
+import sim
+from sim import genome as gn
+from worker.fitness import Fitness
+
+#: Runs lanes ``start:stop`` of ``sim.lanes(genomes, grid)``: (genomes, problem, grid, start,
+#: stop) -> the outcome of those stop − start lanes.
+ChunkRunner = Callable[[np.ndarray, sim.Problem, sim.Grid, int, int], sim.Outcome]
+
+_OUTCOME_FIELDS = ("success", "recovery", "alpha", "k", "distance", "episodes", "hops")
+
+
+@runtime_checkable
+class Evaluator(Protocol):
+    """Anything that evaluates genomes over a fixed grid and problem."""
+
+    def evaluate(self, genomes: np.ndarray) -> Fitness:
+        """Fitness of ``genomes`` (shape (n, 10)); one entry per genome, in order."""
+        ...
+
+
+def evaluate_chunk(
+    genomes: np.ndarray, problem: sim.Problem, grid: sim.Grid, start: int, stop: int
+) -> sim.Outcome:
+    """The outcome of lanes ``start:stop`` of the genome-major lanes of ``genomes`` (n, 10)."""
+    genome_index, alpha0, k0 = sim.lanes(genomes, grid)
+    window = slice(start, stop)
+    return sim.evaluate_lanes(genomes, genome_index[window], alpha0[window], k0[window], problem)
+
+
+def fitness_of(
+    genomes: np.ndarray, grid: sim.Grid, problem: sim.Problem, outcome: sim.Outcome
+) -> Fitness:
+    """Per-genome fitness from the genome-major outcome of all n·S lanes."""
+    if len(genomes) == 0:
+        return Fitness(np.empty(0), np.empty(0))
+    evaluation = sim.assemble(genomes, grid, problem, outcome)
+    return Fitness(evaluation.success_rate, evaluation.mean_recovery)
+
+
+def chunk_bounds(lanes: int, chunks: int) -> list[tuple[int, int]]:
+    """``chunks`` contiguous (start, stop) ranges covering 0…lanes, sizes differing by at most 1.
+
+    The first ``lanes % chunks`` chunks have one lane more (as ``numpy.array_split``); no chunk
+    is empty, so at most ``lanes`` chunks are made.
+    """
+    count = max(1, min(chunks, lanes))
+    size, extra = divmod(lanes, count)
+    bounds, start = [], 0
+    for i in range(count):
+        stop = start + size + (1 if i < extra else 0)
+        bounds.append((start, stop))
+        start = stop
+    return bounds
+
+
+def concatenate_outcomes(parts: list[sim.Outcome]) -> sim.Outcome:
+    """One outcome of the lanes of all ``parts``, in order."""
+    return sim.Outcome(
+        **{name: np.concatenate([getattr(p, name) for p in parts]) for name in _OUTCOME_FIELDS}
+    )
+
+
+class LocalEvaluator:
+    """Evaluates all lanes in this process with one kernel call."""
+
+    def __init__(self, problem: sim.Problem, grid: sim.Grid) -> None:
+        self.problem = problem
+        self.grid = grid
+
+    def evaluate(self, genomes: np.ndarray) -> Fitness:
+        genes = gn.validate(genomes) if len(genomes) else np.empty((0, gn.N_GENES))
+        if len(genes) == 0:
+            return Fitness(np.empty(0), np.empty(0))
+        outcome = evaluate_chunk(genes, self.problem, self.grid, 0, len(genes) * self.grid.size)
+        return fitness_of(genes, self.grid, self.problem, outcome)
+
+
+class CachingEvaluator:
+    """Evaluates each distinct genome once: elites and duplicates come from the cache.
+
+    The key is the genome's float64 bytes (−0.0 normalised to 0.0). The cache lives as long as
+    this object and is never saved: evaluation is deterministic, so a resumed run that evaluates
+    its elites again gets the same numbers. ``hits`` and ``misses`` count genomes.
+    """
+
+    def __init__(self, inner: Evaluator) -> None:
+        self.inner = inner
+        self.hits = 0
+        self.misses = 0
+        self._cache: dict[bytes, tuple[float, float]] = {}
+
+    def __len__(self) -> int:
+        return len(self._cache)
+
+    def evaluate(self, genomes: np.ndarray) -> Fitness:
+        genes = (gn.validate(genomes) if len(genomes) else np.empty((0, gn.N_GENES))) + 0.0
+        keys = [row.tobytes() for row in genes]
+        missing: dict[bytes, int] = {}
+        for i, key in enumerate(keys):
+            if key not in self._cache and key not in missing:
+                missing[key] = i
+        if missing:
+            fresh = self.inner.evaluate(genes[list(missing.values())])
+            for j, key in enumerate(missing):
+                self._cache[key] = (float(fresh.success_rate[j]), float(fresh.mean_recovery[j]))
+        self.misses += len(missing)
+        self.hits += len(keys) - len(missing)
+        values = np.array([self._cache[key] for key in keys], dtype=float).reshape(-1, 2)
+        return Fitness(values[:, 0], values[:, 1])
+
+
+class RayEvaluator:
+    """Evaluates lanes as Ray tasks, in balanced contiguous chunks sized to the cluster's CPUs.
+
+    Cluster: an already initialised Ray is used as it is; otherwise ``ray.init`` connects to the
+    cluster at ``RAY_ADDRESS`` when that is set (``num_cpus`` is then ignored), or starts a local
+    one with ``num_cpus`` CPUs (all when None), without the dashboard and without worker logs.
+    :meth:`close` shuts down only a Ray that this evaluator started.
+
+    Chunks: per evaluation, ``max(1, min(lanes, CPUs × chunks_per_cpu))`` contiguous lane ranges
+    (see :func:`chunk_bounds`), CPUs from ``ray.cluster_resources()``. The settings (problem,
+    grid, chunk runner) are ``ray.put`` once per evaluator, the genomes once per evaluation; all
+    chunk tasks are submitted before one ``ray.get``.
+
+    Faults: Ray re-runs a task whose worker died up to ``max_retries`` times; a chunk that still
+    fails with a system error (worker crashed, node died, object lost) is resubmitted by the
+    driver up to ``resubmits`` more times. Errors raised by the simulation itself are not retried.
+
+    ``last_node_ids``: the Ray node id that ran each chunk of the last evaluation, in chunk order.
+    ``run_chunk`` replaces :func:`evaluate_chunk` (fault-injection tests use it).
+    """
+
+    def __init__(
+        self,
+        problem: sim.Problem,
+        grid: sim.Grid,
+        *,
+        num_cpus: int | None = None,
+        chunks_per_cpu: int = 2,
+        max_retries: int = 3,
+        resubmits: int = 2,
+        run_chunk: ChunkRunner = evaluate_chunk,
+    ) -> None:
+        import ray
+
+        if chunks_per_cpu < 1 or max_retries < 0 or resubmits < 0:
+            raise ValueError("chunks_per_cpu must be >= 1, max_retries and resubmits >= 0")
+        self.problem = problem
+        self.grid = grid
+        self.chunks_per_cpu = chunks_per_cpu
+        self.max_retries = max_retries
+        self.resubmits = resubmits
+        self.last_node_ids: tuple[str, ...] = ()
+        self._owns_ray = False
+        if not ray.is_initialized():
+            if os.environ.get("RAY_ADDRESS"):
+                ray.init(log_to_driver=False)
+            else:
+                ray.init(num_cpus=num_cpus, include_dashboard=False, log_to_driver=False)
+                self._owns_ray = True
+        self._settings = ray.put((problem, grid, run_chunk))
+        self._task = ray.remote(_run_remote_chunk)
+        self._retryable: tuple[type[BaseException], ...] = (
+            ray.exceptions.WorkerCrashedError,
+            ray.exceptions.NodeDiedError,
+            ray.exceptions.ObjectLostError,
+        )
+
+    def __enter__(self) -> RayEvaluator:
+        return self
+
+    def __exit__(
+        self,
+        kind: type[BaseException] | None,
+        value: BaseException | None,
+        traceback: TracebackType | None,
+    ) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """Shut Ray down if this evaluator started it."""
+        import ray
+
+        if self._owns_ray and ray.is_initialized():
+            ray.shutdown()
+        self._owns_ray = False
+
+    def cluster_cpus(self) -> int:
+        """CPUs in the cluster now (at least 1)."""
+        import ray
+
+        return max(1, int(ray.cluster_resources().get("CPU", 1)))
+
+    def evaluate(self, genomes: np.ndarray) -> Fitness:
+        import ray
+
+        genes = gn.validate(genomes) if len(genomes) else np.empty((0, gn.N_GENES))
+        if len(genes) == 0:
+            self.last_node_ids = ()
+            return Fitness(np.empty(0), np.empty(0))
+        bounds = chunk_bounds(
+            len(genes) * self.grid.size, self.cluster_cpus() * self.chunks_per_cpu
+        )
+        genomes_ref = ray.put(genes)
+
+        def submit(chunk: int) -> Any:
+            start, stop = bounds[chunk]
+            task = self._task.options(max_retries=self.max_retries)
+            return task.remote(genomes_ref, self._settings, start, stop)
+
+        results = self._gather(submit, len(bounds))
+        self.last_node_ids = tuple(node for node, _ in results)
+        outcome = concatenate_outcomes([out for _, out in results])
+        return fitness_of(genes, self.grid, self.problem, outcome)
+
+    def _gather(self, submit: Callable[[int], Any], count: int) -> list[tuple[str, sim.Outcome]]:
+        """Submit every chunk, get them all; resubmit those that failed with a system error."""
+        import ray
+
+        refs = {chunk: submit(chunk) for chunk in range(count)}
+        results: dict[int, tuple[str, sim.Outcome]] = {}
+        for attempt in range(self.resubmits + 1):
+            try:
+                results.update(zip(refs, ray.get(list(refs.values())), strict=True))
+                break
+            except self._retryable:
+                failed: dict[int, BaseException] = {}
+                for chunk, ref in refs.items():
+                    try:
+                        results[chunk] = ray.get(ref)
+                    except self._retryable as exc:
+                        failed[chunk] = exc
+                if attempt == self.resubmits:
+                    raise next(iter(failed.values())) from None
+                refs = {chunk: submit(chunk) for chunk in failed}
+        return [results[chunk] for chunk in range(count)]
+
+
+def _run_remote_chunk(
+    genomes: np.ndarray, settings: tuple[sim.Problem, sim.Grid, ChunkRunner], start: int, stop: int
+) -> tuple[str, sim.Outcome]:
+    """Body of the Ray task: (the node id that ran it, the chunk's outcome)."""
+    import ray
+
+    problem, grid, run_chunk = settings
+    return ray.get_runtime_context().get_node_id(), run_chunk(genomes, problem, grid, start, stop)

@@ -1,0 +1,310 @@
+"""The complete state of a genetic-algorithm run between two generations, and its JSON form.
+
+A state is everything :func:`worker.ga.step` needs: a run checkpointed after any generation and
+resumed from its JSON gives results identical to an uninterrupted run.
+
+JSON document (``GAState.to_json``; every float is written with Python's shortest round-trip
+``repr``, so it reads back bit-exactly; NaN and infinities are refused)::
+
+    {
+      "format": "slipevo.ga-state/1",
+      "generation": 3,                        # populations evaluated so far
+      "population": [[10 floats], ...],       # generation 3, not evaluated yet
+      "evaluated": [[10 floats], ...] | null, # generation 2, the last one evaluated
+      "fitness": {"success_rate": [...], "mean_recovery": [...]} | null,   # of "evaluated"
+      "best": {"genome": [10 floats], "success_rate": 12.5, "mean_recovery": 87.0,
+               "generation": 1} | null,       # best of everything evaluated so far
+      "history": [{"generation": 0, "best_genome": [...], "best_success_rate": ...,
+                   "best_mean_recovery": ..., "mean_success_rate": ...,
+                   "median_success_rate": ..., "mean_mean_recovery": ...,
+                   "median_mean_recovery": ...}, ...],                    # one per generation
+      "rng": {"bit_generator": "PCG64", "state": "0x…", "inc": "0x…",
+              "has_uint32": 0, "uinteger": 0} # the generator after breeding "population"
+    }
+
+The 128-bit PCG64 words are hex strings so that JSON readers with 53-bit numbers keep them.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import os
+import tempfile
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, cast
+
+import numpy as np
+
+from worker.fitness import Fitness
+from worker.operators import N_GENES
+from worker.settings import EvolutionSettings
+
+FORMAT = "slipevo.ga-state/1"
+CHECKPOINT_FORMAT = "slipevo.ga-checkpoint/1"
+
+
+@dataclass(frozen=True)
+class Best:
+    """A genome, shape (10,), its fitness figures and the generation that first evaluated it."""
+
+    genome: np.ndarray
+    success_rate: float
+    mean_recovery: float
+    generation: int
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "genome", _frozen(self.genome, (N_GENES,)))
+        object.__setattr__(self, "success_rate", float(self.success_rate))
+        object.__setattr__(self, "mean_recovery", float(self.mean_recovery))
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Best):
+            return NotImplemented
+        return np.array_equal(self.genome, other.genome) and (
+            self.success_rate,
+            self.mean_recovery,
+            self.generation,
+        ) == (other.success_rate, other.mean_recovery, other.generation)
+
+    __hash__ = None  # type: ignore[assignment]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "genome": self.genome.tolist(),
+            "success_rate": self.success_rate,
+            "mean_recovery": self.mean_recovery,
+            "generation": self.generation,
+        }
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> Best:
+        return cls(
+            genome=np.array(data["genome"], dtype=float),
+            success_rate=data["success_rate"],
+            mean_recovery=data["mean_recovery"],
+            generation=int(data["generation"]),
+        )
+
+
+@dataclass(frozen=True)
+class GenerationStats:
+    """Summary of one evaluated generation.
+
+    best_*: the generation's best genome under the run's criterion and its two figures;
+    mean_* and median_*: over the generation's genomes. Success rates in percent, recoveries in
+    episodes (offline) or seconds (online).
+    """
+
+    generation: int
+    best_genome: np.ndarray
+    best_success_rate: float
+    best_mean_recovery: float
+    mean_success_rate: float
+    median_success_rate: float
+    mean_mean_recovery: float
+    median_mean_recovery: float
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "best_genome", _frozen(self.best_genome, (N_GENES,)))
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, GenerationStats):
+            return NotImplemented
+        return self.to_dict() == other.to_dict()
+
+    __hash__ = None  # type: ignore[assignment]
+
+    @classmethod
+    def of(
+        cls, generation: int, genomes: np.ndarray, fitness: Fitness, best: int
+    ) -> GenerationStats:
+        """The summary of ``genomes`` (n, 10) with ``fitness``; ``best`` is the best's index."""
+        return cls(
+            generation=generation,
+            best_genome=genomes[best],
+            best_success_rate=float(fitness.success_rate[best]),
+            best_mean_recovery=float(fitness.mean_recovery[best]),
+            mean_success_rate=float(np.mean(fitness.success_rate)),
+            median_success_rate=float(np.median(fitness.success_rate)),
+            mean_mean_recovery=float(np.mean(fitness.mean_recovery)),
+            median_mean_recovery=float(np.median(fitness.mean_recovery)),
+        )
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "generation": self.generation,
+            "best_genome": self.best_genome.tolist(),
+            "best_success_rate": self.best_success_rate,
+            "best_mean_recovery": self.best_mean_recovery,
+            "mean_success_rate": self.mean_success_rate,
+            "median_success_rate": self.median_success_rate,
+            "mean_mean_recovery": self.mean_mean_recovery,
+            "median_mean_recovery": self.median_mean_recovery,
+        }
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> GenerationStats:
+        values = dict(data)
+        values["best_genome"] = np.array(values["best_genome"], dtype=float)
+        return cls(**values)
+
+
+@dataclass(frozen=True)
+class GAState:
+    """A run after ``generation`` generations have been evaluated (0 = nothing evaluated yet).
+
+    population: shape (P, 10), generation ``generation``, bred and waiting to be evaluated.
+    evaluated, fitness: generation ``generation - 1`` (shape (P, 10)) and its fitness; None in
+    the initial state. best: the best genome of everything evaluated so far (None at first).
+    history: one :class:`GenerationStats` per evaluated generation, ``len == generation``.
+    rng_state: ``numpy.random.PCG64().state`` after ``population`` was bred.
+    Arrays are read-only copies; compare states with :meth:`to_dict`.
+    """
+
+    generation: int
+    population: np.ndarray
+    rng_state: Mapping[str, Any]
+    evaluated: np.ndarray | None = None
+    fitness: Fitness | None = None
+    best: Best | None = None
+    history: tuple[GenerationStats, ...] = field(default_factory=tuple)
+
+    def __post_init__(self) -> None:
+        population = _frozen(self.population, (None, N_GENES))
+        object.__setattr__(self, "population", population)
+        if self.evaluated is not None:
+            object.__setattr__(self, "evaluated", _frozen(self.evaluated, population.shape))
+        if (self.evaluated is None) != (self.fitness is None):
+            raise ValueError("evaluated and fitness must be given together")
+        if self.fitness is not None and len(self.fitness) != len(population):
+            raise ValueError("fitness must have one entry per evaluated genome")
+        if len(self.history) != self.generation or (self.best is None) != (self.generation == 0):
+            raise ValueError("history must have one entry per generation, best one if any")
+        object.__setattr__(self, "history", tuple(self.history))
+        if self.rng_state.get("bit_generator") != "PCG64":
+            raise ValueError(f"only PCG64 generator states are supported, got {self.rng_state}")
+        object.__setattr__(self, "rng_state", copy.deepcopy(dict(self.rng_state)))
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, GAState):
+            return NotImplemented
+        return self.to_dict() == other.to_dict()
+
+    __hash__ = None  # type: ignore[assignment]
+
+    def rng(self) -> np.random.Generator:
+        """A new generator in the state's ``rng_state`` (the state itself is not changed)."""
+        bit_generator = np.random.PCG64()
+        bit_generator.state = cast(Any, copy.deepcopy(self.rng_state))
+        return np.random.Generator(bit_generator)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The JSON-ready form (see the module docstring)."""
+        fitness = self.fitness
+        return {
+            "format": FORMAT,
+            "generation": self.generation,
+            "population": self.population.tolist(),
+            "evaluated": None if self.evaluated is None else self.evaluated.tolist(),
+            "fitness": None
+            if fitness is None
+            else {
+                "success_rate": fitness.success_rate.tolist(),
+                "mean_recovery": fitness.mean_recovery.tolist(),
+            },
+            "best": None if self.best is None else self.best.to_dict(),
+            "history": [h.to_dict() for h in self.history],
+            "rng": _rng_to_json(self.rng_state),
+        }
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> GAState:
+        """The inverse of :meth:`to_dict`."""
+        if data.get("format") != FORMAT:
+            raise ValueError(f"not a {FORMAT} document (format {data.get('format')!r})")
+        fitness = data["fitness"]
+        return cls(
+            generation=int(data["generation"]),
+            population=np.array(data["population"], dtype=float),
+            evaluated=None if data["evaluated"] is None else np.array(data["evaluated"], float),
+            fitness=None
+            if fitness is None
+            else Fitness(
+                np.array(fitness["success_rate"], dtype=float),
+                np.array(fitness["mean_recovery"], dtype=float),
+            ),
+            best=None if data["best"] is None else Best.from_dict(data["best"]),
+            history=tuple(GenerationStats.from_dict(h) for h in data["history"]),
+            rng_state=_rng_from_json(data["rng"]),
+        )
+
+    def to_json(self) -> str:
+        """Strict JSON text (floats round-trip exactly)."""
+        return json.dumps(self.to_dict(), allow_nan=False)
+
+    @classmethod
+    def from_json(cls, text: str) -> GAState:
+        return cls.from_dict(json.loads(text))
+
+
+def save_checkpoint(
+    path: str | os.PathLike[str], settings: EvolutionSettings, state: GAState
+) -> None:
+    """Write ``{"format", "settings", "state"}`` to ``path`` atomically (temp file + rename)."""
+    document = {
+        "format": CHECKPOINT_FORMAT,
+        "settings": settings.to_dict(),
+        "state": state.to_dict(),
+    }
+    target = Path(path)
+    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w") as out:
+            json.dump(document, out, allow_nan=False)
+        os.replace(tmp, target)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def load_checkpoint(path: str | os.PathLike[str]) -> tuple[EvolutionSettings, GAState]:
+    """Read a file written by :func:`save_checkpoint`."""
+    document = json.loads(Path(path).read_text())
+    if document.get("format") != CHECKPOINT_FORMAT:
+        raise ValueError(f"{path}: not a {CHECKPOINT_FORMAT} file")
+    return EvolutionSettings.from_dict(document["settings"]), GAState.from_dict(document["state"])
+
+
+def _rng_to_json(state: Mapping[str, Any]) -> dict[str, Any]:
+    inner = state["state"]
+    return {
+        "bit_generator": state["bit_generator"],
+        "state": hex(inner["state"]),
+        "inc": hex(inner["inc"]),
+        "has_uint32": int(state["has_uint32"]),
+        "uinteger": int(state["uinteger"]),
+    }
+
+
+def _rng_from_json(data: dict[str, Any]) -> dict[str, Any]:
+    if data.get("bit_generator") != "PCG64":
+        raise ValueError(f"only PCG64 generator states are supported, got {data!r}")
+    return {
+        "bit_generator": "PCG64",
+        "state": {"state": int(data["state"], 16), "inc": int(data["inc"], 16)},
+        "has_uint32": int(data["has_uint32"]),
+        "uinteger": int(data["uinteger"]),
+    }
+
+
+def _frozen(values: np.ndarray, shape: tuple[int | None, ...]) -> np.ndarray:
+    arr = np.array(values, dtype=np.float64, copy=True)
+    if arr.ndim != len(shape) or any(
+        s is not None and s != a for s, a in zip(shape, arr.shape, strict=True)
+    ):
+        raise ValueError(f"expected an array of shape {shape}, got {arr.shape}")
+    arr.flags.writeable = False
+    return arr
