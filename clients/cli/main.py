@@ -9,11 +9,11 @@ from types import ModuleType
 
 import typer
 
-from clients.cli import evaluate
+from clients.cli import evaluate, evolve
 from clients.cli.errors import OneLineErrors
 
 #: Command modules, in the order of ``slipevo --help``.
-COMMANDS: tuple[ModuleType, ...] = (evaluate,)
+COMMANDS: tuple[ModuleType, ...] = (evaluate, evolve)
 
 app = typer.Typer(
     name="slipevo",

@@ -1,0 +1,209 @@
+"""``slipevo evolve``: run the genetic algorithm of SPEC §5 here, locally or on Ray.
+
+Every generation can be checkpointed (``--checkpoint``); ``--resume`` continues a checkpoint
+with the settings stored in it (only ``--generations`` may change, to extend the run). The same
+seed and settings give the same result whatever ``--workers`` is and after any resume.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.console import Console
+from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+from clients.cli import options
+from worker.fitness import Criterion
+from worker.ga import evolve as run_ga
+from worker.run import Workers, best_record, evaluator_for
+from worker.settings import EvolutionSettings
+from worker.state import GAState, load_checkpoint, save_checkpoint
+
+GA_PANEL = "Genetic algorithm (SPEC §5)"
+
+CriterionOption = Annotated[
+    Criterion,
+    typer.Option(
+        "--criterion",
+        case_sensitive=False,
+        help="success_rate (ties: lower mean recovery) or recovery_time (ties: higher success).",
+        rich_help_panel=GA_PANEL,
+    ),
+]
+GenerationsOption = Annotated[
+    int | None,
+    typer.Option(
+        "--generations",
+        min=1,
+        show_default="100",
+        help="Populations to evaluate (generation 0 is the random one).",
+        rich_help_panel=GA_PANEL,
+    ),
+]
+PopulationOption = Annotated[
+    int,
+    typer.Option("--population", min=4, help="Genomes per generation.", rich_help_panel=GA_PANEL),
+]
+SeedOption = Annotated[
+    int,
+    typer.Option("--seed", min=0, help="Seeds the run's only generator.", rich_help_panel=GA_PANEL),
+]
+WorkersOption = Annotated[
+    Workers,
+    typer.Option(
+        "--workers",
+        case_sensitive=False,
+        help="local: this process; ray: the cluster at RAY_ADDRESS, or a local one.",
+    ),
+]
+RayCpusOption = Annotated[
+    int | None, typer.Option("--ray-cpus", min=1, help="CPUs of a local Ray cluster.")
+]
+OutOption = Annotated[
+    Path | None, typer.Option("--out", dir_okay=False, help="Write the best rule set as JSON.")
+]
+CheckpointOption = Annotated[
+    Path | None,
+    typer.Option("--checkpoint", dir_okay=False, help="Write the GA state after every generation."),
+]
+ResumeOption = Annotated[
+    Path | None,
+    typer.Option(
+        "--resume",
+        exists=True,
+        dir_okay=False,
+        help="Continue this checkpoint (its settings are used; it keeps being updated).",
+    ),
+]
+
+
+def evolve(
+    mode: options.Mode,
+    criterion: CriterionOption = Criterion.SUCCESS_RATE,
+    generations: GenerationsOption = None,
+    population: PopulationOption = 50,
+    seed: SeedOption = 0,
+    angles: options.Angles = options.DEFAULT_GRID.angles,
+    stiffness: options.Stiffness = options.DEFAULT_GRID.stiffness,
+    t_max: options.TMax = options.DEFAULT_SCENARIO.t_max,
+    dt: options.Dt = options.DEFAULT_SCENARIO.dt,
+    step_height: options.StepHeight = options.DEFAULT_SCENARIO.step_height,
+    step_time: options.StepTime = options.DEFAULT_SCENARIO.step_time,
+    shortcut: options.Shortcut = options.DEFAULT_SCENARIO.shortcut,
+    workers: WorkersOption = Workers.LOCAL,
+    ray_cpus: RayCpusOption = None,
+    out: OutOption = None,
+    checkpoint: CheckpointOption = None,
+    resume: ResumeOption = None,
+) -> None:
+    """Evolve rule sets with the genetic algorithm and report the best one."""
+    state: GAState | None = None
+    if resume is not None:
+        settings, state = _load(resume)
+        if generations is not None:
+            settings = _replace_generations(settings, generations)
+        checkpoint = checkpoint or resume
+    else:
+        settings = EvolutionSettings(
+            mode=mode,
+            criterion=criterion,
+            generations=100 if generations is None else generations,
+            population=population,
+            seed=seed,
+            grid=options.make_grid(angles, stiffness),
+            scenario=options.make_scenario(t_max, dt, step_height, step_time, shortcut),
+        )
+    report = _Report(settings, already=0 if state is None else state.generation)
+
+    def on_generation(new: GAState) -> None:
+        if checkpoint is not None:
+            save_checkpoint(checkpoint, settings, new)
+        report.generation(new)
+
+    with evaluator_for(settings, workers, ray_cpus=ray_cpus) as evaluator, report:
+        final = run_ga(settings, evaluator, state=state, on_generation=on_generation)
+    record = best_record(settings, final)
+    if out is not None:
+        out.write_text(json.dumps(record, indent=2) + "\n")
+    report.summary(record)
+
+
+def _load(path: Path) -> tuple[EvolutionSettings, GAState]:
+    try:
+        return load_checkpoint(path)
+    except (ValueError, KeyError, TypeError) as exc:
+        raise typer.BadParameter(
+            f"{path} is not a slipevo checkpoint: {exc}", param_hint="'--resume'"
+        ) from None
+
+
+def _replace_generations(settings: EvolutionSettings, generations: int) -> EvolutionSettings:
+    data = settings.to_dict()
+    data["generations"] = generations
+    return EvolutionSettings.from_dict(data)
+
+
+class _Report:
+    """A progress bar on a terminal; one line per generation otherwise."""
+
+    def __init__(self, settings: EvolutionSettings, *, already: int) -> None:
+        self.settings = settings
+        self.console = Console(stderr=True, highlight=False)
+        self.started = time.perf_counter()
+        self.progress: Progress | None = None
+        if self.console.is_terminal:
+            self.progress = Progress(
+                TextColumn("gen {task.completed}/{task.total}"),
+                BarColumn(),
+                TextColumn("{task.fields[figures]}"),
+                TimeElapsedColumn(),
+                TextColumn("ETA"),
+                TimeRemainingColumn(),
+                console=self.console,
+            )
+            self.task = self.progress.add_task(
+                "evolve", total=settings.generations, completed=already, figures=""
+            )
+
+    def __enter__(self) -> _Report:
+        if self.progress is not None:
+            self.progress.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self.progress is not None:
+            self.progress.stop()
+
+    def generation(self, state: GAState) -> None:
+        stats, best = state.history[-1], state.best
+        assert best is not None
+        figures = (
+            f"best {best.success_rate:.2f}% / {best.mean_recovery:.2f}  "
+            f"mean {stats.mean_success_rate:.2f}% / {stats.mean_mean_recovery:.2f}"
+        )
+        if self.progress is not None:
+            self.progress.update(self.task, completed=state.generation, figures=figures)
+            return
+        elapsed = time.perf_counter() - self.started
+        self.console.print(
+            f"generation {state.generation}/{self.settings.generations}  {figures}  "
+            f"({elapsed:.1f} s)"
+        )
+
+    def summary(self, record: dict[str, object]) -> None:
+        out = Console(highlight=False)
+        out.print(f"best rule set: {record['rendering']}")
+        out.print(
+            f"genome {','.join(f'{g:g}' for g in record['genome'])}  "  # type: ignore[attr-defined]
+            f"success {record['success_rate']:.2f}%  mean recovery {record['mean_recovery']:.2f} "
+            f"{record['recovery_unit']}  (generation {record['generation']})"
+        )
+
+
+def register(app: typer.Typer) -> None:
+    """Add ``evolve`` to the app."""
+    app.command("evolve")(evolve)

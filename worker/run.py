@@ -1,0 +1,56 @@
+"""Running one evolution: the evaluator of a ``workers`` choice, and the best-genome record.
+
+Used by ``slipevo evolve`` and, later, by the job worker process; both checkpoint through
+:func:`worker.state.save_checkpoint` from the ``on_generation`` callback of
+:func:`worker.ga.evolve`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from contextlib import contextmanager
+from enum import StrEnum
+from typing import Any
+
+from sim import genome as gn
+from worker.evaluators import CachingEvaluator, Evaluator, LocalEvaluator, RayEvaluator
+from worker.settings import EvolutionSettings
+from worker.state import GAState
+
+
+class Workers(StrEnum):
+    """Where the lanes are evaluated."""
+
+    LOCAL = "local"  # in this process
+    RAY = "ray"  # on the Ray cluster of RAY_ADDRESS, or a local one started for the run
+
+
+@contextmanager
+def evaluator_for(
+    settings: EvolutionSettings, workers: Workers | str, *, ray_cpus: int | None = None
+) -> Iterator[Evaluator]:
+    """A caching evaluator for ``settings`` on ``workers``; a Ray cluster it started is stopped
+    on exit. ``ray_cpus`` sizes a local Ray cluster (ignored when connecting to one)."""
+    problem, grid = settings.problem(), settings.grid
+    if Workers(workers) == Workers.LOCAL:
+        yield CachingEvaluator(LocalEvaluator(problem, grid))
+        return
+    with RayEvaluator(problem, grid, num_cpus=ray_cpus) as ray_evaluator:
+        yield CachingEvaluator(ray_evaluator)
+
+
+def best_record(settings: EvolutionSettings, state: GAState) -> dict[str, Any]:
+    """The best rule set of a run as a JSON-ready dict: genes, rendering, figures, settings."""
+    if state.best is None:
+        raise ValueError("the run has not evaluated any generation yet")
+    best = state.best
+    return {
+        "genome": best.genome.tolist(),
+        "rendering": gn.render(best.genome),
+        "success_rate": best.success_rate,
+        "mean_recovery": best.mean_recovery,
+        "recovery_unit": "episodes" if settings.mode == "offline" else "seconds",
+        "generation": best.generation,
+        "generations_evaluated": state.generation,
+        "settings": settings.to_dict(),
+    }
