@@ -26,8 +26,8 @@ import sim
 from sim import genome as gn
 from worker.fitness import Fitness
 
-#: Runs lanes ``start:stop`` of ``sim.lanes(genomes, grid)``: (genomes, problem, grid, start,
-#: stop) -> the outcome of those stop − start lanes.
+#: Runs chunk ``chunk`` of ``chunks`` of ``sim.lanes(genomes, grid)`` — the lanes
+#: ``chunk::chunks`` — : (genomes, problem, grid, chunk, chunks) -> those lanes' outcome.
 ChunkRunner = Callable[[np.ndarray, sim.Problem, sim.Grid, int, int], sim.Outcome]
 
 _OUTCOME_FIELDS = ("success", "recovery", "alpha", "k", "distance", "episodes", "hops")
@@ -43,11 +43,16 @@ class Evaluator(Protocol):
 
 
 def evaluate_chunk(
-    genomes: np.ndarray, problem: sim.Problem, grid: sim.Grid, start: int, stop: int
+    genomes: np.ndarray, problem: sim.Problem, grid: sim.Grid, chunk: int, chunks: int
 ) -> sim.Outcome:
-    """The outcome of lanes ``start:stop`` of the genome-major lanes of ``genomes`` (n, 10)."""
+    """The outcome of lanes ``chunk::chunks`` of the genome-major lanes of ``genomes`` (n, 10).
+
+    Strided chunks mix every genome and every region of the grid, so chunks cost about the same
+    however unequal the genomes are (the elites, children and mutants of a generation are far
+    more expensive than its random newcomers, and they come first).
+    """
     genome_index, alpha0, k0 = sim.lanes(genomes, grid)
-    window = slice(start, stop)
+    window = slice(chunk, None, chunks)
     return sim.evaluate_lanes(genomes, genome_index[window], alpha0[window], k0[window], problem)
 
 
@@ -61,27 +66,22 @@ def fitness_of(
     return Fitness(evaluation.success_rate, evaluation.mean_recovery)
 
 
-def chunk_bounds(lanes: int, chunks: int) -> list[tuple[int, int]]:
-    """``chunks`` contiguous (start, stop) ranges covering 0…lanes, sizes differing by at most 1.
-
-    The first ``lanes % chunks`` chunks have one lane more (as ``numpy.array_split``); no chunk
-    is empty, so at most ``lanes`` chunks are made.
-    """
-    count = max(1, min(chunks, lanes))
-    size, extra = divmod(lanes, count)
-    bounds, start = [], 0
-    for i in range(count):
-        stop = start + size + (1 if i < extra else 0)
-        bounds.append((start, stop))
-        start = stop
-    return bounds
+def chunk_count(lanes: int, chunks: int) -> int:
+    """How many chunks to make: ``chunks``, but at least 1 and at most one per lane."""
+    return max(1, min(chunks, lanes))
 
 
-def concatenate_outcomes(parts: list[sim.Outcome]) -> sim.Outcome:
-    """One outcome of the lanes of all ``parts``, in order."""
-    return sim.Outcome(
-        **{name: np.concatenate([getattr(p, name) for p in parts]) for name in _OUTCOME_FIELDS}
-    )
+def interleave_outcomes(parts: list[sim.Outcome]) -> sim.Outcome:
+    """All lanes' outcome from the outcomes of chunks ``0::C`` … ``C−1::C`` (C = len(parts))."""
+    count = len(parts)
+    merged = {}
+    for name in _OUTCOME_FIELDS:
+        pieces = [getattr(p, name) for p in parts]
+        out = np.empty(sum(len(x) for x in pieces), dtype=pieces[0].dtype)
+        for chunk, piece in enumerate(pieces):
+            out[chunk::count] = piece
+        merged[name] = out
+    return sim.Outcome(**merged)
 
 
 class LocalEvaluator:
@@ -95,7 +95,7 @@ class LocalEvaluator:
         genes = gn.validate(genomes) if len(genomes) else np.empty((0, gn.N_GENES))
         if len(genes) == 0:
             return Fitness(np.empty(0), np.empty(0))
-        outcome = evaluate_chunk(genes, self.problem, self.grid, 0, len(genes) * self.grid.size)
+        outcome = evaluate_chunk(genes, self.problem, self.grid, 0, 1)
         return fitness_of(genes, self.grid, self.problem, outcome)
 
 
@@ -134,15 +134,17 @@ class CachingEvaluator:
 
 
 class RayEvaluator:
-    """Evaluates lanes as Ray tasks, in balanced contiguous chunks sized to the cluster's CPUs.
+    """Evaluates lanes as Ray tasks, in balanced strided chunks sized to the cluster's CPUs.
 
     Cluster: an already initialised Ray is used as it is; otherwise ``ray.init`` connects to the
     cluster at ``RAY_ADDRESS`` when that is set (``num_cpus`` is then ignored), or starts a local
     one with ``num_cpus`` CPUs (all when None), without the dashboard and without worker logs.
     :meth:`close` shuts down only a Ray that this evaluator started.
 
-    Chunks: per evaluation, ``max(1, min(lanes, CPUs × chunks_per_cpu))`` contiguous lane ranges
-    (see :func:`chunk_bounds`), CPUs from ``ray.cluster_resources()``. The settings (problem,
+    Chunks: per evaluation, C = ``max(1, min(lanes, CPUs × chunks_per_cpu))`` strided lane sets
+    ``c::C`` (see :func:`evaluate_chunk`), CPUs from ``ray.cluster_resources()``. One chunk per
+    CPU is the default: every kernel call pays for its longest lane, so fewer, larger chunks
+    finish sooner. The settings (problem,
     grid, chunk runner) are ``ray.put`` once per evaluator, the genomes once per evaluation; all
     chunk tasks are submitted before one ``ray.get``.
 
@@ -160,7 +162,7 @@ class RayEvaluator:
         grid: sim.Grid,
         *,
         num_cpus: int | None = None,
-        chunks_per_cpu: int = 2,
+        chunks_per_cpu: int = 1,
         max_retries: int = 3,
         resubmits: int = 2,
         run_chunk: ChunkRunner = evaluate_chunk,
@@ -222,19 +224,16 @@ class RayEvaluator:
         if len(genes) == 0:
             self.last_node_ids = ()
             return Fitness(np.empty(0), np.empty(0))
-        bounds = chunk_bounds(
-            len(genes) * self.grid.size, self.cluster_cpus() * self.chunks_per_cpu
-        )
+        chunks = chunk_count(len(genes) * self.grid.size, self.cluster_cpus() * self.chunks_per_cpu)
         genomes_ref = ray.put(genes)
 
         def submit(chunk: int) -> Any:
-            start, stop = bounds[chunk]
             task = self._task.options(max_retries=self.max_retries)
-            return task.remote(genomes_ref, self._settings, start, stop)
+            return task.remote(genomes_ref, self._settings, chunk, chunks)
 
-        results = self._gather(submit, len(bounds))
+        results = self._gather(submit, chunks)
         self.last_node_ids = tuple(node for node, _ in results)
-        outcome = concatenate_outcomes([out for _, out in results])
+        outcome = interleave_outcomes([out for _, out in results])
         return fitness_of(genes, self.grid, self.problem, outcome)
 
     def _gather(self, submit: Callable[[int], Any], count: int) -> list[tuple[str, sim.Outcome]]:
@@ -261,10 +260,13 @@ class RayEvaluator:
 
 
 def _run_remote_chunk(
-    genomes: np.ndarray, settings: tuple[sim.Problem, sim.Grid, ChunkRunner], start: int, stop: int
+    genomes: np.ndarray,
+    settings: tuple[sim.Problem, sim.Grid, ChunkRunner],
+    chunk: int,
+    chunks: int,
 ) -> tuple[str, sim.Outcome]:
     """Body of the Ray task: (the node id that ran it, the chunk's outcome)."""
     import ray
 
     problem, grid, run_chunk = settings
-    return ray.get_runtime_context().get_node_id(), run_chunk(genomes, problem, grid, start, stop)
+    return ray.get_runtime_context().get_node_id(), run_chunk(genomes, problem, grid, chunk, chunks)

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import itertools
-
 import numpy as np
 import pytest
 
@@ -12,10 +10,10 @@ from worker.evaluators import (
     CachingEvaluator,
     Evaluator,
     LocalEvaluator,
-    chunk_bounds,
-    concatenate_outcomes,
+    chunk_count,
     evaluate_chunk,
     fitness_of,
+    interleave_outcomes,
 )
 from worker.fitness import Fitness
 
@@ -52,15 +50,13 @@ def test_local_evaluator_matches_sim_evaluate(
     assert len(np.unique(got.success_rate)) >= 2 and len(np.unique(got.mean_recovery)) >= 3
 
 
-@pytest.mark.parametrize(("lanes", "chunks"), [(10, 3), (16, 4), (5, 8), (1, 1), (160, 7)])
-def test_chunk_bounds_are_balanced_and_contiguous(lanes: int, chunks: int) -> None:
-    bounds = chunk_bounds(lanes, chunks)
-    assert len(bounds) == min(lanes, chunks)
-    assert bounds[0][0] == 0 and bounds[-1][1] == lanes
-    assert all(a[1] == b[0] for a, b in itertools.pairwise(bounds))
-    sizes = [stop - start for start, stop in bounds]
-    assert min(sizes) >= 1 and max(sizes) - min(sizes) <= 1
-    assert sizes == sorted(sizes, reverse=True)
+@pytest.mark.parametrize(
+    ("lanes", "chunks", "expected"), [(10, 3, 3), (5, 8, 5), (1, 1, 1), (7, 0, 1)]
+)
+def test_chunk_count_is_at_least_one_and_at_most_one_per_lane(
+    lanes: int, chunks: int, expected: int
+) -> None:
+    assert chunk_count(lanes, chunks) == expected
 
 
 @pytest.mark.parametrize("chunks", [3, 11])
@@ -70,12 +66,12 @@ def test_any_chunking_gives_identical_fitness(
     problem = sim.make_problem("online", scenario=sim.Scenario(t_max=5.0))
     whole = LocalEvaluator(problem, small_grid).evaluate(genomes)
     lanes = len(genomes) * small_grid.size
-    parts = [
-        evaluate_chunk(genomes, problem, small_grid, start, stop)
-        for start, stop in chunk_bounds(lanes, chunks)
-    ]
-    outcome = concatenate_outcomes(parts)
-    assert len(outcome.success) == lanes
+    parts = [evaluate_chunk(genomes, problem, small_grid, c, chunks) for c in range(chunks)]
+    assert sum(len(p.success) for p in parts) == lanes
+    outcome = interleave_outcomes(parts)
+    reference = evaluate_chunk(genomes, problem, small_grid, 0, 1)
+    for name in ("success", "recovery", "alpha", "k", "distance", "episodes", "hops"):
+        assert getattr(outcome, name).tobytes() == getattr(reference, name).tobytes(), name
     assert _bits(fitness_of(genomes, small_grid, problem, outcome)) == _bits(whole)
 
 

@@ -52,15 +52,15 @@ def crashing_runner(marker: Path, log: Path, *, always: bool = False) -> ChunkRu
     """A chunk runner whose worker process dies (os._exit) on the first attempt of one chunk.
 
     The first attempt to create ``marker`` wins and crashes; every attempt appends its chunk's
-    start lane to ``log``. With ``always``, every attempt crashes. (A closure, so Ray pickles it
+    chunk index to ``log``. With ``always``, every attempt crashes. (A closure, so Ray pickles it
     by value: the workers cannot import this test module.)
     """
 
     def run(
-        genomes: np.ndarray, problem: sim.Problem, grid: sim.Grid, start: int, stop: int
+        genomes: np.ndarray, problem: sim.Problem, grid: sim.Grid, chunk: int, chunks: int
     ) -> sim.Outcome:
         with open(log, "a") as out:
-            out.write(f"{start}\n")
+            out.write(f"{chunk}\n")
         try:
             os.close(os.open(marker, os.O_CREAT | os.O_EXCL | os.O_WRONLY))
             crash = True
@@ -68,7 +68,7 @@ def crashing_runner(marker: Path, log: Path, *, always: bool = False) -> ChunkRu
             crash = always
         if crash:
             os._exit(1)
-        return evaluate_chunk(genomes, problem, grid, start, stop)
+        return evaluate_chunk(genomes, problem, grid, chunk, chunks)
 
     return run
 
@@ -106,7 +106,12 @@ def test_a_worker_killed_mid_evaluation_is_retried_by_ray(
     problem = sim.make_problem("online", scenario=sim.Scenario(t_max=5.0))
     marker, log = tmp_path / "crashed", tmp_path / "attempts"
     evaluator = RayEvaluator(
-        problem, small_grid, max_retries=2, resubmits=0, run_chunk=crashing_runner(marker, log)
+        problem,
+        small_grid,
+        chunks_per_cpu=2,
+        max_retries=2,
+        resubmits=0,
+        run_chunk=crashing_runner(marker, log),
     )
     fitness = evaluator.evaluate(genomes)
     assert marker.exists()
@@ -122,7 +127,12 @@ def test_a_crashed_chunk_is_resubmitted_by_the_driver(
     problem = sim.make_problem("online", scenario=sim.Scenario(t_max=5.0))
     marker, log = tmp_path / "crashed", tmp_path / "attempts"
     evaluator = RayEvaluator(
-        problem, small_grid, max_retries=0, resubmits=1, run_chunk=crashing_runner(marker, log)
+        problem,
+        small_grid,
+        chunks_per_cpu=2,
+        max_retries=0,
+        resubmits=1,
+        run_chunk=crashing_runner(marker, log),
     )
     fitness = evaluator.evaluate(genomes)
     assert marker.exists() and len(_attempts(log)) == 5
@@ -144,10 +154,10 @@ def test_simulation_errors_are_not_retried(cluster: None, tmp_path: Path) -> Non
     log = tmp_path / "attempts"
 
     def broken(
-        genomes: np.ndarray, problem: sim.Problem, grid: sim.Grid, start: int, stop: int
+        genomes: np.ndarray, problem: sim.Problem, grid: sim.Grid, chunk: int, chunks: int
     ) -> sim.Outcome:
         with open(log, "a") as out:
-            out.write(f"{start}\n")
+            out.write(f"{chunk}\n")
         raise RuntimeError("kernel bug")
 
     problem = sim.make_problem("online", scenario=sim.Scenario(t_max=5.0))
