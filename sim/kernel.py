@@ -20,7 +20,7 @@ finish are parked and compacted away once they are a quarter of the pool.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import NamedTuple, Protocol
 
 import numpy as np
 
@@ -42,6 +42,22 @@ class Problem:
     body: Body = field(default_factory=Body)
     rules: Rules = field(default_factory=Rules)
     scenario: Scenario = field(default_factory=Scenario)
+
+
+class _Held(NamedTuple):
+    """Held lanes and both ends of the step in which they crossed an event (see sim.stance)."""
+
+    idx: np.ndarray  # (m,) pool slots
+    t_start: np.ndarray  # (m,) s, time at the step's start
+    P0: np.ndarray  # (2, m) state at the step's start ...
+    V0: np.ndarray
+    A0: np.ndarray
+    r2_0: np.ndarray  # (m,)
+    P1: np.ndarray  # (2, m) ... and at its end
+    V1: np.ndarray
+    r2_1: np.ndarray
+    w: np.ndarray  # (m,) the stance constants, which parking overwrote
+    wl0: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -119,7 +135,7 @@ class _Kernel:
         self.stepper = Stepper(n, problem.scenario.dt, problem.body.gravity)
         self.step = 0
         self.min_deadline = 0
-        self.stash: list[tuple[np.ndarray, ...]] = []  # one entry per step with held lanes
+        self.stash: list[_Held] = []  # one entry per step with held lanes
         self.held = 0  # lanes in the stash
         self.handled_at = 0  # step of the last handler run
         self.out_success = np.zeros(n, dtype=bool)
@@ -174,9 +190,8 @@ class _Kernel:
         pool, cur, nxt = self.pool, self.pool.cur, self.pool.nxt
         t_start = pool.t_td[idx] + (self.step - 1 - pool.step0[idx]) * self.sc.dt
         self.stash.append(
-            (idx, t_start, cur.P[:, idx], cur.V[:, idx],
-             cur.A[:, idx], cur.r2[idx], nxt.P[:, idx], nxt.V[:, idx], nxt.r2[idx],
-             pool.w[idx], pool.wl0[idx])
+            _Held(idx, t_start, cur.P[:, idx], cur.V[:, idx], cur.A[:, idx], cur.r2[idx],
+                  nxt.P[:, idx], nxt.V[:, idx], nxt.r2[idx], pool.w[idx], pool.wl0[idx])
         )  # fmt: skip
         pool.park(idx, nxt, self.body.gravity, self.body.leg_length)
         pool.held[idx] = True
@@ -185,14 +200,10 @@ class _Kernel:
     def _handle_held(self) -> None:
         """Locate the event inside each held lane's step and run the handlers, all at once."""
         pool, dt, l0sq = self.pool, self.sc.dt, self.body.leg_length**2
-        parts = list(zip(*self.stash, strict=True))
+        held = _Held(*(np.concatenate(f, axis=-1) for f in zip(*self.stash, strict=True)))
         self.stash.clear()
         self.held = 0
-        idx, t_start = np.concatenate(parts[0]), np.concatenate(parts[1])
-        P0, V0, A0 = (np.concatenate(parts[i], axis=1) for i in (2, 3, 4))
-        r2_0 = np.concatenate(parts[5])
-        P1, V1 = (np.concatenate(parts[i], axis=1) for i in (6, 7))
-        r2_1, w, wl0 = (np.concatenate(parts[i]) for i in (8, 9, 10))
+        idx, t_start, P0, V0, A0, r2_0, P1, V1, r2_1, w, wl0 = held
         pool.held[idx] = False
         pool.w[idx], pool.wl0[idx] = w, wl0
 
