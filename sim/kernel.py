@@ -153,11 +153,8 @@ class _Kernel:
         self.min_deadline = int(pool.deadline.min())
         l0sq = self.body.leg_length**2
         while pool.n - pool.dead > 0:
-            n, cur, nxt = pool.n, pool.cur, pool.nxt
-            self.stepper.step(
-                cur.P[:, :n], cur.V[:, :n], cur.A[:, :n], pool.w, pool.wl0,
-                nxt.P[:, :n], nxt.V[:, :n], nxt.A[:, :n], nxt.r2[:n],
-            )  # fmt: skip
+            n, nxt = pool.n, pool.nxt
+            self.stepper.step(pool.cur, nxt, pool.w, pool.wl0, n)
             self.step += 1
             flags = nxt.r2[:n] >= l0sq
             flags |= nxt.P[1, :n] <= 0.0

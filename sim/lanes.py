@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from sim.stance import StanceState
+
 #: Per-lane 1-D fields, all shape (n,). Compaction keeps them aligned.
 FIELDS = (
     "lane",  # int: index of the lane in the caller's arrays
@@ -36,24 +38,6 @@ FIELDS = (
 )
 
 NEVER = np.iinfo(np.int64).max
-
-
-class StanceState:
-    """One buffer of stance state for up to ``capacity`` lanes (see sim.stance for the rows)."""
-
-    def __init__(self, capacity: int) -> None:
-        self.P = np.zeros((2, capacity))
-        self.V = np.zeros((2, capacity))
-        self.A = np.zeros((2, capacity))
-        self.r2 = np.zeros(capacity)
-
-    def compact(self, keep: np.ndarray) -> None:
-        """Move the lanes ``keep`` (ascending indices) to the front, in order."""
-        m = keep.size
-        self.P[:, :m] = self.P[:, keep]
-        self.V[:, :m] = self.V[:, keep]
-        self.A[:, :m] = self.A[:, keep]
-        self.r2[:m] = self.r2[keep]
 
 
 class LanePool:

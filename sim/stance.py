@@ -24,6 +24,8 @@ scheme with fewer array operations.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 
@@ -65,11 +67,31 @@ def rk4_step(
     return Pn, Vn, An, r2n
 
 
-class Stepper:
-    """Preallocated buffers for full RK4 steps of size ``dt`` over up to ``capacity`` lanes.
+class StanceState:
+    """One buffer of stance state for up to ``capacity`` lanes (rows as in the table above)."""
 
-    ``step`` writes into caller-owned output arrays so that the pool can double-buffer its state
-    and never copy it. Arithmetic is the same as :func:`rk4_step` with a scalar h.
+    def __init__(self, capacity: int) -> None:
+        self.P = np.zeros((2, capacity))
+        self.V = np.zeros((2, capacity))
+        self.A = np.zeros((2, capacity))
+        self.r2 = np.zeros(capacity)
+
+    def compact(self, keep: np.ndarray) -> None:
+        """Move the lanes ``keep`` (ascending indices) to the front, in order."""
+        m = keep.size
+        self.P[:, :m] = self.P[:, keep]
+        self.V[:, :m] = self.V[:, keep]
+        self.A[:, :m] = self.A[:, keep]
+        self.r2[:m] = self.r2[keep]
+
+
+class Stepper:
+    """Full RK4 steps of size ``dt`` from one :class:`StanceState` into another, in place.
+
+    Lanes are stepped in blocks of ``BLOCK`` so that a block's working set stays in cache. The
+    array views each block needs are built once per (states, constants, lane count) and reused:
+    with few lanes left a step is some fifty NumPy calls on tiny arrays, and building views every
+    step would cost as much again. Arithmetic is the same as :func:`rk4_step` with a scalar h.
     """
 
     #: Lanes per block: the step's working set (about 20 arrays of a block) then stays in cache.
@@ -79,90 +101,90 @@ class Stepper:
         self.dt = dt
         self.gravity = gravity
         size = max(1, min(capacity, self.BLOCK))
-        self._buf2 = np.empty((5, 2, size))
-        self._buf1 = np.empty((2, size))
+        self._scratch2 = np.empty((5, 2, size))
+        self._scratch1 = np.empty((2, size))
+        self._plans: dict[tuple[int, ...], list[tuple[Any, ...]]] = {}
 
     def step(
-        self,
-        P: np.ndarray,
-        V: np.ndarray,
-        A1: np.ndarray,
-        w: np.ndarray,
-        wl0: np.ndarray,
-        out_P: np.ndarray,
-        out_V: np.ndarray,
-        out_A: np.ndarray,
-        out_r2: np.ndarray,
+        self, state: StanceState, out: StanceState, w: np.ndarray, wl0: np.ndarray, n: int
     ) -> None:
-        """Advance n = P.shape[1] lanes by dt; the results go to the ``out_*`` arrays."""
-        n = P.shape[1]
-        if n <= self.BLOCK:
-            self._step_block(P, V, A1, w, wl0, out_P, out_V, out_A, out_r2)
-            return
+        """Advance lanes [0, n) of ``state`` by dt into ``out``; w, wl0: shape (n,)."""
+        key = (id(state), id(out), id(w), id(wl0), n)
+        plan = self._plans.get(key)
+        if plan is None:
+            if len(self._plans) >= 2:  # the pool swaps its two states; anything else is stale
+                self._plans.clear()
+            plan = self._plans[key] = self._plan(state, out, w, wl0, n)
+        for args in plan:
+            _rk4_block(*args)
+
+    def _plan(
+        self, state: StanceState, out: StanceState, w: np.ndarray, wl0: np.ndarray, n: int
+    ) -> list[tuple[Any, ...]]:
+        """The argument tuple of :func:`_rk4_block` for every block of lanes [0, n)."""
+        plan = []
         for lo in range(0, n, self.BLOCK):
-            b = slice(lo, lo + self.BLOCK)
-            self._step_block(
-                P[:, b], V[:, b], A1[:, b], w[b], wl0[b], out_P[:, b], out_V[:, b], out_A[:, b],
-                out_r2[b],
+            b = slice(lo, min(n, lo + self.BLOCK))
+            m = b.stop - b.start
+            Ps, A2, A3, A4, T = (s[:, :m] for s in self._scratch2)
+            r2, f = (s[:m] for s in self._scratch1)
+            P, oP, oA = state.P[:, b], out.P[:, b], out.A[:, b]
+            plan.append(
+                (P, P[0], P[1], state.V[:, b], state.A[:, b], w[b], wl0[b],
+                 oP, oP[0], oP[1], out.V[:, b], oA, oA[1], out.r2[b],
+                 Ps, Ps[0], Ps[1], A2, A2[1], A3, A3[1], A4, A4[1], T, r2, f,
+                 self.dt, self.gravity)
             )  # fmt: skip
+        return plan
 
-    def _step_block(
-        self,
-        P: np.ndarray,
-        V: np.ndarray,
-        A1: np.ndarray,
-        w: np.ndarray,
-        wl0: np.ndarray,
-        out_P: np.ndarray,
-        out_V: np.ndarray,
-        out_A: np.ndarray,
-        out_r2: np.ndarray,
-    ) -> None:
-        n = P.shape[1]
-        h = self.dt
-        Ps, A2, A3, A4, T = (b[:, :n] for b in self._buf2)
-        r2, f = (b[:n] for b in self._buf1)
-        mul, add = np.multiply, np.add
 
-        mul(V, h / 2, out=T)
-        add(P, T, out=Ps)  # P2
-        self._acc(Ps, w, wl0, A2, r2, f)
-        mul(A1, h * h / 4, out=T)
-        add(Ps, T, out=Ps)  # P3
-        self._acc(Ps, w, wl0, A3, r2, f)
-        mul(V, h, out=T)
-        add(P, T, out=out_P)  # P + hV, kept in out_P
-        mul(A2, h * h / 2, out=T)
-        add(out_P, T, out=Ps)  # P4
-        self._acc(Ps, w, wl0, A4, r2, f)
-        add(A2, A3, out=A2)  # a2 + a3
-        add(A1, A2, out=T)  # a1 + a2 + a3
-        mul(T, h * h / 6, out=T)
-        add(out_P, T, out=out_P)  # P'
-        add(A1, A4, out=A3)
-        add(A3, A2, out=A3)
-        add(A3, A2, out=A3)  # a1 + 2(a2 + a3) + a4
-        mul(A3, h / 6, out=A3)
-        add(V, A3, out=out_V)  # V'
-        self._acc(out_P, w, wl0, out_A, out_r2, f)
+def _rk4_block(
+    P: np.ndarray, X: np.ndarray, Y: np.ndarray, V: np.ndarray, A1: np.ndarray,
+    w: np.ndarray, wl0: np.ndarray,
+    oP: np.ndarray, oX: np.ndarray, oY: np.ndarray, oV: np.ndarray, oA: np.ndarray,
+    oAY: np.ndarray, o_r2: np.ndarray,
+    Ps: np.ndarray, PsX: np.ndarray, PsY: np.ndarray, A2: np.ndarray, A2Y: np.ndarray,
+    A3: np.ndarray, A3Y: np.ndarray, A4: np.ndarray, A4Y: np.ndarray, T: np.ndarray,
+    r2: np.ndarray, f: np.ndarray, h: float, g: float,
+) -> None:  # fmt: skip
+    """One RK4 step of a block (see the module docstring); scratch arrays are overwritten."""
+    mul, add = np.multiply, np.add
+    mul(V, h / 2, out=T)
+    add(P, T, out=Ps)  # P2
+    _acc(Ps, PsX, PsY, w, wl0, A2, A2Y, r2, f, g)
+    mul(A1, h * h / 4, out=T)
+    add(Ps, T, out=Ps)  # P3
+    _acc(Ps, PsX, PsY, w, wl0, A3, A3Y, r2, f, g)
+    mul(V, h, out=T)
+    add(P, T, out=oP)  # P + hV, kept in oP
+    mul(A2, h * h / 2, out=T)
+    add(oP, T, out=Ps)  # P4
+    _acc(Ps, PsX, PsY, w, wl0, A4, A4Y, r2, f, g)
+    add(A2, A3, out=A2)  # a2 + a3
+    add(A1, A2, out=T)  # a1 + a2 + a3
+    mul(T, h * h / 6, out=T)
+    add(oP, T, out=oP)  # P'
+    add(A1, A4, out=A3)
+    add(A3, A2, out=A3)
+    add(A3, A2, out=A3)  # a1 + 2(a2 + a3) + a4
+    mul(A3, h / 6, out=A3)
+    add(V, A3, out=oV)  # V'
+    _acc(oP, oX, oY, w, wl0, oA, oAY, o_r2, f, g)
 
-    def _acc(
-        self,
-        P: np.ndarray,
-        w: np.ndarray,
-        wl0: np.ndarray,
-        out_A: np.ndarray,
-        out_r2: np.ndarray,
-        f: np.ndarray,
-    ) -> None:
-        np.multiply(P[0], P[0], out=out_r2)
-        np.multiply(P[1], P[1], out=f)
-        np.add(out_r2, f, out=out_r2)
-        np.sqrt(out_r2, out=f)
-        np.divide(wl0, f, out=f)
-        np.subtract(f, w, out=f)
-        np.multiply(P, f, out=out_A)
-        np.subtract(out_A[1], self.gravity, out=out_A[1])
+
+def _acc(
+    P: np.ndarray, X: np.ndarray, Y: np.ndarray, w: np.ndarray, wl0: np.ndarray,
+    A: np.ndarray, AY: np.ndarray, r2: np.ndarray, f: np.ndarray, g: float,
+) -> None:  # fmt: skip
+    """A = (wl0/l − w)·P − (0, g) and r2 = l², in place (f is scratch)."""
+    np.multiply(X, X, out=r2)
+    np.multiply(Y, Y, out=f)
+    np.add(r2, f, out=r2)
+    np.sqrt(r2, out=f)
+    np.divide(wl0, f, out=f)
+    np.subtract(f, w, out=f)
+    np.multiply(P, f, out=A)
+    np.subtract(AY, g, out=AY)
 
 
 def hermite_root(
