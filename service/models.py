@@ -1,0 +1,170 @@
+"""The tables (SQLAlchemy 2, typed). Only :mod:`service.store` and the migrations use them.
+
+- ``jobs``: one row per submitted job; ``seq`` is the submission order, ``id`` the public id;
+- ``attempts``: every claim of a job by a worker and how it ended;
+- ``generations``: one row per evaluated generation (statistics and its best genome);
+- ``checkpoints``: the latest GA state of each job (``GAState.to_json``, exact floats);
+- ``genomes``: every distinct rule set a job evaluated, with its figures;
+- ``idempotency_keys``: ``Idempotency-Key`` header → the job it created.
+"""
+
+from __future__ import annotations
+
+from datetime import UTC, datetime
+from typing import Any
+
+from sqlalchemy import (
+    JSON,
+    Boolean,
+    DateTime,
+    Enum,
+    Float,
+    ForeignKey,
+    Index,
+    Integer,
+    String,
+    Text,
+    TypeDecorator,
+    UniqueConstraint,
+)
+from sqlalchemy.engine import Dialect
+from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column
+
+from service.records import AttemptOutcome, JobStatus
+
+
+class UTCDateTime(TypeDecorator[datetime]):
+    """A timezone-aware UTC datetime on every backend (SQLite stores it naive)."""
+
+    impl = DateTime(timezone=True)
+    cache_ok = True
+
+    def process_bind_param(self, value: datetime | None, dialect: Dialect) -> datetime | None:
+        if value is None:
+            return None
+        if value.tzinfo is None:
+            raise ValueError("naive datetimes are not stored")
+        value = value.astimezone(UTC)
+        return value.replace(tzinfo=None) if dialect.name == "sqlite" else value
+
+    def process_result_value(self, value: datetime | None, dialect: Dialect) -> datetime | None:
+        if value is None:
+            return None
+        return value.replace(tzinfo=UTC) if value.tzinfo is None else value.astimezone(UTC)
+
+
+def _enum(kind: type[Any], name: str) -> Enum:
+    """A VARCHAR enum column with a CHECK constraint listing the enum's values."""
+    return Enum(
+        kind,
+        name=name,
+        native_enum=False,
+        create_constraint=True,
+        length=16,
+        values_callable=lambda members: [m.value for m in members],
+        validate_strings=True,
+    )
+
+
+class Base(DeclarativeBase):
+    pass
+
+
+class JobRow(Base):
+    __tablename__ = "jobs"
+
+    seq: Mapped[int] = mapped_column(Integer, primary_key=True, autoincrement=True)
+    id: Mapped[str] = mapped_column(String(32), unique=True)
+    name: Mapped[str | None] = mapped_column(String(200))
+    status: Mapped[JobStatus] = mapped_column(_enum(JobStatus, "job_status"))
+    priority: Mapped[int] = mapped_column(Integer, default=0)
+    mode: Mapped[str] = mapped_column(String(16))
+    criterion: Mapped[str] = mapped_column(String(16))
+    settings: Mapped[dict[str, Any]] = mapped_column(JSON)
+    generations_total: Mapped[int] = mapped_column(Integer)
+    generations_done: Mapped[int] = mapped_column(Integer, default=0)
+    best_genome: Mapped[list[float] | None] = mapped_column(JSON)
+    best_success_rate: Mapped[float | None] = mapped_column(Float)
+    best_mean_recovery: Mapped[float | None] = mapped_column(Float)
+    best_generation: Mapped[int | None] = mapped_column(Integer)
+    attempts: Mapped[int] = mapped_column(Integer, default=0)
+    worker_id: Mapped[str | None] = mapped_column(String(200))
+    lease_expires_at: Mapped[datetime | None] = mapped_column(UTCDateTime())
+    not_before: Mapped[datetime] = mapped_column(UTCDateTime())
+    cancel_requested: Mapped[bool] = mapped_column(Boolean, default=False)
+    error: Mapped[str | None] = mapped_column(Text)
+    created_at: Mapped[datetime] = mapped_column(UTCDateTime())
+    started_at: Mapped[datetime | None] = mapped_column(UTCDateTime())
+    finished_at: Mapped[datetime | None] = mapped_column(UTCDateTime())
+    updated_at: Mapped[datetime] = mapped_column(UTCDateTime())
+
+    __table_args__ = (
+        Index("ix_jobs_queue", "status", "priority", "seq"),
+        Index("ix_jobs_mode", "mode"),
+    )
+
+
+class AttemptRow(Base):
+    __tablename__ = "attempts"
+
+    job_id: Mapped[str] = mapped_column(ForeignKey("jobs.id", ondelete="CASCADE"), primary_key=True)
+    number: Mapped[int] = mapped_column(Integer, primary_key=True)
+    worker_id: Mapped[str] = mapped_column(String(200))
+    outcome: Mapped[AttemptOutcome] = mapped_column(_enum(AttemptOutcome, "attempt_outcome"))
+    started_at: Mapped[datetime] = mapped_column(UTCDateTime())
+    ended_at: Mapped[datetime | None] = mapped_column(UTCDateTime())
+    start_generation: Mapped[int] = mapped_column(Integer)
+    end_generation: Mapped[int | None] = mapped_column(Integer)
+    error: Mapped[str | None] = mapped_column(Text)
+
+
+class GenerationRow(Base):
+    __tablename__ = "generations"
+
+    job_id: Mapped[str] = mapped_column(ForeignKey("jobs.id", ondelete="CASCADE"), primary_key=True)
+    generation: Mapped[int] = mapped_column(Integer, primary_key=True)
+    attempt: Mapped[int] = mapped_column(Integer)
+    best_genome: Mapped[list[float]] = mapped_column(JSON)
+    best_success_rate: Mapped[float] = mapped_column(Float)
+    best_mean_recovery: Mapped[float] = mapped_column(Float)
+    mean_success_rate: Mapped[float] = mapped_column(Float)
+    median_success_rate: Mapped[float] = mapped_column(Float)
+    mean_mean_recovery: Mapped[float] = mapped_column(Float)
+    median_mean_recovery: Mapped[float] = mapped_column(Float)
+    created_at: Mapped[datetime] = mapped_column(UTCDateTime())
+
+
+class CheckpointRow(Base):
+    __tablename__ = "checkpoints"
+
+    job_id: Mapped[str] = mapped_column(ForeignKey("jobs.id", ondelete="CASCADE"), primary_key=True)
+    generation: Mapped[int] = mapped_column(Integer)
+    state: Mapped[str] = mapped_column(Text)  # GAState.to_json(): floats round-trip exactly
+    created_at: Mapped[datetime] = mapped_column(UTCDateTime())
+
+
+class GenomeRow(Base):
+    __tablename__ = "genomes"
+
+    pk: Mapped[int] = mapped_column(Integer, primary_key=True, autoincrement=True)
+    job_id: Mapped[str] = mapped_column(ForeignKey("jobs.id", ondelete="CASCADE"))
+    key: Mapped[str] = mapped_column(String(160))  # hex of the ten float64s
+    genome: Mapped[list[float]] = mapped_column(JSON)
+    success_rate: Mapped[float] = mapped_column(Float)
+    mean_recovery: Mapped[float] = mapped_column(Float)
+    generation: Mapped[int] = mapped_column(Integer)  # the first generation that evaluated it
+
+    __table_args__ = (
+        UniqueConstraint("job_id", "key", name="uq_genomes_job_key"),
+        Index("ix_genomes_success", "success_rate", "mean_recovery"),
+        Index("ix_genomes_recovery", "mean_recovery", "success_rate"),
+    )
+
+
+class IdempotencyKeyRow(Base):
+    __tablename__ = "idempotency_keys"
+
+    key: Mapped[str] = mapped_column(String(200), primary_key=True)
+    fingerprint: Mapped[str] = mapped_column(String(64))  # sha256 of the request body
+    job_id: Mapped[str] = mapped_column(ForeignKey("jobs.id", ondelete="CASCADE"))
+    created_at: Mapped[datetime] = mapped_column(UTCDateTime())

@@ -1,0 +1,122 @@
+"""What the store returns: status enums and frozen records (no ORM object leaves the store)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from datetime import datetime
+from enum import StrEnum
+from typing import Any
+
+
+class JobStatus(StrEnum):
+    """A job's place in the queue: ``queued → running → succeeded | failed | cancelled``."""
+
+    QUEUED = "queued"
+    RUNNING = "running"
+    SUCCEEDED = "succeeded"
+    FAILED = "failed"
+    CANCELLED = "cancelled"
+
+    @property
+    def finished(self) -> bool:
+        """True for the three final states."""
+        return self in (JobStatus.SUCCEEDED, JobStatus.FAILED, JobStatus.CANCELLED)
+
+
+class AttemptOutcome(StrEnum):
+    """How one attempt (one claim of a job by a worker) ended."""
+
+    RUNNING = "running"  # not ended yet
+    SUCCEEDED = "succeeded"
+    FAILED = "failed"  # the run raised an error
+    LEASE_EXPIRED = "lease_expired"  # the worker stopped heart-beating
+    RELEASED = "released"  # the worker shut down and gave the job back (not a failure)
+    CANCELLED = "cancelled"
+
+
+#: Outcomes that count against a job's ``max_attempts``.
+FAILURES = (AttemptOutcome.FAILED, AttemptOutcome.LEASE_EXPIRED)
+
+
+@dataclass(frozen=True)
+class Attempt:
+    """One claim of a job by a worker."""
+
+    number: int
+    worker_id: str
+    outcome: AttemptOutcome
+    started_at: datetime
+    ended_at: datetime | None
+    start_generation: int
+    end_generation: int | None
+    error: str | None
+
+
+@dataclass(frozen=True)
+class BestSoFar:
+    """The best genome evaluated so far and its figures."""
+
+    genome: list[float]
+    success_rate: float
+    mean_recovery: float
+    generation: int
+
+
+@dataclass(frozen=True)
+class Job:
+    """A job as stored: its request, its settings (``EvolutionSettings.to_dict``) and progress."""
+
+    id: str
+    name: str | None
+    status: JobStatus
+    priority: int
+    mode: str
+    criterion: str
+    settings: dict[str, Any]
+    generations_total: int
+    generations_done: int
+    best: BestSoFar | None
+    cancel_requested: bool
+    error: str | None
+    created_at: datetime
+    started_at: datetime | None
+    finished_at: datetime | None
+    updated_at: datetime
+    attempts: tuple[Attempt, ...] = ()
+
+
+@dataclass(frozen=True)
+class Claim:
+    """A job claimed by a worker: ``attempt`` and ``worker_id`` fence every later write."""
+
+    job: Job
+    attempt: int
+    worker_id: str
+
+
+@dataclass(frozen=True)
+class Generation:
+    """One evaluated generation of a job: statistics and its best genome."""
+
+    generation: int
+    attempt: int
+    best_genome: list[float]
+    best_success_rate: float
+    best_mean_recovery: float
+    mean_success_rate: float
+    median_success_rate: float
+    mean_mean_recovery: float
+    median_mean_recovery: float
+    created_at: datetime
+
+
+@dataclass(frozen=True)
+class GenomeResult:
+    """A rule set evaluated by a job, with its figures."""
+
+    job_id: str
+    mode: str
+    genome: list[float]
+    success_rate: float
+    mean_recovery: float
+    generation: int

@@ -1,0 +1,54 @@
+"""The store: every query of the service (the only package that knows SQL).
+
+Parts: :mod:`~service.store.jobs` (submit, read, list, cancel), :mod:`~service.store.leases`
+(claim, heartbeat, record a generation, end an attempt, requeue expired leases),
+:mod:`~service.store.results` (checkpoints, generations, genomes), on
+:mod:`~service.store.base` (errors, sessions) and :mod:`~service.store.convert` (rows → records).
+
+Every method is one transaction. Writes on SQLite begin with ``BEGIN IMMEDIATE`` (see
+:mod:`service.db`), so concurrent writers queue on the busy timeout instead of failing.
+
+Claiming is atomic on both backends: the candidate is selected ``FOR UPDATE SKIP LOCKED`` on
+PostgreSQL (SQLite has no row locks and serialises writers), then taken by a conditional
+``UPDATE … WHERE id = ? AND status = 'queued'`` whose row count must be 1. A claim is fenced:
+every later write of the worker (heartbeat, generation, finish) matches the job's current
+attempt number and worker id, and fails with :class:`LeaseLostError` when the job was given to
+another worker in the meantime.
+"""
+
+from __future__ import annotations
+
+from service import db
+from service.queue import RetryStrategy
+from service.store.base import (
+    IdempotencyConflictError,
+    JobFinishedError,
+    JobNotFoundError,
+    LeaseLostError,
+    StoreError,
+    utcnow,
+)
+from service.store.jobs import JobsMixin
+from service.store.leases import LeasesMixin
+from service.store.results import ResultsMixin
+
+__all__ = [
+    "IdempotencyConflictError",
+    "JobFinishedError",
+    "JobNotFoundError",
+    "LeaseLostError",
+    "Store",
+    "StoreError",
+    "utcnow",
+]
+
+
+class Store(JobsMixin, LeasesMixin, ResultsMixin):
+    """Jobs, their attempts, generations, checkpoints and genomes in one database."""
+
+    @classmethod
+    def open(cls, url: str, *, retry: RetryStrategy | None = None) -> Store:
+        """A store on ``url``, its schema migrated to the latest revision."""
+        engine = db.make_engine(url)
+        db.migrate(engine)
+        return cls(engine, retry=retry)

@@ -1,0 +1,93 @@
+"""The store's foundation: its errors, sessions and the job reader every part shares."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from datetime import UTC, datetime
+
+from sqlalchemy import Engine, select
+from sqlalchemy.orm import Session, sessionmaker
+
+from service import db
+from service.models import AttemptRow, JobRow
+from service.queue import RetryStrategy
+from service.records import Job
+from service.store.convert import job_of
+
+
+class StoreError(Exception):
+    """Base of the store's errors."""
+
+
+class JobNotFoundError(StoreError):
+    """No job has this id."""
+
+
+class JobFinishedError(StoreError):
+    """The job is already succeeded, failed or cancelled."""
+
+
+class IdempotencyConflictError(StoreError):
+    """An idempotency key was used before with a different request."""
+
+
+class LeaseLostError(StoreError):
+    """The claim is no longer the job's current one (its lease expired, or it was cancelled)."""
+
+
+def utcnow() -> datetime:
+    return datetime.now(UTC)
+
+
+class StoreBase:
+    """Engine, retry strategy, clock and sessions: one transaction per method."""
+
+    def __init__(
+        self,
+        engine: Engine,
+        *,
+        retry: RetryStrategy | None = None,
+        clock: Callable[[], datetime] = utcnow,
+    ) -> None:
+        self.engine = engine
+        self.retry = retry or RetryStrategy()
+        self.now = clock
+        self._read = sessionmaker(engine, expire_on_commit=False)
+        self._write = sessionmaker(db.writer(engine), expire_on_commit=False)
+
+    def close(self) -> None:
+        self.engine.dispose()
+
+    def ping(self) -> None:
+        """Raise when the database cannot be reached."""
+        with self._reading() as session:
+            session.execute(select(1))
+
+    @contextmanager
+    def _reading(self) -> Iterator[Session]:
+        with self._read.begin() as session:
+            yield session
+
+    @contextmanager
+    def _writing(self) -> Iterator[Session]:
+        with self._write.begin() as session:
+            yield session
+
+    def _job(self, session: Session, job_id: str) -> Job:
+        query = select(JobRow).where(JobRow.id == job_id)
+        row = session.scalar(query.execution_options(populate_existing=True))
+        if row is None:
+            raise JobNotFoundError(job_id)
+        return job_of(row, self._attempts(session, [job_id]).get(job_id, []))
+
+    def _attempts(self, session: Session, job_ids: list[str]) -> dict[str, list[AttemptRow]]:
+        rows = session.scalars(
+            select(AttemptRow)
+            .where(AttemptRow.job_id.in_(job_ids))
+            .order_by(AttemptRow.job_id, AttemptRow.number)
+        )
+        found: dict[str, list[AttemptRow]] = {}
+        for row in rows:
+            found.setdefault(row.job_id, []).append(row)
+        return found

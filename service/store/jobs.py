@@ -1,0 +1,130 @@
+"""Jobs: submission (with idempotency keys), reading, listing and cancellation requests."""
+
+from __future__ import annotations
+
+from uuid import uuid4
+
+from sqlalchemy import func, select
+from sqlalchemy.exc import IntegrityError
+
+from service.models import IdempotencyKeyRow, JobRow
+from service.records import Job, JobStatus
+from service.store.base import (
+    IdempotencyConflictError,
+    JobFinishedError,
+    JobNotFoundError,
+    StoreBase,
+    StoreError,
+)
+from service.store.convert import job_of
+from worker.settings import EvolutionSettings
+
+
+class JobsMixin(StoreBase):
+    """Submitting, reading and cancelling jobs."""
+
+    def create_job(
+        self,
+        settings: EvolutionSettings,
+        *,
+        priority: int = 0,
+        name: str | None = None,
+        idempotency_key: str | None = None,
+        fingerprint: str = "",
+    ) -> tuple[Job, bool]:
+        """Queue a job; returns it and whether it is new (False: the key's earlier job)."""
+        for _ in range(3):
+            try:
+                with self._writing() as session:
+                    if idempotency_key is not None:
+                        earlier = session.get(IdempotencyKeyRow, idempotency_key)
+                        if earlier is not None:
+                            if earlier.fingerprint != fingerprint:
+                                raise IdempotencyConflictError(idempotency_key)
+                            return self._job(session, earlier.job_id), False
+                    row = self._new_job_row(settings, priority, name)
+                    session.add(row)
+                    if idempotency_key is not None:
+                        session.flush()
+                        session.add(
+                            IdempotencyKeyRow(
+                                key=idempotency_key,
+                                fingerprint=fingerprint,
+                                job_id=row.id,
+                                created_at=row.created_at,
+                            )
+                        )
+                    session.flush()
+                    return job_of(row, []), True
+            except IntegrityError:
+                continue  # another request took the key first: read its job
+        raise StoreError(f"could not create a job for idempotency key {idempotency_key!r}")
+
+    def _new_job_row(self, settings: EvolutionSettings, priority: int, name: str | None) -> JobRow:
+        now = self.now()
+        return JobRow(
+            id=uuid4().hex,
+            name=name,
+            status=JobStatus.QUEUED,
+            priority=priority,
+            mode=str(settings.mode),
+            criterion=str(settings.criterion),
+            settings=settings.to_dict(),
+            generations_total=settings.generations,
+            generations_done=0,
+            attempts=0,
+            not_before=now,
+            cancel_requested=False,
+            created_at=now,
+            updated_at=now,
+        )
+
+    def get_job(self, job_id: str) -> Job:
+        """The job with its attempts, or :class:`JobNotFoundError`."""
+        with self._reading() as session:
+            return self._job(session, job_id)
+
+    def list_jobs(
+        self,
+        *,
+        status: JobStatus | None = None,
+        mode: str | None = None,
+        offset: int = 0,
+        limit: int = 50,
+    ) -> tuple[list[Job], int]:
+        """A page of jobs, newest first, and the number of jobs that match."""
+        where = []
+        if status is not None:
+            where.append(JobRow.status == status)
+        if mode is not None:
+            where.append(JobRow.mode == mode)
+        with self._reading() as session:
+            count = session.scalar(select(func.count()).select_from(JobRow).where(*where)) or 0
+            rows = list(
+                session.scalars(
+                    select(JobRow)
+                    .where(*where)
+                    .order_by(JobRow.seq.desc())
+                    .offset(offset)
+                    .limit(limit)
+                )
+            )
+            attempts = self._attempts(session, [row.id for row in rows])
+            return [job_of(row, attempts.get(row.id, [])) for row in rows], count
+
+    def request_cancel(self, job_id: str) -> Job:
+        """Cancel a queued job now, a running one between two generations.
+
+        Raises :class:`JobNotFoundError`, or :class:`JobFinishedError` for a finished job."""
+        now = self.now()
+        with self._writing() as session:
+            row = session.scalar(select(JobRow).where(JobRow.id == job_id).with_for_update())
+            if row is None:
+                raise JobNotFoundError(job_id)
+            if row.status.finished:
+                raise JobFinishedError(f"job {job_id} is {row.status}")
+            row.cancel_requested, row.updated_at = True, now
+            if row.status == JobStatus.QUEUED:
+                row.status, row.finished_at = JobStatus.CANCELLED, now
+            session.flush()
+            return self._job(session, job_id)

@@ -1,0 +1,266 @@
+"""The queue in SQL: atomic claiming, fenced heartbeats and generation records, the end of an
+attempt and the requeueing of expired leases (the retry rules are :mod:`service.queue`'s)."""
+
+from __future__ import annotations
+
+from datetime import datetime, timedelta
+from typing import Any
+
+from sqlalchemy import func, select, update
+from sqlalchemy.dialects.postgresql import insert as pg_insert
+from sqlalchemy.dialects.sqlite import insert as sqlite_insert
+from sqlalchemy.orm import Session
+
+from service.models import AttemptRow, CheckpointRow, GenerationRow, GenomeRow, JobRow
+from service.records import FAILURES, AttemptOutcome, Claim, Job, JobStatus
+from service.store.base import LeaseLostError, StoreBase
+from worker.settings import EvolutionSettings
+from worker.state import GAState
+
+
+class LeasesMixin(StoreBase):
+    """Claims and everything a worker writes while it holds one."""
+
+    def claim_next_job(self, worker_id: str, lease_seconds: float) -> Claim | None:
+        """Take the next queued job (highest priority, then oldest) for ``worker_id``."""
+        now = self.now()
+        with self._writing() as session:
+            for _ in range(10):
+                row = session.scalar(
+                    select(JobRow)
+                    .where(JobRow.status == JobStatus.QUEUED, JobRow.not_before <= now)
+                    .order_by(JobRow.priority.desc(), JobRow.seq)
+                    .limit(1)
+                    .with_for_update(skip_locked=True)
+                )
+                if row is None:
+                    return None
+                number = row.attempts + 1
+                taken = session.execute(
+                    update(JobRow)
+                    .where(JobRow.id == row.id, JobRow.status == JobStatus.QUEUED)
+                    .where(JobRow.attempts == row.attempts)
+                    .values(
+                        status=JobStatus.RUNNING,
+                        attempts=number,
+                        worker_id=worker_id,
+                        lease_expires_at=now + timedelta(seconds=lease_seconds),
+                        started_at=func.coalesce(JobRow.started_at, now),
+                        updated_at=now,
+                    )
+                    .execution_options(synchronize_session=False)
+                )
+                if _rowcount(taken) != 1:
+                    continue  # taken by another worker between the select and the update
+                session.add(
+                    AttemptRow(
+                        job_id=row.id,
+                        number=number,
+                        worker_id=worker_id,
+                        outcome=AttemptOutcome.RUNNING,
+                        started_at=now,
+                        start_generation=row.generations_done,
+                    )
+                )
+                session.flush()
+                return Claim(self._job(session, row.id), number, worker_id)
+        return None
+
+    def heartbeat(self, claim: Claim, lease_seconds: float) -> bool:
+        """Extend the claim's lease; False when the claim was lost."""
+        now = self.now()
+        with self._writing() as session:
+            result = session.execute(
+                _fenced(claim)
+                .values(lease_expires_at=now + timedelta(seconds=lease_seconds), updated_at=now)
+                .execution_options(synchronize_session=False)
+            )
+            return _rowcount(result) == 1
+
+    def record_generation(
+        self, claim: Claim, settings: EvolutionSettings, state: GAState, lease_seconds: float
+    ) -> bool:
+        """Store the generation ``state`` just evaluated — its statistics, checkpoint and
+        genomes — in one transaction, and extend the lease. Returns whether cancellation was
+        requested. Raises :class:`LeaseLostError` when the claim is not current or the state does
+        not follow the job's last recorded generation.
+        """
+        if state.best is None or state.fitness is None or state.evaluated is None:
+            raise ValueError("the state has no evaluated generation")
+        now, stats, best = self.now(), state.history[-1], state.best
+        with self._writing() as session:
+            moved = session.execute(
+                _fenced(claim)
+                .where(JobRow.generations_done == state.generation - 1)
+                .values(
+                    generations_done=state.generation,
+                    best_genome=best.genome.tolist(),
+                    best_success_rate=best.success_rate,
+                    best_mean_recovery=best.mean_recovery,
+                    best_generation=best.generation,
+                    lease_expires_at=now + timedelta(seconds=lease_seconds),
+                    updated_at=now,
+                )
+                .execution_options(synchronize_session=False)
+            )
+            if _rowcount(moved) != 1:
+                raise LeaseLostError(f"job {claim.job.id}: attempt {claim.attempt} cannot record")
+            session.add(
+                GenerationRow(
+                    job_id=claim.job.id, attempt=claim.attempt, created_at=now, **stats.to_dict()
+                )
+            )
+            session.merge(
+                CheckpointRow(
+                    job_id=claim.job.id,
+                    generation=state.generation,
+                    state=state.to_json(),
+                    created_at=now,
+                )
+            )
+            self._add_genomes(session, claim.job.id, state, stats.generation)
+            cancel = session.scalar(
+                select(JobRow.cancel_requested).where(JobRow.id == claim.job.id)
+            )
+            return bool(cancel)
+
+    def _add_genomes(self, session: Session, job_id: str, state: GAState, generation: int) -> None:
+        assert state.evaluated is not None and state.fitness is not None
+        rows: dict[str, dict[str, Any]] = {}
+        for genome, success, recovery in zip(
+            state.evaluated, state.fitness.success_rate, state.fitness.mean_recovery, strict=True
+        ):
+            key = (genome + 0.0).tobytes().hex()
+            rows.setdefault(
+                key,
+                {
+                    "job_id": job_id,
+                    "key": key,
+                    "genome": genome.tolist(),
+                    "success_rate": float(success),
+                    "mean_recovery": float(recovery),
+                    "generation": generation,
+                },
+            )
+        insert = pg_insert if self.engine.dialect.name == "postgresql" else sqlite_insert
+        statement = insert(GenomeRow).values(list(rows.values()))
+        session.execute(statement.on_conflict_do_nothing(index_elements=["job_id", "key"]))
+
+    def finish(self, claim: Claim) -> Job:
+        """The claim's run is complete: the job succeeded."""
+        return self._end(claim, JobStatus.SUCCEEDED, AttemptOutcome.SUCCEEDED)
+
+    def cancel_running(self, claim: Claim) -> Job:
+        """The worker stopped the job because cancellation was requested."""
+        return self._end(claim, JobStatus.CANCELLED, AttemptOutcome.CANCELLED)
+
+    def release(self, claim: Claim) -> Job:
+        """The worker shuts down: the job goes back to the queue at its last checkpoint
+        (cancelled instead, when that was requested); this attempt is not a failure."""
+        return self._end(claim, JobStatus.QUEUED, AttemptOutcome.RELEASED)
+
+    def fail(self, claim: Claim, error: str) -> Job:
+        """The run raised ``error``: retried or failed by the retry strategy."""
+        return self._end(claim, JobStatus.FAILED, AttemptOutcome.FAILED, error)
+
+    def _end(
+        self, claim: Claim, status: JobStatus, outcome: AttemptOutcome, error: str | None = None
+    ) -> Job:
+        now = self.now()
+        with self._writing() as session:
+            row = session.scalar(
+                select(JobRow)
+                .where(
+                    JobRow.id == claim.job.id,
+                    JobRow.status == JobStatus.RUNNING,
+                    JobRow.attempts == claim.attempt,
+                    JobRow.worker_id == claim.worker_id,
+                )
+                .with_for_update()
+            )
+            if row is None:
+                raise LeaseLostError(f"job {claim.job.id}: attempt {claim.attempt} is not current")
+            self._close_attempt(session, row, outcome, now, error)
+            self._settle(session, row, status, now, error)
+            return self._job(session, row.id)
+
+    def _close_attempt(
+        self,
+        session: Session,
+        row: JobRow,
+        outcome: AttemptOutcome,
+        now: datetime,
+        error: str | None,
+    ) -> None:
+        attempt = session.get(AttemptRow, (row.id, row.attempts))
+        assert attempt is not None
+        attempt.outcome, attempt.ended_at = outcome, now
+        attempt.end_generation, attempt.error = row.generations_done, error
+        session.flush()
+
+    def _settle(
+        self, session: Session, row: JobRow, status: JobStatus, now: datetime, error: str | None
+    ) -> None:
+        """Move a running job to ``status``; FAILED and QUEUED go through the retry rules."""
+        if status in (JobStatus.QUEUED, JobStatus.FAILED) and row.cancel_requested:
+            status = JobStatus.CANCELLED
+        elif status == JobStatus.FAILED:
+            failures = (
+                session.scalar(
+                    select(func.count())
+                    .select_from(AttemptRow)
+                    .where(AttemptRow.job_id == row.id, AttemptRow.outcome.in_(FAILURES))
+                )
+                or 0
+            )
+            retry_at = self.retry.retry_at(failures, now)
+            if retry_at is not None:
+                status, row.not_before = JobStatus.QUEUED, retry_at
+            else:
+                error = f"gave up after {failures} failed attempts: {error}"
+        elif status == JobStatus.QUEUED:
+            row.not_before = now
+        row.status, row.worker_id, row.lease_expires_at, row.updated_at = status, None, None, now
+        if error is not None:
+            row.error = error
+        if status.finished:
+            row.finished_at = now
+
+    def requeue_expired_leases(self) -> list[Job]:
+        """Give back every running job whose lease expired (its attempt is recorded as
+        ``lease_expired``): queued again, or failed after ``max_attempts`` failures, or
+        cancelled when that was requested. Returns the jobs as they are now."""
+        now = self.now()
+        expired = (JobRow.status == JobStatus.RUNNING, JobRow.lease_expires_at < now)
+        with self._reading() as session:  # idle workers poll: take no write lock for nothing
+            if session.scalar(select(JobRow.seq).where(*expired).limit(1)) is None:
+                return []
+        with self._writing() as session:
+            rows = list(
+                session.scalars(
+                    select(JobRow)
+                    .where(*expired)
+                    .order_by(JobRow.seq)
+                    .with_for_update(skip_locked=True)
+                )
+            )
+            for row in rows:
+                error = f"attempt {row.attempts}: the lease of worker {row.worker_id} expired"
+                self._close_attempt(session, row, AttemptOutcome.LEASE_EXPIRED, now, error)
+                self._settle(session, row, JobStatus.FAILED, now, error)
+            session.flush()
+            return [self._job(session, row.id) for row in rows]
+
+
+def _fenced(claim: Claim) -> Any:
+    """An UPDATE of the claim's job that matches only while the claim is current."""
+    return update(JobRow).where(
+        JobRow.id == claim.job.id,
+        JobRow.status == JobStatus.RUNNING,
+        JobRow.attempts == claim.attempt,
+        JobRow.worker_id == claim.worker_id,
+    )
+
+
+def _rowcount(result: Any) -> int:
+    return int(result.rowcount)

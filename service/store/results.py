@@ -1,0 +1,51 @@
+"""Results: checkpoints, generation records and the best genomes across jobs."""
+
+from __future__ import annotations
+
+from sqlalchemy import select
+
+from service.models import CheckpointRow, GenerationRow, GenomeRow, JobRow
+from service.records import Generation, GenomeResult
+from service.store.base import JobNotFoundError, StoreBase
+from service.store.convert import generation_of, genome_of
+from worker.fitness import Criterion
+from worker.state import GAState
+
+
+class ResultsMixin(StoreBase):
+    """What the jobs produced."""
+
+    def latest_checkpoint(self, job_id: str) -> GAState | None:
+        """The job's GA state after its last recorded generation (None before the first)."""
+        with self._reading() as session:
+            text = session.scalar(select(CheckpointRow.state).where(CheckpointRow.job_id == job_id))
+        return None if text is None else GAState.from_json(text)
+
+    def generations(self, job_id: str) -> list[Generation]:
+        """The job's recorded generations in order (:class:`JobNotFoundError` for no such job)."""
+        with self._reading() as session:
+            if session.scalar(select(JobRow.seq).where(JobRow.id == job_id)) is None:
+                raise JobNotFoundError(job_id)
+            rows = session.scalars(
+                select(GenerationRow)
+                .where(GenerationRow.job_id == job_id)
+                .order_by(GenerationRow.generation)
+            )
+            return [generation_of(row) for row in rows]
+
+    def best_genomes(
+        self, *, mode: str | None = None, criterion: Criterion | str, limit: int = 10
+    ) -> list[GenomeResult]:
+        """The best rule sets evaluated by any job (of ``mode``), best first by ``criterion``."""
+        success, recovery = GenomeRow.success_rate, GenomeRow.mean_recovery
+        order = (
+            (success.desc(), recovery.asc())
+            if Criterion(criterion) == Criterion.SUCCESS_RATE
+            else (recovery.asc(), success.desc())
+        )
+        query = select(GenomeRow, JobRow.mode).join(JobRow, JobRow.id == GenomeRow.job_id)
+        if mode is not None:
+            query = query.where(JobRow.mode == mode)
+        query = query.order_by(*order, GenomeRow.pk).limit(limit)
+        with self._reading() as session:
+            return [genome_of(row, row_mode) for row, row_mode in session.execute(query)]

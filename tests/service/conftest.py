@@ -1,0 +1,78 @@
+"""Shared fixtures of the service tests: databases (SQLite always, PostgreSQL when
+``SLIPEVO_TEST_POSTGRES_URL`` is set, each test in its own schema), stores with a settable
+clock, small evolution settings and a fast fake evaluator."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Any
+
+import pytest
+from service_helpers import Clock, FakeEvaluator, database_url_for
+
+import sim
+from service import db
+from service.queue import RetryStrategy
+from service.store import Store
+from worker.settings import EvolutionSettings
+
+SMALL_GRID = sim.Grid(angles=sim.Axis(60.0, 80.0, 4), stiffness=sim.Axis(10_000.0, 40_000.0, 4))
+
+
+@pytest.fixture(params=["sqlite", "postgresql"])
+def database_url(request: pytest.FixtureRequest, tmp_path: Path) -> Iterator[str]:
+    """An empty database: SQLite in tmp_path, or a fresh PostgreSQL schema."""
+    yield from database_url_for(request.param, tmp_path)
+
+
+@pytest.fixture
+def clock() -> Clock:
+    return Clock()
+
+
+@pytest.fixture
+def make_store(database_url: str, clock: Clock) -> Iterator[Callable[..., Store]]:
+    """Stores on the test database (migrated once), all on the test clock."""
+    engines = []
+    db.migrate(db.make_engine(database_url))
+
+    def make(max_attempts: int = 3, wait_seconds: float = 0.0) -> Store:
+        engine = db.make_engine(database_url)
+        engines.append(engine)
+        retry = RetryStrategy(max_attempts=max_attempts, wait_seconds=wait_seconds)
+        return Store(engine, retry=retry, clock=clock)
+
+    yield make
+    for engine in engines:
+        engine.dispose()
+
+
+@pytest.fixture
+def store(make_store: Callable[..., Store]) -> Store:
+    return make_store()
+
+
+@pytest.fixture
+def small_settings() -> Callable[..., EvolutionSettings]:
+    """A factory of quick settings: 4 × 4 grid, t_max 5 s, 6 genomes, 3 generations."""
+
+    def make(**overrides: Any) -> EvolutionSettings:
+        values: dict[str, Any] = {
+            "mode": "online",
+            "criterion": "success_rate",
+            "generations": 3,
+            "population": 6,
+            "seed": 7,
+            "grid": SMALL_GRID,
+            "scenario": sim.Scenario(t_max=5.0),
+        }
+        values.update(overrides)
+        return EvolutionSettings(**values)
+
+    return make
+
+
+@pytest.fixture
+def fake_evaluator() -> FakeEvaluator:
+    return FakeEvaluator()

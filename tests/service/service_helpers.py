@@ -1,0 +1,74 @@
+"""Helpers of the service tests (imported by the tests and conftest as ``service_helpers``)."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable, Iterator
+from datetime import UTC, datetime, timedelta
+from pathlib import Path
+from uuid import uuid4
+
+import numpy as np
+import pytest
+from sqlalchemy import create_engine, make_url, text
+
+from worker.fitness import Fitness
+
+POSTGRES_ENV = "SLIPEVO_TEST_POSTGRES_URL"
+
+
+class Clock:
+    """A settable UTC clock for the store (leases expire when it is advanced)."""
+
+    def __init__(self) -> None:
+        self.now = datetime(2026, 1, 1, tzinfo=UTC)
+
+    def __call__(self) -> datetime:
+        return self.now
+
+    def advance(self, seconds: float) -> None:
+        self.now += timedelta(seconds=seconds)
+
+
+class FakeEvaluator:
+    """Deterministic made-up fitness (no simulation): fast store and queue tests."""
+
+    def evaluate(self, genomes: np.ndarray) -> Fitness:
+        genes = np.asarray(genomes, dtype=float)
+        success = np.round(100 * genes[:, 3] * genes[:, 8], 6)
+        recovery = np.round(10 * genes[:, 4] + genes[:, 0], 6)
+        return Fitness(success, recovery)
+
+
+def postgres_base_url() -> str | None:
+    return os.environ.get(POSTGRES_ENV) or None
+
+
+def fresh_schema_url(base: str) -> tuple[str, Callable[[], None]]:
+    """A URL on a new, empty schema of the server at ``base``, and a function dropping it."""
+    schema = f"slipevo_test_{uuid4().hex[:12]}"
+    admin = create_engine(base)
+    with admin.begin() as connection:
+        connection.execute(text(f'CREATE SCHEMA "{schema}"'))
+    url = make_url(base).update_query_dict({"options": f"-csearch_path={schema}"})
+
+    def drop() -> None:
+        with admin.begin() as connection:
+            connection.execute(text(f'DROP SCHEMA IF EXISTS "{schema}" CASCADE'))
+        admin.dispose()
+
+    return url.render_as_string(hide_password=False), drop
+
+
+def database_url_for(kind: str, tmp_path: Path) -> Iterator[str]:
+    if kind == "sqlite":
+        yield f"sqlite:///{tmp_path / 'data' / 'slipevo.db'}"
+        return
+    base = postgres_base_url()
+    if base is None:
+        pytest.skip(f"{POSTGRES_ENV} is not set: the PostgreSQL variant is skipped")
+    url, drop = fresh_schema_url(base)
+    try:
+        yield url
+    finally:
+        drop()

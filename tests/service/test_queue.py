@@ -1,0 +1,80 @@
+"""The queue: the retry strategy, the state machine, and concurrent claiming (never the same
+job twice), on SQLite and PostgreSQL."""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Callable
+from datetime import UTC, datetime, timedelta
+
+import pytest
+
+from service.queue import RetryStrategy, can_move
+from service.records import JobStatus
+from service.store import Store
+from worker.settings import EvolutionSettings
+
+NOW = datetime(2026, 1, 1, tzinfo=UTC)
+
+
+def test_retry_strategy_waits_and_gives_up() -> None:
+    strategy = RetryStrategy(max_attempts=4, wait_seconds=5, backoff=2)
+    assert [strategy.retry_at(n, NOW) for n in (1, 2, 3)] == [
+        NOW + timedelta(seconds=5),
+        NOW + timedelta(seconds=10),
+        NOW + timedelta(seconds=20),
+    ]
+    assert strategy.retry_at(4, NOW) is None
+    assert strategy.retry_at(9, NOW) is None
+    assert RetryStrategy().retry_at(1, NOW) == NOW  # no wait by default
+    assert RetryStrategy(max_attempts=1).retry_at(1, NOW) is None
+
+
+@pytest.mark.parametrize("bad", [{"max_attempts": 0}, {"wait_seconds": -1}, {"backoff": 0.5}])
+def test_retry_strategy_refuses_bad_values(bad: dict[str, float]) -> None:
+    with pytest.raises(ValueError):
+        RetryStrategy(**bad)  # type: ignore[arg-type]
+
+
+def test_state_machine() -> None:
+    assert can_move(JobStatus.QUEUED, JobStatus.RUNNING)
+    assert can_move(JobStatus.RUNNING, JobStatus.QUEUED)  # a lease expired or was released
+    assert not can_move(JobStatus.QUEUED, JobStatus.SUCCEEDED)
+    for final in (JobStatus.SUCCEEDED, JobStatus.FAILED, JobStatus.CANCELLED):
+        assert final.finished
+        assert not any(can_move(final, target) for target in JobStatus)
+
+
+def test_concurrent_claims_never_share_a_job(
+    make_store: Callable[..., Store], small_settings: Callable[..., EvolutionSettings]
+) -> None:
+    """Four threads, each with its own engine, claim from 40 jobs until none is left."""
+    submitter = make_store()
+    ids = {submitter.create_job(small_settings(), priority=i % 3)[0].id for i in range(40)}
+    stores = [make_store() for _ in range(4)]
+    claimed: list[list[str]] = [[] for _ in stores]
+    start = threading.Barrier(len(stores))
+    errors: list[BaseException] = []
+
+    def claim_all(index: int) -> None:
+        try:
+            start.wait()
+            while (claim := stores[index].claim_next_job(f"w{index}", 60)) is not None:
+                claimed[index].append(claim.job.id)
+        except BaseException as exc:  # reported below
+            errors.append(exc)
+
+    threads = [threading.Thread(target=claim_all, args=(i,)) for i in range(len(stores))]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join(timeout=120)
+    assert not errors
+    every = [job_id for ids_of_one in claimed for job_id in ids_of_one]
+    assert len(every) == len(set(every)) == 40
+    assert set(every) == ids
+    for job_id in ids:
+        job = submitter.get_job(job_id)
+        assert job.status == JobStatus.RUNNING and len(job.attempts) == 1
+        owner = next(i for i, mine in enumerate(claimed) if job_id in mine)
+        assert job.attempts[0].worker_id == f"w{owner}"
