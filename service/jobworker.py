@@ -1,0 +1,215 @@
+"""The job worker: claims queued jobs and runs them with :func:`worker.ga.evolve`.
+
+For each claimed job the worker
+
+- resumes from the job's last checkpoint (``GAState``) when it has one, so a job re-claimed
+  after a crash continues where its last recorded generation left it;
+- records every generation — statistics, checkpoint and genomes — in one transaction
+  (:meth:`service.store.Store.record_generation`) from the ``on_generation`` callback;
+- heart-beats from a background thread, so the lease outlives a long generation;
+- stops between generations when cancellation was requested (the job is cancelled) or when
+  :attr:`JobWorker.stop` is set, e.g. by SIGTERM (the job goes back to the queue);
+- gives up silently when its claim was lost (another worker owns the job now).
+
+Expired leases of other workers are given back to the queue whenever the worker looks for work.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import socket
+import threading
+import traceback
+from collections.abc import Callable, Iterator
+from contextlib import AbstractContextManager, contextmanager
+from types import TracebackType
+from uuid import uuid4
+
+from service.records import Claim, JobStatus
+from service.settings import ServiceSettings
+from service.store import LeaseLostError, Store
+from worker.evaluators import Evaluator
+from worker.ga import evolve
+from worker.run import Workers, evaluator_for
+from worker.settings import EvolutionSettings
+from worker.state import GAState
+
+log = logging.getLogger("slipevo.jobworker")
+
+#: (settings, workers) -> a context manager yielding an evaluator (``worker.run.evaluator_for``).
+EvaluatorFactory = Callable[[EvolutionSettings, Workers], AbstractContextManager[Evaluator]]
+
+
+def default_worker_id() -> str:
+    """``host:pid:random``: unique per worker process."""
+    return f"{socket.gethostname()}:{os.getpid()}:{uuid4().hex[:6]}"
+
+
+@contextmanager
+def ray_session(workers: Workers | str, ray_cpus: int | None = None) -> Iterator[None]:
+    """Start (or connect to, with ``RAY_ADDRESS``) Ray once for all the jobs of a worker."""
+    if Workers(workers) != Workers.RAY:
+        yield
+        return
+    import ray
+
+    if ray.is_initialized():
+        yield
+        return
+    if os.environ.get("RAY_ADDRESS"):
+        ray.init(log_to_driver=False)
+    else:
+        ray.init(num_cpus=ray_cpus, include_dashboard=False, log_to_driver=False)
+    try:
+        yield
+    finally:
+        ray.shutdown()
+
+
+class _StopRequestedError(Exception):
+    """Raised from ``on_generation`` to stop ``evolve`` between two generations."""
+
+    def __init__(self, cancelled: bool) -> None:
+        super().__init__("cancelled" if cancelled else "worker stopping")
+        self.cancelled = cancelled
+
+
+class _Heartbeat:
+    """Renews a claim's lease every ``interval`` seconds in a daemon thread."""
+
+    def __init__(self, store: Store, claim: Claim, lease: float, interval: float) -> None:
+        self.store, self.claim, self.lease, self.interval = store, claim, lease, interval
+        self.lost = threading.Event()
+        self._done = threading.Event()
+        self._thread = threading.Thread(target=self._beat, name="heartbeat", daemon=True)
+
+    def __enter__(self) -> _Heartbeat:
+        self._thread.start()
+        return self
+
+    def __exit__(
+        self,
+        kind: type[BaseException] | None,
+        value: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        self._done.set()
+        self._thread.join()
+
+    def _beat(self) -> None:
+        while not self._done.wait(self.interval):
+            try:
+                if not self.store.heartbeat(self.claim, self.lease):
+                    self.lost.set()
+                    return
+            except Exception:  # the database may come back before the lease runs out
+                log.exception("heartbeat of job %s failed", self.claim.job.id)
+
+
+class JobWorker:
+    """Claims and runs jobs from ``store`` until :attr:`stop` is set."""
+
+    def __init__(
+        self,
+        store: Store,
+        settings: ServiceSettings,
+        *,
+        worker_id: str | None = None,
+        workers: Workers | str | None = None,
+        evaluators: EvaluatorFactory | None = None,
+        parent_pid: int | None = None,
+    ) -> None:
+        self.store = store
+        self.settings = settings
+        self.worker_id = worker_id or default_worker_id()
+        self.workers = Workers(workers or settings.workers)
+        self.evaluators = evaluators or self._evaluator
+        self.parent_pid = parent_pid
+        self.stop = threading.Event()
+
+    def _evaluator(
+        self, settings: EvolutionSettings, workers: Workers
+    ) -> AbstractContextManager[Evaluator]:
+        return evaluator_for(settings, workers, ray_cpus=self.settings.ray_cpus)
+
+    def run(self, *, until_idle: bool = False) -> None:
+        """Run jobs until stopped (or, with ``until_idle``, until the queue is empty)."""
+        log.info("worker %s started (%s)", self.worker_id, self.workers)
+        while not self._stopping():
+            try:
+                worked = self._poll()
+            except Exception:  # e.g. the database is unreachable for a while: try again
+                log.exception("worker %s: polling failed", self.worker_id)
+                worked = False
+            if not worked:
+                if until_idle:
+                    break
+                self.stop.wait(self.settings.poll_seconds)
+        log.info("worker %s stopped", self.worker_id)
+
+    def _poll(self) -> bool:
+        """Requeue expired leases, then claim and run one job; False when none was queued."""
+        for job in self.store.requeue_expired_leases():
+            log.warning("job %s: lease expired, now %s", job.id, job.status)
+        claim = self.store.claim_next_job(self.worker_id, self.settings.lease_seconds)
+        if claim is None:
+            return False
+        self.run_job(claim)
+        return True
+
+    def _stopping(self) -> bool:
+        if self.parent_pid is not None and os.getppid() != self.parent_pid:
+            self.stop.set()  # the process that started this worker is gone
+        return self.stop.is_set()
+
+    def run_job(self, claim: Claim) -> JobStatus | None:
+        """Run one claimed job to its end; its final status (None when the claim was lost)."""
+        job = claim.job
+        settings = EvolutionSettings.from_dict(job.settings)
+        state = self.store.latest_checkpoint(job.id)
+        log.info("job %s: attempt %d from generation %d", job.id, claim.attempt, _at(state))
+        lease, interval = self.settings.lease_seconds, self.settings.heartbeat_interval
+        try:
+            with (
+                _Heartbeat(self.store, claim, lease, interval) as beat,
+                self.evaluators(settings, self.workers) as evaluator,
+            ):
+                evolve(
+                    settings,
+                    evaluator,
+                    state=state,
+                    on_generation=lambda new: self._record(claim, settings, new, beat),
+                )
+            return self.store.finish(claim).status
+        except _StopRequestedError as stop:
+            end = self.store.cancel_running if stop.cancelled else self.store.release
+            return end(claim).status
+        except LeaseLostError:
+            log.warning("job %s: attempt %d lost its lease; abandoned", job.id, claim.attempt)
+            return None
+        except Exception as exc:
+            log.exception("job %s: attempt %d failed", job.id, claim.attempt)
+            error = "".join(traceback.format_exception_only(exc)).strip()
+            try:
+                return self.store.fail(claim, error).status
+            except LeaseLostError:
+                return None
+
+    def _record(
+        self, claim: Claim, settings: EvolutionSettings, state: GAState, beat: _Heartbeat
+    ) -> None:
+        if beat.lost.is_set():
+            raise LeaseLostError(f"job {claim.job.id}: the heartbeat lost the lease")
+        lease = self.settings.lease_seconds
+        cancel = self.store.record_generation(claim, settings, state, lease)
+        log.info("job %s: generation %d/%d recorded", claim.job.id, state.generation,
+                 settings.generations)  # fmt: skip
+        if state.generation >= settings.generations:
+            return
+        if cancel or self._stopping():
+            raise _StopRequestedError(cancelled=cancel)
+
+
+def _at(state: GAState | None) -> int:
+    return 0 if state is None else state.generation
