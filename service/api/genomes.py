@@ -1,0 +1,45 @@
+"""``GET /v1/genomes``: the best rule sets across jobs."""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+import numpy as np
+from fastapi import APIRouter, Query
+
+import sim
+from service.api.deps import StoreDep
+from service.schemas.genomes import GenomePublic, GenomesPublic
+from worker.fitness import Criterion
+
+router = APIRouter(prefix="/genomes", tags=["genomes"])
+
+
+@router.get("", response_model=GenomesPublic)
+def best_genomes(
+    store: StoreDep,
+    mode: sim.Mode | None = None,
+    criterion: Criterion = Criterion.SUCCESS_RATE,
+    limit: Annotated[int, Query(ge=1, le=100)] = 10,
+) -> GenomesPublic:
+    """The best rule sets evaluated by any job (of ``mode``), best first by ``criterion``."""
+    found = store.best_genomes(mode=mode, criterion=criterion, limit=limit)
+    data = [
+        GenomePublic(
+            job_id=g.job_id,
+            mode=sim.Mode(g.mode),
+            genome=g.genome,
+            rendering=sim.genome.render(np.asarray(g.genome)),
+            success_rate=g.success_rate,
+            mean_recovery=g.mean_recovery,
+            recovery_unit=recovery_unit(g.mode),
+            generation=g.generation,
+        )
+        for g in found
+    ]
+    return GenomesPublic(data=data, count=len(data))
+
+
+def recovery_unit(mode: str) -> str:
+    """The unit of mean recovery in ``mode`` (as ``worker.run.best_record``)."""
+    return "episodes" if mode == sim.Mode.OFFLINE else "seconds"

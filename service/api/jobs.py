@@ -1,0 +1,190 @@
+"""The jobs resource: submit, list, read, cancel; a job's generations and its best rule set."""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import io
+from enum import StrEnum
+from typing import Annotated
+
+from fastapi import APIRouter, Header, HTTPException, Query, Request, Response, status
+
+import sim
+from service.api.deps import StoreDep
+from service.records import Generation, Job, JobStatus
+from service.schemas.jobs import (
+    AttemptPublic,
+    BestPublic,
+    BestSoFarPublic,
+    GenerationPublic,
+    GenerationsPublic,
+    JobCreate,
+    JobPublic,
+    JobsPublic,
+    ProgressPublic,
+)
+from worker.fitness import Criterion
+from worker.run import best_record
+from worker.settings import EvolutionSettings
+
+router = APIRouter(prefix="/jobs", tags=["jobs"])
+
+#: The CSV columns of ``GET /v1/jobs/{id}/best?format=csv`` (one header line, one row).
+CSV_COLUMNS = (
+    "job_id",
+    *(f"gene_{i}" for i in range(1, 11)),
+    "rendering",
+    "success_rate",
+    "mean_recovery",
+    "recovery_unit",
+    "generation",
+    "generations_evaluated",
+    "mode",
+    "criterion",
+    "seed",
+)
+
+
+class BestFormat(StrEnum):
+    JSON = "json"
+    CSV = "csv"
+
+
+@router.post("", status_code=status.HTTP_201_CREATED, response_model=JobPublic)
+def create_job(
+    job_in: JobCreate,
+    store: StoreDep,
+    request: Request,
+    response: Response,
+    idempotency_key: Annotated[str | None, Header(min_length=1, max_length=200)] = None,
+) -> JobPublic:
+    """Queue a job. A repeated ``Idempotency-Key`` returns the job it created first (the
+    same request again) or 422 (a different request)."""
+    fingerprint = hashlib.sha256(job_in.model_dump_json().encode()).hexdigest()
+    try:
+        settings = job_in.to_settings()
+    except ValueError as exc:  # a combination the schema's limits let through
+        raise HTTPException(status.HTTP_422_UNPROCESSABLE_CONTENT, str(exc)) from None
+    job, created = store.create_job(
+        settings,
+        priority=job_in.priority,
+        name=job_in.name,
+        idempotency_key=idempotency_key,
+        fingerprint=fingerprint,
+    )
+    if not created:
+        response.headers["Idempotent-Replayed"] = "true"
+    response.headers["Location"] = str(request.url_for("get_job", job_id=job.id))
+    return job_public(job)
+
+
+@router.get("", response_model=JobsPublic)
+def list_jobs(
+    store: StoreDep,
+    status: JobStatus | None = None,
+    mode: sim.Mode | None = None,
+    offset: Annotated[int, Query(ge=0)] = 0,
+    limit: Annotated[int, Query(ge=1, le=200)] = 50,
+) -> JobsPublic:
+    """Jobs, newest first, filtered by status and mode, one page at a time."""
+    jobs, count = store.list_jobs(status=status, mode=mode, offset=offset, limit=limit)
+    return JobsPublic(data=[job_public(j) for j in jobs], count=count, offset=offset, limit=limit)
+
+
+@router.get("/{job_id}", response_model=JobPublic)
+def get_job(job_id: str, store: StoreDep) -> JobPublic:
+    """A job: status, progress, best so far, timestamps, attempts, error."""
+    return job_public(store.get_job(job_id))
+
+
+@router.post("/{job_id}/cancel", response_model=JobPublic)
+def cancel_job(job_id: str, store: StoreDep) -> JobPublic:
+    """Cancel a job: a queued one at once, a running one after its current generation
+    (409 for a finished job)."""
+    return job_public(store.request_cancel(job_id))
+
+
+@router.get("/{job_id}/generations", response_model=GenerationsPublic)
+def job_generations(job_id: str, store: StoreDep) -> GenerationsPublic:
+    """Every recorded generation: best, mean and median figures and the best genome."""
+    data = [generation_public(g) for g in store.generations(job_id)]
+    return GenerationsPublic(job_id=job_id, data=data, count=len(data))
+
+
+@router.get(
+    "/{job_id}/best",
+    response_model=BestPublic,
+    responses={200: {"content": {"text/csv": {}}}, 404: {"description": "nothing evaluated yet"}},
+)
+def job_best(
+    job_id: str, store: StoreDep, format: BestFormat = BestFormat.JSON
+) -> BestPublic | Response:
+    """The best rule set so far (the final one once the job succeeded), as JSON or CSV."""
+    job = store.get_job(job_id)
+    state = store.latest_checkpoint(job_id)
+    if state is None:
+        raise HTTPException(status.HTTP_404_NOT_FOUND, f"job {job_id} has no generation yet")
+    settings = EvolutionSettings.from_dict(job.settings)
+    best = BestPublic(job_id=job.id, status=job.status, **best_record(settings, state))
+    if format == BestFormat.CSV:
+        headers = {"Content-Disposition": f'attachment; filename="slipevo-{job.id}-best.csv"'}
+        return Response(best_csv(best), media_type="text/csv", headers=headers)
+    return best
+
+
+def best_csv(best: BestPublic) -> str:
+    """One header line and one row of :data:`CSV_COLUMNS`; floats in round-trip form."""
+    out = io.StringIO()
+    writer = csv.writer(out, lineterminator="\n")
+    writer.writerow(CSV_COLUMNS)
+    settings = best.settings
+    writer.writerow(
+        [
+            best.job_id,
+            *(repr(g) for g in best.genome),
+            best.rendering,
+            repr(best.success_rate),
+            repr(best.mean_recovery),
+            best.recovery_unit,
+            best.generation,
+            best.generations_evaluated,
+            settings["mode"],
+            settings["criterion"],
+            settings["seed"],
+        ]
+    )
+    return out.getvalue()
+
+
+def job_public(job: Job) -> JobPublic:
+    best = None
+    if job.best is not None:
+        best = BestSoFarPublic(
+            genome=job.best.genome,
+            success_rate=job.best.success_rate,
+            mean_recovery=job.best.mean_recovery,
+            generation=job.best.generation,
+        )
+    return JobPublic(
+        id=job.id,
+        name=job.name,
+        status=job.status,
+        priority=job.priority,
+        mode=sim.Mode(job.mode),
+        criterion=Criterion(job.criterion),
+        progress=ProgressPublic(generation=job.generations_done, total=job.generations_total),
+        best=best,
+        settings=job.settings,
+        cancel_requested=job.cancel_requested,
+        error=job.error,
+        created_at=job.created_at,
+        started_at=job.started_at,
+        finished_at=job.finished_at,
+        updated_at=job.updated_at,
+        attempts=[AttemptPublic(**vars(a)) for a in job.attempts],
+    )
+
+
+def generation_public(generation: Generation) -> GenerationPublic:
+    return GenerationPublic(**vars(generation))

@@ -1,0 +1,1 @@
+"""The API's pydantic schemas, one family per resource (``XCreate`` in, ``XPublic`` out)."""

@@ -1,0 +1,197 @@
+"""Schemas of the jobs resource: ``JobCreate`` (with its limits), ``JobPublic``, ``JobsPublic``,
+``GenerationPublic``, ``GenerationsPublic`` and ``BestPublic``."""
+
+from __future__ import annotations
+
+from datetime import datetime
+from typing import Any, Self
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+import sim
+from service.records import AttemptOutcome, JobStatus
+from worker.fitness import Criterion
+from worker.settings import EvolutionSettings
+
+MAX_AXIS_COUNT = 200
+MAX_POPULATION = 500
+MAX_GENERATIONS = 1000
+MAX_T_MAX = 1000.0
+MAX_DT = 0.01
+
+_DEFAULT_GRID = sim.Grid()
+_DEFAULT_SCENARIO = sim.Scenario()
+_STRICT = ConfigDict(extra="forbid", allow_inf_nan=False)
+
+
+class AxisIn(BaseModel):
+    """``count`` values equally spaced from ``min`` to ``max`` inclusive."""
+
+    model_config = _STRICT
+
+    min: float
+    max: float
+    count: int = Field(ge=1, le=MAX_AXIS_COUNT)
+
+    @model_validator(mode="after")
+    def _ordered(self) -> Self:
+        if self.count > 1 and not self.max > self.min:
+            raise ValueError("max must exceed min when count > 1")
+        return self
+
+
+class AngleAxisIn(AxisIn):
+    """Start angles of attack, degrees from the horizontal, in (0, 90]."""
+
+    min: float = Field(default=_DEFAULT_GRID.angles.min, gt=0, le=90)
+    max: float = Field(default=_DEFAULT_GRID.angles.max, gt=0, le=90)
+    count: int = Field(default=_DEFAULT_GRID.angles.count, ge=1, le=MAX_AXIS_COUNT)
+
+
+class StiffnessAxisIn(AxisIn):
+    """Start leg stiffnesses, N/m, in (0, 10⁷]."""
+
+    min: float = Field(default=_DEFAULT_GRID.stiffness.min, gt=0, le=1e7)
+    max: float = Field(default=_DEFAULT_GRID.stiffness.max, gt=0, le=1e7)
+    count: int = Field(default=_DEFAULT_GRID.stiffness.count, ge=1, le=MAX_AXIS_COUNT)
+
+
+class GridIn(BaseModel):
+    """The start grid (SPEC §2); SPEC's 40 × 40 by default."""
+
+    model_config = _STRICT
+
+    angles: AngleAxisIn = Field(default_factory=AngleAxisIn)
+    stiffness: StiffnessAxisIn = Field(default_factory=StiffnessAxisIn)
+
+    def to_grid(self) -> sim.Grid:
+        return sim.Grid(
+            angles=sim.Axis(self.angles.min, self.angles.max, self.angles.count),
+            stiffness=sim.Axis(self.stiffness.min, self.stiffness.max, self.stiffness.count),
+        )
+
+
+class ScenarioIn(BaseModel):
+    """Time limit, integrator step and terrain step (SPEC §1); SPEC's values by default."""
+
+    model_config = _STRICT
+
+    t_max: float = Field(default=_DEFAULT_SCENARIO.t_max, gt=0, le=MAX_T_MAX)
+    dt: float = Field(default=_DEFAULT_SCENARIO.dt, gt=0, le=MAX_DT)
+    step_height: float = Field(default=_DEFAULT_SCENARIO.step_height, ge=-100, le=100)
+    step_time: float = Field(default=_DEFAULT_SCENARIO.step_time, ge=0, le=MAX_T_MAX)
+
+    def to_scenario(self) -> sim.Scenario:
+        return sim.Scenario(
+            t_max=self.t_max, dt=self.dt, step_height=self.step_height, step_time=self.step_time
+        )
+
+
+class JobCreate(BaseModel):
+    """A request to evolve rule sets (SPEC §5)."""
+
+    model_config = _STRICT
+
+    mode: sim.Mode
+    criterion: Criterion
+    generations: int = Field(ge=1, le=MAX_GENERATIONS)
+    population: int = Field(default=50, ge=4, le=MAX_POPULATION)
+    seed: int = Field(default=0, ge=0, le=2**63 - 1)
+    priority: int = Field(default=0, ge=-1000, le=1000)
+    name: str | None = Field(default=None, max_length=200)
+    grid: GridIn = Field(default_factory=GridIn)
+    scenario: ScenarioIn = Field(default_factory=ScenarioIn)
+
+    def to_settings(self) -> EvolutionSettings:
+        return EvolutionSettings(
+            mode=self.mode,
+            criterion=self.criterion,
+            generations=self.generations,
+            population=self.population,
+            seed=self.seed,
+            grid=self.grid.to_grid(),
+            scenario=self.scenario.to_scenario(),
+        )
+
+
+class AttemptPublic(BaseModel):
+    number: int
+    worker_id: str
+    outcome: AttemptOutcome
+    started_at: datetime
+    ended_at: datetime | None
+    start_generation: int
+    end_generation: int | None
+    error: str | None
+
+
+class ProgressPublic(BaseModel):
+    generation: int = Field(description="generations evaluated and recorded so far")
+    total: int = Field(description="generations the job evaluates in all")
+
+
+class BestSoFarPublic(BaseModel):
+    genome: list[float]
+    success_rate: float
+    mean_recovery: float
+    generation: int
+
+
+class JobPublic(BaseModel):
+    id: str
+    name: str | None
+    status: JobStatus
+    priority: int
+    mode: sim.Mode
+    criterion: Criterion
+    progress: ProgressPublic
+    best: BestSoFarPublic | None
+    settings: dict[str, Any]
+    cancel_requested: bool
+    error: str | None
+    created_at: datetime
+    started_at: datetime | None
+    finished_at: datetime | None
+    updated_at: datetime
+    attempts: list[AttemptPublic]
+
+
+class JobsPublic(BaseModel):
+    data: list[JobPublic]
+    count: int = Field(description="jobs that match the filters, on all pages")
+    offset: int
+    limit: int
+
+
+class GenerationPublic(BaseModel):
+    generation: int
+    attempt: int
+    best_genome: list[float]
+    best_success_rate: float
+    best_mean_recovery: float
+    mean_success_rate: float
+    median_success_rate: float
+    mean_mean_recovery: float
+    median_mean_recovery: float
+    created_at: datetime
+
+
+class GenerationsPublic(BaseModel):
+    job_id: str
+    data: list[GenerationPublic]
+    count: int
+
+
+class BestPublic(BaseModel):
+    """The best rule set of a job (``worker.run.best_record``, as ``slipevo evolve --out``)."""
+
+    job_id: str
+    status: JobStatus
+    genome: list[float]
+    rendering: str
+    success_rate: float
+    mean_recovery: float
+    recovery_unit: str
+    generation: int
+    generations_evaluated: int
+    settings: dict[str, Any]
