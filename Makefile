@@ -13,7 +13,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 run: $(STAMP)
-	$(BIN)/slipevo evaluate --mode online --genome baseline
+	$(BIN)/slipevo serve
 
 test: $(STAMP)
 	$(BIN)/pytest -q

@@ -9,11 +9,11 @@ from types import ModuleType
 
 import typer
 
-from clients.cli import evaluate, evolve
+from clients.cli import evaluate, evolve, jobworker, serve
 from clients.cli.errors import OneLineErrors
 
 #: Command modules, in the order of ``slipevo --help``.
-COMMANDS: tuple[ModuleType, ...] = (evaluate, evolve)
+COMMANDS: tuple[ModuleType, ...] = (evaluate, evolve, serve, jobworker)
 
 app = typer.Typer(
     name="slipevo",

@@ -1,0 +1,128 @@
+"""``slipevo worker``: claim queued jobs from the service's database and run them.
+
+Evaluates on Ray by default (the cluster at ``RAY_ADDRESS``, or a local one started once for
+all jobs) or in this process (``--workers local``). SIGTERM or Ctrl-C stops the worker after the
+current generation: the running job goes back to the queue at its last checkpoint (a second
+signal ends it at once; the job's lease then expires and another worker resumes it).
+"""
+
+from __future__ import annotations
+
+import logging
+import signal
+from pathlib import Path
+from types import FrameType
+from typing import Annotated, Any
+
+import typer
+
+from service.jobworker import JobWorker, ray_session
+from service.queue import RetryStrategy
+from service.settings import ServiceSettings
+from service.store import Store
+from worker.run import Workers
+
+SERVICE_PANEL = "Service (default: the SLIPEVO_* environment variables)"
+
+DatabaseUrlOption = Annotated[
+    str | None,
+    typer.Option(
+        "--database-url",
+        help="SQLAlchemy URL, e.g. postgresql+psycopg://user@host/db [SLIPEVO_DATABASE_URL; "
+        "default: SQLite in --data-dir].",
+        rich_help_panel=SERVICE_PANEL,
+    ),
+]
+DataDirOption = Annotated[
+    Path | None,
+    typer.Option(
+        "--data-dir",
+        file_okay=False,
+        help="Folder of the SQLite database [SLIPEVO_DATA_DIR; default ./data].",
+        rich_help_panel=SERVICE_PANEL,
+    ),
+]
+WorkersOption = Annotated[
+    Workers | None,
+    typer.Option(
+        "--workers",
+        case_sensitive=False,
+        help="ray: the cluster at RAY_ADDRESS or a local one; local: this process "
+        "[SLIPEVO_WORKERS; default ray].",
+        rich_help_panel=SERVICE_PANEL,
+    ),
+]
+RayCpusOption = Annotated[
+    int | None,
+    typer.Option(
+        "--ray-cpus", min=1, help="CPUs of a local Ray cluster.", rich_help_panel=SERVICE_PANEL
+    ),
+]
+
+
+def service_settings(**overrides: Any) -> ServiceSettings:
+    """The environment's settings with the options that were given."""
+    return ServiceSettings(**{key: value for key, value in overrides.items() if value is not None})
+
+
+def run_worker(
+    settings: ServiceSettings,
+    *,
+    until_idle: bool = False,
+    worker_id: str | None = None,
+    parent_pid: int | None = None,
+) -> None:
+    """Open (and migrate) the store and run a job worker until it is stopped."""
+    retry = RetryStrategy(settings.max_attempts, settings.retry_wait_seconds)
+    store = Store.open(settings.url, retry=retry)
+    try:
+        worker = JobWorker(store, settings, worker_id=worker_id, parent_pid=parent_pid)
+        with ray_session(worker.workers, settings.ray_cpus):
+            stop_on_signals(worker)
+            worker.run(until_idle=until_idle)
+    finally:
+        store.close()
+
+
+def stop_on_signals(worker: JobWorker) -> None:
+    """SIGTERM and SIGINT stop ``worker`` after its current generation; a second one kills."""
+
+    def handle(signum: int, frame: FrameType | None) -> None:
+        logging.getLogger("slipevo.jobworker").warning(
+            "signal %d: stopping after the current generation", signum
+        )
+        worker.stop.set()
+        signal.signal(signum, signal.SIG_DFL)
+
+    for signum in (signal.SIGTERM, signal.SIGINT):
+        signal.signal(signum, handle)
+
+
+def configure_logging() -> None:
+    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(levelname)s %(message)s")
+
+
+def worker(
+    database_url: DatabaseUrlOption = None,
+    data_dir: DataDirOption = None,
+    workers: WorkersOption = None,
+    ray_cpus: RayCpusOption = None,
+    until_idle: Annotated[
+        bool, typer.Option("--until-idle", help="Exit when no job is left to run.")
+    ] = False,
+    worker_id: Annotated[
+        str | None, typer.Option("--worker-id", help="Default: host:pid:random.")
+    ] = None,
+    parent_pid: Annotated[int | None, typer.Option("--parent-pid", hidden=True)] = None,
+) -> None:
+    """Claim queued jobs and run them, checkpointing every generation."""
+    configure_logging()
+    settings = service_settings(
+        database_url=database_url, data_dir=data_dir, workers=workers, ray_cpus=ray_cpus
+    )
+    run_worker(settings, until_idle=until_idle, worker_id=worker_id, parent_pid=parent_pid)
+
+
+def register(app: typer.Typer) -> None:
+    """Add ``worker`` to the app."""
+    app.command("worker")(worker)

@@ -1,0 +1,102 @@
+"""``slipevo serve``: the REST API (OpenAPI at /docs) and, by default, an embedded job worker.
+
+The worker is a child process (``slipevo worker``) on the same database; it stops when the
+server stops (after its current generation: the running job goes back to the queue at its last
+checkpoint) or when the server process is gone.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import signal
+import subprocess
+import sys
+from types import FrameType
+from typing import Annotated
+
+import typer
+import uvicorn
+
+from clients.cli.jobworker import (
+    DatabaseUrlOption,
+    DataDirOption,
+    RayCpusOption,
+    WorkersOption,
+    configure_logging,
+    service_settings,
+)
+from service import db
+from service.app import create_app
+from service.settings import ServiceSettings
+
+log = logging.getLogger("slipevo.serve")
+
+
+def serve(
+    host: Annotated[str, typer.Option("--host", help="Address to listen on.")] = "127.0.0.1",
+    port: Annotated[int, typer.Option("--port", min=0, max=65535, help="Port.")] = 8000,
+    worker: Annotated[
+        bool, typer.Option("--worker/--no-worker", help="Run an embedded job worker.")
+    ] = True,
+    database_url: DatabaseUrlOption = None,
+    data_dir: DataDirOption = None,
+    workers: WorkersOption = None,
+    ray_cpus: RayCpusOption = None,
+    shutdown_timeout: Annotated[
+        float,
+        typer.Option(
+            "--shutdown-timeout", min=0, help="Seconds the worker may take to stop gracefully."
+        ),
+    ] = 300.0,
+) -> None:
+    """Run the job service: the API on HOST:PORT and, unless --no-worker, a job worker."""
+    configure_logging()
+    settings = service_settings(
+        database_url=database_url, data_dir=data_dir, workers=workers, ray_cpus=ray_cpus
+    )
+    engine = db.make_engine(settings.url)
+    db.migrate(engine)  # once, before the worker and the app start
+    engine.dispose()
+    child = start_worker(settings) if worker else None
+    signals: list[int] = []
+
+    def remember(signum: int, frame: FrameType | None) -> None:
+        signals.append(signum)  # uvicorn re-raises the signal it stopped for: end normally
+
+    for signum in (signal.SIGTERM, signal.SIGINT):
+        signal.signal(signum, remember)
+    try:
+        server = uvicorn.Server(uvicorn.Config(create_app(settings), host=host, port=port))
+        server.run()
+    finally:
+        if child is not None:
+            stop_worker(child, shutdown_timeout)
+
+
+def start_worker(settings: ServiceSettings) -> subprocess.Popen[bytes]:
+    """``slipevo worker`` as a child process on the same settings."""
+    command = [sys.executable, "-m", "clients.cli", "worker", "--parent-pid", str(os.getpid())]
+    env = dict(os.environ, SLIPEVO_DATABASE_URL=settings.url, SLIPEVO_WORKERS=settings.workers)
+    if settings.ray_cpus is not None:
+        env["SLIPEVO_RAY_CPUS"] = str(settings.ray_cpus)
+    log.info("starting the embedded worker (%s)", settings.workers)
+    return subprocess.Popen(command, env=env)
+
+
+def stop_worker(child: subprocess.Popen[bytes], timeout: float) -> None:
+    """SIGTERM the worker and wait for it; kill it after ``timeout`` seconds."""
+    if child.poll() is not None:
+        return
+    child.send_signal(signal.SIGTERM)
+    try:
+        child.wait(timeout)
+    except subprocess.TimeoutExpired:
+        log.warning("the worker did not stop in %.0f s: killed", timeout)
+        child.kill()
+        child.wait()
+
+
+def register(app: typer.Typer) -> None:
+    """Add ``serve`` to the app."""
+    app.command("serve")(serve)
