@@ -39,7 +39,7 @@ def main() -> None:
     grid = sim.Grid()
     print(f"GA generation: 50 rule sets x {grid.size} starts, median of {args.repeats}")
     print(f"{'mode':8} {'local s':>8} {'ray s':>8} {'speed-up':>8}")
-    ray.init(num_cpus=args.ray_cpus, include_dashboard=False, log_to_driver=False)
+    ray.init(address="local", num_cpus=args.ray_cpus, include_dashboard=False, log_to_driver=False)
     try:
         for mode in args.modes.split(","):
             problem = sim.make_problem(mode)

@@ -60,7 +60,7 @@ def ray_session(workers: Workers | str, ray_cpus: int | None = None) -> Iterator
     if os.environ.get("RAY_ADDRESS"):
         ray.init(log_to_driver=False)
     else:
-        ray.init(num_cpus=ray_cpus, include_dashboard=False, log_to_driver=False)
+        ray.init(address="local", num_cpus=ray_cpus, include_dashboard=False, log_to_driver=False)
     try:
         yield
     finally:

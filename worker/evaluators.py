@@ -137,8 +137,10 @@ class RayEvaluator:
     """Evaluates lanes as Ray tasks, in balanced strided chunks sized to the cluster's CPUs.
 
     Cluster: an already initialised Ray is used as it is; otherwise ``ray.init`` connects to the
-    cluster at ``RAY_ADDRESS`` when that is set (``num_cpus`` is then ignored), or starts a local
-    one with ``num_cpus`` CPUs (all when None), without the dashboard and without worker logs.
+    cluster at ``RAY_ADDRESS`` when that is set (``num_cpus`` is then ignored), or starts a new
+    local one (``address="local"``: never a cluster some ``ray start`` left running on this
+    machine, which a bare ``ray.init()`` would join) with ``num_cpus`` CPUs (all when None),
+    without the dashboard and without worker logs.
     :meth:`close` shuts down only a Ray that this evaluator started.
 
     Chunks: per evaluation, C = ``max(1, min(lanes, CPUs × chunks_per_cpu))`` strided lane sets
@@ -182,7 +184,9 @@ class RayEvaluator:
             if os.environ.get("RAY_ADDRESS"):
                 ray.init(log_to_driver=False)
             else:
-                ray.init(num_cpus=num_cpus, include_dashboard=False, log_to_driver=False)
+                ray.init(
+                    address="local", num_cpus=num_cpus, include_dashboard=False, log_to_driver=False
+                )
                 self._owns_ray = True
         self._settings = ray.put((problem, grid, run_chunk))
         self._task = ray.remote(_run_remote_chunk)

@@ -2,7 +2,15 @@
 
 from __future__ import annotations
 
+import contextlib
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
 from collections.abc import Callable
+from pathlib import Path
 
 import pytest
 
@@ -30,3 +38,51 @@ def test_own_one_cpu_cluster_gives_local_results(
         assert len(evaluator.last_node_ids) == 1  # 1 CPU × 1 chunk per CPU
     assert not ray.is_initialized()
     assert remote.to_json() == local.to_json()
+
+
+def test_without_ray_address_a_running_ray_start_cluster_is_not_joined(
+    monkeypatch: pytest.MonkeyPatch, small_settings: SettingsFactory
+) -> None:
+    """A bare ``ray.init()`` joins the latest ``ray start`` cluster on the machine; the evaluator
+    must start its own local one unless RAY_ADDRESS says otherwise. The 1-CPU ``ray start``
+    node runs in the foreground in its own process group, so stopping it touches no other Ray
+    on the machine."""
+    monkeypatch.delenv("RAY_ADDRESS", raising=False)
+    if ray.is_initialized():
+        ray.shutdown()
+    ray_cli = str(Path(sys.executable).with_name("ray"))
+    address = f"127.0.0.1:{_free_port()}"
+    node = subprocess.Popen(
+        [ray_cli, "start", "--head", "--block", "--node-ip-address=127.0.0.1",
+         f"--port={address.rsplit(':', 1)[1]}", "--num-cpus=1", "--include-dashboard=false"],
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True,
+        env={**os.environ, "RAY_USAGE_STATS_ENABLED": "0"},
+    )  # fmt: skip
+    try:
+        _wait_until_up(ray_cli, address)
+        settings = small_settings()
+        with RayEvaluator(settings.problem(), settings.grid, num_cpus=2) as evaluator:
+            assert evaluator.cluster_cpus() == 2  # its own cluster, not the 1-CPU one
+    finally:
+        node.send_signal(signal.SIGTERM)
+        with contextlib.suppress(subprocess.TimeoutExpired):
+            node.wait(30)
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(node.pid, signal.SIGKILL)
+        node.wait()
+
+
+def _wait_until_up(ray_cli: str, address: str, timeout: float = 60.0) -> None:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        status = [ray_cli, "status", f"--address={address}"]
+        if subprocess.run(status, capture_output=True, timeout=30).returncode == 0:
+            return
+        time.sleep(0.5)
+    raise TimeoutError(f"ray start --head at {address} did not come up in {timeout} s")
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
