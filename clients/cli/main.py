@@ -9,11 +9,35 @@ from types import ModuleType
 
 import typer
 
-from clients.cli import evaluate, evolve, jobworker, serve
+from clients.cli import (
+    best,
+    cancel,
+    evaluate,
+    evolve,
+    genomes,
+    jobs,
+    jobworker,
+    serve,
+    status,
+    submit,
+    watch,
+)
 from clients.cli.errors import OneLineErrors
 
 #: Command modules, in the order of ``slipevo --help``.
-COMMANDS: tuple[ModuleType, ...] = (evaluate, evolve, serve, jobworker)
+COMMANDS: tuple[ModuleType, ...] = (
+    evaluate,
+    evolve,
+    serve,
+    jobworker,
+    submit,
+    watch,
+    status,
+    jobs,
+    best,
+    cancel,
+    genomes,
+)
 
 app = typer.Typer(
     name="slipevo",

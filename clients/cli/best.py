@@ -1,0 +1,38 @@
+"""``slipevo best ID``: a job's best rule set, as JSON or CSV, on stdout or in a file (-o)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from clients.cli.remote import JobIdArgument, TokenOption, UrlOption, connect
+from clients.client import DEFAULT_URL
+from service.api.jobs import BestFormat
+
+
+def best(
+    job_id: JobIdArgument,
+    out: Annotated[
+        Path | None,
+        typer.Option("-o", "--out", dir_okay=False, help="Write it to this file."),
+    ] = None,
+    format: Annotated[
+        BestFormat, typer.Option("--format", case_sensitive=False, help="json or csv.")
+    ] = BestFormat.JSON,
+    url: UrlOption = DEFAULT_URL,
+    token: TokenOption = None,
+) -> None:
+    """Print or download a job's best rule set (as GET /v1/jobs/ID/best)."""
+    with connect(url, token) as client:
+        if out is None:
+            typer.echo(client.best_text(job_id, format.value), nl=False)
+            return
+        client.download_best(job_id, out, format.value)
+    typer.echo(f"wrote {out}", err=True)
+
+
+def register(app: typer.Typer) -> None:
+    """Add ``best`` to the app."""
+    app.command("best")(best)

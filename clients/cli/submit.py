@@ -1,0 +1,89 @@
+"""``slipevo submit``: queue a job on the service, with the job options of ``slipevo evolve``.
+
+Prints the new job's id on stdout; ``--wait`` then follows the job as ``slipevo watch`` does
+(and exits 1 if it failed or was cancelled).
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Any
+
+import typer
+
+import sim
+from clients.cli import options
+from clients.cli.evolve import CriterionOption, GenerationsOption, PopulationOption, SeedOption
+from clients.cli.remote import TokenOption, UrlOption, connect
+from clients.cli.watch import PollOption, follow
+from clients.client import DEFAULT_URL
+from worker.fitness import Criterion
+
+JOB_PANEL = "Job"
+
+
+def axis_in(axis: sim.Axis) -> dict[str, Any]:
+    """An axis as the API's ``AxisIn``."""
+    return {"min": axis.min, "max": axis.max, "count": axis.count}
+
+
+def submit(
+    mode: options.Mode,
+    criterion: CriterionOption = Criterion.SUCCESS_RATE,
+    generations: GenerationsOption = None,
+    population: PopulationOption = 50,
+    seed: SeedOption = 0,
+    angles: options.Angles = options.DEFAULT_GRID.angles,
+    stiffness: options.Stiffness = options.DEFAULT_GRID.stiffness,
+    t_max: options.TMax = options.DEFAULT_SCENARIO.t_max,
+    dt: options.Dt = options.DEFAULT_SCENARIO.dt,
+    step_height: options.StepHeight = options.DEFAULT_SCENARIO.step_height,
+    step_time: options.StepTime = options.DEFAULT_SCENARIO.step_time,
+    priority: Annotated[
+        int, typer.Option("--priority", help="Higher runs first.", rich_help_panel=JOB_PANEL)
+    ] = 0,
+    name: Annotated[
+        str | None, typer.Option("--name", help="A label.", rich_help_panel=JOB_PANEL)
+    ] = None,
+    idempotency_key: Annotated[
+        str | None,
+        typer.Option(
+            "--idempotency-key",
+            help="Submitting again with the same key returns the same job.",
+            rich_help_panel=JOB_PANEL,
+        ),
+    ] = None,
+    wait: Annotated[
+        bool, typer.Option("--wait", help="Follow the job until it finishes (as watch).")
+    ] = False,
+    poll: PollOption = 1.0,
+    url: UrlOption = DEFAULT_URL,
+    token: TokenOption = None,
+) -> None:
+    """Queue a job that evolves rule sets on the service; print its id."""
+    scenario = options.make_scenario(t_max, dt, step_height, step_time, shortcut=True)
+    body: dict[str, Any] = {
+        "mode": mode,
+        "criterion": criterion,
+        "generations": 100 if generations is None else generations,
+        "population": population,
+        "seed": seed,
+        "priority": priority,
+        "name": name,
+        "grid": {"angles": axis_in(angles), "stiffness": axis_in(stiffness)},
+        "scenario": {
+            "t_max": scenario.t_max,
+            "dt": scenario.dt,
+            "step_height": scenario.step_height,
+            "step_time": scenario.step_time,
+        },
+    }
+    with connect(url, token) as client:
+        job = client.submit(body, idempotency_key=idempotency_key)
+        typer.echo(job.id)
+        if wait:
+            follow(client, job.id, poll)
+
+
+def register(app: typer.Typer) -> None:
+    """Add ``submit`` to the app."""
+    app.command("submit")(submit)

@@ -1,0 +1,125 @@
+"""``slipevo watch ID``: follow a job live until it finishes (also ``slipevo submit --wait``).
+
+On a terminal a progress bar shows the generation, the best and mean fitness (success rate %
+/ mean recovery) and the ETA; otherwise one line per generation is printed on stderr. The
+exit status is 0 when the job succeeded and 1 when it failed or was cancelled.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+import typer
+from rich.console import Console
+from rich.progress import (
+    BarColumn,
+    Progress,
+    TaskID,
+    TextColumn,
+    TimeElapsedColumn,
+    TimeRemainingColumn,
+)
+
+from clients.cli.remote import API_ERROR, JobIdArgument, TokenOption, UrlOption, connect
+from clients.client import DEFAULT_URL, SlipevoClient
+from service.records import JobStatus
+from service.schemas.jobs import JobPublic
+
+PollOption = Annotated[
+    float, typer.Option("--poll", min=0.05, help="Seconds between two looks at the job.")
+]
+
+
+class LiveView:
+    """Renders a job's progress: a rich progress bar on a terminal, lines otherwise."""
+
+    def __init__(self, client: SlipevoClient, console: Console | None = None) -> None:
+        self.client = client
+        self.console = console or Console(stderr=True, highlight=False, soft_wrap=True)
+        self.progress: Progress | None = None
+        self.task: TaskID | None = None
+        self.printed = -1
+        if self.console.is_terminal:
+            self.progress = Progress(
+                TextColumn("gen {task.completed}/{task.total}"),
+                BarColumn(),
+                TextColumn("{task.fields[figures]}"),
+                TimeElapsedColumn(),
+                TextColumn("ETA"),
+                TimeRemainingColumn(),
+                console=self.console,
+            )
+
+    def __enter__(self) -> LiveView:
+        if self.progress is not None:
+            self.progress.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self.progress is not None:
+            self.progress.stop()
+
+    def figures(self, job: JobPublic) -> str:
+        """Best and mean fitness of the job's last recorded generation ("" before one)."""
+        if job.progress.generation == 0:
+            return ""
+        generations = self.client.generations(job.id).data
+        if not generations:
+            return ""
+        last = generations[-1]
+        best = job.best
+        best_text = (
+            f"best {best.success_rate:.2f}% / {best.mean_recovery:.2f}"
+            if best is not None
+            else f"best {last.best_success_rate:.2f}% / {last.best_mean_recovery:.2f}"
+        )
+        return f"{best_text}  mean {last.mean_success_rate:.2f}% / {last.mean_mean_recovery:.2f}"
+
+    def update(self, job: JobPublic) -> None:
+        """Show ``job``'s new state (the ``on_progress`` of :meth:`SlipevoClient.wait`)."""
+        done, total = job.progress.generation, job.progress.total
+        figures = self.figures(job)
+        if self.progress is not None:
+            if self.task is None:
+                self.task = self.progress.add_task("job", total=total, completed=0, figures="")
+            self.progress.update(self.task, completed=done, figures=figures)
+            return
+        if done != self.printed:
+            self.printed = done
+            line = f"job {job.id} {job.status}: generation {done}/{total}"
+            self.console.print(f"{line}  {figures}" if figures else line)
+
+
+def follow(client: SlipevoClient, job_id: str, poll: float) -> JobPublic:
+    """Watch the job until it finishes; report its end; exit 1 unless it succeeded."""
+    with LiveView(client) as view:
+        job = client.wait(job_id, on_progress=view.update, poll=poll)
+    out = Console(highlight=False)
+    if job.status != JobStatus.SUCCEEDED:
+        reason = f": {' '.join(job.error.split())}" if job.error else ""
+        typer.echo(f"error: job {job.id} {job.status}{reason}", err=True)
+        raise typer.Exit(API_ERROR)
+    best = job.best
+    out.print(f"job {job.id} succeeded after {job.progress.generation} generations")
+    if best is not None:
+        out.print(
+            f"best: success {best.success_rate:.2f}%  mean recovery {best.mean_recovery:.2f}  "
+            f"(generation {best.generation})"
+        )
+    return job
+
+
+def watch(
+    job_id: JobIdArgument,
+    poll: PollOption = 1.0,
+    url: UrlOption = DEFAULT_URL,
+    token: TokenOption = None,
+) -> None:
+    """Follow a job live until it finishes (exit 1 if it failed or was cancelled)."""
+    with connect(url, token) as client:
+        follow(client, job_id, poll)
+
+
+def register(app: typer.Typer) -> None:
+    """Add ``watch`` to the app."""
+    app.command("watch")(watch)

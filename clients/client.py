@@ -1,0 +1,284 @@
+"""``SlipevoClient``: the job service's REST API from Python, with typed results.
+
+The results are the service's own pydantic schemas (:mod:`service.schemas`), so client and
+server share one definition of every resource::
+
+    from clients.client import SlipevoClient
+
+    with SlipevoClient("http://127.0.0.1:8000") as api:
+        job = api.submit(mode="online", criterion="success_rate", generations=20, seed=1)
+        done = api.wait(job.id, on_progress=lambda j: print(j.progress.generation))
+        best = api.best(job.id)
+
+Errors: every failed request raises :class:`SlipevoError` with the HTTP status and the
+server's message (``status`` is None when the server could not be reached). Idempotent calls
+(GETs, and ``submit`` with an ``idempotency_key``) are retried on connection errors with
+exponential backoff; other calls are sent once.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from types import TracebackType
+from typing import Any, Literal, TypeVar
+
+import httpx
+from pydantic import BaseModel
+from pydantic_core import to_jsonable_python
+
+from service.records import JobStatus
+from service.schemas.genomes import GenomesPublic
+from service.schemas.jobs import BestPublic, GenerationsPublic, JobCreate, JobPublic, JobsPublic
+
+__all__ = ["DEFAULT_URL", "SlipevoClient", "SlipevoError"]
+
+DEFAULT_URL = "http://127.0.0.1:8000"
+#: Transport errors after which a request may be sent again (it may not have reached the server,
+#: or its answer was lost): retried for idempotent calls only.
+RETRYABLE = (httpx.ConnectError, httpx.ConnectTimeout, httpx.ReadError, httpx.RemoteProtocolError)
+#: Request-location prefixes that FastAPI puts before a field name in a 422 error.
+_LOCATIONS = {"body", "query", "path", "header", "cookie"}
+
+Model = TypeVar("Model", bound=BaseModel)
+BestFormat = Literal["json", "csv"]
+
+
+class SlipevoError(Exception):
+    """A request that failed: ``status`` is the HTTP status (None when no server answered)
+    and ``message`` the server's explanation (FastAPI's ``detail``, one line)."""
+
+    def __init__(self, status: int | None, message: str) -> None:
+        super().__init__(status, message)
+        self.status = status
+        self.message = message
+
+    def __str__(self) -> str:
+        return self.message if self.status is None else f"{self.status}: {self.message}"
+
+
+def error_message(response: httpx.Response) -> str:
+    """The server's message of an error response, on one line (422 lists as "field: reason")."""
+    try:
+        detail = response.json()["detail"]
+    except (ValueError, KeyError, TypeError):
+        return response.text.strip() or response.reason_phrase
+    if isinstance(detail, list):
+        return "; ".join(_validation_item(item) for item in detail)
+    return str(detail)
+
+
+def _validation_item(item: Any) -> str:
+    if not isinstance(item, dict):
+        return str(item)
+    location = [str(p) for p in item.get("loc", ())]
+    if location and location[0] in _LOCATIONS:
+        location = location[1:]
+    field = ".".join(location)
+    message = str(item.get("msg", item))
+    return f"{field}: {message}" if field else message
+
+
+class SlipevoClient:
+    """A client of the slipevo job service at ``base_url`` (``token``: SLIPEVO_API_TOKEN).
+
+    ``timeout`` is per request (seconds); idempotent requests are sent up to ``retries + 1``
+    times on connection errors, waiting ``backoff × 2**n`` seconds before the n-th retry.
+    ``transport`` replaces httpx's (tests, proxies).
+    """
+
+    def __init__(
+        self,
+        base_url: str = DEFAULT_URL,
+        token: str | None = None,
+        *,
+        timeout: float = 10.0,
+        retries: int = 3,
+        backoff: float = 0.25,
+        transport: httpx.BaseTransport | None = None,
+    ) -> None:
+        if retries < 0 or backoff < 0:
+            raise ValueError("retries and backoff must be >= 0")
+        headers = {"Authorization": f"Bearer {token}"} if token else {}
+        self.base_url = base_url.rstrip("/")
+        self.retries = retries
+        self.backoff = backoff
+        self.http = httpx.Client(
+            base_url=self.base_url, headers=headers, timeout=timeout, transport=transport
+        )
+
+    def __enter__(self) -> SlipevoClient:
+        return self
+
+    def __exit__(
+        self,
+        kind: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """Close the connection pool."""
+        self.http.close()
+
+    # -- jobs ---------------------------------------------------------------------------------
+
+    def submit(
+        self,
+        job: JobCreate | Mapping[str, Any] | None = None,
+        *,
+        idempotency_key: str | None = None,
+        **fields: Any,
+    ) -> JobPublic:
+        """Queue a job (a :class:`JobCreate`, a mapping of its fields, or keyword fields: mode,
+        criterion, generations, population, seed, priority, name, grid, scenario).
+
+        With ``idempotency_key`` the request is retried on connection errors and a repeat
+        returns the job it created first. The server validates the fields (422 otherwise).
+        """
+        if isinstance(job, JobCreate):
+            body: dict[str, Any] = job.model_dump(mode="json", exclude_unset=True)
+        else:
+            body = dict(job or {})
+        body.update(fields)
+        headers = {"Idempotency-Key": idempotency_key} if idempotency_key else {}
+        response = self._request(
+            "POST",
+            "/v1/jobs",
+            json=to_jsonable_python(body),
+            headers=headers,
+            idempotent=idempotency_key is not None,
+        )
+        return _parse(JobPublic, response)
+
+    def job(self, job_id: str) -> JobPublic:
+        """A job: status, progress, best so far, attempts, error."""
+        return _parse(JobPublic, self._get(f"/v1/jobs/{job_id}"))
+
+    def jobs(
+        self,
+        status: JobStatus | str | None = None,
+        mode: str | None = None,
+        offset: int = 0,
+        limit: int = 50,
+    ) -> JobsPublic:
+        """One page of jobs, newest first, optionally of one status and mode."""
+        params = _params(status=status, mode=mode, offset=offset, limit=limit)
+        return _parse(JobsPublic, self._get("/v1/jobs", params=params))
+
+    def wait(
+        self,
+        job_id: str,
+        on_progress: Callable[[JobPublic], None] | None = None,
+        *,
+        poll: float = 1.0,
+        timeout: float | None = None,
+    ) -> JobPublic:
+        """Poll the job every ``poll`` seconds until it has finished; return its final state.
+
+        ``on_progress`` is called with the job first and whenever its progress or status
+        changed. ``timeout`` (seconds) raises :class:`SlipevoError` with status None.
+        """
+        deadline = None if timeout is None else time.monotonic() + timeout
+        seen: tuple[object, ...] | None = None
+        while True:
+            job = self.job(job_id)
+            now = (job.status, job.progress.generation, job.cancel_requested)
+            if on_progress is not None and now != seen:
+                on_progress(job)
+            seen = now
+            if job.status.finished:
+                return job
+            if deadline is not None and time.monotonic() >= deadline:
+                raise SlipevoError(None, f"job {job_id} did not finish within {timeout:g} s")
+            time.sleep(poll)
+
+    def generations(self, job_id: str) -> GenerationsPublic:
+        """Every recorded generation of the job: best, mean and median figures."""
+        return _parse(GenerationsPublic, self._get(f"/v1/jobs/{job_id}/generations"))
+
+    def best(self, job_id: str) -> BestPublic:
+        """The job's best rule set so far (its final one once it succeeded)."""
+        return _parse(BestPublic, self._get(f"/v1/jobs/{job_id}/best"))
+
+    def best_text(self, job_id: str, format: BestFormat = "json") -> str:
+        """The best rule set as the server sends it: indented JSON, or CSV (header and row)."""
+        if format not in ("json", "csv"):
+            raise ValueError(f"format must be 'json' or 'csv', got {format!r}")
+        response = self._get(f"/v1/jobs/{job_id}/best", params={"format": format})
+        if format == "csv":
+            return response.text
+        return json.dumps(response.json(), indent=2) + "\n"
+
+    def download_best(self, job_id: str, path: str | Path, format: BestFormat = "json") -> Path:
+        """Write the best rule set to ``path`` as JSON or CSV; return the path."""
+        path = Path(path)
+        path.write_text(self.best_text(job_id, format))
+        return path
+
+    def cancel(self, job_id: str) -> JobPublic:
+        """Cancel a job (a queued one at once, a running one after its current generation);
+        409 for a finished job."""
+        return _parse(JobPublic, self._request("POST", f"/v1/jobs/{job_id}/cancel"))
+
+    # -- genomes ------------------------------------------------------------------------------
+
+    def genomes(
+        self, mode: str | None = None, criterion: str = "success_rate", limit: int = 10
+    ) -> GenomesPublic:
+        """The best rule sets across jobs (of ``mode``), best first by ``criterion``."""
+        params = _params(mode=mode, criterion=criterion, limit=limit)
+        return _parse(GenomesPublic, self._get("/v1/genomes", params=params))
+
+    def healthy(self) -> bool:
+        """True when ``/healthz`` answers 200 (the service and its database are up)."""
+        try:
+            return self._get("/healthz").status_code == 200
+        except SlipevoError:
+            return False
+
+    # -- transport ----------------------------------------------------------------------------
+
+    def _get(self, path: str, params: Mapping[str, Any] | None = None) -> httpx.Response:
+        return self._request("GET", path, params=params, idempotent=True)
+
+    def _request(
+        self, method: str, path: str, *, idempotent: bool = False, **kwargs: Any
+    ) -> httpx.Response:
+        """Send once (or with retries when ``idempotent``); raise SlipevoError on failure."""
+        attempts = self.retries + 1 if idempotent else 1
+        for attempt in range(attempts):
+            try:
+                response = self.http.request(method, path, **kwargs)
+                break
+            except RETRYABLE as exc:
+                if attempt + 1 >= attempts:
+                    raise SlipevoError(None, self._unreachable(exc, attempts)) from exc
+                time.sleep(self.backoff * 2**attempt)
+            except httpx.TimeoutException as exc:
+                raise SlipevoError(None, f"{self.base_url} did not answer in time") from exc
+            except httpx.HTTPError as exc:
+                raise SlipevoError(None, f"request to {self.base_url} failed: {exc}") from exc
+        if response.is_error:
+            raise SlipevoError(response.status_code, error_message(response))
+        return response
+
+    def _unreachable(self, exc: Exception, attempts: int) -> str:
+        tries = "once" if attempts == 1 else f"{attempts} times"
+        reason = " ".join(str(exc).split()) or type(exc).__name__
+        return f"cannot reach the slipevo service at {self.base_url} (tried {tries}: {reason})"
+
+
+def _params(**values: Any) -> dict[str, Any]:
+    return {key: str(value) for key, value in values.items() if value is not None}
+
+
+def _parse(model: type[Model], response: httpx.Response) -> Model:
+    try:
+        return model.model_validate_json(response.content)
+    except ValueError as exc:
+        message = f"unexpected answer to {response.request.url}: {' '.join(str(exc).split())}"
+        raise SlipevoError(response.status_code, message) from exc
