@@ -8,15 +8,14 @@ seed and settings give the same result whatever ``--workers`` is and after any r
 from __future__ import annotations
 
 import json
-import time
 from pathlib import Path
 from typing import Annotated
 
 import typer
 from rich.console import Console
-from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
 from clients.cli import options
+from clients.cli.progress import GenerationProgress, figures_text
 from worker.fitness import Criterion
 from worker.ga import evolve as run_ga
 from worker.run import Workers, best_record, evaluator_for
@@ -117,7 +116,7 @@ def evolve(
             grid=options.make_grid(angles, stiffness),
             scenario=options.make_scenario(t_max, dt, step_height, step_time, shortcut),
         )
-    report = _Report(settings, already=0 if state is None else state.generation)
+    report = _Report(settings)
 
     def on_generation(new: GAState) -> None:
         if checkpoint is not None:
@@ -148,51 +147,26 @@ def _replace_generations(settings: EvolutionSettings, generations: int) -> Evolu
 
 
 class _Report:
-    """A progress bar on a terminal; one line per generation otherwise."""
+    """Progress per generation (see :mod:`clients.cli.progress`) and the final summary."""
 
-    def __init__(self, settings: EvolutionSettings, *, already: int) -> None:
+    def __init__(self, settings: EvolutionSettings) -> None:
         self.settings = settings
-        self.console = Console(stderr=True, highlight=False)
-        self.started = time.perf_counter()
-        self.progress: Progress | None = None
-        if self.console.is_terminal:
-            self.progress = Progress(
-                TextColumn("gen {task.completed}/{task.total}"),
-                BarColumn(),
-                TextColumn("{task.fields[figures]}"),
-                TimeElapsedColumn(),
-                TextColumn("ETA"),
-                TimeRemainingColumn(),
-                console=self.console,
-            )
-            self.task = self.progress.add_task(
-                "evolve", total=settings.generations, completed=already, figures=""
-            )
+        self.view = GenerationProgress()
 
     def __enter__(self) -> _Report:
-        if self.progress is not None:
-            self.progress.start()
+        self.view.__enter__()
         return self
 
     def __exit__(self, *exc: object) -> None:
-        if self.progress is not None:
-            self.progress.stop()
+        self.view.__exit__(*exc)
 
     def generation(self, state: GAState) -> None:
         stats, best = state.history[-1], state.best
         assert best is not None
-        figures = (
-            f"best {best.success_rate:.2f}% / {best.mean_recovery:.2f}  "
-            f"mean {stats.mean_success_rate:.2f}% / {stats.mean_mean_recovery:.2f}"
+        figures = figures_text(
+            best.success_rate, best.mean_recovery, stats.mean_success_rate, stats.mean_mean_recovery
         )
-        if self.progress is not None:
-            self.progress.update(self.task, completed=state.generation, figures=figures)
-            return
-        elapsed = time.perf_counter() - self.started
-        self.console.print(
-            f"generation {state.generation}/{self.settings.generations}  {figures}  "
-            f"({elapsed:.1f} s)"
-        )
+        self.view.show(state.generation, self.settings.generations, figures)
 
     def summary(self, record: dict[str, object]) -> None:
         out = Console(highlight=False)

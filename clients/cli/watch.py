@@ -11,15 +11,8 @@ from typing import Annotated
 
 import typer
 from rich.console import Console
-from rich.progress import (
-    BarColumn,
-    Progress,
-    TaskID,
-    TextColumn,
-    TimeElapsedColumn,
-    TimeRemainingColumn,
-)
 
+from clients.cli.progress import GenerationProgress, figures_text
 from clients.cli.remote import API_ERROR, JobIdArgument, TokenOption, UrlOption, connect
 from clients.client import DEFAULT_URL, SlipevoClient
 from service.records import JobStatus
@@ -31,33 +24,18 @@ PollOption = Annotated[
 
 
 class LiveView:
-    """Renders a job's progress: a rich progress bar on a terminal, lines otherwise."""
+    """Renders a job's progress (see :mod:`clients.cli.progress`)."""
 
     def __init__(self, client: SlipevoClient, console: Console | None = None) -> None:
         self.client = client
-        self.console = console or Console(stderr=True, highlight=False, soft_wrap=True)
-        self.progress: Progress | None = None
-        self.task: TaskID | None = None
-        self.printed = -1
-        if self.console.is_terminal:
-            self.progress = Progress(
-                TextColumn("gen {task.completed}/{task.total}"),
-                BarColumn(),
-                TextColumn("{task.fields[figures]}"),
-                TimeElapsedColumn(),
-                TextColumn("ETA"),
-                TimeRemainingColumn(),
-                console=self.console,
-            )
+        self.view = GenerationProgress(console)
 
     def __enter__(self) -> LiveView:
-        if self.progress is not None:
-            self.progress.start()
+        self.view.__enter__()
         return self
 
     def __exit__(self, *exc: object) -> None:
-        if self.progress is not None:
-            self.progress.stop()
+        self.view.__exit__(*exc)
 
     def figures(self, job: JobPublic) -> str:
         """Best and mean fitness of the job's last recorded generation ("" before one)."""
@@ -68,26 +46,19 @@ class LiveView:
             return ""
         last = generations[-1]
         best = job.best
-        best_text = (
-            f"best {best.success_rate:.2f}% / {best.mean_recovery:.2f}"
+        best_sr, best_rec = (
+            (best.success_rate, best.mean_recovery)
             if best is not None
-            else f"best {last.best_success_rate:.2f}% / {last.best_mean_recovery:.2f}"
+            else (last.best_success_rate, last.best_mean_recovery)
         )
-        return f"{best_text}  mean {last.mean_success_rate:.2f}% / {last.mean_mean_recovery:.2f}"
+        return figures_text(best_sr, best_rec, last.mean_success_rate, last.mean_mean_recovery)
 
     def update(self, job: JobPublic) -> None:
         """Show ``job``'s new state (the ``on_progress`` of :meth:`SlipevoClient.wait`)."""
-        done, total = job.progress.generation, job.progress.total
-        figures = self.figures(job)
-        if self.progress is not None:
-            if self.task is None:
-                self.task = self.progress.add_task("job", total=total, completed=0, figures="")
-            self.progress.update(self.task, completed=done, figures=figures)
-            return
-        if done != self.printed:
-            self.printed = done
-            line = f"job {job.id} {job.status}: generation {done}/{total}"
-            self.console.print(f"{line}  {figures}" if figures else line)
+        self.view.show(
+            job.progress.generation, job.progress.total, self.figures(job),
+            label=f"job {job.id} {job.status}: generation",
+        )  # fmt: skip
 
 
 def follow(client: SlipevoClient, job_id: str, poll: float) -> JobPublic:
