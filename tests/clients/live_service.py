@@ -2,16 +2,14 @@
 
 from __future__ import annotations
 
-import os
-import socket
-import subprocess
-import sys
-import time
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import httpx
+from subprocesses import Processes, free_port, wait_for
+
+__all__ = ["FAST", "TINY_JOB", "TINY_OPTIONS", "Processes", "free_port", "healthy",
+           "processes_in", "start_service", "wait_for"]  # fmt: skip
 
 #: Job-worker settings that keep a test's jobs moving quickly.
 FAST = {
@@ -51,61 +49,9 @@ TINY_OPTIONS = [
 ]
 
 
-class Processes:
-    """Subprocesses (``python -m clients.cli ...``) with their output in files; killed at
-    :meth:`stop_all`."""
-
-    def __init__(self, folder: Path, env: dict[str, str] | None = None) -> None:
-        self.folder = folder
-        self.env = {**os.environ, **FAST, **(env or {})}
-        self.running: list[subprocess.Popen[bytes]] = []
-        self.logs: dict[int, Path] = {}
-
-    def start(self, *args: str, env: dict[str, str] | None = None) -> subprocess.Popen[bytes]:
-        log = self.folder / f"process-{len(self.logs)}.log"
-        with log.open("wb") as out:
-            process = subprocess.Popen(
-                [sys.executable, "-m", "clients.cli", *args],
-                cwd=self.folder,
-                env={**self.env, **(env or {})},
-                stdout=out,
-                stderr=subprocess.STDOUT,
-            )
-        self.running.append(process)
-        self.logs[process.pid] = log
-        return process
-
-    def output(self) -> str:
-        return "\n".join(f"--- {p.name}\n{p.read_text()}" for p in self.logs.values())
-
-    def stop_all(self) -> None:
-        for process in self.running:
-            if process.poll() is None:
-                process.terminate()
-        for process in self.running:
-            try:
-                process.wait(30)
-            except subprocess.TimeoutExpired:
-                process.kill()
-                process.wait()
-
-
-def free_port() -> int:
-    with socket.socket() as sock:
-        sock.bind(("127.0.0.1", 0))
-        return int(sock.getsockname()[1])
-
-
-def wait_for(
-    condition: Callable[[], Any], timeout: float, why: Callable[[], str] = lambda: ""
-) -> Any:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        value = condition()
-        if value:
-            return value
-        time.sleep(0.05)
-    raise AssertionError(f"timed out after {timeout} s\n{why()}")
+def processes_in(folder: Path, env: dict[str, str] | None = None) -> Processes:
+    """:class:`Processes` whose job workers use the :data:`FAST` settings."""
+    return Processes(folder, {**FAST, **(env or {})})
 
 
 def healthy(url: str) -> bool:

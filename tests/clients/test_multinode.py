@@ -23,7 +23,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from live_service import TINY_JOB, Processes, free_port, start_service, wait_for
+from live_service import TINY_JOB, free_port, processes_in, start_service, wait_for
 
 from clients.client import SlipevoClient
 from service.records import JobStatus
@@ -136,7 +136,7 @@ def test_a_job_runs_its_chunks_on_both_nodes(cluster: Cluster, tmp_path: Path) -
     second = [i for i, n in nodes.items() if n.resources_total.get("second") == 1]
     assert len(nodes) == 2 and len(second) == 1
 
-    processes = Processes(tmp_path, env={"RAY_ADDRESS": cluster.address})
+    processes = processes_in(tmp_path, env={"RAY_ADDRESS": cluster.address})
     try:
         url = start_service(processes, f"sqlite:///{tmp_path / 'slipevo.db'}", "--workers", "ray")
         with SlipevoClient(url) as api:

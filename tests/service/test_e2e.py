@@ -13,17 +13,16 @@ import json
 import os
 import re
 import signal
-import socket
 import subprocess
 import sys
-import time
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
 import httpx
 import pytest
 from service_helpers import database_url_for
+from subprocesses import Processes, free_port, wait_for
 
 from service.records import AttemptOutcome, JobStatus
 from service.store import Store
@@ -52,49 +51,11 @@ SLOW_GRID = {
 }
 
 
-class Processes:
-    """Subprocesses of one test, killed at its end; their output goes to files."""
-
-    def __init__(self, folder: Path) -> None:
-        self.folder = folder
-        self.running: list[subprocess.Popen[bytes]] = []
-        self.logs: dict[int, Path] = {}
-
-    def start(self, *args: str, env: dict[str, str] | None = None) -> subprocess.Popen[bytes]:
-        log = self.folder / f"process-{len(self.logs)}.log"
-        with log.open("wb") as out:
-            process = subprocess.Popen(
-                [sys.executable, "-m", "clients.cli", *args],
-                cwd=self.folder,
-                env={**os.environ, **FAST_LEASES, **(env or {})},
-                stdout=out,
-                stderr=subprocess.STDOUT,
-            )
-        self.running.append(process)
-        self.logs[process.pid] = log
-        return process
-
-    def log(self, process: subprocess.Popen[bytes]) -> str:
-        return self.logs[process.pid].read_text()
-
-    def stop_all(self) -> None:
-        for process in self.running:
-            if process.poll() is None:
-                process.kill()
-            process.wait()
-
-
 @pytest.fixture
 def processes(tmp_path: Path) -> Iterator[Processes]:
-    running = Processes(tmp_path)
+    running = Processes(tmp_path, env=FAST_LEASES)
     yield running
-    running.stop_all()
-
-
-def free_port() -> int:
-    with socket.socket() as sock:
-        sock.bind(("127.0.0.1", 0))
-        return int(sock.getsockname()[1])
+    running.stop_all(graceful=False)
 
 
 def start_server(processes: Processes, database_url: str) -> httpx.Client:
@@ -117,18 +78,6 @@ def _healthy(client: httpx.Client) -> bool:
 
 def start_worker(processes: Processes, database_url: str, *args: str) -> subprocess.Popen[bytes]:
     return processes.start("worker", "--database-url", database_url, *args)
-
-
-def wait_for(
-    condition: Callable[[], Any], timeout: float, why: Callable[[], str] = lambda: ""
-) -> Any:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        value = condition()
-        if value:
-            return value
-        time.sleep(0.05)
-    raise AssertionError(f"timed out after {timeout} s\n{why()}")
 
 
 def job_in(generations: int, seed: int, grid: dict[str, Any] = GRID) -> dict[str, Any]:

@@ -5,7 +5,6 @@ from __future__ import annotations
 import contextlib
 import os
 import signal
-import socket
 import subprocess
 import sys
 import time
@@ -13,6 +12,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 import pytest
+from subprocesses import free_port
 
 from worker.evaluators import CachingEvaluator, LocalEvaluator, RayEvaluator
 from worker.ga import evolve
@@ -51,7 +51,7 @@ def test_without_ray_address_a_running_ray_start_cluster_is_not_joined(
     if ray.is_initialized():
         ray.shutdown()
     ray_cli = str(Path(sys.executable).with_name("ray"))
-    address = f"127.0.0.1:{_free_port()}"
+    address = f"127.0.0.1:{free_port()}"
     node = subprocess.Popen(
         [ray_cli, "start", "--head", "--block", "--node-ip-address=127.0.0.1",
          f"--port={address.rsplit(':', 1)[1]}", "--num-cpus=1", "--include-dashboard=false"],
@@ -80,9 +80,3 @@ def _wait_until_up(ray_cli: str, address: str, timeout: float = 60.0) -> None:
             return
         time.sleep(0.5)
     raise TimeoutError(f"ray start --head at {address} did not come up in {timeout} s")
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
