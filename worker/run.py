@@ -1,4 +1,5 @@
-"""Running one evolution: the evaluator of a ``workers`` choice, and the best-genome record.
+"""Running one evolution: the evaluator (and, for analyses, the lane runner) of a ``workers``
+choice, and the best-genome record.
 
 Used by ``slipevo evolve`` and, later, by the job worker process; both checkpoint through
 :func:`worker.state.save_checkpoint` from the ``on_generation`` callback of
@@ -14,6 +15,7 @@ from typing import Any
 
 from sim import genome as gn
 from worker.evaluators import CachingEvaluator, Evaluator, LocalEvaluator, RayEvaluator
+from worker.runners import LaneRunner, LocalRunner, RayRunner
 from worker.settings import EvolutionSettings
 from worker.state import GAState
 
@@ -37,6 +39,16 @@ def evaluator_for(
         return
     with RayEvaluator(problem, grid, num_cpus=ray_cpus) as ray_evaluator:
         yield CachingEvaluator(ray_evaluator)
+
+
+@contextmanager
+def runner_for(workers: Workers | str, *, ray_cpus: int | None = None) -> Iterator[LaneRunner]:
+    """A lane runner on ``workers`` (for analyses); a Ray cluster it started is stopped on exit."""
+    if Workers(workers) == Workers.LOCAL:
+        yield LocalRunner()
+        return
+    with RayRunner(num_cpus=ray_cpus) as runner:
+        yield runner
 
 
 def best_record(settings: EvolutionSettings, state: GAState) -> dict[str, Any]:

@@ -62,11 +62,13 @@ class EvolutionSettings:
         """The inverse of :meth:`to_dict`; missing keys take their defaults."""
         data = dict(data)
         if "grid" in data:
-            grid = data["grid"]
-            data["grid"] = sim.Grid(
-                angles=sim.Axis(**grid["angles"]), stiffness=sim.Axis(**grid["stiffness"])
-            )
+            data["grid"] = grid_from_dict(data["grid"])
         for key, kind in (("scenario", sim.Scenario), ("body", sim.Body), ("rules", sim.Rules)):
             if key in data:
                 data[key] = kind(**data[key])
         return cls(**data)
+
+
+def grid_from_dict(data: dict[str, Any]) -> sim.Grid:
+    """A grid from ``asdict(grid)``: ``{"angles": {min, max, count}, "stiffness": {…}}``."""
+    return sim.Grid(angles=sim.Axis(**data["angles"]), stiffness=sim.Axis(**data["stiffness"]))

@@ -167,3 +167,21 @@ def test_simulation_errors_are_not_retried(cluster: None, tmp_path: Path) -> Non
     with pytest.raises(ray.exceptions.RayTaskError, match="kernel bug"):
         evaluator.evaluate(genome)
     assert _attempts(log) == [0]  # tried once: neither Ray nor the driver retried it
+
+
+def test_an_analysis_on_ray_equals_the_local_one(cluster: None, small_grid: sim.Grid) -> None:
+    from worker.analyses import AnalysisSpec, run_analysis
+    from worker.runners import LocalRunner, RayRunner
+
+    spec = AnalysisSpec(
+        kind="step_sweep",
+        mode="online",
+        genome=(0, 1, 0, 0.927211, 0.3963, 0, 1, 1, 0.0400397, 0.718711),
+        grid=small_grid,
+        scenario=sim.Scenario(t_max=5.0, step_time=2.0),
+        step_heights=(-0.5, 0.0, 0.1),
+    )
+    runner = RayRunner(chunks_per_cpu=2)
+    remote = run_analysis(spec, runner)
+    assert len(runner.last_node_ids) == 6 * 4  # 3 heights × (rule, baseline) × 4 chunks
+    assert remote == run_analysis(spec, LocalRunner())

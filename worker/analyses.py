@@ -1,0 +1,298 @@
+"""Analyses of one rule set: the figures of the paper, computed by the kernel.
+
+| kind            | paper figure       | what it computes                                          |
+|-----------------|--------------------|-----------------------------------------------------------|
+| ``stability_map`` | Fig. 2, 10       | per start: success, recovery, final α and k; the          |
+|                 |                    | non-adapting model's success on the same grid (J curve)   |
+| ``step_sweep``  | Fig. 15, 16        | success rate and mean recovery per step height, for the   |
+|                 |                    | rule set and for the non-adapting model                   |
+| ``ablation``    | Fig. 12            | the rule set with both halves, angle only, stiffness      |
+|                 |                    | only and neither (``adapt`` both/angle/stiffness/none)    |
+| ``trajectory``  | Fig. 9, 13, 14, 17 | α and k after every apex and the body path for chosen     |
+|                 |                    | starts (offline: all episodes, one after the other)       |
+
+An analysis is an :class:`AnalysisSpec` (frozen; JSON round trip with :meth:`AnalysisSpec.to_dict`
+and :meth:`AnalysisSpec.from_dict`); :func:`run_analysis` runs it and returns a JSON-ready dict.
+Grid evaluations go through a :class:`worker.runners.LaneRunner` (all batches of an analysis in
+one run, so on Ray they share the cluster); trajectories are single lanes and run in-process with
+:func:`sim.trace`. Per-start arrays are nested lists of shape A × K (row i = ``grid.angles[i]``).
+
+Every result has: ``kind``, ``mode``, ``genome`` (null: the non-adapting model), ``rendering``,
+``recovery_unit`` (``seconds`` online, ``episodes`` offline), ``recovery_cap`` (the recovery of
+a failed start: t_max or max_episodes), ``grid`` ({"angles": [deg], "stiffness": [N/m]}),
+``scenario`` and the kind's own fields (see the ``_stability_map`` … functions).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field, replace
+from enum import StrEnum
+from typing import Any
+
+import numpy as np
+
+import sim
+from sim import genome as gn
+from worker.runners import LaneRunner
+from worker.settings import grid_from_dict
+
+MAX_STEP_HEIGHTS = 40
+MAX_STARTS = 12
+MAX_APEX_POINTS = 5_000  # per run: longer apex series are thinned evenly (ends kept)
+MAX_PATH_POINTS = 2_000  # per run: the same for the body path
+NON_ADAPTING = "non-adapting (fixed angle and stiffness)"
+
+
+class AnalysisKind(StrEnum):
+    """What an analysis computes (see the module's table)."""
+
+    STABILITY_MAP = "stability_map"
+    STEP_SWEEP = "step_sweep"
+    ABLATION = "ablation"
+    TRAJECTORY = "trajectory"
+
+
+@dataclass(frozen=True)
+class AnalysisSpec:
+    """One analysis of one rule set.
+
+    genome: ten genes, or None for the non-adapting model. step_heights (m, negative = down):
+    the steps of a ``step_sweep`` at ``scenario.step_time``. starts: (angle deg, stiffness N/m)
+    of a ``trajectory``. grid: the start grid of the map-like kinds (for ``trajectory``, the
+    grid of the non-adapting map its paths are drawn over).
+    """
+
+    kind: AnalysisKind
+    mode: sim.Mode = sim.Mode.ONLINE
+    genome: tuple[float, ...] | None = None
+    grid: sim.Grid = field(default_factory=sim.Grid)
+    scenario: sim.Scenario = field(default_factory=sim.Scenario)
+    step_heights: tuple[float, ...] = ()
+    starts: tuple[tuple[float, float], ...] = ()
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "kind", AnalysisKind(self.kind))
+        object.__setattr__(self, "mode", sim.Mode(self.mode))
+        if self.genome is not None:
+            genes = gn.validate(self.genome)
+            if len(genes) != 1:
+                raise gn.GenomeError("an analysis takes one genome")
+            object.__setattr__(self, "genome", tuple(float(g) for g in genes[0]))
+        heights = tuple(float(h) for h in self.step_heights)
+        starts = tuple((float(a), float(k)) for a, k in self.starts)
+        object.__setattr__(self, "step_heights", heights)
+        object.__setattr__(self, "starts", starts)
+        self._check_options()
+
+    def _check_options(self) -> None:
+        if self.kind == AnalysisKind.STEP_SWEEP:
+            if not 1 <= len(self.step_heights) <= MAX_STEP_HEIGHTS:
+                raise ValueError(f"step_sweep needs 1 to {MAX_STEP_HEIGHTS} step heights")
+            if not all(np.isfinite(self.step_heights)):
+                raise ValueError("step heights must be finite")
+        elif self.step_heights:
+            raise ValueError(f"step_heights is an option of step_sweep, not of {self.kind}")
+        if self.kind == AnalysisKind.TRAJECTORY:
+            if not 1 <= len(self.starts) <= MAX_STARTS:
+                raise ValueError(f"trajectory needs 1 to {MAX_STARTS} starts")
+            for angle, stiffness in self.starts:
+                if not (0 < angle <= 90 and 0 < stiffness <= 1e7):
+                    raise ValueError(
+                        f"start ({angle}, {stiffness}): the angle must be in (0, 90] degrees "
+                        "and the stiffness in (0, 1e7] N/m"
+                    )
+        elif self.starts:
+            raise ValueError(f"starts is an option of trajectory, not of {self.kind}")
+
+    @property
+    def genes(self) -> np.ndarray:
+        """The genome as shape (1, 10) (the baseline genome for the non-adapting model)."""
+        return gn.validate(gn.BASELINE if self.genome is None else self.genome)
+
+    @property
+    def adapt(self) -> sim.Adapt:
+        """How the rule set adapts: both halves, or nothing for the non-adapting model."""
+        return sim.Adapt.NONE if self.genome is None else sim.Adapt.BOTH
+
+    def problem(
+        self, *, adapt: sim.Adapt | None = None, scenario: sim.Scenario | None = None
+    ) -> sim.Problem:
+        """The simulation problem, optionally with another ``adapt`` or scenario."""
+        return sim.make_problem(
+            self.mode, scenario=scenario or self.scenario, adapt=adapt or self.adapt
+        )
+
+    def to_dict(self) -> dict[str, Any]:
+        """A JSON-ready dict (enums as strings, tuples as lists)."""
+        data = asdict(self)
+        data["kind"], data["mode"] = str(self.kind), str(self.mode)
+        data["genome"] = None if self.genome is None else list(self.genome)
+        data["step_heights"] = list(self.step_heights)
+        data["starts"] = [list(s) for s in self.starts]
+        return data
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> AnalysisSpec:
+        """The inverse of :meth:`to_dict`; missing keys take their defaults."""
+        data = dict(data)
+        if "grid" in data:
+            data["grid"] = grid_from_dict(data["grid"])
+        if "scenario" in data:
+            data["scenario"] = sim.Scenario(**data["scenario"])
+        data["starts"] = tuple(tuple(s) for s in data.get("starts", ()))
+        data["step_heights"] = tuple(data.get("step_heights", ()))
+        return cls(**data)
+
+
+def run_analysis(spec: AnalysisSpec, runner: LaneRunner) -> dict[str, Any]:
+    """Run ``spec``; its JSON-ready result (see the module docstring)."""
+    return {**_common(spec), **_ANALYSES[spec.kind](spec, runner)}
+
+
+def _common(spec: AnalysisSpec) -> dict[str, Any]:
+    offline = spec.mode == sim.Mode.OFFLINE
+    problem = spec.problem()
+    return {
+        "kind": str(spec.kind),
+        "mode": str(spec.mode),
+        "genome": None if spec.genome is None else list(spec.genome),
+        "rendering": NON_ADAPTING if spec.genome is None else gn.render(spec.genes[0]),
+        "recovery_unit": "episodes" if offline else "seconds",
+        "recovery_cap": float(problem.rules.max_episodes if offline else spec.scenario.t_max),
+        "grid": {
+            "angles": spec.grid.angles.values().tolist(),
+            "stiffness": spec.grid.stiffness.values().tolist(),
+        },
+        "scenario": asdict(spec.scenario),
+    }
+
+
+def _evaluate(
+    runner: LaneRunner, grid: sim.Grid, runs: list[tuple[np.ndarray, sim.Problem]]
+) -> list[sim.Evaluation]:
+    """Evaluate (genes (n, 10), problem) pairs over ``grid`` in one runner call."""
+    outcomes = runner.run([(genes, problem, grid) for genes, problem in runs])
+    return [
+        sim.assemble(genes, grid, problem, outcome)
+        for (genes, problem), outcome in zip(runs, outcomes, strict=True)
+    ]
+
+
+def _baseline(spec: AnalysisSpec, scenario: sim.Scenario | None = None) -> tuple[Any, Any]:
+    """The (genes, problem) pair of the non-adapting model."""
+    return gn.validate(gn.BASELINE), spec.problem(adapt=sim.Adapt.NONE, scenario=scenario)
+
+
+def _map(evaluation: sim.Evaluation) -> dict[str, Any]:
+    """Per-start success and recovery (A × K lists) and the two figures of one genome."""
+    return {
+        "success": evaluation.success[0].tolist(),
+        "recovery": evaluation.recovery[0].tolist(),
+        "success_rate": float(evaluation.success_rate[0]),
+        "mean_recovery": float(evaluation.mean_recovery[0]),
+    }
+
+
+def _stability_map(spec: AnalysisSpec, runner: LaneRunner) -> dict[str, Any]:
+    """success, recovery, final_alpha (deg), final_k (N/m): A × K; success_rate (%),
+    mean_recovery; baseline_success (A × K), baseline_success_rate, baseline_mean_recovery."""
+    runs = [(spec.genes, spec.problem())]
+    if spec.genome is not None:
+        runs.append(_baseline(spec))
+    evaluations = _evaluate(runner, spec.grid, runs)
+    rule, baseline = evaluations[0], evaluations[-1]
+    base = _map(baseline)
+    return {
+        **_map(rule),
+        "final_alpha": rule.alpha[0].tolist(),
+        "final_k": rule.k[0].tolist(),
+        "baseline_success": base["success"],
+        "baseline_success_rate": base["success_rate"],
+        "baseline_mean_recovery": base["mean_recovery"],
+    }
+
+
+def _step_sweep(spec: AnalysisSpec, runner: LaneRunner) -> dict[str, Any]:
+    """step_heights (m), step_time (s); per height: success_rate, mean_recovery and the same of
+    the non-adapting model (baseline_success_rate, baseline_mean_recovery)."""
+    scenarios = [replace(spec.scenario, step_height=h) for h in spec.step_heights]
+    runs = []
+    for scenario in scenarios:
+        runs += [(spec.genes, spec.problem(scenario=scenario)), _baseline(spec, scenario)]
+    evaluations = _evaluate(runner, spec.grid, runs)
+    rule, baseline = evaluations[0::2], evaluations[1::2]
+    return {
+        "step_heights": list(spec.step_heights),
+        "step_time": spec.scenario.step_time,
+        "success_rate": [float(e.success_rate[0]) for e in rule],
+        "mean_recovery": [float(e.mean_recovery[0]) for e in rule],
+        "baseline_success_rate": [float(e.success_rate[0]) for e in baseline],
+        "baseline_mean_recovery": [float(e.mean_recovery[0]) for e in baseline],
+    }
+
+
+ABLATION_VARIANTS = (sim.Adapt.BOTH, sim.Adapt.ANGLE, sim.Adapt.STIFFNESS, sim.Adapt.NONE)
+
+
+def _ablation(spec: AnalysisSpec, runner: LaneRunner) -> dict[str, Any]:
+    """variants: per ``adapt`` of :data:`ABLATION_VARIANTS`, {adapt, success, recovery (A × K),
+    success_rate, mean_recovery}. ``none`` is the non-adapting model."""
+    runs = [(spec.genes, spec.problem(adapt=adapt)) for adapt in ABLATION_VARIANTS]
+    evaluations = _evaluate(runner, spec.grid, runs)
+    variants = [
+        {"adapt": str(adapt), **_map(evaluation)}
+        for adapt, evaluation in zip(ABLATION_VARIANTS, evaluations, strict=True)
+    ]
+    return {"variants": variants}
+
+
+def _trajectory(spec: AnalysisSpec, runner: LaneRunner) -> dict[str, Any]:
+    """runs: per start, the apex series (apex_t s, alpha deg, k N/m, episode), the body path
+    (path_t s, path_x m, path_y m, path_episode) and the lane's figures; baseline_success (A × K)
+    of the non-adapting model on ``grid`` (flat ground: the J curve the paths are drawn over)."""
+    flat = replace(spec.scenario, step_height=0.0)
+    (baseline,) = _evaluate(runner, spec.grid, [_baseline(spec, flat)])
+    genome = None if spec.genome is None else spec.genes[0]
+    runs = [_trace(genome, start, spec) for start in spec.starts]
+    return {"runs": runs, "baseline_success": baseline.success[0].tolist()}
+
+
+def _trace(
+    genome: np.ndarray | None, start: tuple[float, float], spec: AnalysisSpec
+) -> dict[str, Any]:
+    run = sim.trace(genome, start, spec.mode, scenario=spec.scenario)
+    apex = _thin(len(run.apex_t), MAX_APEX_POINTS)
+    path = _thin(len(run.path_t), MAX_PATH_POINTS)
+    return {
+        "start": list(start),
+        "apex_t": run.apex_t[apex].tolist(),
+        "alpha": run.alpha[apex].tolist(),
+        "k": run.k[apex].tolist(),
+        "episode": run.episode[apex].tolist(),
+        "path_t": run.path_t[path].tolist(),
+        "path_x": run.path_x[path].tolist(),
+        "path_y": run.path_y[path].tolist(),
+        "path_episode": run.path_episode[path].tolist(),
+        "thinned": bool(len(apex) < len(run.apex_t) or len(path) < len(run.path_t)),
+        "success": run.success,
+        "recovery": run.recovery,
+        "final_alpha": run.final_alpha,
+        "final_k": run.final_k,
+        "distance": run.distance,
+    }
+
+
+def _thin(n: int, most: int) -> np.ndarray:
+    """Indices of at most ``most`` of n points, evenly spread, both ends kept."""
+    if n <= most:
+        return np.arange(n)
+    return np.unique(np.linspace(0, n - 1, most).round().astype(int))
+
+
+_ANALYSES: dict[AnalysisKind, Callable[[AnalysisSpec, LaneRunner], dict[str, Any]]] = {
+    AnalysisKind.STABILITY_MAP: _stability_map,
+    AnalysisKind.STEP_SWEEP: _step_sweep,
+    AnalysisKind.ABLATION: _ablation,
+    AnalysisKind.TRAJECTORY: _trajectory,
+}

@@ -1,0 +1,228 @@
+"""Lane runners: run batches of lanes (genomes × a start grid, one problem each) here or on Ray.
+
+A *batch* is ``(genomes, problem, grid)``: the genome-major lanes ``sim.lanes(genomes, grid)``
+of one :class:`sim.Problem`. A runner turns a list of batches into one :class:`sim.Outcome` per
+batch, in order. Every lane's outcome depends only on its own inputs, so every runner gives
+bit-identical outcomes, however it splits the lanes.
+
+- :class:`LocalRunner` runs each batch with one kernel call in this process;
+- :class:`RayRunner` splits every batch into strided chunks sized to the cluster's CPUs and runs
+  all chunks of all batches as Ray tasks, submitted before one gather.
+
+The evaluators of the GA (:mod:`worker.evaluators`) and the analyses (:mod:`worker.analyses`)
+run their lanes through these. Ray is imported only when a :class:`RayRunner` is made.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable, Sequence
+from types import TracebackType
+from typing import Any, Protocol
+
+import numpy as np
+
+import sim
+
+#: (genomes (n, 10), problem, grid).
+Batch = tuple[np.ndarray, sim.Problem, sim.Grid]
+
+#: Runs chunk ``chunk`` of ``chunks`` of ``sim.lanes(genomes, grid)`` — the lanes
+#: ``chunk::chunks`` — : (genomes, problem, grid, chunk, chunks) -> those lanes' outcome.
+ChunkRunner = Callable[[np.ndarray, sim.Problem, sim.Grid, int, int], sim.Outcome]
+
+_OUTCOME_FIELDS = ("success", "recovery", "alpha", "k", "distance", "episodes", "hops")
+
+
+class LaneRunner(Protocol):
+    """Anything that runs batches of lanes and returns one outcome per batch, in order."""
+
+    def run(self, batches: Sequence[Batch]) -> list[sim.Outcome]: ...
+
+
+def evaluate_chunk(
+    genomes: np.ndarray, problem: sim.Problem, grid: sim.Grid, chunk: int, chunks: int
+) -> sim.Outcome:
+    """The outcome of lanes ``chunk::chunks`` of the genome-major lanes of ``genomes`` (n, 10).
+
+    Strided chunks mix every genome and every region of the grid, so chunks cost about the same
+    however unequal the genomes are (the elites, children and mutants of a generation are far
+    more expensive than its random newcomers, and they come first).
+    """
+    genome_index, alpha0, k0 = sim.lanes(genomes, grid)
+    window = slice(chunk, None, chunks)
+    return sim.evaluate_lanes(genomes, genome_index[window], alpha0[window], k0[window], problem)
+
+
+def chunk_count(lanes: int, chunks: int) -> int:
+    """How many chunks to make: ``chunks``, but at least 1 and at most one per lane."""
+    return max(1, min(chunks, lanes))
+
+
+def interleave_outcomes(parts: list[sim.Outcome]) -> sim.Outcome:
+    """All lanes' outcome from the outcomes of chunks ``0::C`` … ``C−1::C`` (C = len(parts))."""
+    count = len(parts)
+    merged = {}
+    for name in _OUTCOME_FIELDS:
+        pieces = [getattr(p, name) for p in parts]
+        out = np.empty(sum(len(x) for x in pieces), dtype=pieces[0].dtype)
+        for chunk, piece in enumerate(pieces):
+            out[chunk::count] = piece
+        merged[name] = out
+    return sim.Outcome(**merged)
+
+
+class LocalRunner:
+    """Runs each batch with one kernel call in this process."""
+
+    def run(self, batches: Sequence[Batch]) -> list[sim.Outcome]:
+        return [evaluate_chunk(genomes, problem, grid, 0, 1) for genomes, problem, grid in batches]
+
+
+class RayRunner:
+    """Runs batches as Ray tasks, each batch in balanced strided chunks sized to the CPUs.
+
+    Cluster: an already initialised Ray is used as it is; otherwise ``ray.init`` connects to the
+    cluster at ``RAY_ADDRESS`` when that is set (``num_cpus`` is then ignored), or starts a new
+    local one (``address="local"``: never a cluster some ``ray start`` left running on this
+    machine, which a bare ``ray.init()`` would join) with ``num_cpus`` CPUs (all when None),
+    without the dashboard and without worker logs. :meth:`close` shuts down only a Ray that
+    this runner started.
+
+    Chunks: per batch, C = ``max(1, min(lanes, CPUs × chunks_per_cpu))`` strided lane sets
+    ``c::C`` (see :func:`evaluate_chunk`), CPUs from ``ray.cluster_resources()``. One chunk per
+    CPU is the default: every kernel call pays for its longest lane, so fewer, larger chunks
+    finish sooner. Each distinct (problem, grid) is ``ray.put`` once per runner, the genomes
+    once per batch; all chunk tasks of all batches are submitted before one ``ray.get``.
+
+    Faults: Ray re-runs a task whose worker died up to ``max_retries`` times; a chunk that still
+    fails with a system error (worker crashed, node died, object lost) is resubmitted by the
+    driver up to ``resubmits`` more times. Errors raised by the simulation itself are not retried.
+
+    ``last_node_ids``: the Ray node id that ran each chunk of the last run, in submission order.
+    ``run_chunk`` replaces :func:`evaluate_chunk` (fault-injection tests use it).
+    """
+
+    def __init__(
+        self,
+        *,
+        num_cpus: int | None = None,
+        chunks_per_cpu: int = 1,
+        max_retries: int = 3,
+        resubmits: int = 2,
+        run_chunk: ChunkRunner = evaluate_chunk,
+    ) -> None:
+        import ray
+
+        if chunks_per_cpu < 1 or max_retries < 0 or resubmits < 0:
+            raise ValueError("chunks_per_cpu must be >= 1, max_retries and resubmits >= 0")
+        self.chunks_per_cpu = chunks_per_cpu
+        self.max_retries = max_retries
+        self.resubmits = resubmits
+        self.run_chunk = run_chunk
+        self.last_node_ids: tuple[str, ...] = ()
+        self._owns_ray = False
+        if not ray.is_initialized():
+            if os.environ.get("RAY_ADDRESS"):
+                ray.init(log_to_driver=False)
+            else:
+                ray.init(
+                    address="local", num_cpus=num_cpus, include_dashboard=False, log_to_driver=False
+                )
+                self._owns_ray = True
+        self._settings: dict[tuple[sim.Problem, sim.Grid], Any] = {}
+        self._task = ray.remote(_run_remote_chunk)
+        self._retryable: tuple[type[BaseException], ...] = (
+            ray.exceptions.WorkerCrashedError,
+            ray.exceptions.NodeDiedError,
+            ray.exceptions.ObjectLostError,
+        )
+
+    def __enter__(self) -> RayRunner:
+        return self
+
+    def __exit__(
+        self,
+        kind: type[BaseException] | None,
+        value: BaseException | None,
+        traceback: TracebackType | None,
+    ) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """Shut Ray down if this runner started it."""
+        import ray
+
+        if self._owns_ray and ray.is_initialized():
+            ray.shutdown()
+        self._owns_ray = False
+
+    def cluster_cpus(self) -> int:
+        """CPUs in the cluster now (at least 1)."""
+        import ray
+
+        return max(1, int(ray.cluster_resources().get("CPU", 1)))
+
+    def run(self, batches: Sequence[Batch]) -> list[sim.Outcome]:
+        import ray
+
+        cpus = self.cluster_cpus()
+        plan: list[tuple[Any, Any, int, int]] = []  # (genomes ref, settings ref, chunk, chunks)
+        shape: list[int] = []  # chunks per batch
+        for genomes, problem, grid in batches:
+            chunks = chunk_count(len(genomes) * grid.size, cpus * self.chunks_per_cpu)
+            genomes_ref, settings_ref = ray.put(genomes), self._settings_ref(problem, grid)
+            plan += [(genomes_ref, settings_ref, chunk, chunks) for chunk in range(chunks)]
+            shape.append(chunks)
+
+        def submit(task: int) -> Any:
+            return self._task.options(max_retries=self.max_retries).remote(*plan[task])
+
+        results = self._gather(submit, len(plan))
+        self.last_node_ids = tuple(node for node, _ in results)
+        parts = [out for _, out in results]
+        ends = np.cumsum(shape)
+        return [interleave_outcomes(parts[e - n : e]) for n, e in zip(shape, ends, strict=True)]
+
+    def _settings_ref(self, problem: sim.Problem, grid: sim.Grid) -> Any:
+        import ray
+
+        key = (problem, grid)
+        if key not in self._settings:
+            self._settings[key] = ray.put((problem, grid, self.run_chunk))
+        return self._settings[key]
+
+    def _gather(self, submit: Callable[[int], Any], count: int) -> list[tuple[str, sim.Outcome]]:
+        """Submit every task, get them all; resubmit those that failed with a system error."""
+        import ray
+
+        refs = {task: submit(task) for task in range(count)}
+        results: dict[int, tuple[str, sim.Outcome]] = {}
+        for attempt in range(self.resubmits + 1):
+            try:
+                results.update(zip(refs, ray.get(list(refs.values())), strict=True))
+                break
+            except self._retryable:
+                failed: dict[int, BaseException] = {}
+                for task, ref in refs.items():
+                    try:
+                        results[task] = ray.get(ref)
+                    except self._retryable as exc:
+                        failed[task] = exc
+                if attempt == self.resubmits:
+                    raise next(iter(failed.values())) from None
+                refs = {task: submit(task) for task in failed}
+        return [results[task] for task in range(count)]
+
+
+def _run_remote_chunk(
+    genomes: np.ndarray,
+    settings: tuple[sim.Problem, sim.Grid, ChunkRunner],
+    chunk: int,
+    chunks: int,
+) -> tuple[str, sim.Outcome]:
+    """Body of the Ray task: (the node id that ran it, the chunk's outcome)."""
+    import ray
+
+    problem, grid, run_chunk = settings
+    return ray.get_runtime_context().get_node_id(), run_chunk(genomes, problem, grid, chunk, chunks)
