@@ -13,7 +13,7 @@ from contextlib import asynccontextmanager
 from fastapi import APIRouter, FastAPI, Request, status
 from fastapi.responses import JSONResponse
 
-from service.api import genomes, health, jobs
+from service.api import analyses, genomes, health, jobs, plots
 from service.api.deps import TokenDep
 from service.queue import RetryStrategy
 from service.settings import ServiceSettings
@@ -60,6 +60,8 @@ def create_app(settings: ServiceSettings | None = None) -> FastAPI:
     app.state.settings = settings
     v1 = APIRouter(prefix=API_PREFIX, dependencies=[TokenDep])
     v1.include_router(jobs.router)
+    v1.include_router(plots.router)
+    v1.include_router(analyses.router)
     v1.include_router(genomes.router)
     app.include_router(v1)
     app.include_router(health.router)

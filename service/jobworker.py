@@ -1,6 +1,7 @@
-"""The job worker: claims queued jobs and runs them with :func:`worker.ga.evolve`.
+"""The job worker: claims queued jobs and runs them — evolutions with :func:`worker.ga.evolve`,
+analyses with :func:`worker.analyses.run_analysis`.
 
-For each claimed job the worker
+For each claimed evolution the worker
 
 - resumes from the job's last checkpoint (``GAState``) when it has one, so a job re-claimed
   after a crash continues where its last recorded generation left it;
@@ -9,7 +10,12 @@ For each claimed job the worker
 - heart-beats from a background thread, so the lease outlives a long generation;
 - stops between generations when cancellation was requested (the job is cancelled) or when
   :attr:`JobWorker.stop` is set, e.g. by SIGTERM (the job goes back to the queue);
-- gives up silently when its claim was lost (another worker owns the job now).
+- gives up silently when its claim was lost (another worker owns the job now);
+- once the last generation is recorded, computes the stability map of the best rule set
+  (the ``stability_map`` analysis on the job's grid and scenario), stored as the job's result.
+
+An analysis is one step: run, then its result is stored as the job finishes (a cancellation
+requested meanwhile takes effect only if the analysis fails and would be retried).
 
 Expired leases of other workers are given back to the queue whenever the worker looks for work.
 """
@@ -24,14 +30,19 @@ import traceback
 from collections.abc import Callable, Iterator
 from contextlib import AbstractContextManager, contextmanager
 from types import TracebackType
+from typing import Any
 from uuid import uuid4
+
+import numpy as np
 
 from service.records import Claim, JobStatus
 from service.settings import ServiceSettings
 from service.store import LeaseLostError, Store
+from worker.analyses import AnalysisKind, AnalysisSpec, run_analysis
 from worker.evaluators import Evaluator
 from worker.ga import evolve
-from worker.run import Workers, evaluator_for
+from worker.run import Workers, evaluator_for, runner_for
+from worker.runners import LaneRunner
 from worker.settings import EvolutionSettings
 from worker.state import GAState
 
@@ -39,6 +50,8 @@ log = logging.getLogger("slipevo.jobworker")
 
 #: (settings, workers) -> a context manager yielding an evaluator (``worker.run.evaluator_for``).
 EvaluatorFactory = Callable[[EvolutionSettings, Workers], AbstractContextManager[Evaluator]]
+#: workers -> a context manager yielding a lane runner (``worker.run.runner_for``).
+RunnerFactory = Callable[[Workers], AbstractContextManager[LaneRunner]]
 
 
 def default_worker_id() -> str:
@@ -118,6 +131,7 @@ class JobWorker:
         worker_id: str | None = None,
         workers: Workers | str | None = None,
         evaluators: EvaluatorFactory | None = None,
+        runners: RunnerFactory | None = None,
         parent_pid: int | None = None,
     ) -> None:
         self.store = store
@@ -125,6 +139,7 @@ class JobWorker:
         self.worker_id = worker_id or default_worker_id()
         self.workers = Workers(workers or settings.workers)
         self.evaluators = evaluators or self._evaluator
+        self.runners = runners or self._runner
         self.parent_pid = parent_pid
         self.stop = threading.Event()
 
@@ -132,6 +147,9 @@ class JobWorker:
         self, settings: EvolutionSettings, workers: Workers
     ) -> AbstractContextManager[Evaluator]:
         return evaluator_for(settings, workers, ray_cpus=self.settings.ray_cpus)
+
+    def _runner(self, workers: Workers) -> AbstractContextManager[LaneRunner]:
+        return runner_for(workers, ray_cpus=self.settings.ray_cpus)
 
     def run(self, *, until_idle: bool = False) -> None:
         """Run jobs until stopped (or, with ``until_idle``, until the queue is empty)."""
@@ -166,22 +184,14 @@ class JobWorker:
     def run_job(self, claim: Claim) -> JobStatus | None:
         """Run one claimed job to its end; its final status (None when the claim was lost)."""
         job = claim.job
-        settings = EvolutionSettings.from_dict(job.settings)
-        state = self.store.latest_checkpoint(job.id)
-        log.info("job %s: attempt %d from generation %d", job.id, claim.attempt, _at(state))
         lease, interval = self.settings.lease_seconds, self.settings.heartbeat_interval
         try:
-            with (
-                _Heartbeat(self.store, claim, lease, interval) as beat,
-                self.evaluators(settings, self.workers) as evaluator,
-            ):
-                evolve(
-                    settings,
-                    evaluator,
-                    state=state,
-                    on_generation=lambda new: self._record(claim, settings, new, beat),
-                )
-            return self.store.finish(claim).status
+            with _Heartbeat(self.store, claim, lease, interval) as beat:
+                run = self._analyse if job.kind.analysis else self._evolve
+                result = run(claim, beat)
+            if beat.lost.is_set():
+                raise LeaseLostError(f"job {job.id}: the heartbeat lost the lease")
+            return self.store.finish(claim, result).status
         except _StopRequestedError as stop:
             end = self.store.cancel_running if stop.cancelled else self.store.release
             return end(claim).status
@@ -196,6 +206,29 @@ class JobWorker:
             except LeaseLostError:
                 return None
 
+    def _evolve(self, claim: Claim, beat: _Heartbeat) -> dict[str, Any]:
+        """Evolve from the last checkpoint; the stability map of the best rule set."""
+        settings = EvolutionSettings.from_dict(claim.job.settings)
+        state = self.store.latest_checkpoint(claim.job.id)
+        log.info("job %s: attempt %d from generation %d", claim.job.id, claim.attempt, _at(state))
+        with self.evaluators(settings, self.workers) as evaluator:
+            final = evolve(
+                settings,
+                evaluator,
+                state=state,
+                on_generation=lambda new: self._record(claim, settings, new, beat),
+            )
+        assert final.best is not None  # evolve ran at least one generation
+        return self._run(best_map_spec(settings, final.best.genome))
+
+    def _analyse(self, claim: Claim, beat: _Heartbeat) -> dict[str, Any]:
+        log.info("job %s: analysis %s, attempt %d", claim.job.id, claim.job.kind, claim.attempt)
+        return self._run(AnalysisSpec.from_dict(claim.job.settings))
+
+    def _run(self, spec: AnalysisSpec) -> dict[str, Any]:
+        with self.runners(self.workers) as runner:
+            return run_analysis(spec, runner)
+
     def _record(
         self, claim: Claim, settings: EvolutionSettings, state: GAState, beat: _Heartbeat
     ) -> None:
@@ -209,6 +242,17 @@ class JobWorker:
             return
         if cancel or self._stopping():
             raise _StopRequestedError(cancelled=cancel)
+
+
+def best_map_spec(settings: EvolutionSettings, genome: np.ndarray) -> AnalysisSpec:
+    """The stability map of ``genome`` on an evolution's grid and scenario."""
+    return AnalysisSpec(
+        kind=AnalysisKind.STABILITY_MAP,
+        mode=settings.mode,
+        genome=tuple(float(g) for g in genome),
+        grid=settings.grid,
+        scenario=settings.scenario,
+    )
 
 
 def _at(state: GAState | None) -> int:

@@ -1,6 +1,8 @@
 """The tables (SQLAlchemy 2, typed). Only :mod:`service.store` and the migrations use them.
 
-- ``jobs``: one row per submitted job; ``seq`` is the submission order, ``id`` the public id;
+- ``jobs``: one row per submitted job (an evolution or an analysis, ``kind``); ``seq`` is the
+  submission order, ``id`` the public id; ``result`` what a succeeded job computed; analyses
+  store an empty ``criterion``;
 - ``attempts``: every claim of a job by a worker and how it ended;
 - ``generations``: one row per evaluated generation (statistics and its best genome);
 - ``checkpoints``: the latest GA state of each job (``GAState.to_json``, exact floats);
@@ -30,7 +32,7 @@ from sqlalchemy import (
 from sqlalchemy.engine import Dialect
 from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column
 
-from service.records import AttemptOutcome, JobStatus
+from service.records import AttemptOutcome, JobKind, JobStatus
 
 
 class UTCDateTime(TypeDecorator[datetime]):
@@ -77,6 +79,9 @@ class JobRow(Base):
     id: Mapped[str] = mapped_column(String(32), unique=True)
     name: Mapped[str | None] = mapped_column(String(200))
     status: Mapped[JobStatus] = mapped_column(_enum(JobStatus, "job_status"))
+    kind: Mapped[JobKind] = mapped_column(
+        _enum(JobKind, "job_kind"), default=JobKind.EVOLUTION, server_default="evolution"
+    )
     priority: Mapped[int] = mapped_column(Integer, default=0)
     mode: Mapped[str] = mapped_column(String(16))
     criterion: Mapped[str] = mapped_column(String(16))
@@ -87,6 +92,7 @@ class JobRow(Base):
     best_success_rate: Mapped[float | None] = mapped_column(Float)
     best_mean_recovery: Mapped[float | None] = mapped_column(Float)
     best_generation: Mapped[int | None] = mapped_column(Integer)
+    result: Mapped[dict[str, Any] | None] = mapped_column(JSON)
     attempts: Mapped[int] = mapped_column(Integer, default=0)
     worker_id: Mapped[str | None] = mapped_column(String(200))
     lease_expires_at: Mapped[datetime | None] = mapped_column(UTCDateTime())
@@ -101,6 +107,7 @@ class JobRow(Base):
     __table_args__ = (
         Index("ix_jobs_queue", "status", "priority", "seq"),
         Index("ix_jobs_mode", "mode"),
+        Index("ix_jobs_kind", "kind", "seq"),
     )
 
 

@@ -23,6 +23,21 @@ class JobStatus(StrEnum):
         return self in (JobStatus.SUCCEEDED, JobStatus.FAILED, JobStatus.CANCELLED)
 
 
+class JobKind(StrEnum):
+    """What a job runs: an evolution (SPEC §5) or one of the analyses of ``worker.analyses``."""
+
+    EVOLUTION = "evolution"
+    STABILITY_MAP = "stability_map"
+    STEP_SWEEP = "step_sweep"
+    ABLATION = "ablation"
+    TRAJECTORY = "trajectory"
+
+    @property
+    def analysis(self) -> bool:
+        """True for the four analysis kinds."""
+        return self != JobKind.EVOLUTION
+
+
 class AttemptOutcome(StrEnum):
     """How one attempt (one claim of a job by a worker) ended."""
 
@@ -64,14 +79,19 @@ class BestSoFar:
 
 @dataclass(frozen=True)
 class Job:
-    """A job as stored: its request, its settings (``EvolutionSettings.to_dict``) and progress."""
+    """A job as stored: its request, its settings and progress.
+
+    settings: ``EvolutionSettings.to_dict()`` for an evolution, ``AnalysisSpec.to_dict()`` for
+    an analysis (criterion None). result: what the finished job computed (an analysis's result;
+    for an evolution, the stability map of its best rule set), None until it succeeded.
+    """
 
     id: str
     name: str | None
     status: JobStatus
     priority: int
     mode: str
-    criterion: str
+    criterion: str | None
     settings: dict[str, Any]
     generations_total: int
     generations_done: int
@@ -83,6 +103,8 @@ class Job:
     finished_at: datetime | None
     updated_at: datetime
     attempts: tuple[Attempt, ...] = ()
+    kind: JobKind = JobKind.EVOLUTION
+    result: dict[str, Any] | None = None
 
 
 @dataclass(frozen=True)

@@ -12,7 +12,7 @@ from fastapi import APIRouter, Header, HTTPException, Query, Request, Response, 
 
 import sim
 from service.api.deps import StoreDep
-from service.records import Generation, Job, JobStatus
+from service.records import Generation, Job, JobKind, JobStatus
 from service.schemas.jobs import (
     AttemptPublic,
     BestPublic,
@@ -24,6 +24,7 @@ from service.schemas.jobs import (
     JobsPublic,
     ProgressPublic,
 )
+from service.store import JobNotFoundError
 from worker.fitness import Criterion
 from worker.run import best_record
 from worker.settings import EvolutionSettings
@@ -88,26 +89,30 @@ def list_jobs(
     limit: Annotated[int, Query(ge=1, le=200)] = 50,
 ) -> JobsPublic:
     """Jobs, newest first, filtered by status and mode, one page at a time."""
-    jobs, count = store.list_jobs(status=status, mode=mode, offset=offset, limit=limit)
+    jobs, count = store.list_jobs(
+        status=status, mode=mode, kinds=(JobKind.EVOLUTION,), offset=offset, limit=limit
+    )
     return JobsPublic(data=[job_public(j) for j in jobs], count=count, offset=offset, limit=limit)
 
 
 @router.get("/{job_id}", response_model=JobPublic)
 def get_job(job_id: str, store: StoreDep) -> JobPublic:
     """A job: status, progress, best so far, timestamps, attempts, error."""
-    return job_public(store.get_job(job_id))
+    return job_public(evolution(store.get_job(job_id)))
 
 
 @router.post("/{job_id}/cancel", response_model=JobPublic)
 def cancel_job(job_id: str, store: StoreDep) -> JobPublic:
     """Cancel a job: a queued one at once, a running one after its current generation
     (409 for a finished job)."""
+    evolution(store.get_job(job_id))
     return job_public(store.request_cancel(job_id))
 
 
 @router.get("/{job_id}/generations", response_model=GenerationsPublic)
 def job_generations(job_id: str, store: StoreDep) -> GenerationsPublic:
     """Every recorded generation: best, mean and median figures and the best genome."""
+    evolution(store.get_job(job_id))
     data = [generation_public(g) for g in store.generations(job_id)]
     return GenerationsPublic(job_id=job_id, data=data, count=len(data))
 
@@ -121,7 +126,7 @@ def job_best(
     job_id: str, store: StoreDep, format: BestFormat = BestFormat.JSON
 ) -> BestPublic | Response:
     """The best rule set so far (the final one once the job succeeded), as JSON or CSV."""
-    job = store.get_job(job_id)
+    job = evolution(store.get_job(job_id))
     state = store.latest_checkpoint(job_id)
     if state is None:
         raise HTTPException(status.HTTP_404_NOT_FOUND, f"job {job_id} has no generation yet")
@@ -157,6 +162,13 @@ def best_csv(best: BestPublic) -> str:
     return out.getvalue()
 
 
+def evolution(job: Job) -> Job:
+    """``job`` if it is an evolution; 404 otherwise (analyses live under /v1/analyses)."""
+    if job.kind != JobKind.EVOLUTION:
+        raise JobNotFoundError(job.id)
+    return job
+
+
 def job_public(job: Job) -> JobPublic:
     best = None
     if job.best is not None:
@@ -172,7 +184,7 @@ def job_public(job: Job) -> JobPublic:
         status=job.status,
         priority=job.priority,
         mode=sim.Mode(job.mode),
-        criterion=Criterion(job.criterion),
+        criterion=Criterion(job.criterion or ""),
         progress=ProgressPublic(generation=job.generations_done, total=job.generations_total),
         best=best,
         settings=job.settings,

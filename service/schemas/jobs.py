@@ -21,13 +21,13 @@ MAX_DT = 0.01
 
 _DEFAULT_GRID = sim.Grid()
 _DEFAULT_SCENARIO = sim.Scenario()
-_STRICT = ConfigDict(extra="forbid", allow_inf_nan=False)
+STRICT = ConfigDict(extra="forbid", allow_inf_nan=False)
 
 
 class AxisIn(BaseModel):
     """``count`` values equally spaced from ``min`` to ``max`` inclusive."""
 
-    model_config = _STRICT
+    model_config = STRICT
 
     min: float
     max: float
@@ -59,7 +59,7 @@ class StiffnessAxisIn(AxisIn):
 class GridIn(BaseModel):
     """The start grid (SPEC §2); SPEC's 40 × 40 by default."""
 
-    model_config = _STRICT
+    model_config = STRICT
 
     angles: AngleAxisIn = Field(default_factory=AngleAxisIn)
     stiffness: StiffnessAxisIn = Field(default_factory=StiffnessAxisIn)
@@ -74,7 +74,7 @@ class GridIn(BaseModel):
 class ScenarioIn(BaseModel):
     """Time limit, integrator step and terrain step (SPEC §1); SPEC's values by default."""
 
-    model_config = _STRICT
+    model_config = STRICT
 
     t_max: float = Field(default=_DEFAULT_SCENARIO.t_max, gt=0, le=MAX_T_MAX)
     dt: float = Field(default=_DEFAULT_SCENARIO.dt, gt=0, le=MAX_DT)
@@ -90,7 +90,7 @@ class ScenarioIn(BaseModel):
 class JobCreate(BaseModel):
     """A request to evolve rule sets (SPEC §5)."""
 
-    model_config = _STRICT
+    model_config = STRICT
 
     mode: sim.Mode
     criterion: Criterion

@@ -38,7 +38,7 @@ def job_of(row: JobRow, attempts: Sequence[AttemptRow]) -> Job:
         status=row.status,
         priority=row.priority,
         mode=row.mode,
-        criterion=row.criterion,
+        criterion=row.criterion or None,
         settings=dict(row.settings),
         generations_total=row.generations_total,
         generations_done=row.generations_done,
@@ -50,6 +50,8 @@ def job_of(row: JobRow, attempts: Sequence[AttemptRow]) -> Job:
         finished_at=row.finished_at,
         updated_at=row.updated_at,
         attempts=tuple(attempt_of(a) for a in attempts),
+        kind=row.kind,
+        result=None if row.result is None else dict(row.result),
     )
 
 

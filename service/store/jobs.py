@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+from collections.abc import Collection
 from uuid import uuid4
 
-from sqlalchemy import func, select
+from sqlalchemy import ColumnElement, func, select
 from sqlalchemy.exc import IntegrityError
 
 from service.models import IdempotencyKeyRow, JobRow
-from service.records import Job, JobStatus
+from service.records import Job, JobKind, JobStatus
 from service.store.base import (
     IdempotencyConflictError,
     JobFinishedError,
@@ -17,6 +18,7 @@ from service.store.base import (
     StoreError,
 )
 from service.store.convert import job_of
+from worker.analyses import AnalysisSpec
 from worker.settings import EvolutionSettings
 
 
@@ -25,14 +27,15 @@ class JobsMixin(StoreBase):
 
     def create_job(
         self,
-        settings: EvolutionSettings,
+        settings: EvolutionSettings | AnalysisSpec,
         *,
         priority: int = 0,
         name: str | None = None,
         idempotency_key: str | None = None,
         fingerprint: str = "",
     ) -> tuple[Job, bool]:
-        """Queue a job; returns it and whether it is new (False: the key's earlier job)."""
+        """Queue an evolution (``EvolutionSettings``) or an analysis (``AnalysisSpec``); returns
+        the job and whether it is new (False: the job the idempotency key created earlier)."""
         for _ in range(3):
             try:
                 with self._writing() as session:
@@ -60,17 +63,25 @@ class JobsMixin(StoreBase):
                 continue  # another request took the key first: read its job
         raise StoreError(f"could not create a job for idempotency key {idempotency_key!r}")
 
-    def _new_job_row(self, settings: EvolutionSettings, priority: int, name: str | None) -> JobRow:
+    def _new_job_row(
+        self, settings: EvolutionSettings | AnalysisSpec, priority: int, name: str | None
+    ) -> JobRow:
         now = self.now()
+        if isinstance(settings, AnalysisSpec):  # one step, no generations, no criterion
+            kind, criterion, total = JobKind(settings.kind), "", 1
+        else:
+            kind, criterion = JobKind.EVOLUTION, str(settings.criterion)
+            total = settings.generations
         return JobRow(
             id=uuid4().hex,
             name=name,
+            kind=kind,
             status=JobStatus.QUEUED,
             priority=priority,
             mode=str(settings.mode),
-            criterion=str(settings.criterion),
+            criterion=criterion,
             settings=settings.to_dict(),
-            generations_total=settings.generations,
+            generations_total=total,
             generations_done=0,
             attempts=0,
             not_before=now,
@@ -89,11 +100,14 @@ class JobsMixin(StoreBase):
         *,
         status: JobStatus | None = None,
         mode: str | None = None,
+        kinds: Collection[JobKind] | None = None,
         offset: int = 0,
         limit: int = 50,
     ) -> tuple[list[Job], int]:
-        """A page of jobs, newest first, and the number of jobs that match."""
-        where = []
+        """A page of jobs (of ``kinds``, all when None), newest first, and how many match."""
+        where: list[ColumnElement[bool]] = []
+        if kinds is not None:
+            where.append(JobRow.kind.in_(list(kinds)))
         if status is not None:
             where.append(JobRow.status == status)
         if mode is not None:

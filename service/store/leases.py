@@ -146,9 +146,9 @@ class LeasesMixin(StoreBase):
         statement = insert(GenomeRow).values(list(rows.values()))
         session.execute(statement.on_conflict_do_nothing(index_elements=["job_id", "key"]))
 
-    def finish(self, claim: Claim) -> Job:
-        """The claim's run is complete: the job succeeded."""
-        return self._end(claim, JobStatus.SUCCEEDED, AttemptOutcome.SUCCEEDED)
+    def finish(self, claim: Claim, result: dict[str, Any] | None = None) -> Job:
+        """The claim's run is complete: the job succeeded, with ``result`` (JSON-ready)."""
+        return self._end(claim, JobStatus.SUCCEEDED, AttemptOutcome.SUCCEEDED, result=result)
 
     def cancel_running(self, claim: Claim) -> Job:
         """The worker stopped the job because cancellation was requested."""
@@ -164,7 +164,13 @@ class LeasesMixin(StoreBase):
         return self._end(claim, JobStatus.FAILED, AttemptOutcome.FAILED, error)
 
     def _end(
-        self, claim: Claim, status: JobStatus, outcome: AttemptOutcome, error: str | None = None
+        self,
+        claim: Claim,
+        status: JobStatus,
+        outcome: AttemptOutcome,
+        error: str | None = None,
+        *,
+        result: dict[str, Any] | None = None,
     ) -> Job:
         now = self.now()
         with self._writing() as session:
@@ -180,6 +186,10 @@ class LeasesMixin(StoreBase):
             )
             if row is None:
                 raise LeaseLostError(f"job {claim.job.id}: attempt {claim.attempt} is not current")
+            if result is not None:
+                row.result = result
+            if status == JobStatus.SUCCEEDED and row.kind.analysis:
+                row.generations_done = row.generations_total  # an analysis is one step
             self._close_attempt(session, row, outcome, now, error)
             self._settle(session, row, status, now, error)
             return self._job(session, row.id)

@@ -73,6 +73,11 @@ def test_openapi_lists_every_endpoint(client: TestClient) -> None:
         "/v1/jobs/{job_id}/cancel",
         "/v1/jobs/{job_id}/generations",
         "/v1/jobs/{job_id}/best",
+        "/v1/jobs/{job_id}/plots/{name}.{fmt}",
+        "/v1/analyses",
+        "/v1/analyses/{analysis_id}",
+        "/v1/analyses/{analysis_id}/cancel",
+        "/v1/analyses/{analysis_id}/plot.{fmt}",
         "/v1/genomes",
         "/healthz",
     }

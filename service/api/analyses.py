@@ -1,0 +1,165 @@
+"""The analyses resource: submit an analysis of a rule set, list, read, cancel, plot.
+
+An analysis is a job of its own kind: queued, claimed and run by the job workers like an
+evolution (on Ray when they use it), its result stored with the job.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from typing import Annotated
+
+from fastapi import APIRouter, Header, HTTPException, Query, Request, Response, status
+
+import sim
+from service.api.deps import StoreDep
+from service.api.plots import PlotFormat, plot_response
+from service.records import Job, JobKind, JobStatus
+from service.schemas.analyses import AnalysesPublic, AnalysisCreate, AnalysisPublic, AnalysisSummary
+from service.schemas.jobs import AttemptPublic
+from service.store import JobNotFoundError, Store
+from worker.analyses import NON_ADAPTING, AnalysisKind, AnalysisSpec
+from worker.plots import analysis_plot
+from worker.settings import EvolutionSettings
+
+router = APIRouter(prefix="/analyses", tags=["analyses"])
+
+ANALYSIS_KINDS = tuple(kind for kind in JobKind if kind.analysis)
+
+
+@router.post("", status_code=status.HTTP_201_CREATED, response_model=AnalysisPublic)
+def create_analysis(
+    analysis_in: AnalysisCreate,
+    store: StoreDep,
+    request: Request,
+    response: Response,
+    idempotency_key: Annotated[str | None, Header(min_length=1, max_length=200)] = None,
+) -> AnalysisPublic:
+    """Queue an analysis of a genome, of a job's best rule set or of the non-adapting model."""
+    spec = analysis_spec(analysis_in, store)
+    fingerprint = hashlib.sha256(analysis_in.model_dump_json().encode()).hexdigest()
+    job, created = store.create_job(
+        spec,
+        priority=analysis_in.priority,
+        name=analysis_in.name,
+        idempotency_key=idempotency_key,
+        fingerprint=fingerprint,
+    )
+    if not created:
+        response.headers["Idempotent-Replayed"] = "true"
+    response.headers["Location"] = str(request.url_for("get_analysis", analysis_id=job.id))
+    return analysis_public(analysis_of(job))
+
+
+@router.get("", response_model=AnalysesPublic)
+def list_analyses(
+    store: StoreDep,
+    status: JobStatus | None = None,
+    kind: AnalysisKind | None = None,
+    offset: Annotated[int, Query(ge=0)] = 0,
+    limit: Annotated[int, Query(ge=1, le=200)] = 50,
+) -> AnalysesPublic:
+    """Analyses without their results, newest first, filtered by status and kind."""
+    kinds = ANALYSIS_KINDS if kind is None else (JobKind(kind),)
+    jobs, count = store.list_jobs(status=status, kinds=kinds, offset=offset, limit=limit)
+    data = [analysis_summary(job) for job in jobs]
+    return AnalysesPublic(data=data, count=count, offset=offset, limit=limit)
+
+
+@router.get("/{analysis_id}", response_model=AnalysisPublic)
+def get_analysis(analysis_id: str, store: StoreDep) -> AnalysisPublic:
+    """An analysis: status, timestamps, attempts and, once it has succeeded, its result."""
+    return analysis_public(analysis_of(store.get_job(analysis_id)))
+
+
+@router.post("/{analysis_id}/cancel", response_model=AnalysisPublic)
+def cancel_analysis(analysis_id: str, store: StoreDep) -> AnalysisPublic:
+    """Cancel a queued analysis (a running one finishes; 409 for a finished one)."""
+    analysis_of(store.get_job(analysis_id))
+    return analysis_public(store.request_cancel(analysis_id))
+
+
+@router.get(
+    "/{analysis_id}/plot.{fmt}",
+    response_class=Response,
+    responses={200: {"content": {"image/png": {}, "image/svg+xml": {}}}, 404: {}},
+)
+def analysis_plot_image(analysis_id: str, fmt: PlotFormat, store: StoreDep) -> Response:
+    """The analysis's figure as PNG or SVG (404 until it has succeeded)."""
+    job = analysis_of(store.get_job(analysis_id))
+    if job.status != JobStatus.SUCCEEDED or job.result is None:
+        raise HTTPException(status.HTTP_404_NOT_FOUND, f"analysis {job.id} is {job.status}")
+    return plot_response(analysis_plot(job.result, fmt), fmt, f"slipevo-{job.id}-{job.kind}")
+
+
+def analysis_spec(analysis_in: AnalysisCreate, store: Store) -> AnalysisSpec:
+    """The spec of a request; a job's best rule set, mode, grid and scenario for ``job_id``."""
+    genome, mode = analysis_in.genome, analysis_in.mode
+    grid = None if analysis_in.grid is None else analysis_in.grid.to_grid()
+    scenario = None if analysis_in.scenario is None else analysis_in.scenario.to_scenario()
+    if analysis_in.job_id is not None:
+        job = _evolution(store, analysis_in.job_id)
+        settings = EvolutionSettings.from_dict(job.settings)
+        assert job.best is not None
+        genome, mode = job.best.genome, mode or settings.mode
+        grid, scenario = grid or settings.grid, scenario or settings.scenario
+    assert mode is not None  # AnalysisCreate requires it without job_id
+    try:
+        return AnalysisSpec(
+            kind=analysis_in.kind,
+            mode=mode,
+            genome=None if genome is None else tuple(genome),
+            grid=grid or sim.Grid(),
+            scenario=scenario or sim.Scenario(),
+            step_heights=tuple(analysis_in.step_heights or ()),
+            starts=tuple(analysis_in.starts or ()),
+        )
+    except ValueError as exc:  # a combination the schema's limits let through
+        raise HTTPException(status.HTTP_422_UNPROCESSABLE_CONTENT, str(exc)) from None
+
+
+def _evolution(store: Store, job_id: str) -> Job:
+    """The evolution job ``job_id`` with a best rule set, else a 422 naming ``job_id``."""
+    try:
+        job = store.get_job(job_id)
+    except JobNotFoundError:
+        job = None
+    if job is None or job.kind != JobKind.EVOLUTION:
+        reason = f"no evolution job has the id {job_id}"
+    elif job.best is None:
+        reason = f"job {job_id} has not evaluated a generation yet"
+    else:
+        return job
+    detail = [{"type": "value_error", "loc": ["body", "job_id"], "msg": reason}]
+    raise HTTPException(status.HTTP_422_UNPROCESSABLE_CONTENT, detail)
+
+
+def analysis_of(job: Job) -> Job:
+    """``job`` if it is an analysis; 404 otherwise (evolutions live under /v1/jobs)."""
+    if not job.kind.analysis:
+        raise JobNotFoundError(job.id)
+    return job
+
+
+def analysis_summary(job: Job) -> AnalysisSummary:
+    spec = AnalysisSpec.from_dict(job.settings)
+    return AnalysisSummary(
+        id=job.id,
+        name=job.name,
+        kind=spec.kind,
+        status=job.status,
+        mode=spec.mode,
+        genome=None if spec.genome is None else list(spec.genome),
+        rendering=NON_ADAPTING if spec.genome is None else sim.genome.render(spec.genes[0]),
+        spec=job.settings,
+        error=job.error,
+        created_at=job.created_at,
+        started_at=job.started_at,
+        finished_at=job.finished_at,
+        updated_at=job.updated_at,
+        attempts=[AttemptPublic(**vars(a)) for a in job.attempts],
+    )
+
+
+def analysis_public(job: Job) -> AnalysisPublic:
+    return AnalysisPublic(**analysis_summary(job).model_dump(), result=job.result)

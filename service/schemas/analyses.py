@@ -1,0 +1,108 @@
+"""Schemas of the analyses resource: ``AnalysisCreate``, ``AnalysisPublic``, ``AnalysesPublic``.
+
+An analysis studies one rule set: ``genome`` (ten numbers), ``job_id`` (that job's best rule
+set; mode, grid and scenario default to the job's) or ``non_adapting`` (the model without
+adaptation) — exactly one of the three.
+"""
+
+from __future__ import annotations
+
+from datetime import datetime
+from typing import Any, Self
+
+from pydantic import BaseModel, Field, field_validator, model_validator
+
+import sim
+from service.records import JobStatus
+from service.schemas.jobs import STRICT, AttemptPublic, GridIn, ScenarioIn
+from worker.analyses import MAX_STARTS, MAX_STEP_HEIGHTS, AnalysisKind
+
+
+class AnalysisCreate(BaseModel):
+    """A request to analyse one rule set (see :mod:`worker.analyses` for the kinds)."""
+
+    model_config = STRICT
+
+    kind: AnalysisKind
+    genome: list[float] | None = Field(
+        default=None, description="the rule set's ten genes (SPEC §3)"
+    )
+    job_id: str | None = Field(default=None, description="analyse this job's best rule set")
+    non_adapting: bool = Field(default=False, description="analyse the non-adapting model")
+    mode: sim.Mode | None = Field(default=None, description="required with genome/non_adapting")
+    grid: GridIn | None = Field(default=None, description="default: the job's, else SPEC's")
+    scenario: ScenarioIn | None = Field(default=None, description="default: the job's, else SPEC's")
+    step_heights: list[float] | None = Field(
+        default=None,
+        min_length=1,
+        max_length=MAX_STEP_HEIGHTS,
+        description="step_sweep: step heights in m (negative: down) at scenario.step_time",
+    )
+    starts: list[tuple[float, float]] | None = Field(
+        default=None,
+        min_length=1,
+        max_length=MAX_STARTS,
+        description="trajectory: starts as [angle in degrees, stiffness in N/m]",
+    )
+    priority: int = Field(default=0, ge=-1000, le=1000)
+    name: str | None = Field(default=None, max_length=200)
+
+    @field_validator("genome")
+    @classmethod
+    def _valid_genome(cls, genome: list[float] | None) -> list[float] | None:
+        if genome is not None:
+            sim.genome.validate(genome)  # GenomeError is a ValueError: 422 on "genome"
+        return genome
+
+    @field_validator("step_heights")
+    @classmethod
+    def _bounded_heights(cls, heights: list[float] | None) -> list[float] | None:
+        if heights is not None and not all(-100 <= h <= 100 for h in heights):
+            raise ValueError("step heights must be within ±100 m")
+        return heights
+
+    @model_validator(mode="after")
+    def _one_rule_set(self) -> Self:
+        given = [self.genome is not None, self.job_id is not None, self.non_adapting]
+        if sum(given) != 1:
+            raise ValueError("give exactly one of genome, job_id and non_adapting: true")
+        if self.job_id is None and self.mode is None:
+            raise ValueError("mode is required unless job_id is given")
+        if (self.kind == AnalysisKind.STEP_SWEEP) != (self.step_heights is not None):
+            raise ValueError("step_heights is required for step_sweep and only for it")
+        if (self.kind == AnalysisKind.TRAJECTORY) != (self.starts is not None):
+            raise ValueError("starts is required for trajectory and only for it")
+        return self
+
+
+class AnalysisSummary(BaseModel):
+    """An analysis without its result (the list's rows)."""
+
+    id: str
+    name: str | None
+    kind: AnalysisKind
+    status: JobStatus
+    mode: sim.Mode
+    genome: list[float] | None = Field(description="null: the non-adapting model")
+    rendering: str
+    spec: dict[str, Any] = Field(description="worker.analyses.AnalysisSpec.to_dict()")
+    error: str | None
+    created_at: datetime
+    started_at: datetime | None
+    finished_at: datetime | None
+    updated_at: datetime
+    attempts: list[AttemptPublic]
+
+
+class AnalysisPublic(AnalysisSummary):
+    """An analysis; ``result`` once it has succeeded (the fields of its kind, see
+    :mod:`worker.analyses`)."""
+
+    result: dict[str, Any] | None
+
+
+class AnalysesPublic(BaseModel):
+    data: list[AnalysisSummary]
+    count: int = Field(description="analyses that match the filters, on all pages")
+    offset: int
+    limit: int
