@@ -14,6 +14,7 @@ from fastapi import APIRouter, FastAPI, Request, status
 from fastapi.responses import JSONResponse
 
 from service.api import analyses, genomes, health, jobs, plots
+from service.api.dashboard import include_dashboard
 from service.api.deps import TokenDep
 from service.queue import RetryStrategy
 from service.settings import ServiceSettings
@@ -65,6 +66,7 @@ def create_app(settings: ServiceSettings | None = None) -> FastAPI:
     v1.include_router(genomes.router)
     app.include_router(v1)
     app.include_router(health.router)
+    include_dashboard(app)
     app.add_exception_handler(StoreError, _store_error)
     return app
 

@@ -1,0 +1,274 @@
+"""The web dashboard at ``/``.
+
+- the page and its static files are served, with their content types, without the API token
+  (the API itself still wants it), and the submit form's defaults are JobCreate's;
+- in a real headless Chromium (Debian's, driven by playwright) on a real ``slipevo serve`` and
+  ``slipevo worker``: the page asks for the token, shows the empty job list, reports a 422 next
+  to the form, submits a tiny job, follows it to ``succeeded`` in the list and shows its best
+  rule set, fitness curve and stability map (loaded with the token: fetch → blob → object URL).
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import shutil
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import httpx
+import pytest
+from fastapi.testclient import TestClient
+from pydantic import SecretStr
+from subprocesses import Processes, free_port, wait_for
+
+from service.app import create_app
+from service.schemas.jobs import JobCreate
+from service.settings import ServiceSettings
+
+STATIC = Path(__file__).resolve().parents[2] / "service" / "static"
+TOKEN = "dashboard-test-token"
+#: Job-worker settings that keep the test's job moving quickly.
+FAST = {
+    "SLIPEVO_LEASE_SECONDS": "5",
+    "SLIPEVO_HEARTBEAT_SECONDS": "0.5",
+    "SLIPEVO_POLL_SECONDS": "0.1",
+    "SLIPEVO_API_TOKEN": TOKEN,
+}
+#: Debian's chromium, headless, kept off the (closed) network but for the test's server.
+CHROMIUM_ARGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+]
+#: The figures' width in pixels (worker/plots.py: 9 × 6 in at 100 dpi).
+PLOT_WIDTH = 900
+#: A tiny job, as the form's fields: a 4 × 4 grid, 6 genomes, 2 generations, 10 s runs.
+TINY_FORM = {
+    "Generations": "2",
+    "Population": "6",
+    "Seed": "3",
+    "Name (optional)": "dashboard test",
+    "Time limit t_max (s)": "10",
+}
+TINY_GRID = {
+    "#f-angles-min": "60",
+    "#f-angles-max": "80",
+    "#f-angles-count": "4",
+    "#f-stiffness-min": "10000",
+    "#f-stiffness-max": "40000",
+    "#f-stiffness-count": "4",
+}
+
+
+# ---- without a browser -------------------------------------------------------------------
+
+
+def test_the_page_and_its_files_need_no_token(tmp_path: Path) -> None:
+    database_url = f"sqlite:///{tmp_path / 'slipevo.db'}"
+    settings = ServiceSettings(database_url=database_url, api_token=SecretStr(TOKEN))
+    with TestClient(create_app(settings)) as client:
+        page = client.get("/")
+        assert page.status_code == 200
+        assert page.headers["content-type"].startswith("text/html")
+        assert '<script src="/static/app.js"' in page.text
+        assert '<link rel="stylesheet" href="/static/style.css">' in page.text
+        assert "<title>slipevo dashboard</title>" in page.text
+
+        script = client.get("/static/app.js")
+        assert script.status_code == 200
+        assert "javascript" in script.headers["content-type"]
+        assert script.text == (STATIC / "app.js").read_text()
+        style = client.get("/static/style.css")
+        assert style.status_code == 200
+        assert style.headers["content-type"].startswith("text/css")
+        assert client.get("/static/index.html").headers["content-type"].startswith("text/html")
+
+        assert client.get("/static/no-such-file.js").status_code == 404
+        assert client.get("/v1/jobs").status_code == 401  # the API still wants the token
+        headers = {"Authorization": f"Bearer {TOKEN}"}
+        assert client.get("/v1/jobs", headers=headers).status_code == 200
+        assert "/" not in client.get("/openapi.json", headers=headers).json()["paths"]
+
+
+def test_the_form_defaults_are_the_schemas() -> None:
+    html = (STATIC / "index.html").read_text()
+    inputs = {
+        loc: value
+        for tag in re.findall(r"<input [^>]*>", html)
+        if (loc := _attribute(tag, "data-loc")) is not None
+        and (value := _attribute(tag, "value")) is not None
+    }
+    defaults = JobCreate.model_validate(
+        {"mode": "online", "criterion": "success_rate", "generations": 1}
+    ).model_dump()
+    for loc, value in inputs.items():
+        if loc == "generations":  # required: the form proposes a value
+            assert int(value) >= 1
+            continue
+        expected: Any = defaults
+        for part in loc.split("."):
+            expected = expected[part]
+        if expected is None:
+            assert value == "", loc
+        else:
+            assert float(value) == expected, loc
+    grid = {f"grid.{axis}.{key}" for axis in ("angles", "stiffness") for key in ("min", "max")}
+    assert {"population", "seed", "name", "scenario.t_max"} | grid <= set(inputs)
+    for loc in ("mode", "criterion"):
+        assert f'data-loc="{loc}"' in html
+
+
+def _attribute(tag: str, name: str) -> str | None:
+    match = re.search(rf'\s{name}="([^"]*)"', tag)
+    return match.group(1) if match else None
+
+
+# ---- in a real browser -------------------------------------------------------------------
+
+
+@pytest.fixture
+def processes(tmp_path: Path) -> Iterator[Processes]:
+    running = Processes(tmp_path, env=FAST)
+    yield running
+    running.stop_all()
+
+
+def _healthy(url: str) -> bool:
+    try:
+        return httpx.get(f"{url}/healthz", timeout=2).status_code == 200
+    except httpx.TransportError:
+        return False
+
+
+def _chromium() -> str:
+    """Debian's chromium, or skip the test."""
+    try:
+        import playwright.sync_api  # noqa: F401
+    except ImportError:
+        pytest.skip("the playwright package is not installed")
+    executable = shutil.which("chromium")
+    if executable is None:
+        pytest.skip("no chromium executable on PATH (Debian: apt-get install chromium)")
+    return executable
+
+
+@pytest.mark.slow
+def test_a_job_from_the_form_to_its_results(tmp_path: Path, processes: Processes) -> None:
+    executable = _chromium()
+    from playwright.sync_api import expect, sync_playwright
+
+    database_url = f"sqlite:///{tmp_path / 'data' / 'slipevo.db'}"
+    port = free_port()
+    url = f"http://127.0.0.1:{port}"
+    processes.start("serve", "--no-worker", "--port", str(port), "--database-url", database_url)
+    wait_for(lambda: _healthy(url), 60, processes.output)
+    processes.start("worker", "--database-url", database_url, "--workers", "local")
+    api = httpx.Client(base_url=url, headers={"Authorization": f"Bearer {TOKEN}"}, timeout=10)
+
+    with sync_playwright() as playwright:
+        browser = playwright.chromium.launch(
+            executable_path=executable, headless=True, args=CHROMIUM_ARGS
+        )
+        try:
+            page = browser.new_page(viewport={"width": 1280, "height": 1000})
+            page.set_default_timeout(15_000)
+            errors: list[str] = []
+            page.on("pageerror", lambda error: errors.append(str(error)))
+            page.goto(f"{url}/")
+            expect(page).to_have_title("slipevo dashboard")
+
+            # The API wants the token: the page asks for it (again for a wrong one), then shows
+            # the empty list.
+            page.get_by_label("Token", exact=True).fill("not-the-token")
+            page.get_by_role("button", name="Save token").click()
+            expect(page.locator("#token-message")).to_contain_text("refused")
+            page.get_by_label("Token", exact=True).fill(TOKEN)
+            page.get_by_role("button", name="Save token").click()
+            expect(page.locator("#token-panel")).to_be_hidden()
+            expect(page.locator("#jobs-empty")).to_contain_text("No jobs yet")
+            assert page.evaluate("localStorage.getItem('slipevo.apiToken')") == TOKEN
+
+            # A refused job: the service's 422 is shown next to the field.
+            for label, value in TINY_FORM.items():
+                page.get_by_label(label, exact=True).fill(value)
+            for selector, value in TINY_GRID.items():
+                page.locator(selector).fill(value)
+            page.get_by_label("Population", exact=True).fill("2")
+            page.get_by_role("button", name="Submit job").click()
+            expect(page.locator("#form-errors")).to_contain_text("greater than or equal to 4")
+            expect(page.get_by_label("Population", exact=True)).to_have_attribute(
+                "aria-invalid", "true"
+            )
+            expect(page.locator("#f-population + .field-error")).to_be_visible()
+
+            # The tiny job: submitted, then its page.
+            page.get_by_label("Population", exact=True).fill("6")
+            page.get_by_role("button", name="Submit job").click()
+            expect(page).to_have_url(re.compile(r"#/jobs/[^/]+$"))
+            job_id = page.url.rsplit("/", 1)[1]
+            expect(page.locator("#job-title")).to_have_text("dashboard test")
+
+            # In the list, live, until it succeeded.
+            page.get_by_role("link", name="All jobs").click()
+            row = page.locator(f'tr[data-job-id="{job_id}"]')
+            expect(row).to_be_visible()
+            expect(row.get_by_role("link")).to_have_text("dashboard test")
+            finished = re.compile(r"^(succeeded|failed|cancelled)$")
+            expect(row.locator(".badge")).to_have_text(finished, timeout=90_000)
+            job = api.get(f"/v1/jobs/{job_id}").json()
+            assert job["status"] == "succeeded", (job, processes.output())
+            expect(row.locator(".badge")).to_have_text("succeeded")
+            expect(row.get_by_role("progressbar")).to_have_attribute("aria-valuenow", "2")
+            expect(row.get_by_role("progressbar")).to_contain_text("2 / 2")
+
+            # Its page: the best rule set and both figures.
+            row.get_by_role("link").click()
+            expect(page.locator("#job-status")).to_have_text("succeeded")
+            best = api.get(f"/v1/jobs/{job_id}/best").json()
+            expect(page.locator("#best-rendering")).to_have_text(best["rendering"])
+            assert re.match(r"angle: (Increase|Decrease), rise (Fixed|Unfixed) ", best["rendering"])
+            table = page.locator("#best-table")
+            expect(table.get_by_role("row")).to_have_count(3)
+            expect(table).to_contain_text("Angle of attack")
+            expect(table).to_contain_text("Leg stiffness")
+            expect(page.locator("#best-success")).to_have_text(f"{best['success_rate']:.2f} %")
+            expect(page.get_by_role("button", name="Download JSON")).to_be_visible()
+            expect(page.get_by_role("link", name="Download CSV")).to_have_attribute(
+                "href", f"/v1/jobs/{job_id}/best?format=csv"
+            )
+            for image in ("fitness-img", "map-img"):
+                page.wait_for_function(
+                    """(id) => {
+                        const img = document.getElementById(id);
+                        return !img.hidden && img.complete && img.naturalWidth > 0;
+                    }""",
+                    arg=image,
+                    timeout=60_000,
+                )
+            shown = page.evaluate(
+                """() => ["fitness-img", "map-img"].map((id) => {
+                    const img = document.getElementById(id);
+                    return [img.naturalWidth, img.src.slice(0, 5)];
+                })"""
+            )
+            assert shown == [[PLOT_WIDTH, "blob:"], [PLOT_WIDTH, "blob:"]], processes.output()
+            expect(page.locator("#map-placeholder")).to_be_hidden()
+
+            # The JSON download is the /best document.
+            with page.expect_download() as download:
+                page.get_by_role("button", name="Download JSON").click()
+            saved = tmp_path / "best.json"
+            download.value.save_as(saved)
+            assert download.value.suggested_filename == f"slipevo-{job_id}-best.json"
+            assert json.loads(saved.read_text()) == best
+            assert errors == []
+        finally:
+            browser.close()
+            api.close()
