@@ -30,6 +30,7 @@ from pydantic import BaseModel
 from pydantic_core import to_jsonable_python
 
 from service.records import JobStatus
+from service.schemas.analyses import AnalysesPublic, AnalysisCreate, AnalysisPublic
 from service.schemas.genomes import GenomesPublic
 from service.schemas.jobs import BestPublic, GenerationsPublic, JobCreate, JobPublic, JobsPublic
 
@@ -44,6 +45,7 @@ _LOCATIONS = {"body", "query", "path", "header", "cookie"}
 
 Model = TypeVar("Model", bound=BaseModel)
 BestFormat = Literal["json", "csv"]
+PlotFormat = Literal["png", "svg"]
 
 
 class SlipevoError(Exception):
@@ -139,20 +141,7 @@ class SlipevoClient:
         With ``idempotency_key`` the request is retried on connection errors and a repeat
         returns the job it created first. The server validates the fields (422 otherwise).
         """
-        if isinstance(job, JobCreate):
-            body: dict[str, Any] = job.model_dump(mode="json", exclude_unset=True)
-        else:
-            body = dict(job or {})
-        body.update(fields)
-        headers = {"Idempotency-Key": idempotency_key} if idempotency_key else {}
-        response = self._request(
-            "POST",
-            "/v1/jobs",
-            json=to_jsonable_python(body),
-            headers=headers,
-            idempotent=idempotency_key is not None,
-        )
-        return _parse(JobPublic, response)
+        return _parse(JobPublic, self._create("/v1/jobs", job, idempotency_key, fields))
 
     def job(self, job_id: str) -> JobPublic:
         """A job: status, progress, best so far, attempts, error."""
@@ -224,6 +213,50 @@ class SlipevoClient:
         409 for a finished job."""
         return _parse(JobPublic, self._request("POST", f"/v1/jobs/{job_id}/cancel"))
 
+    def job_plot(self, job_id: str, name: str, format: PlotFormat = "png") -> bytes:
+        """A figure of the job (``fitness`` or ``stability_map``) as PNG or SVG bytes."""
+        return self._get(f"/v1/jobs/{job_id}/plots/{name}.{format}").content
+
+    # -- analyses -----------------------------------------------------------------------------
+
+    def submit_analysis(
+        self,
+        analysis: AnalysisCreate | Mapping[str, Any] | None = None,
+        *,
+        idempotency_key: str | None = None,
+        **fields: Any,
+    ) -> AnalysisPublic:
+        """Queue an analysis (an :class:`AnalysisCreate`, a mapping or keyword fields: kind,
+        genome | job_id | non_adapting, mode, grid, scenario, step_heights, starts, ...)."""
+        response = self._create("/v1/analyses", analysis, idempotency_key, fields)
+        return _parse(AnalysisPublic, response)
+
+    def analysis(self, analysis_id: str) -> AnalysisPublic:
+        """An analysis: status and, once it has succeeded, its result."""
+        return _parse(AnalysisPublic, self._get(f"/v1/analyses/{analysis_id}"))
+
+    def analyses(
+        self, status: JobStatus | str | None = None, kind: str | None = None, limit: int = 50
+    ) -> AnalysesPublic:
+        """The newest analyses (without their results)."""
+        params = _params(status=status, kind=kind, limit=limit)
+        return _parse(AnalysesPublic, self._get("/v1/analyses", params=params))
+
+    def wait_analysis(
+        self, analysis_id: str, *, poll: float = 1.0, timeout: float | None = None
+    ) -> AnalysisPublic:
+        """Poll every ``poll`` seconds until the analysis has finished; its final state."""
+        deadline = None if timeout is None else time.monotonic() + timeout
+        while not (analysis := self.analysis(analysis_id)).status.finished:
+            if deadline is not None and time.monotonic() >= deadline:
+                raise SlipevoError(None, f"analysis {analysis_id} did not finish in {timeout:g} s")
+            time.sleep(poll)
+        return analysis
+
+    def analysis_plot(self, analysis_id: str, format: PlotFormat = "png") -> bytes:
+        """The figure of a succeeded analysis as PNG or SVG bytes."""
+        return self._get(f"/v1/analyses/{analysis_id}/plot.{format}").content
+
     # -- genomes ------------------------------------------------------------------------------
 
     def genomes(
@@ -241,6 +274,28 @@ class SlipevoClient:
             return False
 
     # -- transport ----------------------------------------------------------------------------
+
+    def _create(
+        self,
+        path: str,
+        model: BaseModel | Mapping[str, Any] | None,
+        idempotency_key: str | None,
+        fields: Mapping[str, Any],
+    ) -> httpx.Response:
+        """POST a new resource: a schema instance or mapping, updated with ``fields``."""
+        if isinstance(model, BaseModel):
+            body: dict[str, Any] = model.model_dump(mode="json", exclude_unset=True)
+        else:
+            body = dict(model or {})
+        body.update(fields)
+        headers = {"Idempotency-Key": idempotency_key} if idempotency_key else {}
+        return self._request(
+            "POST",
+            path,
+            json=to_jsonable_python(body),
+            headers=headers,
+            idempotent=idempotency_key is not None,
+        )
 
     def _get(self, path: str, params: Mapping[str, Any] | None = None) -> httpx.Response:
         return self._request("GET", path, params=params, idempotent=True)

@@ -10,6 +10,7 @@ from types import ModuleType
 import typer
 
 from clients.cli import (
+    analyze,
     best,
     cancel,
     evaluate,
@@ -17,6 +18,7 @@ from clients.cli import (
     genomes,
     jobs,
     jobworker,
+    plot,
     serve,
     status,
     submit,
@@ -28,6 +30,8 @@ from clients.cli.errors import OneLineErrors
 COMMANDS: tuple[ModuleType, ...] = (
     evaluate,
     evolve,
+    analyze,
+    plot,
     serve,
     jobworker,
     submit,

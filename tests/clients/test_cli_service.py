@@ -151,3 +151,39 @@ def test_a_server_that_is_down_is_one_line_exit_1() -> None:
         assert result.returncode == 1
         line = one_error_line(result)
         assert line.startswith(f"error: cannot reach the slipevo service at {url}"), line
+
+
+def _png_size(path: Path) -> tuple[int, int]:
+    data = path.read_bytes()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n"
+    return int.from_bytes(data[16:20], "big"), int.from_bytes(data[20:24], "big")
+
+
+def test_analyze_a_jobs_best_on_the_service_and_plot_it(
+    service_url: str, job_id: str, tmp_path: Path
+) -> None:
+    out, figure = tmp_path / "ablation.json", tmp_path / "ablation.png"
+    result = slipevo("analyze", "ablation", "--job", job_id, "--wait", "-o", str(out),
+                     "--plot", str(figure), url=service_url)  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    analysis_id = result.stderr.splitlines()[0]
+    ablation = json.loads(out.read_text())
+    best = httpx.get(f"{service_url}/v1/jobs/{job_id}/best").json()
+    both = ablation["variants"][0]
+    assert both["adapt"] == "both" and both["success_rate"] == best["success_rate"]
+    assert _png_size(figure) == (900, 600)
+    served = tmp_path / "served.png"
+    result = slipevo("plot", "analysis", analysis_id, "-o", str(served), url=service_url)
+    assert result.returncode == 0, result.stderr
+    assert _png_size(served) == (900, 600)
+
+
+def test_plot_a_jobs_figures(service_url: str, job_id: str, tmp_path: Path) -> None:
+    fitness, best_map = tmp_path / "fitness.png", tmp_path / "map.svg"
+    assert slipevo("plot", "job", job_id, "fitness", "-o", str(fitness), url=service_url)\
+        .returncode == 0  # fmt: skip
+    assert _png_size(fitness) == (900, 600)
+    result = slipevo("plot", "job", job_id, "stability_map", "-o", str(best_map), url=service_url)
+    assert result.returncode == 0 and best_map.read_text().lstrip().startswith("<?xml")
+    missing = slipevo("plot", "job", "nope", "fitness", "-o", str(fitness), url=service_url)
+    assert missing.returncode == 1 and "nope" in one_error_line(missing)

@@ -1,0 +1,229 @@
+"""``slipevo analyze KIND``: one analysis of a rule set, here or on the service.
+
+KIND is stability_map, step_sweep, ablation or trajectory (see ``worker.analyses``). The rule
+set is ``--genome`` (ten genes, or 'baseline' for the non-adapting model) or ``--job ID`` (that
+job's best rule set, on the service). Runs here (``--workers local`` or ``ray``) unless
+``--submit`` (or ``--job``) sends it to the service, which queues it like a job; ``--wait``
+then waits for its result. The result is written as JSON (``-o FILE``, else stdout), its figure
+with ``--plot FILE.png`` (or .svg).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+
+import sim
+from clients.cli import options
+from clients.cli.inputs import GenomeOption, parse_genome
+from clients.cli.remote import TokenOption, UrlOption, connect
+from clients.cli.submit import axis_in
+from clients.client import DEFAULT_URL
+from worker.analyses import AnalysisKind, AnalysisSpec, run_analysis
+from worker.plots import analysis_plot
+from worker.run import Workers, runner_for
+from worker.settings import grid_from_dict
+
+KIND_PANEL = "Options of the kind"
+
+
+def parse_start(text: str) -> tuple[float, float]:
+    """``ANGLE:STIFFNESS`` → (degrees, N/m)."""
+    parts = text.split(":")
+    try:
+        if len(parts) != 2:
+            raise ValueError
+        return float(parts[0]), float(parts[1])
+    except ValueError:
+        raise typer.BadParameter(f"expected ANGLE:STIFFNESS, got {text!r}") from None
+
+
+def parse_heights(text: str) -> list[float]:
+    """``-1,-0.5,0`` → metres."""
+    try:
+        return [float(h) for h in text.split(",")]
+    except ValueError:
+        raise typer.BadParameter(f"expected comma-separated metres, got {text!r}") from None
+
+
+KindArgument = Annotated[
+    AnalysisKind, typer.Argument(case_sensitive=False, help="What to compute.")
+]
+ModeOption = Annotated[
+    sim.Mode | None,
+    typer.Option("--mode", case_sensitive=False, help="offline or online [online, or the job's]."),
+]
+JobOption = Annotated[
+    str | None, typer.Option("--job", metavar="ID", help="A job's best rule set (service).")
+]
+AnglesOption = Annotated[
+    sim.Axis | None,
+    typer.Option(
+        "--angles",
+        parser=options.parse_axis,
+        metavar="MIN:MAX:COUNT",
+        help="Start angles, degrees [SPEC's 20:90:40, or the job's].",
+        rich_help_panel=options.GRID_PANEL,
+    ),
+]
+StiffnessOption = Annotated[
+    sim.Axis | None,
+    typer.Option(
+        "--stiffness",
+        parser=options.parse_axis,
+        metavar="MIN:MAX:COUNT",
+        help="Start stiffnesses, N/m [SPEC's 2000:80000:40, or the job's].",
+        rich_help_panel=options.GRID_PANEL,
+    ),
+]
+
+
+def _scenario_option(name: str, metavar: str, text: str) -> Any:
+    return typer.Option(name, metavar=metavar, help=text, rich_help_panel=options.SCENARIO_PANEL)
+
+
+TMaxOption = Annotated[float | None, _scenario_option("--t-max", "SECONDS", "[100, or the job's]")]
+StepHeightOption = Annotated[
+    float | None, _scenario_option("--step-height", "METRES", "Ground after --step-time [0].")
+]
+StepTimeOption = Annotated[float | None, _scenario_option("--step-time", "SECONDS", "[50]")]
+StepHeightsOption = Annotated[
+    str | None,
+    typer.Option(
+        "--step-heights", metavar="H1,H2,…", help="step_sweep: metres.", rich_help_panel=KIND_PANEL
+    ),
+]
+StartOption = Annotated[
+    list[str] | None,
+    typer.Option(
+        "--start",
+        metavar="ANGLE:STIFFNESS",
+        help="trajectory: a start (repeat it for several).",
+        rich_help_panel=KIND_PANEL,
+    ),
+]
+WorkersOption = Annotated[
+    Workers, typer.Option("--workers", case_sensitive=False, help="Where to run it here.")
+]
+OutOption = Annotated[
+    Path | None, typer.Option("-o", "--out", dir_okay=False, help="Write the result (JSON) here.")
+]
+PlotOption = Annotated[
+    Path | None, typer.Option("--plot", dir_okay=False, help="Write its figure (.png or .svg).")
+]
+
+
+def analyze(
+    kind: KindArgument,
+    mode: ModeOption = None,
+    genome: GenomeOption = None,
+    job: JobOption = None,
+    angles: AnglesOption = None,
+    stiffness: StiffnessOption = None,
+    t_max: TMaxOption = None,
+    step_height: StepHeightOption = None,
+    step_time: StepTimeOption = None,
+    step_heights: StepHeightsOption = None,
+    start: StartOption = None,
+    workers: WorkersOption = Workers.LOCAL,
+    submit: Annotated[bool, typer.Option("--submit", help="Queue it on the service.")] = False,
+    wait: Annotated[bool, typer.Option("--wait", help="With --submit: wait for it.")] = False,
+    out: OutOption = None,
+    plot: PlotOption = None,
+    url: UrlOption = DEFAULT_URL,
+    token: TokenOption = None,
+) -> None:
+    """Analyse a rule set: stability map, step sweep, ablation or trajectories."""
+    if (genome is None) == (job is None):
+        raise typer.BadParameter("give exactly one of --genome and --job", param_hint="'--genome'")
+    if plot is not None and plot.suffix.lower() not in (".png", ".svg"):
+        raise typer.BadParameter("must end in .png or .svg", param_hint="'--plot'")
+    request = _request(kind, mode, genome, job, angles, stiffness,
+                       (t_max, step_height, step_time), step_heights, start)  # fmt: skip
+    if job is not None or submit:
+        result = _on_service(request, wait or out is not None or plot is not None, url, token)
+    else:
+        result = _here(request, workers)
+    if result is None:
+        return
+    _write(result, out, plot)
+
+
+def _request(
+    kind: AnalysisKind, mode: sim.Mode | None, genome: str | None, job: str | None,
+    angles: sim.Axis | None, stiffness: sim.Axis | None, scenario: tuple[float | None, ...],
+    step_heights: str | None, start: list[str] | None,
+) -> dict[str, Any]:  # fmt: skip
+    """The ``POST /v1/analyses`` body of the options (only the options given)."""
+    body: dict[str, Any] = {"kind": kind, "mode": mode}
+    if job is not None:
+        body["job_id"] = job
+    else:
+        genes = parse_genome(genome or "")
+        body.update(genome=None if genes is None else genes.tolist(), non_adapting=genes is None)
+        body["mode"] = mode or sim.Mode.ONLINE
+    if angles is not None or stiffness is not None:
+        grid = sim.Grid(angles or sim.Grid().angles, stiffness or sim.Grid().stiffness)
+        body["grid"] = {"angles": axis_in(grid.angles), "stiffness": axis_in(grid.stiffness)}
+    given = dict(zip(("t_max", "step_height", "step_time"), scenario, strict=True))
+    if any(v is not None for v in given.values()):
+        body["scenario"] = {name: v for name, v in given.items() if v is not None}
+    if step_heights is not None:
+        body["step_heights"] = parse_heights(step_heights)
+    if start:
+        body["starts"] = [list(parse_start(s)) for s in start]
+    return {key: value for key, value in body.items() if value is not None}
+
+
+def _here(request: dict[str, Any], workers: Workers) -> dict[str, Any]:
+    scenario = sim.Scenario(**request.get("scenario", {}))
+    grid = request.get("grid")
+    try:
+        spec = AnalysisSpec(
+            kind=request["kind"],
+            mode=request["mode"],
+            genome=None if request.get("non_adapting") else tuple(request["genome"]),
+            grid=sim.Grid() if grid is None else grid_from_dict(grid),
+            scenario=scenario,
+            step_heights=tuple(request.get("step_heights", ())),
+            starts=tuple(tuple(s) for s in request.get("starts", ())),
+        )
+    except ValueError as exc:
+        raise typer.BadParameter(str(exc)) from None
+    with runner_for(workers) as runner:
+        return run_analysis(spec, runner)
+
+
+def _on_service(
+    request: dict[str, Any], wait: bool, url: str, token: str | None
+) -> dict[str, Any] | None:
+    with connect(url, token) as client:
+        analysis = client.submit_analysis(request)
+        typer.echo(analysis.id, err=wait)
+        if not wait:
+            return None
+        done = client.wait_analysis(analysis.id)
+    if done.result is None:
+        typer.echo(f"analysis {done.id} {done.status}: {done.error or ''}".strip(), err=True)
+        raise typer.Exit(1)
+    return done.result
+
+
+def _write(result: dict[str, Any], out: Path | None, plot: Path | None) -> None:
+    text = json.dumps(result)
+    if out is None and plot is None:
+        typer.echo(text)
+    if out is not None:
+        out.write_text(text + "\n")
+        typer.echo(f"wrote {out}", err=True)
+    if plot is not None:
+        plot.write_bytes(analysis_plot(result, plot.suffix.lower().lstrip(".")))
+        typer.echo(f"wrote {plot}", err=True)
+
+
+def register(app: typer.Typer) -> None:
+    """Add ``analyze`` to the app."""
+    app.command("analyze")(analyze)

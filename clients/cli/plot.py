@@ -1,0 +1,97 @@
+"""``slipevo plot``: write a figure as PNG or SVG (the format follows ``-o``'s suffix).
+
+- ``slipevo plot job ID fitness|stability_map``: a job's figure, from the service;
+- ``slipevo plot analysis ID``: an analysis's figure, from the service;
+- ``slipevo plot file FILE``: drawn here from a file: a result of ``slipevo analyze -o``, or a
+  checkpoint of ``slipevo evolve --checkpoint`` (its fitness curve).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+
+from clients.cli.errors import fail
+from clients.cli.remote import JobIdArgument, TokenOption, UrlOption, connect
+from clients.client import DEFAULT_URL
+from service.api.plots import JobPlot
+from worker.plots import analysis_plot, fitness_plot
+
+plot_app = typer.Typer(
+    name="plot", help="Write a figure (PNG or SVG) of a job, an analysis or a file.",
+    no_args_is_help=True,
+)  # fmt: skip
+
+OutOption = Annotated[
+    Path | None,
+    typer.Option("-o", "--out", dir_okay=False, help="The file (.png or .svg) [NAME.png]."),
+]
+
+
+def _target(out: Path | None, default: str) -> tuple[Path, str]:
+    """The output path and its format (png or svg)."""
+    path = out or Path(f"{default}.png")
+    fmt = path.suffix.lower().lstrip(".")
+    if fmt not in ("png", "svg"):
+        fail(f"Invalid value for '-o': {path} must end in .png or .svg")
+    return path, fmt
+
+
+def _save(path: Path, image: bytes) -> None:
+    path.write_bytes(image)
+    typer.echo(f"wrote {path}", err=True)
+
+
+@plot_app.command("job")
+def job_figure(
+    job_id: JobIdArgument,
+    name: Annotated[JobPlot, typer.Argument(case_sensitive=False, help="Which figure.")],
+    out: OutOption = None,
+    url: UrlOption = DEFAULT_URL,
+    token: TokenOption = None,
+) -> None:
+    """A job's fitness curve, or the stability map of its best rule set."""
+    path, fmt = _target(out, f"{job_id}-{name.value}")
+    with connect(url, token) as client:
+        _save(path, client.job_plot(job_id, name.value, fmt))  # type: ignore[arg-type]
+
+
+@plot_app.command("analysis")
+def analysis_figure(
+    analysis_id: Annotated[str, typer.Argument(metavar="ID", help="The analysis's id.")],
+    out: OutOption = None,
+    url: UrlOption = DEFAULT_URL,
+    token: TokenOption = None,
+) -> None:
+    """The figure of a succeeded analysis."""
+    path, fmt = _target(out, analysis_id)
+    with connect(url, token) as client:
+        _save(path, client.analysis_plot(analysis_id, fmt))  # type: ignore[arg-type]
+
+
+@plot_app.command("file")
+def file_figure(
+    source: Annotated[Path, typer.Argument(exists=True, dir_okay=False, metavar="FILE")],
+    out: OutOption = None,
+) -> None:
+    """The figure of an analysis result or of a checkpoint's generations, drawn here."""
+    path, fmt = _target(out, source.stem)
+    try:
+        data: Any = json.loads(source.read_text())
+    except (OSError, ValueError) as exc:
+        fail(f"Invalid value for 'FILE': {source} is not JSON ({exc})")
+    if isinstance(data, dict) and "kind" in data:
+        _save(path, analysis_plot(data, fmt))
+    elif isinstance(data, dict) and "state" in data and "settings" in data:
+        history, criterion = data["state"]["history"], data["settings"]["criterion"]
+        _save(path, fitness_plot(history, criterion=criterion, fmt=fmt))
+    else:
+        fail(f"Invalid value for 'FILE': {source} is neither an analysis result nor a checkpoint")
+
+
+def register(app: typer.Typer) -> None:
+    """Add ``plot`` (with its three sub-commands) to the app."""
+    app.add_typer(plot_app)
