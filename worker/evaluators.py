@@ -15,8 +15,7 @@ Ray is imported only when a :class:`RayEvaluator` is made.
 
 from __future__ import annotations
 
-from types import TracebackType
-from typing import Protocol, runtime_checkable
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -112,59 +111,23 @@ class CachingEvaluator:
         return Fitness(values[:, 0], values[:, 1])
 
 
-class RayEvaluator:
-    """Evaluates lanes as Ray tasks through a :class:`worker.runners.RayRunner` (see there for
-    the cluster, the chunking and the fault handling; the keyword arguments are its own).
+class RayEvaluator(RayRunner):
+    """Evaluates lanes as Ray tasks: a :class:`worker.runners.RayRunner` (see there for the
+    cluster, the chunking and the fault handling; ``options`` are its keyword arguments) for one
+    problem and grid.
 
     ``last_node_ids``: the Ray node id that ran each chunk of the last evaluation, in chunk order.
     """
 
-    def __init__(
-        self,
-        problem: sim.Problem,
-        grid: sim.Grid,
-        *,
-        num_cpus: int | None = None,
-        chunks_per_cpu: int = 1,
-        max_retries: int = 3,
-        resubmits: int = 2,
-        run_chunk: ChunkRunner = evaluate_chunk,
-    ) -> None:
+    def __init__(self, problem: sim.Problem, grid: sim.Grid, **options: Any) -> None:
+        super().__init__(**options)
         self.problem = problem
         self.grid = grid
-        self.runner = RayRunner(
-            num_cpus=num_cpus,
-            chunks_per_cpu=chunks_per_cpu,
-            max_retries=max_retries,
-            resubmits=resubmits,
-            run_chunk=run_chunk,
-        )
-        self.last_node_ids: tuple[str, ...] = ()
-
-    def __enter__(self) -> RayEvaluator:
-        return self
-
-    def __exit__(
-        self,
-        kind: type[BaseException] | None,
-        value: BaseException | None,
-        traceback: TracebackType | None,
-    ) -> None:
-        self.close()
-
-    def close(self) -> None:
-        """Shut Ray down if this evaluator started it."""
-        self.runner.close()
-
-    def cluster_cpus(self) -> int:
-        """CPUs in the cluster now (at least 1)."""
-        return self.runner.cluster_cpus()
 
     def evaluate(self, genomes: np.ndarray) -> Fitness:
         genes = gn.validate(genomes) if len(genomes) else np.empty((0, gn.N_GENES))
         if len(genes) == 0:
             self.last_node_ids = ()
             return Fitness(np.empty(0), np.empty(0))
-        (outcome,) = self.runner.run([(genes, self.problem, self.grid)])
-        self.last_node_ids = self.runner.last_node_ids
+        (outcome,) = self.run([(genes, self.problem, self.grid)])
         return fitness_of(genes, self.grid, self.problem, outcome)

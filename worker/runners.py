@@ -18,7 +18,7 @@ from __future__ import annotations
 import os
 from collections.abc import Callable, Sequence
 from types import TracebackType
-from typing import Any, Protocol
+from typing import Any, Protocol, Self
 
 import numpy as np
 
@@ -138,7 +138,7 @@ class RayRunner:
             ray.exceptions.ObjectLostError,
         )
 
-    def __enter__(self) -> RayRunner:
+    def __enter__(self) -> Self:
         return self
 
     def __exit__(

@@ -6,17 +6,16 @@ evolution (on Ray when they use it), its result stored with the job.
 
 from __future__ import annotations
 
-import hashlib
 from typing import Annotated
 
 from fastapi import APIRouter, Header, HTTPException, Query, Request, Response, status
 
 import sim
 from service.api.deps import StoreDep
+from service.api.jobs import enqueue, queued_fields
 from service.api.plots import PlotFormat, plot_response
 from service.records import Job, JobKind, JobStatus
 from service.schemas.analyses import AnalysesPublic, AnalysisCreate, AnalysisPublic, AnalysisSummary
-from service.schemas.jobs import AttemptPublic
 from service.store import JobNotFoundError, Store
 from worker.analyses import NON_ADAPTING, AnalysisKind, AnalysisSpec
 from worker.plots import analysis_plot
@@ -36,17 +35,7 @@ def create_analysis(
     idempotency_key: Annotated[str | None, Header(min_length=1, max_length=200)] = None,
 ) -> AnalysisPublic:
     """Queue an analysis of a genome, of a job's best rule set or of the non-adapting model."""
-    spec = analysis_spec(analysis_in, store)
-    fingerprint = hashlib.sha256(analysis_in.model_dump_json().encode()).hexdigest()
-    job, created = store.create_job(
-        spec,
-        priority=analysis_in.priority,
-        name=analysis_in.name,
-        idempotency_key=idempotency_key,
-        fingerprint=fingerprint,
-    )
-    if not created:
-        response.headers["Idempotent-Replayed"] = "true"
+    job = enqueue(store, analysis_spec(analysis_in, store), analysis_in, idempotency_key, response)
     response.headers["Location"] = str(request.url_for("get_analysis", analysis_id=job.id))
     return analysis_public(analysis_of(job))
 
@@ -144,20 +133,12 @@ def analysis_of(job: Job) -> Job:
 def analysis_summary(job: Job) -> AnalysisSummary:
     spec = AnalysisSpec.from_dict(job.settings)
     return AnalysisSummary(
-        id=job.id,
-        name=job.name,
+        **queued_fields(job),
         kind=spec.kind,
-        status=job.status,
         mode=spec.mode,
         genome=None if spec.genome is None else list(spec.genome),
         rendering=NON_ADAPTING if spec.genome is None else sim.genome.render(spec.genes[0]),
         spec=job.settings,
-        error=job.error,
-        created_at=job.created_at,
-        started_at=job.started_at,
-        finished_at=job.finished_at,
-        updated_at=job.updated_at,
-        attempts=[AttemptPublic(**vars(a)) for a in job.attempts],
     )
 
 

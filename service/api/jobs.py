@@ -6,7 +6,7 @@ import csv
 import hashlib
 import io
 from enum import StrEnum
-from typing import Annotated
+from typing import Annotated, Any, Protocol
 
 from fastapi import APIRouter, Header, HTTPException, Query, Request, Response, status
 
@@ -24,7 +24,8 @@ from service.schemas.jobs import (
     JobsPublic,
     ProgressPublic,
 )
-from service.store import JobNotFoundError
+from service.store import JobNotFoundError, Store
+from worker.analyses import AnalysisSpec
 from worker.fitness import Criterion
 from worker.run import best_record
 from worker.settings import EvolutionSettings
@@ -62,22 +63,42 @@ def create_job(
 ) -> JobPublic:
     """Queue a job. A repeated ``Idempotency-Key`` returns the job it created first (the
     same request again) or 422 (a different request)."""
-    fingerprint = hashlib.sha256(job_in.model_dump_json().encode()).hexdigest()
     try:
         settings = job_in.to_settings()
     except ValueError as exc:  # a combination the schema's limits let through
         raise HTTPException(status.HTTP_422_UNPROCESSABLE_CONTENT, str(exc)) from None
+    job = enqueue(store, settings, job_in, idempotency_key, response)
+    response.headers["Location"] = str(request.url_for("get_job", job_id=job.id))
+    return job_public(job)
+
+
+class _Queued(Protocol):
+    priority: int
+    name: str | None
+
+    def model_dump_json(self) -> str: ...
+
+
+def enqueue(
+    store: Store,
+    settings: EvolutionSettings | AnalysisSpec,
+    request_in: _Queued,
+    idempotency_key: str | None,
+    response: Response,
+) -> Job:
+    """Queue a job (or return the one an earlier request with this idempotency key made:
+    ``Idempotent-Replayed: true``); a different request with a used key is a 422."""
+    fingerprint = hashlib.sha256(request_in.model_dump_json().encode()).hexdigest()
     job, created = store.create_job(
         settings,
-        priority=job_in.priority,
-        name=job_in.name,
+        priority=request_in.priority,
+        name=request_in.name,
         idempotency_key=idempotency_key,
         fingerprint=fingerprint,
     )
     if not created:
         response.headers["Idempotent-Replayed"] = "true"
-    response.headers["Location"] = str(request.url_for("get_job", job_id=job.id))
-    return job_public(job)
+    return job
 
 
 @router.get("", response_model=JobsPublic)
@@ -179,9 +200,7 @@ def job_public(job: Job) -> JobPublic:
             generation=job.best.generation,
         )
     return JobPublic(
-        id=job.id,
-        name=job.name,
-        status=job.status,
+        **queued_fields(job),
         priority=job.priority,
         mode=sim.Mode(job.mode),
         criterion=Criterion(job.criterion or ""),
@@ -189,13 +208,22 @@ def job_public(job: Job) -> JobPublic:
         best=best,
         settings=job.settings,
         cancel_requested=job.cancel_requested,
-        error=job.error,
-        created_at=job.created_at,
-        started_at=job.started_at,
-        finished_at=job.finished_at,
-        updated_at=job.updated_at,
-        attempts=[AttemptPublic(**vars(a)) for a in job.attempts],
     )
+
+
+def queued_fields(job: Job) -> dict[str, Any]:
+    """The :class:`QueuedPublic` fields of a stored job or analysis."""
+    return {
+        "id": job.id,
+        "name": job.name,
+        "status": job.status,
+        "error": job.error,
+        "created_at": job.created_at,
+        "started_at": job.started_at,
+        "finished_at": job.finished_at,
+        "updated_at": job.updated_at,
+        "attempts": [AttemptPublic(**vars(a)) for a in job.attempts],
+    }
 
 
 def generation_public(generation: Generation) -> GenerationPublic:

@@ -7,14 +7,12 @@ adaptation) — exactly one of the three.
 
 from __future__ import annotations
 
-from datetime import datetime
 from typing import Any, Self
 
 from pydantic import BaseModel, Field, field_validator, model_validator
 
 import sim
-from service.records import JobStatus
-from service.schemas.jobs import STRICT, AttemptPublic, GridIn, ScenarioIn
+from service.schemas.jobs import STRICT, GridIn, QueuedPublic, ScenarioIn
 from worker.analyses import MAX_STARTS, MAX_STEP_HEIGHTS, AnalysisKind
 
 
@@ -75,23 +73,14 @@ class AnalysisCreate(BaseModel):
         return self
 
 
-class AnalysisSummary(BaseModel):
+class AnalysisSummary(QueuedPublic):
     """An analysis without its result (the list's rows)."""
 
-    id: str
-    name: str | None
     kind: AnalysisKind
-    status: JobStatus
     mode: sim.Mode
     genome: list[float] | None = Field(description="null: the non-adapting model")
     rendering: str
     spec: dict[str, Any] = Field(description="worker.analyses.AnalysisSpec.to_dict()")
-    error: str | None
-    created_at: datetime
-    started_at: datetime | None
-    finished_at: datetime | None
-    updated_at: datetime
-    attempts: list[AttemptPublic]
 
 
 class AnalysisPublic(AnalysisSummary):

@@ -1,4 +1,5 @@
-"""Schemas of the jobs resource: ``JobCreate`` (with its limits), ``JobPublic``, ``JobsPublic``,
+"""Schemas of the jobs resource: ``JobCreate`` (with its limits), ``QueuedPublic`` (the fields
+an analysis shares), ``JobPublic``, ``JobsPublic``,
 ``GenerationPublic``, ``GenerationsPublic`` and ``BestPublic``."""
 
 from __future__ import annotations
@@ -137,10 +138,21 @@ class BestSoFarPublic(BaseModel):
     generation: int
 
 
-class JobPublic(BaseModel):
+class QueuedPublic(BaseModel):
+    """What every queued thing has (evolution jobs and analyses): identity, status, times."""
+
     id: str
     name: str | None
     status: JobStatus
+    error: str | None
+    created_at: datetime
+    started_at: datetime | None
+    finished_at: datetime | None
+    updated_at: datetime
+    attempts: list[AttemptPublic]
+
+
+class JobPublic(QueuedPublic):
     priority: int
     mode: sim.Mode
     criterion: Criterion
@@ -148,12 +160,6 @@ class JobPublic(BaseModel):
     best: BestSoFarPublic | None
     settings: dict[str, Any]
     cancel_requested: bool
-    error: str | None
-    created_at: datetime
-    started_at: datetime | None
-    finished_at: datetime | None
-    updated_at: datetime
-    attempts: list[AttemptPublic]
 
 
 class JobsPublic(BaseModel):
