@@ -7,7 +7,7 @@ recorded liftoff, apex and touchdown points.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import NamedTuple
 
 import numpy as np
@@ -98,10 +98,14 @@ def trace(
     """Run one lane from start = (angle in deg, stiffness in N/m) and keep its trajectory.
 
     ``genome`` None is the non-adapting baseline. ``flight_samples`` points per flight half.
+    The lane runs without the SPEC §6 shortcut (a skipped stride has no path to draw); its
+    discrete results equal :func:`sim.evaluate`'s, the continuous ones agree to ~1e-8 relative
+    when the shortcut skipped strides there (docs/MODEL.md).
     """
     if genome is None:
         genome, adapt = gn.BASELINE, Adapt.NONE
     genes = gn.validate(genome)[:1]
+    scenario = replace(scenario or Scenario(), shortcut=False)
     problem = make_problem(mode, scenario=scenario, adapt=adapt, body=body, rules=rules)
     log = _Log()
     out = run_lanes(genes, np.array([start[0]], float), np.array([start[1]], float), problem, log)

@@ -64,3 +64,21 @@ def test_apex_is_the_top_of_the_flight_from_liftoff() -> None:
 def _events(tr: sim.Trajectory) -> list[tuple[str, float, float, float]]:
     """(kind, t, x, y) of the apexes and touchdowns, in order."""
     return [(e.kind, e.t, e.x, e.y) for e in tr.events if e.kind in ("apex", "touchdown")]
+
+
+def test_a_trace_draws_every_stride_even_where_the_shortcut_would_skip() -> None:
+    """A periodic baseline gait meets a 0.5 m step down at 20 s: sim.evaluate's shortcut skips
+    strides up to the step, the trace draws them all and its path stays above the ground (a
+    skipped stretch drawn as one flight once dipped to y = -769 m)."""
+    scenario = sim.Scenario(t_max=40.0, step_time=20.0, step_height=-0.5)
+    tr = sim.trace(None, STABLE_START, "online", scenario=scenario)
+    before = tr.apex_t[tr.apex_t < scenario.step_time]
+    periods = np.diff(before)
+    assert periods.max() < 1.1 * np.median(periods)  # no stride left out before the step
+    assert tr.path_y.min() >= scenario.step_height
+    grid = sim.Grid(sim.Axis(STABLE_START[0], STABLE_START[0], 1),
+                    sim.Axis(STABLE_START[1], STABLE_START[1], 1))  # fmt: skip
+    evaluation = sim.evaluate(None, "online", grid=grid, scenario=scenario)
+    assert evaluation.hops < len(tr.apex_t)  # the evaluation did skip strides
+    assert tr.success == bool(evaluation.success[0, 0, 0])
+    assert np.isclose(tr.distance, evaluation.distance[0, 0, 0], rtol=1e-7)

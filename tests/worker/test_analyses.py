@@ -120,10 +120,11 @@ def test_a_trajectory_ends_at_the_evaluations_final_parameters(mode: str, genome
     assert np.array_equal(result["baseline_success"], sim.evaluate(
         None, mode, grid=GRID, scenario=SCENARIO).success[0])  # fmt: skip
     for run, (i, j) in zip(result["runs"], [(1, 1), (3, 3)], strict=True):
-        assert run["final_alpha"] == evaluation.alpha[0, i, j]
-        assert run["final_k"] == evaluation.k[0, i, j]
+        # traces run without the shortcut: continuous figures agree to ~1e-8 (docs/MODEL.md)
+        assert run["final_alpha"] == pytest.approx(evaluation.alpha[0, i, j], rel=1e-7)
+        assert run["final_k"] == pytest.approx(evaluation.k[0, i, j], rel=1e-7)
         assert run["success"] == evaluation.success[0, i, j]
-        assert run["recovery"] == evaluation.recovery[0, i, j]
+        assert run["recovery"] == pytest.approx(evaluation.recovery[0, i, j], rel=1e-7)
         lengths = {len(run[key]) for key in ("apex_t", "alpha", "k", "episode")}
         assert len(lengths) == 1 and lengths.pop() > 2
         assert len(run["path_x"]) == len(run["path_y"]) == len(run["path_episode"]) > 10
