@@ -19,6 +19,7 @@ from clients.cli import (
     jobs,
     jobworker,
     plot,
+    reproduce,
     serve,
     status,
     submit,
@@ -41,6 +42,7 @@ COMMANDS: tuple[ModuleType, ...] = (
     best,
     cancel,
     genomes,
+    reproduce,
 )
 
 app = typer.Typer(

@@ -1,0 +1,122 @@
+"""``slipevo reproduce``'s code path on a tiny setting: files, and numbers checked independently."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+import sim
+from clients.cli.main import app
+from clients.reproduce import FIGURES, REPORT, Config, quick_config, reproduce
+
+GRID = sim.Grid(angles=sim.Axis(60.0, 80.0, 3), stiffness=sim.Axis(10_000.0, 40_000.0, 3))
+TINY = Config(
+    "tiny", grid=GRID, t_max=3.0, population=4, generations=2, seeds=(1,), paper_baseline=False,
+    step_heights=(-2.5, -0.5, 0.0, 0.3),
+)  # fmt: skip
+PNGS = (
+    "baseline_map.png",
+    "fitness_offline_success_rate.png",
+    "fitness_offline_recovery_time.png",
+    "fitness_online_success_rate.png",
+    "fitness_online_recovery_time.png",
+    "map_offline_best.png",
+    "map_online_best.png",
+    "ablation_online.png",
+    "trajectory_online.png",
+    "step_2_5_offline.png",
+    "step_2_5_online.png",
+    "step_2_5_offline_vs_online.png",
+    "step_sweep_online.png",
+)
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict[str, Any]]:
+    out = tmp_path_factory.mktemp("reproduce")
+    return out, reproduce(TINY, out, workers="local", command="slipevo reproduce --tiny")
+
+
+def _row(report: str, claim: str) -> str:
+    (line,) = [line for line in report.splitlines() if line.startswith(f"| {claim} |")]
+    return line
+
+
+def test_the_report_the_figures_and_results_json_are_written(
+    run: tuple[Path, dict[str, Any]],
+) -> None:
+    out, results = run
+    for name in PNGS:
+        assert (out / FIGURES / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name
+    report = (out / REPORT).read_text()
+    assert "slipevo reproduce --tiny" in report and "**setting**: tiny" in report
+    for name in set(PNGS) - {"step_2_5_offline.png", "step_2_5_online.png"}:  # stacked
+        assert f"]({FIGURES}/{name})" in report, name
+    saved = json.loads((out / FIGURES / "results.json").read_text())
+    assert saved["claims"] == results["claims"] and len(results["claims"]) >= 15
+    assert {r["verdict"] for r in results["claims"]} <= {"agrees", "partly", "differs", "n/a"}
+    assert set(results["timings"]) >= {"baseline", "evolution", "step sweep", "total"}
+
+
+def test_the_baseline_row_is_the_non_adapting_model(run: tuple[Path, dict[str, Any]]) -> None:
+    out, results = run
+    ev = sim.evaluate(None, "offline", grid=GRID, scenario=TINY.scenario())
+    assert results["baseline"]["success_rate"] == float(ev.success_rate[0])
+    assert results["baseline"]["mean_recovery"] == float(ev.mean_recovery[0])
+    report = (out / REPORT).read_text()
+    assert f"| {float(ev.success_rate[0]):.2f}% |" in _row(
+        report, "Non-adapting model: success rate"
+    )
+    assert f"| {float(ev.mean_recovery[0]):.2f} episodes |" in _row(
+        report, "Non-adapting model: mean recovery"
+    )
+
+
+def test_the_best_rule_sets_and_their_analyses_match_the_kernel(
+    run: tuple[Path, dict[str, Any]],
+) -> None:
+    out, results = run
+    online = [r for r in results["runs"] if r["mode"] == "online"]
+    best = max(online, key=lambda r: (r["best"]["success_rate"], -r["best"]["mean_recovery"]))
+    genome = np.array(best["best"]["genome"])
+    assert results["maps"]["online"]["genome"] == best["best"]["genome"]
+    flat = TINY.scenario()
+    ev = sim.evaluate(genome, "online", grid=GRID, scenario=flat)
+    assert results["maps"]["online"]["success_rate"] == float(ev.success_rate[0])
+    angle = sim.evaluate(genome, "online", grid=GRID, scenario=flat, adapt="angle")
+    variants = {v["adapt"]: v for v in results["ablation"]["variants"]}
+    assert variants["angle"]["success_rate"] == float(angle.success_rate[0])
+    down = sim.evaluate(None, "online", grid=GRID, scenario=replace(flat, step_height=-0.5))
+    sweep = results["sweep"]
+    assert sweep["step_time"] == TINY.t_max / 2
+    at = sweep["step_heights"].index(-0.5)
+    assert sweep["baseline_success_rate"][at] == float(down.success_rate[0])
+    report = (out / REPORT).read_text()
+    assert f"| {float(down.success_rate[0]):.2f}% |" in _row(
+        report, "Non-adapting model at a −0.5 m step"
+    )
+
+
+def test_the_step_start_is_the_papers(run: tuple[Path, dict[str, Any]]) -> None:
+    _, results = run
+    for mode in ("offline", "online"):
+        (trace,) = results["step"][mode]["runs"]
+        assert trace["start"] == [69.0, 26_000.0]
+        genome = np.array(results["maps"][mode]["genome"])
+        alone = sim.trace(genome, (69.0, 26_000.0), mode, scenario=TINY.scenario(-2.5))
+        assert trace["success"] == alone.success
+
+
+def test_the_settings_of_quick_and_the_command() -> None:
+    quick = quick_config()
+    assert (quick.grid.shape, quick.t_max, quick.seeds) == ((16, 16), 40.0, (1,))
+    assert quick.scenario(-2.5).step_time == 20.0
+    result = CliRunner().invoke(app, ["reproduce", "--help"])
+    assert result.exit_code == 0 and "--full" in result.output and "--seeds" in result.output
+    assert CliRunner().invoke(app, ["reproduce", "--seeds", "0"]).exit_code == 2
