@@ -27,8 +27,9 @@ import numpy as np
 from sim import genome as gn
 from sim.lanes import LanePool
 from sim.params import Adapt, Body, Mode, Rules, Scenario
-from sim.stance import Stepper, acceleration, hermite_root, rk4_step
+from sim.stance import ROWS, Stepper, acceleration, hermite_root, rk4_step
 
+_EVENT_ROWS = np.array([6, 1])  # rows r2 and Y of a stance state (sim.stance)
 PERIODIC_TOL = 1e-9  # SPEC §6: |Δy| (m) and |Δvx| (m/s) between consecutive apexes
 HOLD_STEPS = 8  # steps between handler runs: batches events, costs lanes ~HOLD_STEPS/2 idle steps
 
@@ -48,16 +49,7 @@ class _Held(NamedTuple):
     """Held lanes and both ends of the step in which they crossed an event (see sim.stance)."""
 
     idx: np.ndarray  # (m,) pool slots
-    t_start: np.ndarray  # (m,) s, time at the step's start
-    P0: np.ndarray  # (2, m) state at the step's start ...
-    V0: np.ndarray
-    A0: np.ndarray
-    r2_0: np.ndarray  # (m,)
-    P1: np.ndarray  # (2, m) ... and at its end
-    V1: np.ndarray
-    r2_1: np.ndarray
-    w: np.ndarray  # (m,) the stance constants, which parking overwrote
-    wl0: np.ndarray
+    ends: np.ndarray  # (2, 7, m) the state at the step's start and at its end
 
 
 @dataclass(frozen=True)
@@ -125,14 +117,18 @@ class _Kernel:
         recorder: Recorder | None,
     ) -> None:
         n = alpha0.size
-        self.genes = genes
+        b = problem.body
         self.p = problem
-        self.body = problem.body
+        self.body = b
         self.sc = problem.scenario
         self.rec = recorder
         self.online = problem.mode == Mode.ONLINE
-        self.pool = LanePool(alpha0, k0)
-        self.stepper = Stepper(n, problem.scenario.dt, problem.body.gravity)
+        self.rule_table = _rule_table(genes, problem.rules, problem.adapt)
+        self.gains = np.array([problem.rules.gain_angle, problem.rules.gain_stiffness])
+        self.pool = LanePool(alpha0, k0, b.gravity, b.leg_length)
+        # m: the height of the start apex over the ground there
+        self.start_height = b.start_height - float(self.sc.ground_at(np.zeros(1))[0])
+        self.stepper = Stepper(n, problem.scenario.dt, b.gravity, b.leg_length)
         self.step = 0
         self.min_deadline = 0
         self.stash: list[_Held] = []  # one entry per step with held lanes
@@ -149,20 +145,15 @@ class _Kernel:
     # ---------------------------------------------------------------- main loop
     def run(self) -> Outcome:
         pool = self.pool
-        self._start_episode(np.arange(pool.n))
+        self._end(*self._start_episode(np.arange(pool.n)), survived=False)
         self.min_deadline = int(pool.deadline.min())
-        l0sq = self.body.leg_length**2
         while pool.n - pool.dead > 0:
-            n, nxt = pool.n, pool.nxt
-            self.stepper.step(pool.cur, nxt, pool.w, pool.wl0, n)
+            flags = self.stepper.step(pool.cur, pool.nxt, pool.w, pool.wl0, pool.n)
             self.step += 1
-            flags = nxt.r2[:n] >= l0sq
-            flags |= nxt.P[1, :n] <= 0.0
             if self.step >= self.min_deadline:
                 flags |= pool.deadline <= self.step
-            idx = np.flatnonzero(flags)
-            if idx.size:
-                self._hold(idx)
+            if np.count_nonzero(flags):
+                self._hold(flags.nonzero()[0])
             pool.swap()
             if self.held and (
                 self.step - self.handled_at >= HOLD_STEPS or self.held >= pool.n - pool.dead
@@ -184,59 +175,79 @@ class _Kernel:
         """Lanes whose last step crossed liftoff, the ground or t_max: keep both ends of the
         step and park the lanes until the handlers run (each lane keeps its own clock, so the
         wait changes nothing in its results)."""
-        pool, cur, nxt = self.pool, self.pool.cur, self.pool.nxt
-        t_start = pool.t_td[idx] + (self.step - 1 - pool.step0[idx]) * self.sc.dt
-        self.stash.append(
-            _Held(idx, t_start, cur.P[:, idx], cur.V[:, idx], cur.A[:, idx], cur.r2[idx],
-                  nxt.P[:, idx], nxt.V[:, idx], nxt.r2[idx], pool.w[idx], pool.wl0[idx])
-        )  # fmt: skip
-        pool.park(idx, nxt, self.body.gravity, self.body.leg_length)
-        pool.held[idx] = True
+        pool = self.pool
+        ends = np.empty((2, ROWS, idx.size))
+        pool.cur.S.take(idx, axis=1, out=ends[0])
+        pool.nxt.S.take(idx, axis=1, out=ends[1])
+        self.stash.append(_Held(idx, ends))
+        pool.held_at[idx] = self.step
+        pool.park(idx, pool.nxt)
+        if self.rec is not None:  # held lanes are only told apart to record the stances
+            pool.held[idx] = True
         self.held += idx.size
 
     def _handle_held(self) -> None:
         """Locate the event inside each held lane's step and run the handlers, all at once."""
-        pool, dt, l0sq = self.pool, self.sc.dt, self.body.leg_length**2
-        held = _Held(*(np.concatenate(f, axis=-1) for f in zip(*self.stash, strict=True)))
+        pool, dt, b = self.pool, self.sc.dt, self.body
+        if len(self.stash) == 1:
+            idx, ends = self.stash[0]
+        else:
+            idx, ends = (np.concatenate(f, axis=-1) for f in zip(*self.stash, strict=True))
         self.stash.clear()
         self.held = 0
-        idx, t_start, P0, V0, A0, r2_0, P1, V1, r2_1, w, wl0 = held
-        pool.held[idx] = False
+        if self.rec is not None:
+            pool.held[idx] = False
+        t_start = pool.t_td[idx] + (pool.held_at[idx] - 1 - pool.step0[idx]) * dt
+        # The stance constants, which parking overwrote, as the touchdown computed them.
+        w = pool.k[idx] / b.mass
+        wl0 = w * b.leg_length
         pool.w[idx], pool.wl0[idx] = w, wl0
 
-        theta = np.full(idx.size, np.inf)
-        lifted = r2_1 >= l0sq
-        if lifted.any():  # q = l² − l0², dq/dt = 2 (X U + Y W)
-            dq0 = 2 * dt * (P0[0] * V0[0] + P0[1] * V0[1])
-            dq1 = 2 * dt * (P1[0] * V1[0] + P1[1] * V1[1])
-            # A leg still shortening at the step's start (a stance shorter than one step) has
-            # two crossings, touchdown and liftoff: search for the later one, from the end.
-            root = hermite_root(r2_0 - l0sq, dq0, r2_1 - l0sq, dq1, from_end=dq0 < 0.0)
-            theta = np.where(lifted, root, theta)
-        grounded = P1[1] <= 0.0
-        hit_ground = np.zeros(idx.size, dtype=bool)
-        if grounded.any():  # q = Y, dq/dt = W
-            root = hermite_root(P0[1], dt * V0[1], P1[1], dt * V1[1])
-            hit_ground = grounded & (root < theta)
-            theta = np.where(hit_ground, root, theta)
+        theta, hit_ground = self._event_fraction(ends)
         t_event = t_start + theta * dt
         happens = np.isfinite(theta) & (t_event <= self.sc.t_max)
         # Lanes without an event by t_max survive; their state is taken at t_max itself.
-        theta = np.where(happens, theta, np.clip((self.sc.t_max - t_start) / dt, 0.0, 1.0))
-        Pe, Ve, _, _ = rk4_step(P0, V0, A0, w, wl0, theta * dt, self.body.gravity)
-        x_event = pool.foot[idx] + Pe[0]
+        at_t_max = np.minimum(np.maximum((self.sc.t_max - t_start) / dt, 0.0), 1.0)
+        theta = np.where(happens, theta, at_t_max)
+        Se = rk4_step(ends[0], w, wl0, theta * dt, b.gravity)
+        x_event = pool.foot[idx] + Se[0]
 
         over = ~happens
-        if over.any():
+        if np.count_nonzero(over):
             t_end = np.full(int(over.sum()), self.sc.t_max)
             self._end(idx[over], x_event[over], t_end, survived=True)
         fell = happens & hit_ground
-        if fell.any():
+        if np.count_nonzero(fell):
             self._end(idx[fell], x_event[fell], t_event[fell], survived=False)
         up = happens & ~hit_ground
-        if up.any():
-            y = pool.ground[idx[up]] + Pe[1, up]
-            self._liftoff(idx[up], t_event[up], x_event[up], y, Ve[0, up], Ve[1, up])
+        if np.count_nonzero(up):
+            y = pool.ground[idx[up]] + Se[1, up]
+            self._liftoff(idx[up], t_event[up], x_event[up], y, Se[2, up], Se[3, up])
+
+    def _event_fraction(self, ends: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Fraction of the step (m,) at which the first event happened, inf for none (t_max),
+        and whether that event is the ground (m,) bool; ends: (2, 7, m) as in :class:`_Held`.
+
+        Liftoff: q = l² − l0², dq/dt = 2 (X U + Y W); the ground: q = Y, dq/dt = W. Both roots
+        are found in one Hermite solve of shape (2, m).
+        """
+        dt, l0sq = self.sc.dt, self.body.leg_length**2
+        q = ends.take(_EVENT_ROWS, axis=1)  # (2 ends, 2 functions, m): r2 and Y ...
+        q[:, 0] -= l0sq  # ... minus their zero level
+        PV = ends[:, 0:2] * ends[:, 2:4]
+        dq = np.empty_like(q)
+        np.add(PV[:, 0], PV[:, 1], out=dq[:, 0])
+        dq[:, 0] *= 2 * dt
+        np.multiply(ends[:, 3], dt, out=dq[:, 1])
+        # A leg still shortening at the step's start (a stance shorter than one step) has two
+        # crossings, touchdown and liftoff: search for the later one, from the end.
+        from_end = np.zeros(q.shape[1:], dtype=bool)
+        np.less(dq[0, 0], 0.0, out=from_end[0])
+        lift_root, ground_root = hermite_root(q[0], dq[0], q[1], dq[1], from_end=from_end)
+        S1 = ends[1]
+        theta = np.where(S1[6] >= l0sq, lift_root, np.inf)
+        hit_ground = (S1[1] <= 0.0) & (ground_root < theta)
+        return np.where(hit_ground, ground_root, theta), hit_ground
 
     def _liftoff(
         self, idx: np.ndarray, t: np.ndarray, x: np.ndarray, y: np.ndarray, vx: np.ndarray,
@@ -247,112 +258,125 @@ class _Kernel:
         self.out_hops[pool.lane[idx]] += 1
         self._record("liftoff", idx, t, x, y, vx)
         bad = (vy <= 0.0) | (vx <= 0.0)
-        if bad.any():
+        if np.count_nonzero(bad):
             self._end(idx[bad], x[bad], t[bad], survived=False)
             ok = ~bad
             idx, t, x, y, vx, vy = idx[ok], t[ok], x[ok], y[ok], vx[ok], vy[ok]
         rise = vy / g
         t_apex = t + rise
         late = t_apex > self.sc.t_max
-        if late.any():
+        if np.count_nonzero(late):
             t_end = np.full(int(late.sum()), self.sc.t_max)
             self._end(idx[late], x[late] + vx[late] * (t_end - t[late]), t_end, survived=True)
             ok = ~late
             idx, t, x, y, vx, rise, t_apex = (
-                idx[ok],
-                t[ok],
-                x[ok],
-                y[ok],
-                vx[ok],
-                rise[ok],
-                t_apex[ok],
-            )
-        self._apex(idx, t_apex, x + vx * rise, y + 0.5 * g * rise * rise, vx, start=False)
+                idx[ok], t[ok], x[ok], y[ok], vx[ok], rise[ok], t_apex[ok]
+            )  # fmt: skip
+        self._end(*self._apex(idx, t_apex, x + vx * rise, y + 0.5 * g * rise * rise, vx), False)
 
     # ---------------------------------------------------------------- apex and flight
-    def _start_episode(self, idx: np.ndarray) -> None:
-        """A new episode from the start apex: x = 0, y = start height, vx = start speed, t = 0."""
+    def _start_episode(self, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """A new episode from the start apex: x = 0, y = start height, vx = start speed, t = 0.
+
+        Returns (idx, x, t) of the lanes whose start apex is a fall (3 or 4), for the caller.
+        """
         b, pool = self.body, self.pool
         pool.has_prev[idx] = False
-        pool.ke_prev[idx] = 0.5 * b.mass * b.start_speed**2
+        if self.online:
+            pool.ke_prev[idx] = 0.5 * b.mass * b.start_speed**2
         zeros = np.zeros(idx.size)
-        self._apex(
-            idx, zeros, zeros.copy(), np.full(idx.size, b.start_height),
+        return self._apex(
+            idx, zeros, zeros, np.full(idx.size, b.start_height),
             np.full(idx.size, b.start_speed), start=True,
         )  # fmt: skip
 
     def _apex(
         self, idx: np.ndarray, t: np.ndarray, x: np.ndarray, y: np.ndarray, vx: np.ndarray,
-        start: bool,
-    ) -> None:  # fmt: skip
-        """Online learning, falls 3 and 4, the shortcut, then the descent to touchdown."""
-        pool, b = self.pool, self.body
+        start: bool = False,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
+        """Online learning, falls 3 and 4, the shortcut, then the descent to touchdown.
+
+        Returns (idx, x, t) of the lanes that fell at this apex; the caller ends their runs.
+        """
+        pool = self.pool
         ground = self.sc.ground_at(t)
-        changed = np.zeros(idx.size, dtype=bool)
+        changed = None
         if self.online and not start:
             changed = self._learn_online(idx, t, vx)
-        alpha, k = pool.alpha[idx], pool.k[idx]
+        k = pool.k[idx]
         self._record("apex", idx, t, x, y, vx)
-        out_of_range = (alpha <= 0.0) | (alpha >= 90.0) | (k <= 0.0)
-        leg_height = b.leg_length * np.sin(np.radians(alpha))
-        bad = out_of_range | (y - ground <= leg_height)
-        if bad.any():
-            self._end(idx[bad], x[bad], t[bad], survived=False)
+        bad, rad, leg_height = self._apex_falls(pool.alpha[idx], k, y - ground)
+        fell = idx[bad], x[bad], t[bad]
+        if fell[0].size:
             ok = ~bad
-            idx, t, x, y, vx, ground, changed = (
-                idx[ok], t[ok], x[ok], y[ok], vx[ok], ground[ok], changed[ok]
-            )  # fmt: skip
-            alpha, k, leg_height = alpha[ok], k[ok], leg_height[ok]
+            idx, t, x, y, vx, ground = idx[ok], t[ok], x[ok], y[ok], vx[ok], ground[ok]
+            rad, k, leg_height = rad[ok], k[ok], leg_height[ok]
+            changed = None if changed is None else changed[ok]
         if self.sc.shortcut and not start:
             t, x = self._skip_periodic(idx, t, x, y, vx, ground, changed)
         pool.prev_t[idx], pool.prev_x[idx], pool.prev_y[idx] = t, x, y
         pool.prev_vx[idx], pool.prev_ground[idx], pool.has_prev[idx] = vx, ground, True
-        self._touchdown(idx, t, x, y - ground - leg_height, vx, ground, alpha, k)
+        self._touchdown(idx, t, x, y - ground - leg_height, vx, ground, rad, leg_height, k)
+        return fell
 
-    def _learn_online(self, idx: np.ndarray, t: np.ndarray, vx: np.ndarray) -> np.ndarray:
+    def _apex_falls(
+        self, alpha: np.ndarray, k: np.ndarray, height: np.ndarray | float
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Falls 3 and 4 at apexes of ``height`` (m) over the ground: (fell, α in radians,
+        l0·sin α in m), each of alpha's shape."""
+        rad = np.radians(alpha)
+        leg_height = self.body.leg_length * np.sin(rad)
+        fell = (alpha <= 0.0) | (alpha >= 90.0) | (k <= 0.0) | (height <= leg_height)
+        return fell, rad, leg_height
+
+    def _learn_online(self, idx: np.ndarray, t: np.ndarray, vx: np.ndarray) -> np.ndarray | None:
         """SPEC §4 online: r from the apex kinetic energies; returns which lanes changed."""
         pool = self.pool
         ke = 0.5 * self.body.mass * vx * vx
-        r = (ke - pool.ke_prev[idx]) / pool.ke_prev[idx]
+        ke_prev = pool.ke_prev[idx]
+        r = (ke - ke_prev) / ke_prev
         pool.ke_prev[idx] = ke
         change = np.abs(r) > self.p.rules.threshold
-        if not change.any() or self.p.adapt == Adapt.NONE:
-            return np.zeros(idx.size, dtype=bool)
+        if not np.count_nonzero(change) or self.p.adapt == Adapt.NONE:
+            return None
         lanes = idx[change]
         self._apply_rules(lanes, r[change])
         pool.last_change[lanes] = t[change]
         return change
 
-    def _apply_rules(self, idx: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Δα, Δk of SPEC §3 for signals r, added to the lanes' parameters (as adapt allows)."""
-        pool = self.pool
-        d_alpha, d_k = gn.rule_deltas(self.genes[pool.lane[idx]], r, self.p.rules)
-        if not self.p.adapt.angle:
-            d_alpha = np.zeros_like(d_alpha)
-        if not self.p.adapt.stiffness:
-            d_k = np.zeros_like(d_k)
-        pool.alpha[idx] += d_alpha
-        pool.k[idx] += d_k
-        return d_alpha, d_k
+    def _rule_deltas(self, idx: np.ndarray, r: np.ndarray) -> np.ndarray:
+        """(Δα in degrees, Δk in N/m) of SPEC §3 for signals r (m,), as adapt allows: (m, 2)."""
+        rows = self.rule_table[self.pool.lane[idx], (r > 0.0).view(np.int8)]  # (m, 2, 3)
+        fixed, step, signed_amount = rows[:, :, 0] != 0.0, rows[:, :, 1], rows[:, :, 2]
+        return np.where(fixed, step, signed_amount * np.abs(r)[:, None] * self.gains)
+
+    def _apply_rules(self, idx: np.ndarray, r: np.ndarray) -> np.ndarray:
+        """Add the rule deltas for signals r (m,) to the lanes' parameters; returns them."""
+        delta = self._rule_deltas(idx, r)
+        self.pool.alpha[idx] += delta[:, 0]
+        self.pool.k[idx] += delta[:, 1]
+        return delta
 
     def _skip_periodic(
         self, idx: np.ndarray, t: np.ndarray, x: np.ndarray, y: np.ndarray, vx: np.ndarray,
-        ground: np.ndarray, changed: np.ndarray,
+        ground: np.ndarray, changed: np.ndarray | None,
     ) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
         """SPEC §6: on a repeating apex, skip whole strides up to the next terrain change or t_max.
 
         Skips N strides of period T and length L so that the apex stays strictly before the limit;
-        the stride that reaches the limit is simulated as usual.
+        the stride that reaches the limit is simulated as usual. ``changed``: lanes whose
+        parameters changed at this apex (None: none).
         """
         pool, sc = self.pool, self.sc
         periodic = (
             pool.has_prev[idx]
-            & ~changed
             & (pool.prev_ground[idx] == ground)
             & (np.abs(y - pool.prev_y[idx]) <= PERIODIC_TOL)
             & (np.abs(vx - pool.prev_vx[idx]) <= PERIODIC_TOL)
         )
-        if not periodic.any():
+        if changed is not None:
+            periodic &= ~changed
+        if not np.count_nonzero(periodic):
             return t, x
         j = np.flatnonzero(periodic)
         period = t[j] - pool.prev_t[idx[j]]
@@ -367,66 +391,149 @@ class _Kernel:
 
     def _touchdown(
         self, idx: np.ndarray, t: np.ndarray, x: np.ndarray, drop: np.ndarray, vx: np.ndarray,
-        ground: np.ndarray, alpha: np.ndarray, k: np.ndarray,
+        ground: np.ndarray, rad: np.ndarray, leg_height: np.ndarray, k: np.ndarray,
     ) -> None:  # fmt: skip
-        """Exact fall of ``drop`` metres from the apex; the stance starts at the touchdown."""
+        """Exact fall of ``drop`` metres from the apex; the stance starts at the touchdown.
+
+        rad: the angle of attack (radians); leg_height: l0·sin α (m), which the apex computed.
+        """
         pool, b, sc = self.pool, self.body, self.sc
         fall_time = np.sqrt(2.0 * drop / b.gravity)
         t_td = t + fall_time
         late = t_td > sc.t_max
-        if late.any():
+        if np.count_nonzero(late):
             t_end = np.full(int(late.sum()), sc.t_max)
             self._end(idx[late], x[late] + vx[late] * (t_end - t[late]), t_end, survived=True)
             ok = ~late
             idx, t_td, x, vx, fall_time = idx[ok], t_td[ok], x[ok], vx[ok], fall_time[ok]
-            ground, alpha, k = ground[ok], alpha[ok], k[ok]
+            ground, rad, leg_height, k = ground[ok], rad[ok], leg_height[ok], k[ok]
         if not idx.size:
             return
-        rad = np.radians(alpha)
-        X, Y = -b.leg_length * np.cos(rad), b.leg_length * np.sin(rad)
-        pool.foot[idx] = x + vx * fall_time - X
+        X = -b.leg_length * np.cos(rad)
+        x_td = x + vx * fall_time
+        pool.foot[idx] = x_td - X
         pool.ground[idx] = ground
         pool.t_td[idx] = t_td
         pool.step0[idx] = self.step
         pool.deadline[idx] = self.step + np.ceil((sc.t_max - t_td) / sc.dt).astype(np.int64)
         w = k / b.mass
-        pool.w[idx], pool.wl0[idx] = w, w * b.leg_length
-        s = pool.cur
-        s.P[0, idx], s.P[1, idx] = X, Y
-        s.V[0, idx], s.V[1, idx] = vx, -b.gravity * fall_time
-        A, r2 = acceleration(s.P[:, idx], w, w * b.leg_length, b.gravity)
-        s.A[:, idx], s.r2[idx] = A, r2
-        self._record("touchdown", idx, t_td, x + vx * fall_time, ground + Y, vx)
+        wl0 = w * b.leg_length
+        pool.w[idx], pool.wl0[idx] = w, wl0
+        S = np.empty((ROWS, idx.size))
+        S[0], S[1], S[2], S[3] = X, leg_height, vx, -b.gravity * fall_time
+        S[4:6], S[6] = acceleration(S[0:2], w, wl0, b.gravity)
+        pool.cur.S[:, idx] = S
+        self._record("touchdown", idx, t_td, x_td, ground + leg_height, vx)
 
     # ---------------------------------------------------------------- run and episode end
     def _end(self, idx: np.ndarray, x: np.ndarray, t: np.ndarray, survived: bool) -> None:
         """A run ended at (t, x): online it is final; offline a failure may start a new episode."""
         if not idx.size:
             return
-        pool, rules = self.pool, self.p.rules
+        pool = self.pool
         self._record("survive" if survived else "fall", idx, t, x, np.full(idx.size, np.nan))
         if self.online:
             recovery = pool.last_change[idx] if survived else np.full(idx.size, self.sc.t_max)
             self._finish(idx, survived, recovery, x, episodes=1)
-            return
-        if survived:
+        elif survived:
             self._finish(idx, True, pool.failures[idx].astype(float), x, pool.failures[idx] + 1)
-            return
+        else:
+            self._restart(idx, x)
+
+    def _restart(self, idx: np.ndarray, x: np.ndarray) -> None:
+        """Offline, SPEC §4: the lanes' episodes failed at distances x; learn and start the next.
+
+        A start apex can itself be a fall (α or k out of range): that episode fails at x = 0 at
+        once. After one such fall with D_{n−1} = 0, every next one is the same, and
+        :meth:`_fail_at_start` takes them all at once; the others loop here.
+        """
+        pool = self.pool
+        while idx.size:
+            idx = self._learn_offline(idx, x)
+            fell, _, _ = self._apex_falls(pool.alpha[idx], pool.k[idx], self.start_height)
+            if np.count_nonzero(fell):
+                self._record_start_falls(idx[fell])
+                started = idx[~fell]
+                idx = idx[fell]
+                steady = pool.d_prev[idx] == 0.0
+                if np.count_nonzero(steady):
+                    self._fail_at_start(idx[steady])
+                    idx = idx[~steady]
+                x = np.zeros(idx.size)
+            else:
+                started, idx = idx, idx[:0]
+            if started.size:
+                self._end(*self._start_episode(started), survived=False)  # none falls
+
+    def _learn_offline(self, idx: np.ndarray, x: np.ndarray) -> np.ndarray:
+        """SPEC §4 offline: r from the distances x of the failed episodes, the rule update, and
+        the end of the lanes out of episodes; returns the lanes that go on."""
+        pool, max_episodes = self.pool, self.p.rules.max_episodes
         d_prev = pool.d_prev[idx]
         pool.failures[idx] += 1
-        with np.errstate(divide="ignore", invalid="ignore"):
-            r = np.where(x == d_prev, 0.0, np.where(d_prev == 0.0, 1.0, (x - d_prev) / d_prev))
+        first = d_prev == 0.0
+        r = np.where(first, 1.0, (x - d_prev) / np.where(first, 1.0, d_prev))
+        same = x == d_prev
+        r[same] = 0.0
         pool.d_prev[idx] = x
-        d_alpha, d_k = self._apply_rules(idx, r)
-        done = pool.failures[idx] >= rules.max_episodes
+        delta = self._apply_rules(idx, r)
+        done = pool.failures[idx] >= max_episodes
         if self.sc.shortcut:  # an unchanged repeat of an equal-distance episode repeats forever
-            done |= (x == d_prev) & (d_alpha == 0.0) & (d_k == 0.0)
-        if done.any():
-            cap = np.full(int(done.sum()), float(rules.max_episodes))
-            self._finish(idx[done], False, cap, x[done], episodes=rules.max_episodes)
-        again = idx[~done]
-        if again.size:
-            self._start_episode(again)
+            done |= same & ~delta.any(axis=1)
+        if not np.count_nonzero(done):
+            return idx
+        cap = np.full(int(done.sum()), float(max_episodes))
+        self._finish(idx[done], False, cap, x[done], episodes=max_episodes)
+        return idx[~done]
+
+    def _fail_at_start(self, idx: np.ndarray) -> None:
+        """Lanes whose start apex was a fall at x = 0 = D_{n−1}: so r = 0 and every next episode
+        takes the same step Δ of (α, k), and fails at its start too until (α, k) is valid.
+
+        All those episodes at once: (α, k) of episode j are the running sums of the steps
+        (np.add.accumulate adds in order, so the sums are those of one episode at a time).
+        Lanes whose parameters become valid start that episode; the others run out of episodes.
+        """
+        pool, max_episodes = self.pool, self.p.rules.max_episodes
+        m = idx.size
+        delta = self._rule_deltas(idx, np.zeros(m))  # (m, 2)
+        left = max_episodes - pool.failures[idx]  # >= 1: the episode that reaches the cap
+        if self.sc.shortcut:  # a zero step repeats forever: the first repeat ends the lane
+            left[~delta.any(axis=1)] = 1
+        seq = np.empty((2, m, int(left.max()) + 1))  # α (deg) and k (N/m) by episode j
+        seq[0, :, 0], seq[1, :, 0] = pool.alpha[idx], pool.k[idx]
+        seq[:, :, 1:] = delta.T[:, :, None]
+        np.add.accumulate(seq, axis=2, out=seq)
+        fell, _, _ = self._apex_falls(seq[0], seq[1], self.start_height)
+        j = np.arange(seq.shape[2])
+        ok = ~fell & (j > 0) & (j < left[:, None])
+        started = ok.any(axis=1)
+        end = np.where(started, ok.argmax(axis=1), left)  # the episode that starts, or the cap
+        if self.rec is not None:
+            for i in range(1, int(end.max())):  # the episodes between fail at their start
+                now = i < end
+                pool.alpha[idx[now]], pool.k[idx[now]] = seq[0, now, i], seq[1, now, i]
+                pool.failures[idx[now]] += 1
+                self._record_start_falls(idx[now])
+            pool.failures[idx] -= end - 1
+        rows = np.arange(m)
+        pool.alpha[idx], pool.k[idx] = seq[0, rows, end], seq[1, rows, end]
+        pool.failures[idx] += end
+        over = idx[~started]
+        if over.size:
+            cap = np.full(over.size, float(max_episodes))
+            self._finish(over, False, cap, np.zeros(over.size), episodes=max_episodes)
+        if np.count_nonzero(started):
+            self._end(*self._start_episode(idx[started]), survived=False)  # none falls
+
+    def _record_start_falls(self, idx: np.ndarray) -> None:
+        """Record the start apex and the fall of episodes that fail at their start apex."""
+        if self.rec is None or not idx.size:
+            return
+        b, zeros = self.body, np.zeros(idx.size)
+        y, vx = np.full(idx.size, b.start_height), np.full(idx.size, b.start_speed)
+        self._record("apex", idx, zeros, zeros, y, vx)
+        self._record("fall", idx, zeros, zeros, np.full(idx.size, np.nan))
 
     def _finish(
         self, idx: np.ndarray, success: bool, recovery: np.ndarray, distance: np.ndarray,
@@ -440,7 +547,7 @@ class _Kernel:
         self.out_k[lanes] = pool.k[idx]
         self.out_distance[lanes] = distance
         self.out_episodes[lanes] = episodes
-        pool.retire(idx, pool.cur, self.body.gravity, self.body.leg_length)
+        pool.retire(idx, pool.cur)
 
     # ---------------------------------------------------------------- recording
     def _record(
@@ -463,3 +570,27 @@ class _Kernel:
             t = pool.t_td[live] + (self.step - pool.step0[live]) * self.sc.dt
             x, y = pool.foot[live] + s.P[0, live], pool.ground[live] + s.P[1, live]
             self.rec.stance(pool.lane[live], t, x, y, pool.failures[live] + 1)
+
+
+def _rule_table(genes: np.ndarray, rules: Rules, adapt: Adapt) -> np.ndarray:
+    """SPEC §3 per lane, as the coefficients of Δp: shape (n, 2 branches, 2 parameters, 3).
+
+    Branch 0 is the fall (r <= 0), 1 the rise (r > 0); parameter 0 is α (degrees), 1 is k
+    (N/m). The three coefficients are (fixed, step, signed amount): Δp = step when fixed is 1,
+    else signed amount · |r| · gain. A parameter that does not adapt gets a fixed step of 0.
+    genes: (n, 10) validated rule sets.
+    """
+    table = np.zeros((genes.shape[0], 2, 2, 3))
+    for p, (offset, fixed_step, adapts) in enumerate(
+        ((gn.ANGLE, rules.fixed_step_angle, adapt.angle),
+         (gn.STIFFNESS, rules.fixed_step_stiffness, adapt.stiffness))
+    ):  # fmt: skip
+        g = genes[:, offset : offset + 5]
+        for rose in (0, 1):
+            sign = np.where((g[:, 0] == 1.0) == bool(rose), 1.0, -1.0)
+            fixed = g[:, 2 - rose] == 1.0  # gene 2: rise mode, gene 3: fall mode
+            amount = g[:, 4 - rose]  # gene 4: rise amount, gene 5: fall amount
+            table[:, rose, p, 0] = fixed | (not adapts)
+            table[:, rose, p, 1] = sign * (amount * fixed_step) if adapts else 0.0
+            table[:, rose, p, 2] = sign * amount
+    return table

@@ -1,16 +1,20 @@
 """Stance phase: the spring-mass dynamics, one classic RK4 step over many lanes at once.
 
-State per lane, relative to the foot on the ground (SPEC §1):
+State per lane, relative to the foot on the ground (SPEC §1), one column of a (7, n) array S:
 
 | row  | symbol | meaning                                 | unit |
 |------|--------|-----------------------------------------|------|
-| P[0] | X      | x − x_foot                              | m    |
-| P[1] | Y      | y − ground                              | m    |
-| V[0] | U      | horizontal velocity                     | m/s  |
-| V[1] | W      | vertical velocity                       | m/s  |
+| S[0] | X      | x − x_foot                              | m    |
+| S[1] | Y      | y − ground                              | m    |
+| S[2] | U      | horizontal velocity                     | m/s  |
+| S[3] | W      | vertical velocity                       | m/s  |
+| S[4] | AX     | horizontal acceleration a(X, Y)         | m/s² |
+| S[5] | AY     | vertical acceleration                   | m/s² |
+| S[6] | r2     | squared leg length X² + Y²              | m²   |
 
-Acceleration: a = (k/m)(l0/l − 1)·(X, Y) − (0, g) with l = |(X, Y)|. Per lane the constants are
-``w = k/m`` (1/s²) and ``wl0 = w·l0`` (m/s²). Arrays P, V, A are shape (2, n); w, wl0, r2 are (n,).
+Views: P = S[0:2], V = S[2:4], A = S[4:6]. Acceleration: a = (k/m)(l0/l − 1)·(X, Y) − (0, g)
+with l = |(X, Y)|. Per lane the constants are ``w = k/m`` (1/s²) and ``wl0 = w·l0`` (m/s²),
+shape (n,).
 
 Classic RK4 on the first-order system (P, V) for a second-order ODE P'' = a(P) reduces exactly to
     P2 = P + h/2·V,             a2 = a(P2)
@@ -19,7 +23,7 @@ Classic RK4 on the first-order system (P, V) for a second-order ODE P'' = a(P) r
     P' = P + h·V + h²/6·(a1 + a2 + a3)
     V' = V + h/6·(a1 + 2a2 + 2a3 + a4)
 (the velocity stages of classic RK4 substituted into the position stages), which is the same
-scheme with fewer array operations.
+scheme with fewer array operations; a(P') is computed at once, as the next step's a1.
 """
 
 from __future__ import annotations
@@ -28,12 +32,18 @@ from typing import Any
 
 import numpy as np
 
+ROWS = 7  # rows of a stance state, see the table above
+
 
 def acceleration(
     P: np.ndarray, w: np.ndarray, wl0: np.ndarray, gravity: float
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Spring-mass acceleration (2, n) and squared leg length r2 = X² + Y² (n,), allocating."""
-    r2 = P[0] * P[0] + P[1] * P[1]
+    """Spring-mass acceleration (2, n) and squared leg length r2 = X² + Y² (n,), allocating.
+
+    The same operations, in the same order, as :func:`_acc`, so results agree bit for bit.
+    """
+    PP = P * P
+    r2 = PP[0] + PP[1]
     f = wl0 / np.sqrt(r2) - w
     A = P * f
     A[1] -= gravity
@@ -41,48 +51,38 @@ def acceleration(
 
 
 def rk4_step(
-    P: np.ndarray,
-    V: np.ndarray,
-    A1: np.ndarray,
-    w: np.ndarray,
-    wl0: np.ndarray,
-    h: float | np.ndarray,
-    gravity: float,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """One RK4 step of size h (s; a scalar or one per lane) from (P, V) with a1 = A1 = a(P).
+    S: np.ndarray, w: np.ndarray, wl0: np.ndarray, h: float | np.ndarray, gravity: float
+) -> np.ndarray:
+    """One RK4 step of size h (s; a scalar or one per lane) from states S (7, n), allocating.
 
-    Returns (P', V', a(P'), r2(P')). Allocates; used for partial steps on small lane subsets.
-    The hot loop uses :class:`Stepper`, the same formulas without allocation.
+    Returns the new (X, Y, U, W), shape (4, n). Used for partial steps on small lane subsets;
+    the hot loop uses :class:`Stepper`, the same formulas without allocation.
     """
+    P, V, A1 = S[0:2], S[2:4], S[4:6]
+    hh = h * h
     P2 = P + (h / 2) * V
     A2, _ = acceleration(P2, w, wl0, gravity)
-    P3 = P2 + (h * h / 4) * A1
+    P3 = P2 + (hh / 4) * A1
     A3, _ = acceleration(P3, w, wl0, gravity)
     PhV = P + h * V
-    P4 = PhV + (h * h / 2) * A2
+    P4 = PhV + (hh / 2) * A2
     A4, _ = acceleration(P4, w, wl0, gravity)
-    Pn = PhV + (h * h / 6) * (A1 + A2 + A3)
-    Vn = V + (h / 6) * (A1 + 2 * (A2 + A3) + A4)
-    An, r2n = acceleration(Pn, w, wl0, gravity)
-    return Pn, Vn, An, r2n
+    out = np.empty((4, S.shape[1]))
+    out[0:2] = PhV + (hh / 6) * (A1 + A2 + A3)
+    out[2:4] = V + (h / 6) * (A1 + 2 * (A2 + A3) + A4)
+    return out
 
 
 class StanceState:
-    """One buffer of stance state for up to ``capacity`` lanes (rows as in the table above)."""
+    """One buffer of stance state for up to ``capacity`` lanes: S (7, capacity), see above."""
 
     def __init__(self, capacity: int) -> None:
-        self.P = np.zeros((2, capacity))
-        self.V = np.zeros((2, capacity))
-        self.A = np.zeros((2, capacity))
-        self.r2 = np.zeros(capacity)
+        self.S = np.zeros((ROWS, capacity))
+        self.P, self.V, self.A, self.r2 = self.S[0:2], self.S[2:4], self.S[4:6], self.S[6]
 
     def compact(self, keep: np.ndarray) -> None:
         """Move the lanes ``keep`` (ascending indices) to the front, in order."""
-        m = keep.size
-        self.P[:, :m] = self.P[:, keep]
-        self.V[:, :m] = self.V[:, keep]
-        self.A[:, :m] = self.A[:, keep]
-        self.r2[:m] = self.r2[keep]
+        self.S[:, : keep.size] = self.S.take(keep, axis=1)
 
 
 class Stepper:
@@ -90,101 +90,122 @@ class Stepper:
 
     Lanes are stepped in blocks of ``BLOCK`` so that a block's working set stays in cache. The
     array views each block needs are built once per (states, constants, lane count) and reused:
-    with few lanes left a step is some fifty NumPy calls on tiny arrays, and building views every
-    step would cost as much again. Arithmetic is the same as :func:`rk4_step` with a scalar h.
+    with few lanes left a step is some fifty NumPy calls on tiny arrays, and building views
+    every step would cost as much again. Constants are 0-d arrays, which NumPy takes faster
+    than Python floats. Arithmetic is the same as :func:`rk4_step` with a scalar h.
     """
 
     #: Lanes per block: the step's working set (about 20 arrays of a block) then stays in cache.
     BLOCK = 8192
 
-    def __init__(self, capacity: int, dt: float, gravity: float) -> None:
-        self.dt = dt
-        self.gravity = gravity
+    def __init__(self, capacity: int, dt: float, gravity: float, leg_length: float) -> None:
         size = max(1, min(capacity, self.BLOCK))
-        self._scratch2 = np.empty((5, 2, size))
+        h = dt
+        self._consts = tuple(np.array(c) for c in (h / 2, h * h / 4, h, h * h / 2, h * h / 6,
+                                                   h / 6, gravity))  # fmt: skip
+        self._l0sq = np.array(leg_length * leg_length)
+        self._zero = np.array(0.0)
+        self._scratch2 = np.empty((6, 2, size))
         self._scratch1 = np.empty((2, size))
-        self._plans: dict[tuple[int, ...], list[tuple[Any, ...]]] = {}
+        self._flags = np.empty((2, capacity), dtype=bool)
+        self._plans: dict[tuple[int, ...], tuple[list[tuple[Any, ...]], tuple[Any, ...]]] = {}
 
     def step(
         self, state: StanceState, out: StanceState, w: np.ndarray, wl0: np.ndarray, n: int
-    ) -> None:
-        """Advance lanes [0, n) of ``state`` by dt into ``out``; w, wl0: shape (n,)."""
+    ) -> np.ndarray:
+        """Advance lanes [0, n) of ``state`` by dt into ``out``; w, wl0: shape (n,).
+
+        Returns the event flags (n,) bool of the new states: l >= l0 (liftoff) or Y <= 0 (the
+        ground); a view into a buffer that the next call overwrites.
+        """
         key = (id(state), id(out), id(w), id(wl0), n)
         plan = self._plans.get(key)
         if plan is None:
             if len(self._plans) >= 2:  # the pool swaps its two states; anything else is stale
                 self._plans.clear()
             plan = self._plans[key] = self._plan(state, out, w, wl0, n)
-        for args in plan:
+        blocks, (r2, Y, flags, other) = plan
+        for args in blocks:
             _rk4_block(*args)
+        np.greater_equal(r2, self._l0sq, out=flags)
+        np.less_equal(Y, self._zero, out=other)
+        np.logical_or(flags, other, out=flags)
+        return flags
 
     def _plan(
         self, state: StanceState, out: StanceState, w: np.ndarray, wl0: np.ndarray, n: int
-    ) -> list[tuple[Any, ...]]:
-        """The argument tuple of :func:`_rk4_block` for every block of lanes [0, n)."""
-        plan = []
+    ) -> tuple[list[tuple[Any, ...]], tuple[Any, ...]]:
+        """The arguments of :func:`_rk4_block` for every block of lanes [0, n), and the views
+        of the event test."""
+        blocks = []
         for lo in range(0, n, self.BLOCK):
             b = slice(lo, min(n, lo + self.BLOCK))
             m = b.stop - b.start
-            Ps, A2, A3, A4, T = (s[:, :m] for s in self._scratch2)
+            Ps, A2, A3, A4, T, PP = (s[:, :m] for s in self._scratch2)
             r2, f = (s[:m] for s in self._scratch1)
-            P, oP, oA = state.P[:, b], out.P[:, b], out.A[:, b]
-            plan.append(
-                (P, P[0], P[1], state.V[:, b], state.A[:, b], w[b], wl0[b],
-                 oP, oP[0], oP[1], out.V[:, b], oA, oA[1], out.r2[b],
-                 Ps, Ps[0], Ps[1], A2, A2[1], A3, A3[1], A4, A4[1], T, r2, f,
-                 self.dt, self.gravity)
+            S, oS = state.S[:, b], out.S[:, b]
+            blocks.append(
+                (S[0:2], S[2:4], S[4:6], w[b], wl0[b], oS[0:2], oS[2:4], oS[4:6], oS[5], oS[6],
+                 Ps, A2, A2[1], A3, A3[1], A4, A4[1], T, PP, r2, f, *self._consts)
             )  # fmt: skip
-        return plan
+        test = (out.S[6, :n], out.S[1, :n], self._flags[0, :n], self._flags[1, :n])
+        return blocks, test
 
 
 def _rk4_block(
-    P: np.ndarray, X: np.ndarray, Y: np.ndarray, V: np.ndarray, A1: np.ndarray,
-    w: np.ndarray, wl0: np.ndarray,
-    oP: np.ndarray, oX: np.ndarray, oY: np.ndarray, oV: np.ndarray, oA: np.ndarray,
-    oAY: np.ndarray, o_r2: np.ndarray,
-    Ps: np.ndarray, PsX: np.ndarray, PsY: np.ndarray, A2: np.ndarray, A2Y: np.ndarray,
-    A3: np.ndarray, A3Y: np.ndarray, A4: np.ndarray, A4Y: np.ndarray, T: np.ndarray,
-    r2: np.ndarray, f: np.ndarray, h: float, g: float,
+    P: np.ndarray, V: np.ndarray, A1: np.ndarray, w: np.ndarray, wl0: np.ndarray,
+    oP: np.ndarray, oV: np.ndarray, oA: np.ndarray, oAY: np.ndarray, o_r2: np.ndarray,
+    Ps: np.ndarray, A2: np.ndarray, A2Y: np.ndarray, A3: np.ndarray, A3Y: np.ndarray,
+    A4: np.ndarray, A4Y: np.ndarray, T: np.ndarray, PP: np.ndarray, r2: np.ndarray,
+    f: np.ndarray, h2: np.ndarray, hh4: np.ndarray, h: np.ndarray, hh2: np.ndarray,
+    hh6: np.ndarray, h6: np.ndarray, g: np.ndarray,
 ) -> None:  # fmt: skip
-    """One RK4 step of a block (see the module docstring); scratch arrays are overwritten."""
+    """One RK4 step of a block (see the module docstring); scratch arrays are overwritten.
+
+    P, V, A1: (2, m) views of the state; oP, oV, oA, oAY, o_r2: of the output state; Ps, A2,
+    A3, A4, T, PP (2, m), r2 and f (m,): scratch, AiY the rows of Ai. Constants (0-d): h/2,
+    h²/4, h, h²/2, h²/6, h/6 (s, s²) and g (m/s²).
+    """
     mul, add = np.multiply, np.add
-    mul(V, h / 2, out=T)
+    mul(V, h2, out=T)
     add(P, T, out=Ps)  # P2
-    _acc(Ps, PsX, PsY, w, wl0, A2, A2Y, r2, f, g)
-    mul(A1, h * h / 4, out=T)
+    _acc(Ps, w, wl0, A2, A2Y, PP, r2, f, g)
+    mul(A1, hh4, out=T)
     add(Ps, T, out=Ps)  # P3
-    _acc(Ps, PsX, PsY, w, wl0, A3, A3Y, r2, f, g)
+    _acc(Ps, w, wl0, A3, A3Y, PP, r2, f, g)
     mul(V, h, out=T)
     add(P, T, out=oP)  # P + hV, kept in oP
-    mul(A2, h * h / 2, out=T)
+    mul(A2, hh2, out=T)
     add(oP, T, out=Ps)  # P4
-    _acc(Ps, PsX, PsY, w, wl0, A4, A4Y, r2, f, g)
+    _acc(Ps, w, wl0, A4, A4Y, PP, r2, f, g)
     add(A2, A3, out=A2)  # a2 + a3
     add(A1, A2, out=T)  # a1 + a2 + a3
-    mul(T, h * h / 6, out=T)
+    mul(T, hh6, out=T)
     add(oP, T, out=oP)  # P'
     add(A1, A4, out=A3)
     add(A3, A2, out=A3)
     add(A3, A2, out=A3)  # a1 + 2(a2 + a3) + a4
-    mul(A3, h / 6, out=A3)
+    mul(A3, h6, out=A3)
     add(V, A3, out=oV)  # V'
-    _acc(oP, oX, oY, w, wl0, oA, oAY, o_r2, f, g)
+    _acc(oP, w, wl0, oA, oAY, PP, o_r2, f, g)
 
 
 def _acc(
-    P: np.ndarray, X: np.ndarray, Y: np.ndarray, w: np.ndarray, wl0: np.ndarray,
-    A: np.ndarray, AY: np.ndarray, r2: np.ndarray, f: np.ndarray, g: float,
+    P: np.ndarray, w: np.ndarray, wl0: np.ndarray, A: np.ndarray, AY: np.ndarray,
+    PP: np.ndarray, r2: np.ndarray, f: np.ndarray, g: np.ndarray,
 ) -> None:  # fmt: skip
-    """A = (wl0/l − w)·P − (0, g) and r2 = l², in place (f is scratch)."""
-    np.multiply(X, X, out=r2)
-    np.multiply(Y, Y, out=f)
-    np.add(r2, f, out=r2)
+    """A = (wl0/l − w)·P − (0, g) and r2 = l², in place (PP and f are scratch)."""
+    np.multiply(P, P, out=PP)
+    np.add(PP[0], PP[1], out=r2)
     np.sqrt(r2, out=f)
     np.divide(wl0, f, out=f)
     np.subtract(f, w, out=f)
     np.multiply(P, f, out=A)
     np.subtract(AY, g, out=AY)
+
+
+#: 0-d constants of :func:`hermite_root`: NumPy takes them faster than Python floats.
+_ZERO, _ONE, _TWO, _THREE = (np.array(c) for c in (0.0, 1.0, 2.0, 3.0))
 
 
 def hermite_root(
@@ -199,18 +220,32 @@ def hermite_root(
     q0, q1: the function at the step's ends; dq0, dq1: its derivative there times the step
     length (so all four share q's unit). The cubic c0 + c1·θ + c2·θ² + c3·θ³ matches all four;
     Newton's method starts from the linear guess, or from θ = 1 where ``from_end`` is set (to
-    find the later of two crossings). Shapes (n,). The interpolant's error is O(dt⁴), far below
-    the RK4 step's own.
+    find the later of two crossings). Any one shape (elementwise, e.g. (2, n) for two functions
+    at once). The interpolant's error is O(dt⁴), far below the RK4 step's own. Called once per
+    handler run, often on a lane or two, so it works in place on a few buffers.
     """
+    mul, add = np.multiply, np.add
     c2 = 3.0 * (q1 - q0) - 2.0 * dq0 - dq1
     c3 = 2.0 * (q0 - q1) + dq0 + dq1
+    c3x3, c2x2 = mul(_THREE, c3), mul(_TWO, c2)
     span = q0 - q1
-    theta = np.minimum(np.maximum(q0 / np.where(span == 0.0, 1.0, span), 0.0), 1.0)
+    theta = np.divide(q0, np.where(span == _ZERO, _ONE, span))
+    np.minimum(np.maximum(theta, _ZERO, out=theta), _ONE, out=theta)
     if from_end is not None:
-        theta = np.where(from_end, 1.0, theta)
+        np.copyto(theta, _ONE, where=from_end)
+    q, dq, zero = np.empty_like(theta), np.empty_like(theta), np.empty(theta.shape, dtype=bool)
     for _ in range(5):
-        q = ((c3 * theta + c2) * theta + dq0) * theta + q0
-        dq = (3.0 * c3 * theta + 2.0 * c2) * theta + dq0
-        dq = np.where(dq == 0.0, 1.0, dq)
-        theta = np.minimum(np.maximum(theta - q / dq, 0.0), 1.0)
+        mul(c3, theta, out=q)  # q = ((c3 θ + c2) θ + dq0) θ + q0
+        add(q, c2, out=q)
+        mul(q, theta, out=q)
+        add(q, dq0, out=q)
+        mul(q, theta, out=q)
+        add(q, q0, out=q)
+        mul(c3x3, theta, out=dq)  # dq = (3 c3 θ + 2 c2) θ + dq0
+        add(dq, c2x2, out=dq)
+        mul(dq, theta, out=dq)
+        add(dq, dq0, out=dq)
+        np.copyto(dq, _ONE, where=np.equal(dq, _ZERO, out=zero))
+        np.subtract(theta, np.divide(q, dq, out=q), out=theta)
+        np.minimum(np.maximum(theta, _ZERO, out=theta), _ONE, out=theta)
     return theta
