@@ -170,17 +170,29 @@ def analysis(runner: LaneRunner, kind: AnalysisKind, **fields: Any) -> dict[str,
     return run_analysis(AnalysisSpec(kind=kind, **fields), runner)
 
 
+def figure(
+    config: Config,
+    runner: LaneRunner,
+    folder: Path,
+    name: str,
+    kind: AnalysisKind,
+    **fields: Any,
+) -> dict[str, Any]:
+    """:func:`analysis` on the config's grid and flat scenario (unless ``fields`` say
+    otherwise), with its figure saved as ``name`` (the result's ``figure``)."""
+    fields = {"grid": config.grid, "scenario": config.scenario(), **fields}
+    if fields.get("genome") is not None:
+        fields["genome"] = tuple(fields["genome"])
+    result = analysis(runner, kind, **fields)
+    result["figure"] = _save(folder, name, plots.analysis_plot(result))
+    return result
+
+
 def baseline_part(config: Config, runner: LaneRunner, folder: Path) -> dict[str, Any]:
     """The non-adapting map on the config's grid, in offline units (recovery in episodes, as the
     paper's 97), and its figures on SPEC's grid at 100 s (``paper_grid``) when asked."""
-    result = analysis(
-        runner,
-        AnalysisKind.STABILITY_MAP,
-        mode=sim.Mode.OFFLINE,
-        grid=config.grid,
-        scenario=config.scenario(),
-    )
-    result["figure"] = _save(folder, "baseline_map.png", plots.analysis_plot(result))
+    kind = AnalysisKind.STABILITY_MAP
+    result = figure(config, runner, folder, "baseline_map.png", kind, mode=sim.Mode.OFFLINE)
     if config.paper_baseline and not config.is_paper_scale:
         paper = analysis(runner, AnalysisKind.STABILITY_MAP, mode=sim.Mode.OFFLINE)
         result["paper_grid"] = {k: paper[k] for k in ("success_rate", "mean_recovery", "grid")}
@@ -246,32 +258,16 @@ def map_part(
     config: Config, runner: LaneRunner, genome: list[float], mode: sim.Mode, folder: Path
 ) -> dict[str, Any]:
     """The stability map of ``genome`` (with the non-adapting region), figure map_MODE_best."""
-    result = analysis(
-        runner,
-        AnalysisKind.STABILITY_MAP,
-        mode=mode,
-        genome=tuple(genome),
-        grid=config.grid,
-        scenario=config.scenario(),
-    )
-    result["figure"] = _save(folder, f"map_{mode}_best.png", plots.analysis_plot(result))
-    return result
+    kind, name = AnalysisKind.STABILITY_MAP, f"map_{mode}_best.png"
+    return figure(config, runner, folder, name, kind, mode=mode, genome=genome)
 
 
 def ablation_part(
     config: Config, runner: LaneRunner, genome: list[float], folder: Path
 ) -> dict[str, Any]:
     """The best online rule set with both halves, α only, k only and neither."""
-    result = analysis(
-        runner,
-        AnalysisKind.ABLATION,
-        mode=sim.Mode.ONLINE,
-        genome=tuple(genome),
-        grid=config.grid,
-        scenario=config.scenario(),
-    )
-    result["figure"] = _save(folder, "ablation_online.png", plots.analysis_plot(result))
-    return result
+    online = {"mode": sim.Mode.ONLINE, "genome": genome}
+    return figure(config, runner, folder, "ablation_online.png", AnalysisKind.ABLATION, **online)
 
 
 def trajectory_starts(best_map: dict[str, Any]) -> list[tuple[float, float]]:
@@ -294,17 +290,10 @@ def trajectory_part(
     folder: Path,
 ) -> dict[str, Any]:
     """α–k paths of the best online rule set from :func:`trajectory_starts` (flat ground)."""
-    result = analysis(
-        runner,
-        AnalysisKind.TRAJECTORY,
-        mode=sim.Mode.ONLINE,
-        genome=tuple(genome),
-        grid=config.grid,
-        scenario=config.scenario(),
-        starts=tuple(trajectory_starts(best_map)),
-    )
-    result["figure"] = _save(folder, "trajectory_online.png", plots.analysis_plot(result))
-    return result
+    starts = tuple(trajectory_starts(best_map))
+    online = {"mode": sim.Mode.ONLINE, "genome": genome, "starts": starts}
+    kind, name = AnalysisKind.TRAJECTORY, "trajectory_online.png"
+    return figure(config, runner, folder, name, kind, **online)
 
 
 def step_part(
@@ -314,17 +303,11 @@ def step_part(
     at t_max / 2; one figure per mode and both stacked (step_2_5_offline_vs_online)."""
     results: dict[str, Any] = {}
     for mode in MODES:
-        result = analysis(
-            runner,
-            AnalysisKind.TRAJECTORY,
-            mode=mode,
-            genome=tuple(genomes[str(mode)]),
-            grid=config.grid,
-            scenario=config.scenario(PAPER_STEP),
+        results[str(mode)] = figure(
+            config, runner, folder, f"step_2_5_{mode}.png", AnalysisKind.TRAJECTORY,
+            mode=mode, genome=genomes[str(mode)], scenario=config.scenario(PAPER_STEP),
             starts=(PAPER_START,),
-        )
-        result["figure"] = _save(folder, f"step_2_5_{mode}.png", plots.analysis_plot(result))
-        results[str(mode)] = result
+        )  # fmt: skip
     parts = [results[str(mode)]["figure"] for mode in MODES]
     results["figure"] = _stack(folder, "step_2_5_offline_vs_online.png", parts)
     return results
@@ -334,17 +317,9 @@ def sweep_part(
     config: Config, runner: LaneRunner, genome: list[float], folder: Path
 ) -> dict[str, Any]:
     """Success rate and mean recovery per step height, the best online rule set vs none."""
-    result = analysis(
-        runner,
-        AnalysisKind.STEP_SWEEP,
-        mode=sim.Mode.ONLINE,
-        genome=tuple(genome),
-        grid=config.grid,
-        scenario=config.scenario(),
-        step_heights=config.step_heights,
-    )
-    result["figure"] = _save(folder, "step_sweep_online.png", plots.analysis_plot(result))
-    return result
+    online = {"mode": sim.Mode.ONLINE, "genome": genome, "step_heights": config.step_heights}
+    kind, name = AnalysisKind.STEP_SWEEP, "step_sweep_online.png"
+    return figure(config, runner, folder, name, kind, **online)
 
 
 def run_experiments(
