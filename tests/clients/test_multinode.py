@@ -146,9 +146,10 @@ def test_a_job_runs_its_chunks_on_both_nodes(cluster: Cluster, tmp_path: Path) -
     finally:
         processes.stop_all()
 
-    # 4 evaluations × 2 chunks (one per CPU of the cluster), each a Ray task.
-    tasks = wait_for(lambda: (t := chunk_tasks(cluster.dashboard)) and len(t) >= 8 and t, 30)
-    assert len(tasks) == 8, [t.node_id for t in tasks]
+    # 4 evaluations × 2 chunks (one per CPU of the cluster), then the stability map of the best
+    # rule set (the rule set and the non-adapting model) × 2 chunks: each a Ray task.
+    tasks = wait_for(lambda: (t := chunk_tasks(cluster.dashboard)) and len(t) >= 12 and t, 30)
+    assert len(tasks) == 12, [t.node_id for t in tasks]
     ran_on = {t.node_id for t in tasks}
     assert ran_on == set(nodes), (ran_on, set(nodes))
     assert second[0] in ran_on  # the joined node did work
