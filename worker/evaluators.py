@@ -22,25 +22,7 @@ import numpy as np
 import sim
 from sim import genome as gn
 from worker.fitness import Fitness
-from worker.runners import (
-    ChunkRunner,
-    RayRunner,
-    chunk_count,
-    evaluate_chunk,
-    interleave_outcomes,
-)
-
-__all__ = [
-    "CachingEvaluator",
-    "ChunkRunner",
-    "Evaluator",
-    "LocalEvaluator",
-    "RayEvaluator",
-    "chunk_count",
-    "evaluate_chunk",
-    "fitness_of",
-    "interleave_outcomes",
-]
+from worker.runners import RayRunner, evaluate_chunk
 
 
 @runtime_checkable

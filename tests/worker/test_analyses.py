@@ -51,6 +51,17 @@ def test_the_non_adapting_map_is_the_baseline_evaluation(mode: str) -> None:
     assert np.allclose(result["final_k"], k0.reshape(5, 5))
 
 
+def test_the_non_adapting_map_on_specs_grid_has_specs_figures() -> None:
+    """SPEC §4: the non-adapting model succeeds from 45 of the 1,600 default starts, mean
+    recovery 97.1875 (s online; the same number of episodes offline)."""
+    spec = AnalysisSpec(kind=AnalysisKind.STABILITY_MAP, mode=sim.Mode.ONLINE)
+    result = run_analysis(spec, LocalRunner())
+    assert np.sum(result["success"]) == 45 and result["success_rate"] == 100 * 45 / 1600
+    assert result["mean_recovery"] == pytest.approx(97.1875)
+    assert result["grid"]["angles"][0] == 20 and result["grid"]["angles"][-1] == 90
+    assert result["grid"]["stiffness"][0] == 2_000 and result["grid"]["stiffness"][-1] == 80_000
+
+
 @pytest.mark.parametrize(("mode", "genome"), [("online", ONLINE_BEST), ("offline", OFFLINE_RULE)])
 def test_a_rule_sets_map_matches_its_fitness_and_the_baseline(mode: str, genome: tuple) -> None:
     result = analyse("stability_map", mode, genome=genome)

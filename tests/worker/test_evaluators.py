@@ -1,4 +1,5 @@
-"""The in-process evaluator, the cache and lane chunking: all bit-identical to sim.evaluate."""
+"""The in-process evaluator, the cache and lane chunking (worker.runners): all bit-identical to
+sim.evaluate."""
 
 from __future__ import annotations
 
@@ -6,16 +7,9 @@ import numpy as np
 import pytest
 
 import sim
-from worker.evaluators import (
-    CachingEvaluator,
-    Evaluator,
-    LocalEvaluator,
-    chunk_count,
-    evaluate_chunk,
-    fitness_of,
-    interleave_outcomes,
-)
+from worker.evaluators import CachingEvaluator, Evaluator, LocalEvaluator, fitness_of
 from worker.fitness import Fitness
+from worker.runners import chunk_count, evaluate_chunk, interleave_outcomes
 
 
 class CountingEvaluator:

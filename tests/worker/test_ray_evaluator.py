@@ -10,15 +10,11 @@ import numpy as np
 import pytest
 
 import sim
-from worker.evaluators import (
-    CachingEvaluator,
-    ChunkRunner,
-    LocalEvaluator,
-    RayEvaluator,
-    evaluate_chunk,
-)
+from worker.analyses import AnalysisSpec, run_analysis
+from worker.evaluators import CachingEvaluator, LocalEvaluator, RayEvaluator
 from worker.fitness import Fitness
 from worker.ga import evolve
+from worker.runners import ChunkRunner, LocalRunner, RayRunner, evaluate_chunk
 from worker.settings import EvolutionSettings
 
 ray = pytest.importorskip("ray")
@@ -170,9 +166,6 @@ def test_simulation_errors_are_not_retried(cluster: None, tmp_path: Path) -> Non
 
 
 def test_an_analysis_on_ray_equals_the_local_one(cluster: None, small_grid: sim.Grid) -> None:
-    from worker.analyses import AnalysisSpec, run_analysis
-    from worker.runners import LocalRunner, RayRunner
-
     spec = AnalysisSpec(
         kind="step_sweep",
         mode="online",
