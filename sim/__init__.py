@@ -1,21 +1,35 @@
-"""slipevo.sim: the vectorized SLIP kernel, the offline and online learners and grid metrics.
+"""slipevo.sim: the compiled SLIP kernel, the offline and online learners and grid metrics.
 
 Imports nothing from the other slipevo packages. Public API:
 
 - :func:`evaluate` — rule sets × start grid → :class:`Evaluation` (per start and per rule set)
+- :func:`evaluate_lanes` — explicit lanes → :class:`Outcome`; :func:`lanes`, :func:`lane_range`
+  the genome-major lanes of a grid (all, or a range of them); :data:`LANES_PER_CALL`
 - :func:`trace` — one lane's trajectory (apex events, α and k over time, body path)
+- threads: :func:`threads`, :func:`set_threads` (all cores by default, see :mod:`sim.jit`)
 - settings: :class:`Grid`, :class:`Axis`, :class:`Scenario`, :class:`Body`, :class:`Rules`,
   :class:`Mode`, :class:`Adapt`
 - rule sets: :mod:`sim.genome` (validate, parse, render, the update Δp)
 """
 
 from sim import genome
-from sim.evaluate import Evaluation, assemble, evaluate, evaluate_lanes, lanes, make_problem
+from sim.evaluate import (
+    LANES_PER_CALL,
+    Evaluation,
+    assemble,
+    evaluate,
+    evaluate_lanes,
+    lane_range,
+    lanes,
+    make_problem,
+)
+from sim.jit import set_threads, threads
 from sim.kernel import Outcome, Problem
 from sim.params import Adapt, Axis, Body, Grid, Mode, Rules, Scenario
 from sim.trajectory import Trajectory, trace
 
 __all__ = [
+    "LANES_PER_CALL",
     "Adapt",
     "Axis",
     "Body",
@@ -31,7 +45,10 @@ __all__ = [
     "evaluate",
     "evaluate_lanes",
     "genome",
+    "lane_range",
     "lanes",
     "make_problem",
+    "set_threads",
+    "threads",
     "trace",
 ]

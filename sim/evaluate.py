@@ -4,9 +4,10 @@
     >>> ev = evaluate(genomes, mode="online", grid=Grid(), scenario=Scenario())
     >>> ev.success_rate, ev.mean_recovery          # shape (n_genomes,) each
 
-Lanes are rule set × start, all run in one kernel call. Lane ``g·S + s`` is genome g at start s
-(angle-major over the grid), the order that :func:`lanes` gives and :func:`evaluate_lanes` takes,
-so that a caller may split the lanes into chunks and concatenate the outcomes in order.
+Lanes are rule set × start. Lane ``g·S + s`` is genome g at start s (angle-major over the grid),
+the order that :func:`lanes` gives and :func:`evaluate_lanes` takes, so that a caller may split
+the lanes into chunks (:func:`lane_range`) and put the outcomes together in order. A kernel call
+holds at most :data:`LANES_PER_CALL` lanes; more are run in several calls.
 """
 
 from __future__ import annotations
@@ -18,6 +19,9 @@ import numpy as np
 from sim import genome as gn
 from sim.kernel import Outcome, Problem, run_lanes
 from sim.params import Adapt, Body, Grid, Mode, Rules, Scenario
+
+#: The most lanes one kernel call holds (its inputs and outcome rows, about 100 bytes a lane).
+LANES_PER_CALL = 1 << 16
 
 
 @dataclass(frozen=True)
@@ -72,22 +76,45 @@ def make_problem(
 
 def lanes(genomes: np.ndarray, grid: Grid) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Per-lane (genome index, start angle, start stiffness), each shape (n·S,), genome-major."""
+    return lane_range(len(genomes), grid, range(len(genomes) * grid.size))
+
+
+def lane_range(
+    n_genomes: int, grid: Grid, which: range
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(genome index, start angle, start stiffness) of lanes ``which`` (e.g. ``range(c, n, C)``)
+    of the n_genomes·S genome-major lanes, each shape (len(which),), without the others."""
+    index = np.arange(which.start, which.stop, which.step, dtype=np.int64)
+    if index.size and not 0 <= index.min() <= index.max() < n_genomes * grid.size:
+        raise ValueError(f"lanes {which} outside 0..{n_genomes * grid.size}")
     alpha, k = grid.starts()
-    n = len(genomes)
-    return np.repeat(np.arange(n), grid.size), np.tile(alpha, n), np.tile(k, n)
+    start = index % grid.size
+    return index // grid.size, alpha[start], k[start]
 
 
 def evaluate_lanes(
     genomes: np.ndarray, genome_index: np.ndarray, alpha0: np.ndarray, k0: np.ndarray,
-    problem: Problem,
+    problem: Problem, *, threads: int | None = None,
 ) -> Outcome:  # fmt: skip
-    """Run explicit lanes: genome ``genomes[genome_index[i]]`` from (alpha0[i], k0[i]).
+    """Run explicit lanes: genome ``genomes[genome_index[i]]`` from (alpha0[i], k0[i]), in
+    kernel calls of at most :data:`LANES_PER_CALL` lanes on ``threads`` threads (None: those
+    in force, all cores by default; see :mod:`sim.jit`).
 
     Each lane's outcome depends only on its own inputs, so any split of the lanes into chunks
-    gives bit-identical results.
+    and any number of threads give bit-identical results.
     """
     genes = gn.validate(genomes)
-    return run_lanes(genes[genome_index], np.asarray(alpha0, float), np.asarray(k0, float), problem)
+    parts = []
+    for i in range(0, max(1, len(genome_index)), LANES_PER_CALL):
+        lanes = slice(i, i + LANES_PER_CALL)
+        parts.append(
+            run_lanes(genes, genome_index[lanes], alpha0[lanes], k0[lanes], problem, threads)
+        )
+    if len(parts) == 1:
+        return parts[0]
+    return Outcome(
+        *(np.concatenate(f) for f in zip(*(vars(p).values() for p in parts), strict=True))
+    )
 
 
 def evaluate(

@@ -1,251 +1,149 @@
-"""Stance phase: the spring-mass dynamics, one classic RK4 step over many lanes at once.
+"""Stance phase: the spring-mass dynamics, one classic RK4 step, and the events inside a step.
 
-State per lane, relative to the foot on the ground (SPEC §1), one column of a (7, n) array S:
+Scalar functions on floats (compiled by Numba, no Python objects), one lane at a time. State of
+a lane in stance, relative to its foot on the ground (SPEC §1):
 
-| row  | symbol | meaning                                 | unit |
-|------|--------|-----------------------------------------|------|
-| S[0] | X      | x − x_foot                              | m    |
-| S[1] | Y      | y − ground                              | m    |
-| S[2] | U      | horizontal velocity                     | m/s  |
-| S[3] | W      | vertical velocity                       | m/s  |
-| S[4] | AX     | horizontal acceleration a(X, Y)         | m/s² |
-| S[5] | AY     | vertical acceleration                   | m/s² |
-| S[6] | r2     | squared leg length X² + Y²              | m²   |
+| symbol | meaning                                  | unit |
+|--------|------------------------------------------|------|
+| X      | x − x_foot                               | m    |
+| Y      | y − ground                               | m    |
+| U      | horizontal velocity                      | m/s  |
+| V      | vertical velocity                        | m/s  |
+| AX, AY | acceleration a(X, Y)                     | m/s² |
+| R2     | squared leg length X² + Y²               | m²   |
 
-Views: P = S[0:2], V = S[2:4], A = S[4:6]. Acceleration: a = (k/m)(l0/l − 1)·(X, Y) − (0, g)
-with l = |(X, Y)|. Per lane the constants are ``w = k/m`` (1/s²) and ``wl0 = w·l0`` (m/s²),
-shape (n,).
+Acceleration: a = (k/m)(l0/l − 1)·(X, Y) − (0, g) with l = |(X, Y)|, computed from the lane's
+constants ``w = k/m`` (1/s²) and ``wl0 = w·l0`` (m/s²) as (wl0/l − w)·(X, Y) − (0, g).
 
-Classic RK4 on the first-order system (P, V) for a second-order ODE P'' = a(P) reduces exactly to
+Classic RK4 on the first-order system (P, V) for the second-order ODE P'' = a(P), P = (X, Y),
+reduces exactly to
     P2 = P + h/2·V,             a2 = a(P2)
     P3 = P2 + h²/4·a1,          a3 = a(P3)
     P4 = P + h·V + h²/2·a2,     a4 = a(P4)
     P' = P + h·V + h²/6·(a1 + a2 + a3)
     V' = V + h/6·(a1 + 2a2 + 2a3 + a4)
-(the velocity stages of classic RK4 substituted into the position stages), which is the same
-scheme with fewer array operations; a(P') is computed at once, as the next step's a1.
+(the velocity stages substituted into the position stages); a(P') is computed at once, as the
+next step's a1. :func:`rk4_step` is the full step of size dt (its h-constants precomputed, see
+:func:`step_constants`); :func:`rk4_partial` a step of any size h, used to reach an event inside
+a step. Both add in a fixed order, so every lane's result is reproducible to the last bit.
 """
 
 from __future__ import annotations
 
-from typing import Any
+import math
 
-import numpy as np
+from sim.jit import njit
 
-ROWS = 7  # rows of a stance state, see the table above
-
-
-def acceleration(
-    P: np.ndarray, w: np.ndarray, wl0: np.ndarray, gravity: float
-) -> tuple[np.ndarray, np.ndarray]:
-    """Spring-mass acceleration (2, n) and squared leg length r2 = X² + Y² (n,), allocating.
-
-    The same operations, in the same order, as :func:`_acc`, so results agree bit for bit.
-    """
-    PP = P * P
-    r2 = PP[0] + PP[1]
-    f = wl0 / np.sqrt(r2) - w
-    A = P * f
-    A[1] -= gravity
-    return A, r2
+NEWTON_STEPS = 5  # Newton iterations of hermite_root: the cubic is monotone near its root
 
 
+@njit
+def step_constants(dt: float) -> tuple[float, float, float, float, float, float]:
+    """(h/2, h²/4, h, h²/2, h²/6, h/6) for h = dt (s, s²): the constants of :func:`rk4_step`."""
+    return dt / 2, dt * dt / 4, dt, dt * dt / 2, dt * dt / 6, dt / 6
+
+
+@njit(inline="always")
+def acceleration(X: float, Y: float, w: float, wl0: float, g: float) -> tuple[float, float, float]:
+    """(AX, AY, R2): the spring-mass acceleration (m/s²) at (X, Y) and the squared leg length."""
+    r2 = X * X + Y * Y
+    f = wl0 / math.sqrt(r2) - w
+    return X * f, Y * f - g, r2
+
+
+@njit(inline="always")
 def rk4_step(
-    S: np.ndarray, w: np.ndarray, wl0: np.ndarray, h: float | np.ndarray, gravity: float
-) -> np.ndarray:
-    """One RK4 step of size h (s; a scalar or one per lane) from states S (7, n), allocating.
+    X: float, Y: float, U: float, V: float, AX: float, AY: float, w: float, wl0: float,
+    h2: float, hh4: float, h: float, hh2: float, hh6: float, h6: float, g: float,
+) -> tuple[float, float, float, float, float, float, float]:  # fmt: skip
+    """One full RK4 step (see the module docstring): the new (X, Y, U, V, AX, AY, R2).
 
-    Returns the new (X, Y, U, W), shape (4, n). Used for partial steps on small lane subsets;
-    the hot loop uses :class:`Stepper`, the same formulas without allocation.
+    h2 … h6: :func:`step_constants` of the step; g: gravity (m/s²).
     """
-    P, V, A1 = S[0:2], S[2:4], S[4:6]
+    P2x, P2y = X + U * h2, Y + V * h2
+    A2x, A2y, _ = acceleration(P2x, P2y, w, wl0, g)
+    P3x, P3y = P2x + AX * hh4, P2y + AY * hh4
+    A3x, A3y, _ = acceleration(P3x, P3y, w, wl0, g)
+    Qx, Qy = X + U * h, Y + V * h  # P + h·V
+    A4x, A4y, _ = acceleration(Qx + A2x * hh2, Qy + A2y * hh2, w, wl0, g)
+    Sx, Sy = A2x + A3x, A2y + A3y
+    nX, nY = Qx + (AX + Sx) * hh6, Qy + (AY + Sy) * hh6
+    nU = U + (((AX + A4x) + Sx) + Sx) * h6
+    nV = V + (((AY + A4y) + Sy) + Sy) * h6
+    nAX, nAY, nR2 = acceleration(nX, nY, w, wl0, g)
+    return nX, nY, nU, nV, nAX, nAY, nR2
+
+
+@njit(inline="always")
+def rk4_partial(
+    X: float, Y: float, U: float, V: float, AX: float, AY: float, w: float, wl0: float,
+    h: float, g: float,
+) -> tuple[float, float, float, float]:  # fmt: skip
+    """An RK4 step of any size h (s) from a state: the new (X, Y, U, V)."""
     hh = h * h
-    P2 = P + (h / 2) * V
-    A2, _ = acceleration(P2, w, wl0, gravity)
-    P3 = P2 + (hh / 4) * A1
-    A3, _ = acceleration(P3, w, wl0, gravity)
-    PhV = P + h * V
-    P4 = PhV + (hh / 2) * A2
-    A4, _ = acceleration(P4, w, wl0, gravity)
-    out = np.empty((4, S.shape[1]))
-    out[0:2] = PhV + (hh / 6) * (A1 + A2 + A3)
-    out[2:4] = V + (h / 6) * (A1 + 2 * (A2 + A3) + A4)
-    return out
+    P2x, P2y = X + (h / 2) * U, Y + (h / 2) * V
+    A2x, A2y, _ = acceleration(P2x, P2y, w, wl0, g)
+    P3x, P3y = P2x + (hh / 4) * AX, P2y + (hh / 4) * AY
+    A3x, A3y, _ = acceleration(P3x, P3y, w, wl0, g)
+    Qx, Qy = X + h * U, Y + h * V
+    A4x, A4y, _ = acceleration(Qx + (hh / 2) * A2x, Qy + (hh / 2) * A2y, w, wl0, g)
+    nX = Qx + (hh / 6) * ((AX + A2x) + A3x)
+    nY = Qy + (hh / 6) * ((AY + A2y) + A3y)
+    nU = U + (h / 6) * ((AX + 2.0 * (A2x + A3x)) + A4x)
+    nV = V + (h / 6) * ((AY + 2.0 * (A2y + A3y)) + A4y)
+    return nX, nY, nU, nV
 
 
-class StanceState:
-    """One buffer of stance state for up to ``capacity`` lanes: S (7, capacity), see above."""
-
-    def __init__(self, capacity: int) -> None:
-        self.S = np.zeros((ROWS, capacity))
-        self.P, self.V, self.A, self.r2 = self.S[0:2], self.S[2:4], self.S[4:6], self.S[6]
-
-    def compact(self, keep: np.ndarray) -> None:
-        """Move the lanes ``keep`` (ascending indices) to the front, in order."""
-        self.S[:, : keep.size] = self.S.take(keep, axis=1)
+@njit
+def _clip01(theta: float) -> float:
+    """θ clipped to [0, 1]; NaN stays NaN."""
+    if theta < 0.0:
+        return 0.0
+    if theta > 1.0:
+        return 1.0
+    return theta
 
 
-class Stepper:
-    """Full RK4 steps of size ``dt`` from one :class:`StanceState` into another, in place.
-
-    Lanes are stepped in blocks of ``BLOCK`` so that a block's working set stays in cache. The
-    array views each block needs are built once per (states, constants, lane count) and reused:
-    with few lanes left a step is some fifty NumPy calls on tiny arrays, and building views
-    every step would cost as much again. Constants are 0-d arrays, which NumPy takes faster
-    than Python floats. Arithmetic is the same as :func:`rk4_step` with a scalar h.
-    """
-
-    #: Lanes per block: the step's working set (about 20 arrays of a block) then stays in cache.
-    BLOCK = 8192
-
-    def __init__(self, capacity: int, dt: float, gravity: float, leg_length: float) -> None:
-        size = max(1, min(capacity, self.BLOCK))
-        h = dt
-        self._consts = tuple(np.array(c) for c in (h / 2, h * h / 4, h, h * h / 2, h * h / 6,
-                                                   h / 6, gravity))  # fmt: skip
-        self._l0sq = np.array(leg_length * leg_length)
-        self._zero = np.array(0.0)
-        self._scratch2 = np.empty((6, 2, size))
-        self._scratch1 = np.empty((2, size))
-        self._flags = np.empty((2, capacity), dtype=bool)
-        self._plans: dict[tuple[int, ...], tuple[list[tuple[Any, ...]], tuple[Any, ...]]] = {}
-
-    def step(
-        self, state: StanceState, out: StanceState, w: np.ndarray, wl0: np.ndarray, n: int
-    ) -> np.ndarray:
-        """Advance lanes [0, n) of ``state`` by dt into ``out``; w, wl0: shape (n,).
-
-        Returns the event flags (n,) bool of the new states: l >= l0 (liftoff) or Y <= 0 (the
-        ground); a view into a buffer that the next call overwrites.
-        """
-        key = (id(state), id(out), id(w), id(wl0), n)
-        plan = self._plans.get(key)
-        if plan is None:
-            if len(self._plans) >= 2:  # the pool swaps its two states; anything else is stale
-                self._plans.clear()
-            plan = self._plans[key] = self._plan(state, out, w, wl0, n)
-        blocks, (r2, Y, flags, other) = plan
-        for args in blocks:
-            _rk4_block(*args)
-        np.greater_equal(r2, self._l0sq, out=flags)
-        np.less_equal(Y, self._zero, out=other)
-        np.logical_or(flags, other, out=flags)
-        return flags
-
-    def _plan(
-        self, state: StanceState, out: StanceState, w: np.ndarray, wl0: np.ndarray, n: int
-    ) -> tuple[list[tuple[Any, ...]], tuple[Any, ...]]:
-        """The arguments of :func:`_rk4_block` for every block of lanes [0, n), and the views
-        of the event test."""
-        blocks = []
-        for lo in range(0, n, self.BLOCK):
-            b = slice(lo, min(n, lo + self.BLOCK))
-            m = b.stop - b.start
-            Ps, A2, A3, A4, T, PP = (s[:, :m] for s in self._scratch2)
-            r2, f = (s[:m] for s in self._scratch1)
-            S, oS = state.S[:, b], out.S[:, b]
-            blocks.append(
-                (S[0:2], S[2:4], S[4:6], w[b], wl0[b], oS[0:2], oS[2:4], oS[4:6], oS[5], oS[6],
-                 Ps, A2, A2[1], A3, A3[1], A4, A4[1], T, PP, r2, f, *self._consts)
-            )  # fmt: skip
-        test = (out.S[6, :n], out.S[1, :n], self._flags[0, :n], self._flags[1, :n])
-        return blocks, test
-
-
-def _rk4_block(
-    P: np.ndarray, V: np.ndarray, A1: np.ndarray, w: np.ndarray, wl0: np.ndarray,
-    oP: np.ndarray, oV: np.ndarray, oA: np.ndarray, oAY: np.ndarray, o_r2: np.ndarray,
-    Ps: np.ndarray, A2: np.ndarray, A2Y: np.ndarray, A3: np.ndarray, A3Y: np.ndarray,
-    A4: np.ndarray, A4Y: np.ndarray, T: np.ndarray, PP: np.ndarray, r2: np.ndarray,
-    f: np.ndarray, h2: np.ndarray, hh4: np.ndarray, h: np.ndarray, hh2: np.ndarray,
-    hh6: np.ndarray, h6: np.ndarray, g: np.ndarray,
-) -> None:  # fmt: skip
-    """One RK4 step of a block (see the module docstring); scratch arrays are overwritten.
-
-    P, V, A1: (2, m) views of the state; oP, oV, oA, oAY, o_r2: of the output state; Ps, A2,
-    A3, A4, T, PP (2, m), r2 and f (m,): scratch, AiY the rows of Ai. Constants (0-d): h/2,
-    h²/4, h, h²/2, h²/6, h/6 (s, s²) and g (m/s²).
-    """
-    mul, add = np.multiply, np.add
-    mul(V, h2, out=T)
-    add(P, T, out=Ps)  # P2
-    _acc(Ps, w, wl0, A2, A2Y, PP, r2, f, g)
-    mul(A1, hh4, out=T)
-    add(Ps, T, out=Ps)  # P3
-    _acc(Ps, w, wl0, A3, A3Y, PP, r2, f, g)
-    mul(V, h, out=T)
-    add(P, T, out=oP)  # P + hV, kept in oP
-    mul(A2, hh2, out=T)
-    add(oP, T, out=Ps)  # P4
-    _acc(Ps, w, wl0, A4, A4Y, PP, r2, f, g)
-    add(A2, A3, out=A2)  # a2 + a3
-    add(A1, A2, out=T)  # a1 + a2 + a3
-    mul(T, hh6, out=T)
-    add(oP, T, out=oP)  # P'
-    add(A1, A4, out=A3)
-    add(A3, A2, out=A3)
-    add(A3, A2, out=A3)  # a1 + 2(a2 + a3) + a4
-    mul(A3, h6, out=A3)
-    add(V, A3, out=oV)  # V'
-    _acc(oP, w, wl0, oA, oAY, PP, o_r2, f, g)
-
-
-def _acc(
-    P: np.ndarray, w: np.ndarray, wl0: np.ndarray, A: np.ndarray, AY: np.ndarray,
-    PP: np.ndarray, r2: np.ndarray, f: np.ndarray, g: np.ndarray,
-) -> None:  # fmt: skip
-    """A = (wl0/l − w)·P − (0, g) and r2 = l², in place (PP and f are scratch)."""
-    np.multiply(P, P, out=PP)
-    np.add(PP[0], PP[1], out=r2)
-    np.sqrt(r2, out=f)
-    np.divide(wl0, f, out=f)
-    np.subtract(f, w, out=f)
-    np.multiply(P, f, out=A)
-    np.subtract(AY, g, out=AY)
-
-
-#: 0-d constants of :func:`hermite_root`: NumPy takes them faster than Python floats.
-_ZERO, _ONE, _TWO, _THREE = (np.array(c) for c in (0.0, 1.0, 2.0, 3.0))
-
-
-def hermite_root(
-    q0: np.ndarray,
-    dq0: np.ndarray,
-    q1: np.ndarray,
-    dq1: np.ndarray,
-    from_end: np.ndarray | None = None,
-) -> np.ndarray:
+@njit
+def hermite_root(q0: float, dq0: float, q1: float, dq1: float, from_end: bool) -> float:
     """Fraction θ ∈ [0, 1] of a step where q crosses zero, from a cubic Hermite interpolant.
 
     q0, q1: the function at the step's ends; dq0, dq1: its derivative there times the step
     length (so all four share q's unit). The cubic c0 + c1·θ + c2·θ² + c3·θ³ matches all four;
-    Newton's method starts from the linear guess, or from θ = 1 where ``from_end`` is set (to
-    find the later of two crossings). Any one shape (elementwise, e.g. (2, n) for two functions
-    at once). The interpolant's error is O(dt⁴), far below the RK4 step's own. Called once per
-    handler run, often on a lane or two, so it works in place on a few buffers.
+    Newton's method starts from the linear guess, or from θ = 1 when ``from_end`` (to find the
+    later of two crossings). The interpolant's error is O(dt⁴), far below the RK4 step's own.
     """
-    mul, add = np.multiply, np.add
     c2 = 3.0 * (q1 - q0) - 2.0 * dq0 - dq1
     c3 = 2.0 * (q0 - q1) + dq0 + dq1
-    c3x3, c2x2 = mul(_THREE, c3), mul(_TWO, c2)
+    c3x3, c2x2 = 3.0 * c3, 2.0 * c2
     span = q0 - q1
-    theta = np.divide(q0, np.where(span == _ZERO, _ONE, span))
-    np.minimum(np.maximum(theta, _ZERO, out=theta), _ONE, out=theta)
-    if from_end is not None:
-        np.copyto(theta, _ONE, where=from_end)
-    q, dq, zero = np.empty_like(theta), np.empty_like(theta), np.empty(theta.shape, dtype=bool)
-    for _ in range(5):
-        mul(c3, theta, out=q)  # q = ((c3 θ + c2) θ + dq0) θ + q0
-        add(q, c2, out=q)
-        mul(q, theta, out=q)
-        add(q, dq0, out=q)
-        mul(q, theta, out=q)
-        add(q, q0, out=q)
-        mul(c3x3, theta, out=dq)  # dq = (3 c3 θ + 2 c2) θ + dq0
-        add(dq, c2x2, out=dq)
-        mul(dq, theta, out=dq)
-        add(dq, dq0, out=dq)
-        np.copyto(dq, _ONE, where=np.equal(dq, _ZERO, out=zero))
-        np.subtract(theta, np.divide(q, dq, out=q), out=theta)
-        np.minimum(np.maximum(theta, _ZERO, out=theta), _ONE, out=theta)
+    theta = 1.0 if from_end else _clip01(q0 / (1.0 if span == 0.0 else span))
+    for _ in range(NEWTON_STEPS):
+        q = ((c3 * theta + c2) * theta + dq0) * theta + q0
+        dq = (c3x3 * theta + c2x2) * theta + dq0
+        theta = _clip01(theta - q / (1.0 if dq == 0.0 else dq))
     return theta
+
+
+@njit
+def event_fraction(
+    X0: float, Y0: float, U0: float, V0: float, R20: float,
+    X1: float, Y1: float, U1: float, V1: float, R21: float, l0sq: float, dt: float,
+) -> tuple[float, bool]:  # fmt: skip
+    """(θ, ground): the fraction of the step from state 0 to state 1 at which its first event
+    happened (inf for none, when only t_max ended the step), and whether that event is fall 1.
+
+    Liftoff: q = l² − l0², dq/dt = 2 (X U + Y V); the ground: q = Y, dq/dt = V. A leg still
+    shortening at the step's start (a stance shorter than one step) crosses l = l0 twice, at
+    touchdown and at liftoff: the later crossing is searched for, from the step's end.
+    """
+    theta = math.inf
+    if R21 >= l0sq:  # noqa: SIM300 (R21 is a variable)
+        dq0 = (X0 * U0 + Y0 * V0) * (2 * dt)
+        dq1 = (X1 * U1 + Y1 * V1) * (2 * dt)
+        theta = hermite_root(R20 - l0sq, dq0, R21 - l0sq, dq1, dq0 < 0.0)
+    if Y1 <= 0.0:
+        ground = hermite_root(Y0, V0 * dt, Y1, V1 * dt, False)
+        if ground < theta:
+            return ground, True
+    return theta, False

@@ -1,8 +1,10 @@
 """Trajectories of single lanes, for plots: apex events, α and k over time, and the body path.
 
-The same kernel as :func:`sim.evaluate` runs the lane (a batch of one) with a recorder attached;
-nothing of the physics is repeated here. Flights in the path are the exact parabolas between the
-recorded liftoff, apex and touchdown points.
+The same kernel as :func:`sim.evaluate` runs the lane, in its recording mode
+(:func:`sim.kernel.record_lane`): every event is kept, and the stance path — one point per RK4
+step, so a 100 s run at dt = 0.1 ms would have a million — is kept as at most ``path_points``
+evenly spaced points. Flights in the path are the exact parabolas between the recorded liftoff,
+apex and touchdown points. Nothing of the physics is repeated here.
 """
 
 from __future__ import annotations
@@ -13,9 +15,14 @@ from typing import NamedTuple
 import numpy as np
 
 from sim import genome as gn
+from sim import lane as ln
 from sim.evaluate import make_problem
-from sim.kernel import run_lanes
+from sim.kernel import record_lane
 from sim.params import Adapt, Body, Mode, Rules, Scenario
+
+#: The most stance points a trajectory keeps (evenly spaced over the run; events come on top).
+PATH_POINTS = 4_096
+_EVENTS_GUESS = 4_096  # room for events of a first run; a longer run is run again with room
 
 
 class Event(NamedTuple):
@@ -36,9 +43,10 @@ class Trajectory:
     """One lane's run(s). Offline runs hold every episode, numbered from 1 in ``episode``.
 
     Per apex (shape (n_apex,)): apex_t (s), apex_x (m), apex_y (m), apex_vx (m/s), alpha (deg)
-    and k (N/m) in
-    force after that apex's update, episode. Path (shape (n_path,)): path_t, path_x, path_y,
-    path_episode. success, recovery, final alpha/k and distance are those of :func:`sim.evaluate`.
+    and k (N/m) in force after that apex's update, episode. Path (shape (n_path,)): path_t,
+    path_x, path_y, path_episode, ordered by episode then time; ``path_stride``: every how many
+    RK4 steps a stance point was kept (1: all). success, recovery, final alpha/k and distance
+    are those of :func:`sim.evaluate`.
     """
 
     apex_t: np.ndarray
@@ -52,36 +60,13 @@ class Trajectory:
     path_x: np.ndarray
     path_y: np.ndarray
     path_episode: np.ndarray
+    path_stride: int
     events: tuple[Event, ...]
     success: bool
     recovery: float
     final_alpha: float
     final_k: float
     distance: float
-
-
-class _Log:
-    """A :class:`sim.kernel.Recorder` that keeps everything of a one-lane run in lists."""
-
-    def __init__(self) -> None:
-        self.events: list[Event] = []
-        self.samples: list[tuple[int, float, float, float]] = []
-
-    def event(
-        self, kind: str, lane: np.ndarray, t: np.ndarray, x: np.ndarray, y: np.ndarray,
-        vx: np.ndarray, alpha: np.ndarray, k: np.ndarray, episode: np.ndarray,
-    ) -> None:  # fmt: skip
-        for i in range(lane.size):
-            self.events.append(
-                Event(kind, float(t[i]), float(x[i]), float(y[i]), float(vx[i]),
-                      float(alpha[i]), float(k[i]), int(episode[i]))
-            )  # fmt: skip
-
-    def stance(
-        self, lane: np.ndarray, t: np.ndarray, x: np.ndarray, y: np.ndarray, episode: np.ndarray
-    ) -> None:
-        for i in range(lane.size):
-            self.samples.append((int(episode[i]), float(t[i]), float(x[i]), float(y[i])))
 
 
 def trace(
@@ -94,36 +79,45 @@ def trace(
     body: Body | None = None,
     rules: Rules | None = None,
     flight_samples: int = 12,
+    path_points: int = PATH_POINTS,
 ) -> Trajectory:
     """Run one lane from start = (angle in deg, stiffness in N/m) and keep its trajectory.
 
-    ``genome`` None is the non-adapting baseline. ``flight_samples`` points per flight half.
-    The lane runs without the SPEC §6 shortcut (a skipped stride has no path to draw); its
-    discrete results equal :func:`sim.evaluate`'s, the continuous ones agree to ~1e-8 relative
-    when the shortcut skipped strides there (docs/MODEL.md).
+    ``genome`` None is the non-adapting baseline. ``flight_samples`` points per flight half;
+    at most ``path_points`` stance points. The lane runs without the SPEC §6 shortcut (a
+    skipped stride has no path to draw); its discrete results equal :func:`sim.evaluate`'s, the
+    continuous ones agree to ~1e-8 relative when the shortcut skipped strides there
+    (docs/MODEL.md).
     """
     if genome is None:
         genome, adapt = gn.BASELINE, Adapt.NONE
     genes = gn.validate(genome)[:1]
     scenario = replace(scenario or Scenario(), shortcut=False)
     problem = make_problem(mode, scenario=scenario, adapt=adapt, body=body, rules=rules)
-    log = _Log()
-    out = run_lanes(genes, np.array([start[0]], float), np.array([start[1]], float), problem, log)
-    apexes = [e for e in log.events if e.kind == "apex"]
-    path = _path(log, problem.body.gravity, flight_samples)
+    room = _EVENTS_GUESS
+    while True:
+        out, events, path, happened = record_lane(
+            genes, start[0], start[1], problem, room, path_points
+        )
+        if happened <= room:
+            break
+        room = happened
+    apex = events[events[:, 0] == ln.APEX]
+    points = _path(events, path, problem.body.gravity, flight_samples)
     return Trajectory(
-        apex_t=np.array([e.t for e in apexes]),
-        apex_x=np.array([e.x for e in apexes]),
-        apex_y=np.array([e.y for e in apexes]),
-        apex_vx=np.array([e.vx for e in apexes]),
-        alpha=np.array([e.alpha for e in apexes]),
-        k=np.array([e.k for e in apexes]),
-        episode=np.array([e.episode for e in apexes], dtype=int),
-        path_t=path[:, 0],
-        path_x=path[:, 1],
-        path_y=path[:, 2],
-        path_episode=path[:, 3].astype(int),
-        events=tuple(log.events),
+        apex_t=apex[:, 1],
+        apex_x=apex[:, 2],
+        apex_y=apex[:, 3],
+        apex_vx=apex[:, 4],
+        alpha=apex[:, 5],
+        k=apex[:, 6],
+        episode=apex[:, 7].astype(int),
+        path_t=points[:, 0],
+        path_x=points[:, 1],
+        path_y=points[:, 2],
+        path_episode=points[:, 3].astype(int),
+        path_stride=_stride(path, problem.scenario.dt),
+        events=tuple(_event(row) for row in events),
         success=bool(out.success[0]),
         recovery=float(out.recovery[0]),
         final_alpha=float(out.alpha[0]),
@@ -132,36 +126,36 @@ def trace(
     )
 
 
-def _path(log: _Log, gravity: float, samples: int) -> np.ndarray:
-    """Rows (t, x, y, episode), ordered by episode then time: stance samples, the liftoff, apex
-    and touchdown points, and each flight sampled on its exact parabola."""
-    points = [(e, t, x, y) for e, t, x, y in log.samples]
-    apex: tuple[float, float, float] | None = None
-    liftoff: tuple[float, float] | None = None
-    for kind, t, x, y, _, _, _, episode in log.events:
-        if kind in ("fall", "survive"):
-            apex = liftoff = None
-            continue
-        points.append((episode, t, x, y))
-        if kind == "apex":
-            if liftoff is not None:
-                points += _parabola(liftoff, (t, x), (t, x, y), gravity, samples, episode)
-            apex, liftoff = (t, x, y), None
-        elif kind == "touchdown" and apex is not None:
-            points += _parabola((apex[0], apex[1]), (t, x), apex, gravity, samples, episode)
-        elif kind == "liftoff":
-            liftoff = (t, x)
-    points.sort()
-    return np.array([(t, x, y, e) for e, t, x, y in points], dtype=float).reshape(-1, 4)
+def _event(row: np.ndarray) -> Event:
+    """An :class:`Event` from a recorded row (kind code, t, x, y, vx, α, k, episode)."""
+    t, x, y, vx, alpha, k = (float(v) for v in row[1:7])
+    return Event(ln.EVENT_NAMES[int(row[0])], t, x, y, vx, alpha, k, int(row[7]))
 
 
-def _parabola(
-    a: tuple[float, float], b: tuple[float, float], apex: tuple[float, float, float],
-    gravity: float, samples: int, episode: int,
-) -> list[tuple[int, float, float, float]]:  # fmt: skip
-    """Interior points (episode, t, x, y) of the ballistic arc from (t, x) = a to b."""
-    t = np.linspace(a[0], b[0], samples + 1)[1:-1]
-    speed = (b[1] - a[1]) / (b[0] - a[0]) if b[0] > a[0] else 0.0
-    x = a[1] + speed * (t - a[0])
-    y = apex[2] - 0.5 * gravity * (t - apex[0]) ** 2
-    return [(episode, float(ti), float(xi), float(yi)) for ti, xi, yi in zip(t, x, y, strict=True)]
+def _stride(path: np.ndarray, dt: float) -> int:
+    """Every how many RK4 steps the recorder kept a stance point (from the first two)."""
+    if len(path) < 2 or path[1, 3] != path[0, 3]:
+        return 1
+    return max(1, round((path[1, 0] - path[0, 0]) / dt))
+
+
+def _path(events: np.ndarray, stance: np.ndarray, gravity: float, samples: int) -> np.ndarray:
+    """Rows (t, x, y, episode), ordered by episode then time: the stance points, the liftoff,
+    apex and touchdown points, and each flight sampled on its exact parabola."""
+    kind = events[:, 0]
+    points = [stance, events[(kind != ln.FALL) & (kind != ln.SURVIVE)][:, [1, 2, 3, 7]]]
+    a, b = events[:-1], events[1:]
+    rising = (a[:, 0] == ln.LIFTOFF) & (b[:, 0] == ln.APEX)  # liftoff → apex
+    falling = (a[:, 0] == ln.APEX) & (b[:, 0] == ln.TOUCHDOWN)  # apex → touchdown
+    frac = np.arange(1, samples) / samples
+    for pairs, top in ((rising, b), (falling, a)):
+        lo, hi, apex = a[pairs], b[pairs], top[pairs]
+        t = lo[:, 1:2] + (hi[:, 1:2] - lo[:, 1:2]) * frac  # (flights, samples − 1)
+        span = hi[:, 1:2] - lo[:, 1:2]
+        speed = np.divide(hi[:, 2:3] - lo[:, 2:3], span, out=np.zeros_like(span), where=span > 0)
+        x = lo[:, 2:3] + speed * (t - lo[:, 1:2])
+        y = apex[:, 3:4] - 0.5 * gravity * (t - apex[:, 1:2]) ** 2
+        episode = np.broadcast_to(lo[:, 7:8], t.shape)
+        points.append(np.stack([t, x, y, episode], axis=-1).reshape(-1, 4))
+    path = np.concatenate(points)
+    return path[np.lexsort((path[:, 2], path[:, 1], path[:, 0], path[:, 3]))]

@@ -3,6 +3,11 @@
 from __future__ import annotations
 
 import itertools
+import os
+import pickle
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 
@@ -45,3 +50,29 @@ def test_chunked_lanes_equal_one_call() -> None:
     for name in ("success", "recovery", "alpha", "k", "distance", "episodes", "hops"):
         joined = np.concatenate([getattr(p, name) for p in parts])
         assert joined.tobytes() == getattr(whole, name).tobytes(), name
+
+
+def _outcome_bytes(threads: int | None) -> list[bytes]:
+    genomes = _genomes()
+    problem = sim.make_problem("offline", scenario=sim.Scenario(t_max=30.0))
+    g_idx, alpha0, k0 = sim.lanes(genomes, GRID)
+    out = sim.evaluate_lanes(genomes, g_idx, alpha0, k0, problem, threads=threads)
+    return [getattr(out, f).tobytes() for f in ("success", "recovery", "alpha", "k", "distance")]
+
+
+def test_any_thread_count_gives_bit_identical_lanes() -> None:
+    """Lanes are spread over threads (and over the slots of each thread) differently for every
+    thread count; the results are the same to the last bit. More threads than this machine has
+    cores run in a child process with NUMBA_NUM_THREADS raised."""
+    one = _outcome_bytes(1)
+    assert _outcome_bytes(2) == one
+    code = (
+        "import pickle, sys\n"
+        "from test_determinism import _outcome_bytes\n"
+        "sys.stdout.buffer.write(pickle.dumps([_outcome_bytes(n) for n in (3, 5, None)]))\n"
+    )
+    env = {**os.environ, "NUMBA_NUM_THREADS": "5", "PYTHONPATH": str(Path(__file__).parent)}
+    child = subprocess.run(
+        [sys.executable, "-c", code], env=env, capture_output=True, check=True, timeout=600
+    )
+    assert pickle.loads(child.stdout) == [one, one, one]
