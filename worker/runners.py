@@ -5,9 +5,14 @@ of one :class:`sim.Problem`. A runner turns a list of batches into one :class:`s
 batch, in order. Every lane's outcome depends only on its own inputs, so every runner gives
 bit-identical outcomes, however it splits the lanes.
 
-- :class:`LocalRunner` runs each batch with one kernel call in this process;
-- :class:`RayRunner` splits every batch into strided chunks sized to the cluster's CPUs and runs
-  all chunks of all batches as Ray tasks, submitted before one gather.
+- :class:`LocalRunner` runs each batch in this process, on all its threads (``sim.threads``);
+- :class:`RayRunner` splits every batch into strided chunks, a few per CPU of the cluster, and
+  runs all chunks of all batches as Ray tasks (one thread per CPU a task holds), submitted
+  before one gather.
+
+Either way a kernel call holds at most ``sim.LANES_PER_CALL`` lanes: a chunk of more lanes is
+run in several calls (:func:`evaluate_chunk`), and a Ray batch has at least
+``ceil(lanes / sim.LANES_PER_CALL)`` chunks, so a task's memory is bounded too.
 
 The evaluators of the GA (:mod:`worker.evaluators`) and the analyses (:mod:`worker.analyses`)
 run their lanes through these. Ray is imported only when a :class:`RayRunner` is made.
@@ -41,22 +46,29 @@ class LaneRunner(Protocol):
 
 
 def evaluate_chunk(
-    genomes: np.ndarray, problem: sim.Problem, grid: sim.Grid, chunk: int, chunks: int
+    genomes: np.ndarray,
+    problem: sim.Problem,
+    grid: sim.Grid,
+    chunk: int,
+    chunks: int,
+    threads: int | None = None,
 ) -> sim.Outcome:
-    """The outcome of lanes ``chunk::chunks`` of the genome-major lanes of ``genomes`` (n, 10).
+    """The outcome of lanes ``chunk::chunks`` of the genome-major lanes of ``genomes`` (n, 10),
+    on ``threads`` threads (None: those in force, all cores by default).
 
     Strided chunks mix every genome and every region of the grid, so chunks cost about the same
     however unequal the genomes are (the elites, children and mutants of a generation are far
     more expensive than its random newcomers, and they come first).
     """
-    genome_index, alpha0, k0 = sim.lanes(genomes, grid)
-    window = slice(chunk, None, chunks)
-    return sim.evaluate_lanes(genomes, genome_index[window], alpha0[window], k0[window], problem)
+    lanes = range(chunk, len(genomes) * grid.size, chunks)
+    genome_index, alpha0, k0 = sim.lane_range(len(genomes), grid, lanes)
+    return sim.evaluate_lanes(genomes, genome_index, alpha0, k0, problem, threads=threads)
 
 
 def chunk_count(lanes: int, chunks: int) -> int:
-    """How many chunks to make: ``chunks``, but at least 1 and at most one per lane."""
-    return max(1, min(chunks, lanes))
+    """How many chunks to make: ``chunks``, but enough that none has more than
+    ``sim.LANES_PER_CALL`` lanes, at least 1 and at most one per lane."""
+    return max(1, min(max(chunks, -(-lanes // sim.LANES_PER_CALL)), lanes))
 
 
 def interleave_outcomes(parts: list[sim.Outcome]) -> sim.Outcome:
@@ -73,7 +85,7 @@ def interleave_outcomes(parts: list[sim.Outcome]) -> sim.Outcome:
 
 
 class LocalRunner:
-    """Runs each batch with one kernel call in this process."""
+    """Runs each batch in this process, on all its threads."""
 
     def run(self, batches: Sequence[Batch]) -> list[sim.Outcome]:
         return [evaluate_chunk(genomes, problem, grid, 0, 1) for genomes, problem, grid in batches]
@@ -89,11 +101,13 @@ class RayRunner:
     without the dashboard and without worker logs. :meth:`close` shuts down only a Ray that
     this runner started.
 
-    Chunks: per batch, C = ``max(1, min(lanes, CPUs × chunks_per_cpu))`` strided lane sets
-    ``c::C`` (see :func:`evaluate_chunk`), CPUs from ``ray.cluster_resources()``. One chunk per
-    CPU is the default: every kernel call pays for its longest lane, so fewer, larger chunks
-    finish sooner. Each distinct (problem, grid) is ``ray.put`` once per runner, the genomes
-    once per batch; all chunk tasks of all batches are submitted before one ``ray.get``.
+    Chunks: per batch, C = :func:`chunk_count` (lanes, CPUs × ``chunks_per_cpu``) strided lane
+    sets ``c::C`` (see :func:`evaluate_chunk`), CPUs from ``ray.cluster_resources()``; each
+    task holds one CPU and runs its chunk on one thread. A chunk costs the sum of its own lanes'
+    work, and strided chunks cost about the same; two chunks per CPU (the default) let a CPU
+    that finishes early take another (BENCHMARKS.md). Each distinct (problem, grid) is
+    ``ray.put`` once per runner, the genomes once per batch; all chunk tasks of all batches are
+    submitted before one ``ray.get``.
 
     Faults: Ray re-runs a task whose worker died up to ``max_retries`` times; a chunk that still
     fails with a system error (worker crashed, node died, object lost) is resubmitted by the
@@ -107,7 +121,7 @@ class RayRunner:
         self,
         *,
         num_cpus: int | None = None,
-        chunks_per_cpu: int = 1,
+        chunks_per_cpu: int = 2,
         max_retries: int = 3,
         resubmits: int = 2,
         run_chunk: ChunkRunner = evaluate_chunk,
@@ -221,8 +235,11 @@ def _run_remote_chunk(
     chunk: int,
     chunks: int,
 ) -> tuple[str, sim.Outcome]:
-    """Body of the Ray task: (the node id that ran it, the chunk's outcome)."""
+    """Body of the Ray task: (the node id that ran it, the chunk's outcome), on as many threads
+    as the task holds CPUs."""
     import ray
 
     problem, grid, run_chunk = settings
-    return ray.get_runtime_context().get_node_id(), run_chunk(genomes, problem, grid, chunk, chunks)
+    context = ray.get_runtime_context()
+    sim.set_threads(max(1, int(context.get_assigned_resources().get("CPU", 1))))
+    return context.get_node_id(), run_chunk(genomes, problem, grid, chunk, chunks)
