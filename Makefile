@@ -23,9 +23,13 @@ lint: $(STAMP)
 	$(BIN)/ruff format --check .
 	$(BIN)/mypy
 
+# The benchmarks run this kernel and the lockstep NumPy one (BENCH_OLD, from git) side by side.
+BENCH_OLD ?= 0af8cd3
+
 bench: $(STAMP)
-	$(BIN)/python -m benchmarks.run $(BENCH_ARGS)
-	$(BIN)/python -m benchmarks.ga $(BENCH_ARGS_GA)
+	$(BIN)/python -m benchmarks.run --old $(BENCH_OLD) $(BENCH_ARGS)
+	$(BIN)/python -m benchmarks.scaling --old $(BENCH_OLD)
+	$(BIN)/python -m benchmarks.ga --old $(BENCH_OLD) $(BENCH_ARGS_GA)
 
 reproduce: $(STAMP)
 	$(BIN)/slipevo reproduce $(if $(FULL),--full,)
