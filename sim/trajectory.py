@@ -4,12 +4,14 @@ The same kernel as :func:`sim.evaluate` runs the lane, in its recording mode
 (:func:`sim.kernel.record_lane`): every event is kept, and the stance path — one point per RK4
 step, so a 100 s run at dt = 0.1 ms would have a million — is kept as at most ``path_points``
 evenly spaced points. Flights in the path are the exact parabolas between the recorded liftoff,
-apex and touchdown points. Nothing of the physics is repeated here.
+apex and touchdown points, sampled with at most ``path_points`` points in all (fewer per flight
+when a run has many). Nothing of the physics is repeated here.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from functools import cached_property
 from typing import NamedTuple
 
 import numpy as np
@@ -43,7 +45,8 @@ class Trajectory:
     """One lane's run(s). Offline runs hold every episode, numbered from 1 in ``episode``.
 
     Per apex (shape (n_apex,)): apex_t (s), apex_x (m), apex_y (m), apex_vx (m/s), alpha (deg)
-    and k (N/m) in force after that apex's update, episode. Path (shape (n_path,)): path_t,
+    and k (N/m) in force after that apex's update, episode. ``events``: every event (also as
+    the array ``event_table``). Path (shape (n_path,)): path_t,
     path_x, path_y, path_episode, ordered by episode then time; ``path_stride``: every how many
     RK4 steps a stance point was kept (1: all). success, recovery, final alpha/k and distance
     are those of :func:`sim.evaluate`.
@@ -61,12 +64,17 @@ class Trajectory:
     path_y: np.ndarray
     path_episode: np.ndarray
     path_stride: int
-    events: tuple[Event, ...]
+    event_table: np.ndarray  # (n_events, 8): kind code (sim.lane), t, x, y, vx, α, k, episode
     success: bool
     recovery: float
     final_alpha: float
     final_k: float
     distance: float
+
+    @cached_property
+    def events(self) -> tuple[Event, ...]:
+        """Every event of the run, in order (built from ``event_table`` when first asked)."""
+        return tuple(_event(row) for row in self.event_table.tolist())
 
 
 def trace(
@@ -83,8 +91,9 @@ def trace(
 ) -> Trajectory:
     """Run one lane from start = (angle in deg, stiffness in N/m) and keep its trajectory.
 
-    ``genome`` None is the non-adapting baseline. ``flight_samples`` points per flight half;
-    at most ``path_points`` stance points. The lane runs without the SPEC §6 shortcut (a
+    ``genome`` None is the non-adapting baseline. ``flight_samples`` points per flight half,
+    fewer when the flights would have more than ``path_points`` in all; at most
+    ``path_points`` stance points. The lane runs without the SPEC §6 shortcut (a
     skipped stride has no path to draw); its discrete results equal :func:`sim.evaluate`'s, the
     continuous ones agree to ~1e-8 relative when the shortcut skipped strides there
     (docs/MODEL.md).
@@ -103,7 +112,7 @@ def trace(
             break
         room = happened
     apex = events[events[:, 0] == ln.APEX]
-    points = _path(events, path, problem.body.gravity, flight_samples)
+    points = _path(events, path, problem.body.gravity, flight_samples, path_points)
     return Trajectory(
         apex_t=apex[:, 1],
         apex_x=apex[:, 2],
@@ -117,7 +126,7 @@ def trace(
         path_y=points[:, 2],
         path_episode=points[:, 3].astype(int),
         path_stride=_stride(path, problem.scenario.dt),
-        events=tuple(_event(row) for row in events),
+        event_table=events,
         success=bool(out.success[0]),
         recovery=float(out.recovery[0]),
         final_alpha=float(out.alpha[0]),
@@ -126,10 +135,10 @@ def trace(
     )
 
 
-def _event(row: np.ndarray) -> Event:
+def _event(row: list[float]) -> Event:
     """An :class:`Event` from a recorded row (kind code, t, x, y, vx, α, k, episode)."""
-    t, x, y, vx, alpha, k = (float(v) for v in row[1:7])
-    return Event(ln.EVENT_NAMES[int(row[0])], t, x, y, vx, alpha, k, int(row[7]))
+    kind, t, x, y, vx, alpha, k, episode = row
+    return Event(ln.EVENT_NAMES[int(kind)], t, x, y, vx, alpha, k, int(episode))
 
 
 def _stride(path: np.ndarray, dt: float) -> int:
@@ -139,14 +148,19 @@ def _stride(path: np.ndarray, dt: float) -> int:
     return max(1, round((path[1, 0] - path[0, 0]) / dt))
 
 
-def _path(events: np.ndarray, stance: np.ndarray, gravity: float, samples: int) -> np.ndarray:
+def _path(
+    events: np.ndarray, stance: np.ndarray, gravity: float, samples: int, most: int
+) -> np.ndarray:
     """Rows (t, x, y, episode), ordered by episode then time: the stance points, the liftoff,
-    apex and touchdown points, and each flight sampled on its exact parabola."""
+    apex and touchdown points, and each flight half sampled on its exact parabola (at most
+    ``samples`` − 1 interior points each, at most ``most`` in all)."""
     kind = events[:, 0]
     points = [stance, events[(kind != ln.FALL) & (kind != ln.SURVIVE)][:, [1, 2, 3, 7]]]
     a, b = events[:-1], events[1:]
     rising = (a[:, 0] == ln.LIFTOFF) & (b[:, 0] == ln.APEX)  # liftoff → apex
     falling = (a[:, 0] == ln.APEX) & (b[:, 0] == ln.TOUCHDOWN)  # apex → touchdown
+    halves = int(rising.sum() + falling.sum())
+    samples = min(samples, most // max(1, halves) + 1)
     frac = np.arange(1, samples) / samples
     for pairs, top in ((rising, b), (falling, a)):
         lo, hi, apex = a[pairs], b[pairs], top[pairs]
