@@ -1,0 +1,106 @@
+"""The work budget of an evolution or an analysis: an upper bound of its cost, from its settings.
+
+A *lane* is one run of one rule set from one start of the grid (offline: up to
+``max_episodes`` episodes, each restarting from the start state). A *lane-step* is one RK4 step
+of ``dt`` seconds of one lane: flights are solved exactly, so a run of ``t_max`` seconds takes
+at most ``ceil(t_max / dt)`` of them. The budget of a job is
+
+- ``lanes``: every lane it runs — population × grid starts per generation, times the
+  generations, plus the final stability map of an evolution (the best rule set and the
+  non-adapting model); an analysis's batches (see :func:`analysis_budget`);
+- ``steps_per_lane``: ``ceil(t_max / dt)``, times ``max_episodes`` offline;
+- ``lane_steps`` = lanes × steps_per_lane, the figure the service's limit applies to. Real runs
+  cost far less (most lanes fall early, periodic gaits are skipped), but never more;
+- ``lanes_per_call``: the most lanes one kernel call holds at once — a generation's (or a
+  batch's) lanes, at most :data:`LANES_PER_CALL`; ``bytes_per_call`` = lanes_per_call ×
+  :data:`BYTES_PER_LANE`.
+
+SPEC's paper-scale evolution (50 genomes × 1,600 starts × 100 generations, t_max 100 s, dt 1 ms)
+is 8.0 × 10⁶ lanes (+ 3,200 for the final map) of 10⁵ steps online and 10⁷ offline (100
+episodes): 8.0 × 10¹¹ and 8.0 × 10¹³ lane-steps.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import sim
+from worker.analyses import ABLATION_VARIANTS, AnalysisKind, AnalysisSpec
+from worker.settings import EvolutionSettings
+
+#: The most lanes one kernel call holds at once; a larger generation is evaluated in chunks.
+LANES_PER_CALL = 100_000
+#: Peak memory of one lane in a kernel call, bytes (measured: 0.82 KB per lane for 20,000 lanes
+#: of the NumPy kernel, state arrays and outcome included; rounded up).
+BYTES_PER_LANE = 1024
+
+
+@dataclass(frozen=True)
+class Budget:
+    """The upper bound of a job's work (see the module docstring for each figure)."""
+
+    lanes: int
+    steps_per_lane: int
+    lanes_per_call: int
+
+    @property
+    def lane_steps(self) -> int:
+        """Lanes × RK4 steps per lane: the most lane-steps the job may integrate."""
+        return self.lanes * self.steps_per_lane
+
+    @property
+    def bytes_per_call(self) -> int:
+        """Estimated peak memory of one kernel call, bytes."""
+        return self.lanes_per_call * BYTES_PER_LANE
+
+
+def steps_per_lane(problem: sim.Problem) -> int:
+    """The most RK4 steps one lane of ``problem`` can take: ``ceil(t_max / dt)`` per episode."""
+    per_run = math.ceil(problem.scenario.t_max / problem.scenario.dt)
+    episodes = problem.rules.max_episodes if problem.mode == sim.Mode.OFFLINE else 1
+    return per_run * episodes
+
+
+def _budget(batches: list[int], problem: sim.Problem) -> Budget:
+    """The budget of lanes run as ``batches`` (lanes per kernel batch), all of ``problem``'s
+    scenario and mode."""
+    return Budget(
+        lanes=sum(batches),
+        steps_per_lane=steps_per_lane(problem),
+        lanes_per_call=min(max(batches), LANES_PER_CALL),
+    )
+
+
+def _map_batches(grid: sim.Grid, adapting: bool) -> list[int]:
+    """A stability map: the rule set over the grid and, for an adapting one, the
+    non-adapting model over the same grid."""
+    return [grid.size, grid.size] if adapting else [grid.size]
+
+
+def evolution_budget(settings: EvolutionSettings) -> Budget:
+    """An evolution: every generation's population over the grid, then the final map."""
+    generation = settings.population * settings.grid.size
+    batches = [generation] * settings.generations + _map_batches(settings.grid, True)
+    return _budget(batches, settings.problem())
+
+
+def analysis_budget(spec: AnalysisSpec) -> Budget:
+    """An analysis: its batches over the grid (``worker.analyses``) — a map (with the
+    non-adapting one), two maps per step height, four ablation variants, or the non-adapting map
+    and one lane per trajectory start."""
+    grid = spec.grid
+    batches = {
+        AnalysisKind.STABILITY_MAP: _map_batches(grid, spec.genome is not None),
+        AnalysisKind.STEP_SWEEP: [grid.size] * (2 * len(spec.step_heights)),
+        AnalysisKind.ABLATION: [grid.size] * len(ABLATION_VARIANTS),
+        AnalysisKind.TRAJECTORY: [grid.size] + [1] * len(spec.starts),
+    }[spec.kind]
+    return _budget(batches, spec.problem())
+
+
+def budget_of(settings: EvolutionSettings | AnalysisSpec) -> Budget:
+    """The budget of an evolution's settings or of an analysis's spec."""
+    if isinstance(settings, AnalysisSpec):
+        return analysis_budget(settings)
+    return evolution_budget(settings)
