@@ -17,24 +17,26 @@ For each claimed evolution the worker
 An analysis is one step: run, then its result is stored as the job finishes (a cancellation
 requested meanwhile takes effect only if the analysis fails and would be retried).
 
-Expired leases of other workers are given back to the queue whenever the worker looks for work.
+Whenever the worker looks for work it first gives back to the queue the claims of workers that
+are certainly gone (:mod:`service.identity`: their process on this host has ended, or they held
+this worker's own explicit id before a restart) — at once, so a restarted worker resumes its
+job within a poll — then the claims whose lease expired.
 """
 
 from __future__ import annotations
 
 import logging
 import os
-import socket
 import threading
 import traceback
 from collections.abc import Callable, Iterator
 from contextlib import AbstractContextManager, contextmanager
 from types import TracebackType
 from typing import Any
-from uuid import uuid4
 
 import numpy as np
 
+from service import identity
 from service.records import Claim, JobStatus
 from service.settings import ServiceSettings
 from service.store import LeaseLostError, Store
@@ -52,11 +54,6 @@ log = logging.getLogger("slipevo.jobworker")
 EvaluatorFactory = Callable[[EvolutionSettings, Workers], AbstractContextManager[Evaluator]]
 #: workers -> a context manager yielding a lane runner (``worker.run.runner_for``).
 RunnerFactory = Callable[[Workers], AbstractContextManager[LaneRunner]]
-
-
-def default_worker_id() -> str:
-    """``host:pid:random``: unique per worker process."""
-    return f"{socket.gethostname()}:{os.getpid()}:{uuid4().hex[:6]}"
 
 
 @contextmanager
@@ -136,7 +133,7 @@ class JobWorker:
     ) -> None:
         self.store = store
         self.settings = settings
-        self.worker_id = worker_id or default_worker_id()
+        self.worker_id = worker_id or identity.worker_id()
         self.workers = Workers(workers or settings.workers)
         self.evaluators = evaluators or self._evaluator
         self.runners = runners or self._runner
@@ -167,7 +164,11 @@ class JobWorker:
         log.info("worker %s stopped", self.worker_id)
 
     def _poll(self) -> bool:
-        """Requeue expired leases, then claim and run one job; False when none was queued."""
+        """Requeue the claims of workers that are gone and expired leases, then claim and run
+        one job; False when none was queued."""
+        gone = lambda holder: identity.is_gone(holder, self.worker_id)  # noqa: E731
+        for job in self.store.requeue_orphans(gone):
+            log.warning("job %s: its worker is gone, now %s", job.id, job.status)
         for job in self.store.requeue_expired_leases():
             log.warning("job %s: lease expired, now %s", job.id, job.status)
         claim = self.store.claim_next_job(self.worker_id, self.settings.lease_seconds)

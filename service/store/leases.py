@@ -3,16 +3,18 @@ attempt and the requeueing of expired leases (the retry rules are :mod:`service.
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from datetime import datetime, timedelta
 from typing import Any
 
-from sqlalchemy import func, select, update
+from sqlalchemy import ColumnElement, func, select, update
 from sqlalchemy.dialects.postgresql import insert as pg_insert
 from sqlalchemy.dialects.sqlite import insert as sqlite_insert
 from sqlalchemy.orm import Session
 
 from service.models import AttemptRow, CheckpointRow, GenerationRow, GenomeRow, JobRow
-from service.records import FAILURES, AttemptOutcome, Claim, Job, JobStatus
+from service.queue import failure_streak
+from service.records import AttemptOutcome, Claim, Job, JobStatus
 from service.store.base import LeaseLostError, StoreBase
 from worker.settings import EvolutionSettings
 from worker.state import GAState
@@ -211,51 +213,83 @@ class LeasesMixin(StoreBase):
     def _settle(
         self, session: Session, row: JobRow, status: JobStatus, now: datetime, error: str | None
     ) -> None:
-        """Move a running job to ``status``; FAILED and QUEUED go through the retry rules."""
+        """Move a running job to ``status``; FAILED and QUEUED go through the retry rules
+        (:mod:`service.queue`). A job that succeeds loses the error of an earlier attempt
+        (its attempts keep theirs)."""
         if status in (JobStatus.QUEUED, JobStatus.FAILED) and row.cancel_requested:
             status = JobStatus.CANCELLED
         elif status == JobStatus.FAILED:
-            failures = (
-                session.scalar(
-                    select(func.count())
-                    .select_from(AttemptRow)
-                    .where(AttemptRow.job_id == row.id, AttemptRow.outcome.in_(FAILURES))
-                )
-                or 0
+            attempts = session.scalars(
+                select(AttemptRow).where(AttemptRow.job_id == row.id).order_by(AttemptRow.number)
             )
+            failures = failure_streak(attempts)
             retry_at = self.retry.retry_at(failures, now)
             if retry_at is not None:
                 status, row.not_before = JobStatus.QUEUED, retry_at
             else:
-                error = f"gave up after {failures} failed attempts: {error}"
+                streak = f"{failures} failed attempts in a row without progress"
+                error = f"gave up after {streak}: {error}"
         elif status == JobStatus.QUEUED:
             row.not_before = now
         row.status, row.worker_id, row.lease_expires_at, row.updated_at = status, None, None, now
-        if error is not None:
+        if status == JobStatus.SUCCEEDED:
+            row.error = None
+        elif error is not None:
             row.error = error
         if status.finished:
             row.finished_at = now
 
     def requeue_expired_leases(self) -> list[Job]:
         """Give back every running job whose lease expired (its attempt is recorded as
-        ``lease_expired``): queued again, or failed after ``max_attempts`` failures, or
-        cancelled when that was requested. Returns the jobs as they are now."""
+        ``lease_expired``): queued again, or failed by the retry rules, or cancelled when that
+        was requested. Returns the jobs as they are now."""
         now = self.now()
-        expired = (JobRow.status == JobStatus.RUNNING, JobRow.lease_expires_at < now)
+        expired = JobRow.lease_expires_at < now
+        running = JobRow.status == JobStatus.RUNNING
         with self._reading() as session:  # idle workers poll: take no write lock for nothing
-            if session.scalar(select(JobRow.seq).where(*expired).limit(1)) is None:
+            if session.scalar(select(JobRow.seq).where(running, expired).limit(1)) is None:
                 return []
+        return self._give_back([expired], now, "the lease of worker {} expired")
+
+    def requeue_orphans(self, gone: Callable[[str], bool]) -> list[Job]:
+        """Give back at once every running job whose worker ``gone(worker_id)`` knows has
+        ended (e.g. its process on this host is no longer running), as an expired lease would
+        be. Returns the jobs as they are now."""
+        with self._reading() as session:
+            running = session.execute(
+                select(JobRow.id, JobRow.worker_id).where(JobRow.status == JobStatus.RUNNING)
+            ).all()
+        orphans = [job_id for job_id, worker in running if worker is not None and gone(worker)]
+        if not orphans:
+            return []
+        owners = {job_id: str(worker) for job_id, worker in running if job_id in orphans}
+        return self._give_back(
+            [JobRow.id.in_(orphans)], self.now(), "worker {} is gone", owners=owners
+        )
+
+    def _give_back(
+        self,
+        where: Sequence[ColumnElement[bool]],
+        now: datetime,
+        reason: str,
+        *,
+        owners: dict[str, str] | None = None,
+    ) -> list[Job]:
+        """End the current attempt of the running jobs that match ``where`` as
+        ``lease_expired`` (with ``reason`` naming the worker) and settle them by the retry
+        rules. ``owners``: only while each job is still held by this worker."""
         with self._writing() as session:
             rows = list(
                 session.scalars(
                     select(JobRow)
-                    .where(*expired)
+                    .where(JobRow.status == JobStatus.RUNNING, *where)
                     .order_by(JobRow.seq)
                     .with_for_update(skip_locked=True)
                 )
             )
+            rows = [row for row in rows if owners is None or owners[row.id] == row.worker_id]
             for row in rows:
-                error = f"attempt {row.attempts}: the lease of worker {row.worker_id} expired"
+                error = f"attempt {row.attempts}: " + reason.format(row.worker_id)
                 self._close_attempt(session, row, AttemptOutcome.LEASE_EXPIRED, now, error)
                 self._settle(session, row, JobStatus.FAILED, now, error)
             session.flush()

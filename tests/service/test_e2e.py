@@ -4,7 +4,9 @@
 - a worker killed with SIGKILL mid-job: a new worker resumes from the last checkpoint, the
   result equals an uninterrupted run, no generation is missing or duplicated;
 - SIGTERM gives the running job back to the queue at its checkpoint;
-- two workers on one database never run the same job (SQLite and PostgreSQL).
+- two workers on one database never run the same job (SQLite and PostgreSQL);
+- a job whose worker is killed three times succeeds (each attempt made progress), and a
+  restarted worker resumes its dead predecessor's job at once, not after the lease.
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ import re
 import signal
 import subprocess
 import sys
+import time
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -76,8 +79,10 @@ def _healthy(client: httpx.Client) -> bool:
         return False
 
 
-def start_worker(processes: Processes, database_url: str, *args: str) -> subprocess.Popen[bytes]:
-    return processes.start("worker", "--database-url", database_url, *args)
+def start_worker(
+    processes: Processes, database_url: str, *args: str, env: dict[str, str] | None = None
+) -> subprocess.Popen[bytes]:
+    return processes.start("worker", "--database-url", database_url, *args, env=env)
 
 
 def job_in(generations: int, seed: int, grid: dict[str, Any] = GRID) -> dict[str, Any]:
@@ -243,3 +248,59 @@ def test_two_workers_never_run_the_same_job(
             assert job.attempts[0].worker_id == owner
             assert [g.attempt for g in store.generations(job_id)] == [1, 1]
         store.close()
+
+
+def test_a_job_killed_three_times_still_succeeds(tmp_path: Path, processes: Processes) -> None:
+    """SIGKILL after each new generation, three times (SLIPEVO_MAX_ATTEMPTS is 3): every
+    attempt made progress, so none counts against the job; each restart resumes it at once
+    (the claim's process is gone) and the result equals an uninterrupted run."""
+    url = f"sqlite:///{tmp_path / 'data' / 'slipevo.db'}"
+    client = start_server(processes, url)
+    job = client.post("/v1/jobs", json=job_in(6, seed=8, grid=SLOW_GRID)).json()
+    progress = lambda: client.get(f"/v1/jobs/{job['id']}").json()["progress"]["generation"]  # noqa: E731
+    for kill in range(3):
+        worker = start_worker(processes, url, env={"SLIPEVO_MAX_ATTEMPTS": "3"})
+        wait_for(lambda: progress() >= kill + 1, 120, lambda: processes.log(worker))  # noqa: B023
+        worker.send_signal(signal.SIGKILL)
+        worker.wait()
+    last = start_worker(processes, url, env={"SLIPEVO_MAX_ATTEMPTS": "3"})
+    done = wait_for(lambda: finished(client, job["id"]), 180, lambda: processes.log(last))
+    assert done["status"] == "succeeded", done
+    assert done["error"] is None
+    outcomes = [a["outcome"] for a in done["attempts"]]
+    assert outcomes == [AttemptOutcome.LEASE_EXPIRED] * 3 + [AttemptOutcome.SUCCEEDED]
+    assert all("is gone" in a["error"] for a in done["attempts"][:3])
+    generations = client.get(f"/v1/jobs/{job['id']}/generations").json()["data"]
+    assert [g["generation"] for g in generations] == list(range(6))
+    final = uninterrupted(done)
+    assert generations[-1]["best_genome"] == final.history[-1].best_genome.tolist()
+
+
+@pytest.mark.parametrize("kind", ["sqlite", "postgresql"])
+def test_a_restarted_worker_resumes_its_job_within_seconds(
+    kind: str, tmp_path: Path, processes: Processes
+) -> None:
+    """With a 60 s lease: the restarted worker finds the claim of its dead predecessor and
+    resumes the job at once, not after the lease."""
+    for url in database_url_for(kind, tmp_path):
+        resume_after_a_restart(processes, url)
+
+
+def resume_after_a_restart(processes: Processes, url: str) -> None:
+    client = start_server(processes, url)
+    job = client.post("/v1/jobs", json=job_in(4, seed=2, grid=SLOW_GRID)).json()
+    slow_lease = {"SLIPEVO_LEASE_SECONDS": "60", "SLIPEVO_HEARTBEAT_SECONDS": "20"}
+    first = start_worker(processes, url, env=slow_lease)
+    read = lambda: client.get(f"/v1/jobs/{job['id']}").json()  # noqa: E731
+    wait_for(lambda: read()["progress"]["generation"] >= 1, 120, lambda: processes.log(first))
+    first.send_signal(signal.SIGKILL)
+    first.wait()
+    killed_at = time.monotonic()
+    second = start_worker(processes, url, env=slow_lease)
+    resumed = wait_for(
+        lambda: len(read()["attempts"]) == 2 and read(), 20, lambda: processes.log(second)
+    )
+    assert time.monotonic() - killed_at < 20  # the lease had 40 s or more left
+    assert resumed["attempts"][0]["outcome"] == AttemptOutcome.LEASE_EXPIRED
+    done = wait_for(lambda: finished(client, job["id"]), 120, lambda: processes.log(second))
+    assert done["status"] == "succeeded" and done["error"] is None
