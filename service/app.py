@@ -1,8 +1,8 @@
 """The FastAPI app factory: ``create_app(settings)``; OpenAPI at ``/docs``.
 
 At start-up the store is opened on ``settings.url`` and migrated (``alembic upgrade head``).
-Store errors become HTTP errors here: unknown job 404, finished job 409, a reused
-idempotency key with a different request 422.
+Errors are answered as the schema documents them (:mod:`service.api.errors`): bad input 422
+(never echoed), a body over ``SLIPEVO_MAX_BODY_BYTES`` 413, unknown job 404, finished job 409.
 """
 
 from __future__ import annotations
@@ -10,33 +10,17 @@ from __future__ import annotations
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 
-from fastapi import APIRouter, FastAPI, Request, status
-from fastapi.responses import JSONResponse
+from fastapi import APIRouter, FastAPI
 
-from service.api import analyses, genomes, health, jobs, plots
+from service.api import analyses, errors, genomes, health, jobs, plots
 from service.api.dashboard import include_dashboard
 from service.api.deps import TokenDep
 from service.queue import RetryStrategy
+from service.schemas.common import responses
 from service.settings import ServiceSettings
-from service.store import (
-    IdempotencyConflictError,
-    JobFinishedError,
-    JobNotFoundError,
-    Store,
-    StoreError,
-)
+from service.store import Store
 
 API_PREFIX = "/v1"
-_STATUS: dict[type[StoreError], int] = {
-    JobNotFoundError: status.HTTP_404_NOT_FOUND,
-    JobFinishedError: status.HTTP_409_CONFLICT,
-    IdempotencyConflictError: status.HTTP_422_UNPROCESSABLE_CONTENT,
-}
-_DETAIL: dict[type[StoreError], str] = {
-    JobNotFoundError: "no job has the id {}",
-    JobFinishedError: "{}: only queued or running jobs can be cancelled",
-    IdempotencyConflictError: "Idempotency-Key {!r} was used for a different request",
-}
 
 
 def create_app(settings: ServiceSettings | None = None) -> FastAPI:
@@ -59,7 +43,7 @@ def create_app(settings: ServiceSettings | None = None) -> FastAPI:
         lifespan=lifespan,
     )
     app.state.settings = settings
-    v1 = APIRouter(prefix=API_PREFIX, dependencies=[TokenDep])
+    v1 = APIRouter(prefix=API_PREFIX, dependencies=[TokenDep], responses=responses(401))
     v1.include_router(jobs.router)
     v1.include_router(plots.router)
     v1.include_router(analyses.router)
@@ -67,13 +51,5 @@ def create_app(settings: ServiceSettings | None = None) -> FastAPI:
     app.include_router(v1)
     app.include_router(health.router)
     include_dashboard(app)
-    app.add_exception_handler(StoreError, _store_error)
+    errors.install(app, settings.max_body_bytes)
     return app
-
-
-async def _store_error(request: Request, exc: Exception) -> JSONResponse:
-    for kind, code in _STATUS.items():
-        if isinstance(exc, kind):
-            detail = _DETAIL[kind].format(exc.args[0] if exc.args else exc)
-            return JSONResponse({"detail": detail}, status_code=code)
-    return JSONResponse({"detail": "internal store error"}, status_code=500)

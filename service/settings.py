@@ -19,10 +19,14 @@ class ServiceSettings(BaseSettings):
     ``postgresql+psycopg://user@host:port/db``. api_token: when set, every request but
     ``/healthz`` needs ``Authorization: Bearer <token>``. lease_seconds: how long a claim lives
     without a heartbeat; heartbeat_seconds: how often the worker renews it (default a third of
-    the lease). max_attempts: failed attempts (error or lost lease) before a job fails;
-    retry_wait_seconds: delay before a failed job may run again (doubled each time).
-    poll_seconds: how often an idle worker looks for work. workers, ray_cpus: where a job
-    worker evaluates (``local`` or ``ray``) and the CPUs of a local Ray cluster.
+    the lease).
+    max_attempts: attempts in a row that fail (an error or a lost lease) without recording a
+    new generation before a job fails; retry_wait_seconds: delay before such a job may run
+    again (doubled each time). poll_seconds: how often an idle worker looks for work. workers,
+    ray_cpus: where a job worker evaluates (``local`` or ``ray``) and the CPUs of a local Ray
+    cluster. max_lane_steps: the work budget's limit (:mod:`worker.budget`; the default is 12
+    times SPEC's paper-scale offline evolution, 8.0e13). max_body_bytes: the largest request
+    body (413 above it).
     """
 
     model_config = SettingsConfigDict(env_prefix="SLIPEVO_", extra="ignore")
@@ -37,6 +41,8 @@ class ServiceSettings(BaseSettings):
     poll_seconds: float = Field(default=1.0, gt=0)
     workers: Workers = Workers.RAY
     ray_cpus: int | None = Field(default=None, ge=1)
+    max_lane_steps: float = Field(default=1e15, gt=0)
+    max_body_bytes: int = Field(default=65_536, ge=1024)
 
     @property
     def url(self) -> str:

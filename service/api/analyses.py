@@ -6,16 +6,23 @@ evolution (on Ray when they use it), its result stored with the job.
 
 from __future__ import annotations
 
-from typing import Annotated
-
-from fastapi import APIRouter, Header, HTTPException, Query, Request, Response, status
+from fastapi import APIRouter, HTTPException, Request, Response, status
 
 import sim
-from service.api.deps import StoreDep
-from service.api.jobs import enqueue, queued_fields
+from service.api.deps import SettingsDep, StoreDep
+from service.api.errors import unprocessable
+from service.api.jobs import (
+    CREATED,
+    IdempotencyKeyHeader,
+    LimitQuery,
+    OffsetQuery,
+    enqueue,
+    queued_fields,
+)
 from service.api.plots import PlotFormat, plot_response
 from service.records import Job, JobKind, JobStatus
 from service.schemas.analyses import AnalysesPublic, AnalysisCreate, AnalysisPublic, AnalysisSummary
+from service.schemas.common import responses
 from service.store import JobNotFoundError, Store
 from worker.analyses import NON_ADAPTING, AnalysisKind, AnalysisSpec
 from worker.plots import analysis_plot
@@ -26,27 +33,35 @@ router = APIRouter(prefix="/analyses", tags=["analyses"])
 ANALYSIS_KINDS = tuple(kind for kind in JobKind if kind.analysis)
 
 
-@router.post("", status_code=status.HTTP_201_CREATED, response_model=AnalysisPublic)
+@router.post(
+    "",
+    status_code=status.HTTP_201_CREATED,
+    response_model=AnalysisPublic,
+    responses={**CREATED, **responses(413, 422)},
+)
 def create_analysis(
     analysis_in: AnalysisCreate,
     store: StoreDep,
+    settings: SettingsDep,
     request: Request,
     response: Response,
-    idempotency_key: Annotated[str | None, Header(min_length=1, max_length=200)] = None,
+    idempotency_key: IdempotencyKeyHeader = None,
 ) -> AnalysisPublic:
-    """Queue an analysis of a genome, of a job's best rule set or of the non-adapting model."""
-    job = enqueue(store, analysis_spec(analysis_in, store), analysis_in, idempotency_key, response)
-    response.headers["Location"] = str(request.url_for("get_analysis", analysis_id=job.id))
+    """Queue an analysis of a genome, of a job's best rule set or of the non-adapting model
+    (422 when its work budget exceeds ``SLIPEVO_MAX_LANE_STEPS``)."""
+    spec = analysis_spec(analysis_in, store)
+    job = enqueue(store, spec, analysis_in, idempotency_key, response, settings.max_lane_steps)
+    response.headers["Location"] = request.app.url_path_for("get_analysis", analysis_id=job.id)
     return analysis_public(analysis_of(job))
 
 
-@router.get("", response_model=AnalysesPublic)
+@router.get("", response_model=AnalysesPublic, responses=responses(422))
 def list_analyses(
     store: StoreDep,
     status: JobStatus | None = None,
     kind: AnalysisKind | None = None,
-    offset: Annotated[int, Query(ge=0)] = 0,
-    limit: Annotated[int, Query(ge=1, le=200)] = 50,
+    offset: OffsetQuery = 0,
+    limit: LimitQuery = 50,
 ) -> AnalysesPublic:
     """Analyses without their results, newest first, filtered by status and kind."""
     kinds = ANALYSIS_KINDS if kind is None else (JobKind(kind),)
@@ -55,13 +70,13 @@ def list_analyses(
     return AnalysesPublic(data=data, count=count, offset=offset, limit=limit)
 
 
-@router.get("/{analysis_id}", response_model=AnalysisPublic)
+@router.get("/{analysis_id}", response_model=AnalysisPublic, responses=responses(404))
 def get_analysis(analysis_id: str, store: StoreDep) -> AnalysisPublic:
     """An analysis: status, timestamps, attempts and, once it has succeeded, its result."""
     return analysis_public(analysis_of(store.get_job(analysis_id)))
 
 
-@router.post("/{analysis_id}/cancel", response_model=AnalysisPublic)
+@router.post("/{analysis_id}/cancel", response_model=AnalysisPublic, responses=responses(404, 409))
 def cancel_analysis(analysis_id: str, store: StoreDep) -> AnalysisPublic:
     """Cancel a queued analysis (a running one finishes; 409 for a finished one)."""
     analysis_of(store.get_job(analysis_id))
@@ -71,7 +86,7 @@ def cancel_analysis(analysis_id: str, store: StoreDep) -> AnalysisPublic:
 @router.get(
     "/{analysis_id}/plot.{fmt}",
     response_class=Response,
-    responses={200: {"content": {"image/png": {}, "image/svg+xml": {}}}, 404: {}},
+    responses={200: {"content": {"image/png": {}, "image/svg+xml": {}}}, **responses(404, 422)},
 )
 def analysis_plot_image(analysis_id: str, fmt: PlotFormat, store: StoreDep) -> Response:
     """The analysis's figure as PNG or SVG (404 until it has succeeded)."""
@@ -104,7 +119,7 @@ def analysis_spec(analysis_in: AnalysisCreate, store: Store) -> AnalysisSpec:
             starts=tuple(analysis_in.starts or ()),
         )
     except ValueError as exc:  # a combination the schema's limits let through
-        raise HTTPException(status.HTTP_422_UNPROCESSABLE_CONTENT, str(exc)) from None
+        unprocessable(["body"], str(exc))
 
 
 def _evolution(store: Store, job_id: str) -> Job:
@@ -119,8 +134,7 @@ def _evolution(store: Store, job_id: str) -> Job:
         reason = f"job {job_id} has not evaluated a generation yet"
     else:
         return job
-    detail = [{"type": "value_error", "loc": ["body", "job_id"], "msg": reason}]
-    raise HTTPException(status.HTTP_422_UNPROCESSABLE_CONTENT, detail)
+    unprocessable(["body", "job_id"], reason)
 
 
 def analysis_of(job: Job) -> Job:
@@ -131,6 +145,7 @@ def analysis_of(job: Job) -> Job:
 
 
 def analysis_summary(job: Job) -> AnalysisSummary:
+    """An analysis's list row."""
     spec = AnalysisSpec.from_dict(job.settings)
     return AnalysisSummary(
         **queued_fields(job),

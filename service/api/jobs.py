@@ -1,4 +1,8 @@
-"""The jobs resource: submit, list, read, cancel; a job's generations and its best rule set."""
+"""The jobs resource: submit, list, read, cancel; a job's generations and its best rule set.
+
+A submitted job's work budget (:mod:`worker.budget`) must be within ``SLIPEVO_MAX_LANE_STEPS``
+(422 naming both otherwise).
+"""
 
 from __future__ import annotations
 
@@ -11,12 +15,15 @@ from typing import Annotated, Any, Protocol
 from fastapi import APIRouter, Header, HTTPException, Query, Request, Response, status
 
 import sim
-from service.api.deps import StoreDep
+from service.api.deps import SettingsDep, StoreDep
+from service.api.errors import unprocessable
 from service.records import Generation, Job, JobKind, JobStatus
+from service.schemas.common import KEY_PATTERN, MAX_OFFSET, Responses, responses
 from service.schemas.jobs import (
     AttemptPublic,
     BestPublic,
     BestSoFarPublic,
+    BudgetPublic,
     GenerationPublic,
     GenerationsPublic,
     JobCreate,
@@ -26,11 +33,23 @@ from service.schemas.jobs import (
 )
 from service.store import JobNotFoundError, Store
 from worker.analyses import AnalysisSpec
+from worker.budget import budget_of
 from worker.fitness import Criterion
 from worker.run import best_record
 from worker.settings import EvolutionSettings
 
 router = APIRouter(prefix="/jobs", tags=["jobs"])
+
+IdempotencyKeyHeader = Annotated[
+    str | None,
+    Header(
+        pattern=KEY_PATTERN,
+        description="a repeat with the same key returns the job it created (1 to 200 visible "
+        "ASCII characters)",
+    ),
+]
+OffsetQuery = Annotated[int, Query(ge=0, le=MAX_OFFSET)]
+LimitQuery = Annotated[int, Query(ge=1, le=200)]
 
 #: The CSV columns of ``GET /v1/jobs/{id}/best?format=csv`` (one header line, one row).
 CSV_COLUMNS = (
@@ -53,22 +72,35 @@ class BestFormat(StrEnum):
     CSV = "csv"
 
 
-@router.post("", status_code=status.HTTP_201_CREATED, response_model=JobPublic)
+LOCATION = {"description": "the new resource's path", "schema": {"type": "string"}}
+CREATED: Responses = {201: {"headers": {"Location": LOCATION}}}
+
+
+@router.post(
+    "",
+    status_code=status.HTTP_201_CREATED,
+    response_model=JobPublic,
+    responses={**CREATED, **responses(413, 422)},
+)
 def create_job(
     job_in: JobCreate,
     store: StoreDep,
+    settings: SettingsDep,
     request: Request,
     response: Response,
-    idempotency_key: Annotated[str | None, Header(min_length=1, max_length=200)] = None,
+    idempotency_key: IdempotencyKeyHeader = None,
 ) -> JobPublic:
     """Queue a job. A repeated ``Idempotency-Key`` returns the job it created first (the
-    same request again) or 422 (a different request)."""
+    same request again) or 422 (a different request). 422 too when its work budget exceeds
+    ``SLIPEVO_MAX_LANE_STEPS``."""
     try:
-        settings = job_in.to_settings()
+        evolution_settings = job_in.to_settings()
     except ValueError as exc:  # a combination the schema's limits let through
-        raise HTTPException(status.HTTP_422_UNPROCESSABLE_CONTENT, str(exc)) from None
-    job = enqueue(store, settings, job_in, idempotency_key, response)
-    response.headers["Location"] = str(request.url_for("get_job", job_id=job.id))
+        unprocessable(["body"], str(exc))
+    job = enqueue(
+        store, evolution_settings, job_in, idempotency_key, response, settings.max_lane_steps
+    )
+    response.headers["Location"] = request.app.url_path_for("get_job", job_id=job.id)
     return job_public(job)
 
 
@@ -85,9 +117,12 @@ def enqueue(
     request_in: _Queued,
     idempotency_key: str | None,
     response: Response,
+    max_lane_steps: float,
 ) -> Job:
     """Queue a job (or return the one an earlier request with this idempotency key made:
-    ``Idempotent-Replayed: true``); a different request with a used key is a 422."""
+    ``Idempotent-Replayed: true``); a different request with a used key is a 422, and so is a
+    job whose work budget exceeds ``max_lane_steps``."""
+    check_budget(settings, max_lane_steps)
     fingerprint = hashlib.sha256(request_in.model_dump_json().encode()).hexdigest()
     job, created = store.create_job(
         settings,
@@ -101,13 +136,28 @@ def enqueue(
     return job
 
 
-@router.get("", response_model=JobsPublic)
+def check_budget(settings: EvolutionSettings | AnalysisSpec, max_lane_steps: float) -> None:
+    """422 naming the estimate and the limit when the work budget exceeds the limit."""
+    budget = budget_of(settings)
+    if budget.lane_steps > max_lane_steps:
+        unprocessable(
+            ["body"],
+            f"this needs up to {budget.lane_steps:.3g} lane-steps ({budget.lanes:,} lanes × "
+            f"{budget.steps_per_lane:,} RK4 steps each); the limit is {max_lane_steps:.3g} "
+            "(SLIPEVO_MAX_LANE_STEPS): fewer generations, genomes or starts, a shorter t_max "
+            "or a larger dt",
+            lane_steps=budget.lane_steps,
+            limit=max_lane_steps,
+        )
+
+
+@router.get("", response_model=JobsPublic, responses=responses(422))
 def list_jobs(
     store: StoreDep,
     status: JobStatus | None = None,
     mode: sim.Mode | None = None,
-    offset: Annotated[int, Query(ge=0)] = 0,
-    limit: Annotated[int, Query(ge=1, le=200)] = 50,
+    offset: OffsetQuery = 0,
+    limit: LimitQuery = 50,
 ) -> JobsPublic:
     """Jobs, newest first, filtered by status and mode, one page at a time."""
     jobs, count = store.list_jobs(
@@ -116,13 +166,13 @@ def list_jobs(
     return JobsPublic(data=[job_public(j) for j in jobs], count=count, offset=offset, limit=limit)
 
 
-@router.get("/{job_id}", response_model=JobPublic)
+@router.get("/{job_id}", response_model=JobPublic, responses=responses(404))
 def get_job(job_id: str, store: StoreDep) -> JobPublic:
-    """A job: status, progress, best so far, timestamps, attempts, error."""
+    """A job: status, progress, best so far, timestamps, attempts, error, work budget."""
     return job_public(evolution(store.get_job(job_id)))
 
 
-@router.post("/{job_id}/cancel", response_model=JobPublic)
+@router.post("/{job_id}/cancel", response_model=JobPublic, responses=responses(404, 409))
 def cancel_job(job_id: str, store: StoreDep) -> JobPublic:
     """Cancel a job: a queued one at once, a running one after its current generation
     (409 for a finished job)."""
@@ -130,7 +180,7 @@ def cancel_job(job_id: str, store: StoreDep) -> JobPublic:
     return job_public(store.request_cancel(job_id))
 
 
-@router.get("/{job_id}/generations", response_model=GenerationsPublic)
+@router.get("/{job_id}/generations", response_model=GenerationsPublic, responses=responses(404))
 def job_generations(job_id: str, store: StoreDep) -> GenerationsPublic:
     """Every recorded generation: best, mean and median figures and the best genome."""
     evolution(store.get_job(job_id))
@@ -141,7 +191,7 @@ def job_generations(job_id: str, store: StoreDep) -> GenerationsPublic:
 @router.get(
     "/{job_id}/best",
     response_model=BestPublic,
-    responses={200: {"content": {"text/csv": {}}}, 404: {"description": "nothing evaluated yet"}},
+    responses={200: {"content": {"text/csv": {}}}, **responses(404, 422)},
 )
 def job_best(
     job_id: str, store: StoreDep, format: BestFormat = BestFormat.JSON
@@ -211,6 +261,12 @@ def job_public(job: Job) -> JobPublic:
     )
 
 
+def budget_public(job: Job) -> BudgetPublic:
+    """The work budget of a stored evolution or analysis."""
+    kind = AnalysisSpec if job.kind.analysis else EvolutionSettings
+    return BudgetPublic.of(budget_of(kind.from_dict(job.settings)))
+
+
 def queued_fields(job: Job) -> dict[str, Any]:
     """The :class:`QueuedPublic` fields of a stored job or analysis."""
     return {
@@ -223,6 +279,7 @@ def queued_fields(job: Job) -> dict[str, Any]:
         "finished_at": job.finished_at,
         "updated_at": job.updated_at,
         "attempts": [AttemptPublic(**vars(a)) for a in job.attempts],
+        "budget": budget_public(job),
     }
 
 

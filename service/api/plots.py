@@ -15,6 +15,7 @@ from fastapi import APIRouter, HTTPException, Response, status
 
 from service.api.deps import StoreDep
 from service.api.jobs import evolution, generation_public
+from service.schemas.common import responses
 from worker.plots import PlotFormat, analysis_plot, fitness_plot
 
 router = APIRouter(prefix="/jobs", tags=["jobs"])
@@ -39,7 +40,7 @@ def plot_response(image: bytes, fmt: PlotFormat, stem: str) -> Response:
 @router.get(
     "/{job_id}/plots/{name}.{fmt}",
     response_class=Response,
-    responses={200: {"content": {"image/png": {}, "image/svg+xml": {}}}, 404: {}},
+    responses={200: {"content": {"image/png": {}, "image/svg+xml": {}}}, **responses(404, 422)},
 )
 def job_plot(job_id: str, name: JobPlot, fmt: PlotFormat, store: StoreDep) -> Response:
     """A figure of the job as PNG or SVG."""

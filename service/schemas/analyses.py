@@ -9,10 +9,12 @@ from __future__ import annotations
 
 from typing import Any, Self
 
-from pydantic import BaseModel, Field, field_validator, model_validator
+from pydantic import BaseModel, Field, StrictBool, field_validator, model_validator
 
 import sim
-from service.schemas.jobs import STRICT, GridIn, QueuedPublic, ScenarioIn
+from service.schemas.common import STRICT, Float, Int, Line
+from service.schemas.jobs import MAX_NAME, MAX_PRIORITY, GridIn, QueuedPublic, ScenarioIn
+from sim.genome import N_GENES
 from worker.analyses import MAX_STARTS, MAX_STEP_HEIGHTS, AnalysisKind
 
 
@@ -22,28 +24,33 @@ class AnalysisCreate(BaseModel):
     model_config = STRICT
 
     kind: AnalysisKind
-    genome: list[float] | None = Field(
-        default=None, description="the rule set's ten genes (SPEC §3)"
+    genome: list[Float] | None = Field(
+        default=None,
+        min_length=N_GENES,
+        max_length=N_GENES,
+        description="the rule set's ten genes (SPEC §3)",
     )
-    job_id: str | None = Field(default=None, description="analyse this job's best rule set")
-    non_adapting: bool = Field(default=False, description="analyse the non-adapting model")
+    job_id: Line | None = Field(
+        default=None, max_length=MAX_NAME, description="analyse this job's best rule set"
+    )
+    non_adapting: StrictBool = Field(default=False, description="analyse the non-adapting model")
     mode: sim.Mode | None = Field(default=None, description="required with genome/non_adapting")
     grid: GridIn | None = Field(default=None, description="default: the job's, else SPEC's")
     scenario: ScenarioIn | None = Field(default=None, description="default: the job's, else SPEC's")
-    step_heights: list[float] | None = Field(
+    step_heights: list[Float] | None = Field(
         default=None,
         min_length=1,
         max_length=MAX_STEP_HEIGHTS,
         description="step_sweep: step heights in m (negative: down) at scenario.step_time",
     )
-    starts: list[tuple[float, float]] | None = Field(
+    starts: list[tuple[Float, Float]] | None = Field(
         default=None,
         min_length=1,
         max_length=MAX_STARTS,
         description="trajectory: starts as [angle in degrees, stiffness in N/m]",
     )
-    priority: int = Field(default=0, ge=-1000, le=1000)
-    name: str | None = Field(default=None, max_length=200)
+    priority: Int = Field(default=0, ge=-MAX_PRIORITY, le=MAX_PRIORITY)
+    name: Line | None = Field(default=None, max_length=MAX_NAME)
 
     @field_validator("genome")
     @classmethod

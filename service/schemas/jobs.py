@@ -1,28 +1,39 @@
 """Schemas of the jobs resource: ``JobCreate`` (with its limits), ``QueuedPublic`` (the fields
 an analysis shares), ``JobPublic``, ``JobsPublic``,
-``GenerationPublic``, ``GenerationsPublic`` and ``BestPublic``."""
+``GenerationPublic``, ``GenerationsPublic`` and ``BestPublic``.
+
+The limits keep a request within the model's meaning, in SPEC's terms: dt from 1e-5 s (SPEC's
+1 ms agrees with 0.1 ms; smaller steps only add rounding and cost) to 0.01 s; t_max and
+step_time up to 1,000 s (10 × SPEC's 100 s); up to 200 values per grid axis (5 × SPEC's 40);
+population 4 to 500 (10 × SPEC's 50); 1 to 1,000 generations (10 × SPEC's 100). Within them,
+the work budget (:mod:`worker.budget`) bounds what one request may cost."""
 
 from __future__ import annotations
 
 from datetime import datetime
 from typing import Any, Self
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, Field, model_validator
 
 import sim
 from service.records import AttemptOutcome, JobStatus
+from service.schemas.common import STRICT, Float, Int, Line
+from worker.budget import Budget
 from worker.fitness import Criterion
-from worker.settings import EvolutionSettings
+from worker.settings import MIN_POPULATION, EvolutionSettings
 
 MAX_AXIS_COUNT = 200
 MAX_POPULATION = 500
 MAX_GENERATIONS = 1000
 MAX_T_MAX = 1000.0
+MIN_DT = 1e-5
 MAX_DT = 0.01
+MAX_STIFFNESS = 1e7
+MAX_PRIORITY = 1000
+MAX_NAME = 200
 
 _DEFAULT_GRID = sim.Grid()
 _DEFAULT_SCENARIO = sim.Scenario()
-STRICT = ConfigDict(extra="forbid", allow_inf_nan=False)
 
 
 class AxisIn(BaseModel):
@@ -30,9 +41,9 @@ class AxisIn(BaseModel):
 
     model_config = STRICT
 
-    min: float
-    max: float
-    count: int = Field(ge=1, le=MAX_AXIS_COUNT)
+    min: Float
+    max: Float
+    count: Int = Field(ge=1, le=MAX_AXIS_COUNT)
 
     @model_validator(mode="after")
     def _ordered(self) -> Self:
@@ -44,17 +55,17 @@ class AxisIn(BaseModel):
 class AngleAxisIn(AxisIn):
     """Start angles of attack, degrees from the horizontal, in (0, 90]."""
 
-    min: float = Field(default=_DEFAULT_GRID.angles.min, gt=0, le=90)
-    max: float = Field(default=_DEFAULT_GRID.angles.max, gt=0, le=90)
-    count: int = Field(default=_DEFAULT_GRID.angles.count, ge=1, le=MAX_AXIS_COUNT)
+    min: Float = Field(default=_DEFAULT_GRID.angles.min, gt=0, le=90)
+    max: Float = Field(default=_DEFAULT_GRID.angles.max, gt=0, le=90)
+    count: Int = Field(default=_DEFAULT_GRID.angles.count, ge=1, le=MAX_AXIS_COUNT)
 
 
 class StiffnessAxisIn(AxisIn):
     """Start leg stiffnesses, N/m, in (0, 10⁷]."""
 
-    min: float = Field(default=_DEFAULT_GRID.stiffness.min, gt=0, le=1e7)
-    max: float = Field(default=_DEFAULT_GRID.stiffness.max, gt=0, le=1e7)
-    count: int = Field(default=_DEFAULT_GRID.stiffness.count, ge=1, le=MAX_AXIS_COUNT)
+    min: Float = Field(default=_DEFAULT_GRID.stiffness.min, gt=0, le=MAX_STIFFNESS)
+    max: Float = Field(default=_DEFAULT_GRID.stiffness.max, gt=0, le=MAX_STIFFNESS)
+    count: Int = Field(default=_DEFAULT_GRID.stiffness.count, ge=1, le=MAX_AXIS_COUNT)
 
 
 class GridIn(BaseModel):
@@ -77,10 +88,12 @@ class ScenarioIn(BaseModel):
 
     model_config = STRICT
 
-    t_max: float = Field(default=_DEFAULT_SCENARIO.t_max, gt=0, le=MAX_T_MAX)
-    dt: float = Field(default=_DEFAULT_SCENARIO.dt, gt=0, le=MAX_DT)
-    step_height: float = Field(default=_DEFAULT_SCENARIO.step_height, ge=-100, le=100)
-    step_time: float = Field(default=_DEFAULT_SCENARIO.step_time, ge=0, le=MAX_T_MAX)
+    t_max: Float = Field(default=_DEFAULT_SCENARIO.t_max, gt=0, le=MAX_T_MAX, description="s")
+    dt: Float = Field(
+        default=_DEFAULT_SCENARIO.dt, ge=MIN_DT, le=MAX_DT, description="s, the RK4 step"
+    )
+    step_height: Float = Field(default=_DEFAULT_SCENARIO.step_height, ge=-100, le=100)
+    step_time: Float = Field(default=_DEFAULT_SCENARIO.step_time, ge=0, le=MAX_T_MAX)
 
     def to_scenario(self) -> sim.Scenario:
         return sim.Scenario(
@@ -95,11 +108,11 @@ class JobCreate(BaseModel):
 
     mode: sim.Mode
     criterion: Criterion
-    generations: int = Field(ge=1, le=MAX_GENERATIONS)
-    population: int = Field(default=50, ge=4, le=MAX_POPULATION)
-    seed: int = Field(default=0, ge=0, le=2**63 - 1)
-    priority: int = Field(default=0, ge=-1000, le=1000)
-    name: str | None = Field(default=None, max_length=200)
+    generations: Int = Field(ge=1, le=MAX_GENERATIONS)
+    population: Int = Field(default=50, ge=MIN_POPULATION, le=MAX_POPULATION)
+    seed: Int = Field(default=0, ge=0, le=2**63 - 1)
+    priority: Int = Field(default=0, ge=-MAX_PRIORITY, le=MAX_PRIORITY)
+    name: Line | None = Field(default=None, max_length=MAX_NAME)
     grid: GridIn = Field(default_factory=GridIn)
     scenario: ScenarioIn = Field(default_factory=ScenarioIn)
 
@@ -138,8 +151,29 @@ class BestSoFarPublic(BaseModel):
     generation: int
 
 
+class BudgetPublic(BaseModel):
+    """The upper bound of a job's work (:mod:`worker.budget`), from its settings."""
+
+    lanes: int = Field(description="runs of one rule set from one start, in all")
+    steps_per_lane: int = Field(description="the most RK4 steps of dt one lane takes")
+    lane_steps: int = Field(description="lanes × steps_per_lane; SLIPEVO_MAX_LANE_STEPS bounds it")
+    lanes_per_call: int = Field(description="the most lanes one kernel call holds")
+    bytes_per_call: int = Field(description="estimated peak memory of one kernel call, bytes")
+
+    @classmethod
+    def of(cls, budget: Budget) -> BudgetPublic:
+        return cls(
+            lanes=budget.lanes,
+            steps_per_lane=budget.steps_per_lane,
+            lane_steps=budget.lane_steps,
+            lanes_per_call=budget.lanes_per_call,
+            bytes_per_call=budget.bytes_per_call,
+        )
+
+
 class QueuedPublic(BaseModel):
-    """What every queued thing has (evolution jobs and analyses): identity, status, times."""
+    """What every queued thing has (evolution jobs and analyses): identity, status, times and
+    the work budget."""
 
     id: str
     name: str | None
@@ -150,6 +184,7 @@ class QueuedPublic(BaseModel):
     finished_at: datetime | None
     updated_at: datetime
     attempts: list[AttemptPublic]
+    budget: BudgetPublic
 
 
 class JobPublic(QueuedPublic):

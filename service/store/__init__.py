@@ -26,6 +26,7 @@ from service.store.base import (
     JobNotFoundError,
     LeaseLostError,
     StoreError,
+    is_job_id,
     utcnow,
 )
 from service.store.jobs import JobsMixin
@@ -39,6 +40,7 @@ __all__ = [
     "LeaseLostError",
     "Store",
     "StoreError",
+    "is_job_id",
     "utcnow",
 ]
 

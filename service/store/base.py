@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import re
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from datetime import UTC, datetime
+from uuid import uuid4
 
 from sqlalchemy import Engine, select
 from sqlalchemy.orm import Session, sessionmaker
@@ -38,6 +40,20 @@ class LeaseLostError(StoreError):
 
 def utcnow() -> datetime:
     return datetime.now(UTC)
+
+
+#: A job's id: 32 lowercase hexadecimal digits (``uuid4().hex``).
+_JOB_ID = re.compile(r"[0-9a-f]{32}")
+
+
+def new_job_id() -> str:
+    return uuid4().hex
+
+
+def is_job_id(text: str) -> bool:
+    """Whether ``text`` has the form of a job id (anything else names no job, on any backend:
+    PostgreSQL would refuse a NUL in the query, for one)."""
+    return _JOB_ID.fullmatch(text) is not None
 
 
 class StoreBase:
@@ -75,6 +91,8 @@ class StoreBase:
             yield session
 
     def _job(self, session: Session, job_id: str) -> Job:
+        if not is_job_id(job_id):
+            raise JobNotFoundError(job_id)
         query = select(JobRow).where(JobRow.id == job_id)
         row = session.scalar(query.execution_options(populate_existing=True))
         if row is None:

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from collections.abc import Collection
-from uuid import uuid4
 
 from sqlalchemy import ColumnElement, func, select
 from sqlalchemy.exc import IntegrityError
@@ -16,6 +15,8 @@ from service.store.base import (
     JobNotFoundError,
     StoreBase,
     StoreError,
+    is_job_id,
+    new_job_id,
 )
 from service.store.convert import job_of
 from worker.analyses import AnalysisSpec
@@ -73,7 +74,7 @@ class JobsMixin(StoreBase):
             kind, criterion = JobKind.EVOLUTION, str(settings.criterion)
             total = settings.generations
         return JobRow(
-            id=uuid4().hex,
+            id=new_job_id(),
             name=name,
             kind=kind,
             status=JobStatus.QUEUED,
@@ -130,6 +131,8 @@ class JobsMixin(StoreBase):
         """Cancel a queued job now, a running one between two generations.
 
         Raises :class:`JobNotFoundError`, or :class:`JobFinishedError` for a finished job."""
+        if not is_job_id(job_id):
+            raise JobNotFoundError(job_id)
         now = self.now()
         with self._writing() as session:
             row = session.scalar(select(JobRow).where(JobRow.id == job_id).with_for_update())

@@ -6,7 +6,7 @@ from sqlalchemy import select
 
 from service.models import CheckpointRow, GenerationRow, GenomeRow, JobRow
 from service.records import Generation, GenomeResult
-from service.store.base import JobNotFoundError, StoreBase
+from service.store.base import JobNotFoundError, StoreBase, is_job_id
 from service.store.convert import generation_of, genome_of
 from worker.fitness import Criterion
 from worker.state import GAState
@@ -17,12 +17,16 @@ class ResultsMixin(StoreBase):
 
     def latest_checkpoint(self, job_id: str) -> GAState | None:
         """The job's GA state after its last recorded generation (None before the first)."""
+        if not is_job_id(job_id):
+            return None
         with self._reading() as session:
             text = session.scalar(select(CheckpointRow.state).where(CheckpointRow.job_id == job_id))
         return None if text is None else GAState.from_json(text)
 
     def generations(self, job_id: str) -> list[Generation]:
         """The job's recorded generations in order (:class:`JobNotFoundError` for no such job)."""
+        if not is_job_id(job_id):
+            raise JobNotFoundError(job_id)
         with self._reading() as session:
             if session.scalar(select(JobRow.seq).where(JobRow.id == job_id)) is None:
                 raise JobNotFoundError(job_id)

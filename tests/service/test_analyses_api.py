@@ -128,7 +128,7 @@ def test_a_succeeded_job_has_its_fitness_curve_and_the_map_of_its_best(client: T
 @pytest.mark.parametrize(
     ("payload", "field", "reason"),
     [
-        ({**MAP, "genome": GENOME[:9]}, "genome", "10 genes"),
+        ({**MAP, "genome": GENOME[:9]}, "genome", "at least 10 items"),
         ({**MAP, "genome": [*GENOME[:3], 1.5, *GENOME[4:]]}, "genome", "gene 4"),
         ({**MAP, "kind": "step_sweep"}, "body", "step_heights is required"),
         ({**MAP, "kind": "step_sweep", "step_heights": []}, "step_heights", "at least 1"),
@@ -145,8 +145,5 @@ def test_bad_requests_are_refused_with_the_field_and_the_reason(
 ) -> None:
     response = client.post("/v1/analyses", json=payload)
     assert response.status_code == 422, response.text
-    detail = response.json()["detail"]
-    if isinstance(detail, str):  # raised after the schema (the spec's own checks)
-        assert field == "body" and reason in detail
-        return
+    detail = response.json()["detail"]  # a list, also for the spec's own checks
     assert any(field in map(str, d["loc"]) and reason in d["msg"] for d in detail), detail

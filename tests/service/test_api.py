@@ -178,7 +178,9 @@ def test_idempotency_key(client: TestClient) -> None:
     assert again.headers["idempotent-replayed"] == "true"
     assert "idempotent-replayed" not in first.headers
     other = client.post("/v1/jobs", json=body(seed=12), headers=headers)
-    assert other.status_code == 422 and "order-66" in other.json()["detail"]
+    assert other.status_code == 422  # a list of reasons, as every 422 (the schema says so)
+    (error,) = other.json()["detail"]
+    assert error["loc"] == ["header", "idempotency-key"] and "order-66" in error["msg"]
     unkeyed = client.post("/v1/jobs", json=SMALL)
     assert unkeyed.json()["id"] != first.json()["id"]
     assert client.get("/v1/jobs").json()["count"] == 2

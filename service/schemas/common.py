@@ -1,0 +1,91 @@
+"""What every schema shares: strict number and text types, page bounds and the error bodies.
+
+Inputs are checked as their JSON Schema says and nothing more lenient: a number field takes a
+JSON number (an integer field also ``150.0``, as JSON Schema's ``integer`` does) but never a
+boolean or a string; NaN and ±Infinity (which Python's JSON parser lets through) are refused as
+not finite; text is one line of Unicode without NUL or other control characters (PostgreSQL
+cannot store NUL; a lone surrogate is not Unicode).
+
+Error bodies: ``ErrorPublic`` (``{"detail": "…"}``) for 400, 401, 404, 405, 409 and 413;
+``ValidationErrorPublic`` (``{"detail": [{type, loc, msg, ctx?}, …]}``) for every 422.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Any
+
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, StrictFloat
+
+#: Request models: unknown fields and non-finite numbers are refused.
+STRICT = ConfigDict(extra="forbid", allow_inf_nan=False)
+#: The largest page offset (every backend's 32-bit integer; far beyond any real listing).
+MAX_OFFSET = 2**31 - 1
+#: One line of text: no C0 control character (NUL included) and no DEL.
+LINE_PATTERN = r"^[^\x00-\x1f\x7f]*$"
+#: An idempotency key: 1 to 200 visible ASCII characters.
+KEY_PATTERN = r"^[!-~]{1,200}$"
+#: The longest the service holds a read until the resource changes (``?wait=``), seconds.
+MAX_WAIT_SECONDS = 60.0
+
+
+def _json_number(value: Any) -> Any:
+    """Refuse what JSON Schema's ``integer`` refuses but pydantic's lax int would convert."""
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise ValueError("Input should be a valid integer")
+    return value
+
+
+#: An integer field: a JSON integer (or an integral number such as 150.0), never true or "1".
+Int = Annotated[int, BeforeValidator(_json_number)]
+#: A number field: a JSON number, never true or "1" (finite, by :data:`STRICT`).
+Float = StrictFloat
+#: A one-line name or label.
+Line = Annotated[str, Field(pattern=LINE_PATTERN)]
+
+
+class ErrorPublic(BaseModel):
+    """An error with one message."""
+
+    detail: str
+
+
+class FieldErrorPublic(BaseModel):
+    """One reason a request was refused: where (``loc``, e.g. ``["body", "scenario", "dt"]``),
+    what (``type``), why (``msg``); ``ctx`` holds figures some errors name (e.g. the work
+    budget's estimate and limit)."""
+
+    type: str
+    loc: list[str | int]
+    msg: str
+    ctx: dict[str, Any] | None = None
+
+
+class ValidationErrorPublic(BaseModel):
+    """A request refused as invalid (HTTP 422): every reason found (at most a few dozen)."""
+
+    detail: list[FieldErrorPublic]
+
+
+_DESCRIPTIONS = {
+    400: "The request could not be read",
+    401: "A valid bearer token is required (SLIPEVO_API_TOKEN is set)",
+    404: "No such resource",
+    409: "The resource's state does not allow this",
+    413: "The request body is larger than SLIPEVO_MAX_BODY_BYTES",
+    422: "The request is invalid: every field and reason",
+}
+
+
+#: OpenAPI ``responses`` of a route: status → description, model, headers, content.
+Responses = dict[int | str, dict[str, Any]]
+
+
+def responses(*codes: int) -> Responses:
+    """The OpenAPI ``responses`` of the error statuses ``codes``, with their body models."""
+    return {
+        code: {
+            "model": ValidationErrorPublic if code == 422 else ErrorPublic,
+            "description": _DESCRIPTIONS[code],
+        }
+        for code in codes
+    }
