@@ -14,6 +14,11 @@ Errors: every failed request raises :class:`SlipevoError` with the HTTP status a
 server's message (``status`` is None when the server could not be reached). Idempotent calls
 (GETs, and ``submit`` with an ``idempotency_key``) are retried on connection errors with
 exponential backoff; other calls are sent once.
+
+Following a job (:meth:`SlipevoClient.wait`, :meth:`SlipevoClient.wait_analysis`) is a
+long-poll: each request carries the ETag of the state the client has and ``?wait=``, and the
+service answers as soon as the job changed (or 304 after ``poll`` seconds), so the client
+learns of every change at once with one request per change.
 """
 
 from __future__ import annotations
@@ -31,6 +36,7 @@ from pydantic_core import to_jsonable_python
 
 from service.records import JobStatus
 from service.schemas.analyses import AnalysesPublic, AnalysisCreate, AnalysisPublic
+from service.schemas.common import MAX_WAIT_SECONDS
 from service.schemas.genomes import GenomesPublic
 from service.schemas.jobs import BestPublic, GenerationsPublic, JobCreate, JobPublic, JobsPublic
 
@@ -43,7 +49,11 @@ RETRYABLE = (httpx.ConnectError, httpx.ConnectTimeout, httpx.ReadError, httpx.Re
 #: Request-location prefixes that FastAPI puts before a field name in a 422 error.
 _LOCATIONS = {"body", "query", "path", "header", "cookie"}
 
+#: How long the service may hold one request of :meth:`SlipevoClient.wait` by default, seconds.
+WAIT_SECONDS = 25.0
+
 Model = TypeVar("Model", bound=BaseModel)
+Queued = TypeVar("Queued", JobPublic, AnalysisPublic)
 BestFormat = Literal["json", "csv"]
 PlotFormat = Literal["png", "svg"]
 
@@ -163,27 +173,24 @@ class SlipevoClient:
         job_id: str,
         on_progress: Callable[[JobPublic], None] | None = None,
         *,
-        poll: float = 1.0,
+        poll: float = WAIT_SECONDS,
         timeout: float | None = None,
     ) -> JobPublic:
-        """Poll the job every ``poll`` seconds until it has finished; return its final state.
+        """Follow the job until it has finished; return its final state.
 
+        Each request is held by the service until the job changes, at most ``poll`` seconds.
         ``on_progress`` is called with the job first and whenever its progress or status
         changed. ``timeout`` (seconds) raises :class:`SlipevoError` with status None.
         """
-        deadline = None if timeout is None else time.monotonic() + timeout
-        seen: tuple[object, ...] | None = None
-        while True:
-            job = self.job(job_id)
+        seen: list[tuple[object, ...]] = []
+
+        def changed(job: JobPublic) -> None:
             now = (job.status, job.progress.generation, job.cancel_requested)
-            if on_progress is not None and now != seen:
+            if on_progress is not None and now not in seen[-1:]:
                 on_progress(job)
-            seen = now
-            if job.status.finished:
-                return job
-            if deadline is not None and time.monotonic() >= deadline:
-                raise SlipevoError(None, f"job {job_id} did not finish within {timeout:g} s")
-            time.sleep(poll)
+            seen.append(now)
+
+        return self._follow(f"/v1/jobs/{job_id}", JobPublic, changed, poll, timeout, "job")
 
     def generations(self, job_id: str) -> GenerationsPublic:
         """Every recorded generation of the job: best, mean and median figures."""
@@ -243,15 +250,11 @@ class SlipevoClient:
         return _parse(AnalysesPublic, self._get("/v1/analyses", params=params))
 
     def wait_analysis(
-        self, analysis_id: str, *, poll: float = 1.0, timeout: float | None = None
+        self, analysis_id: str, *, poll: float = WAIT_SECONDS, timeout: float | None = None
     ) -> AnalysisPublic:
-        """Poll every ``poll`` seconds until the analysis has finished; its final state."""
-        deadline = None if timeout is None else time.monotonic() + timeout
-        while not (analysis := self.analysis(analysis_id)).status.finished:
-            if deadline is not None and time.monotonic() >= deadline:
-                raise SlipevoError(None, f"analysis {analysis_id} did not finish in {timeout:g} s")
-            time.sleep(poll)
-        return analysis
+        """Follow the analysis until it has finished (as :meth:`wait`); its final state."""
+        path = f"/v1/analyses/{analysis_id}"
+        return self._follow(path, AnalysisPublic, lambda _: None, poll, timeout, "analysis")
 
     def analysis_plot(self, analysis_id: str, format: PlotFormat = "png") -> bytes:
         """The figure of a succeeded analysis as PNG or SVG bytes."""
@@ -274,6 +277,43 @@ class SlipevoClient:
             return False
 
     # -- transport ----------------------------------------------------------------------------
+
+    def _follow(
+        self,
+        path: str,
+        model: type[Queued],
+        on_change: Callable[[Queued], None],
+        poll: float,
+        timeout: float | None,
+        what: str,
+    ) -> Queued:
+        """Long-poll ``path`` until the job or analysis there has finished (see the module)."""
+        deadline = None if timeout is None else time.monotonic() + timeout
+        hold = max(0.0, min(poll, MAX_WAIT_SECONDS))
+        etag: str | None = None
+        while True:
+            if deadline is not None:
+                hold = max(0.0, min(hold, deadline - time.monotonic()))
+            conditional = {"If-None-Match": etag} if etag else {}
+            response = self._request(
+                "GET",
+                path,
+                params={"wait": hold} if etag else None,
+                headers=conditional,
+                timeout=self.http.timeout.read + hold if self.http.timeout.read else None,
+                idempotent=True,
+            )
+            if response.status_code != 304:
+                current = _parse(model, response)
+                on_change(current)
+                if current.status.finished:
+                    return current
+                etag = response.headers.get("etag")
+                if etag is None:  # no long-poll without an ETag: look again after ``poll``
+                    time.sleep(poll)
+            if deadline is not None and time.monotonic() >= deadline:
+                name = f"{what} {path.rsplit('/', 1)[-1]}"
+                raise SlipevoError(None, f"{name} did not finish within {timeout:g} s")
 
     def _create(
         self,

@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from datetime import datetime
 from enum import StrEnum
-from typing import Any
+from typing import Any, NamedTuple
 
 
 class JobStatus(StrEnum):
@@ -105,6 +105,19 @@ class Job:
     attempts: tuple[Attempt, ...] = ()
     kind: JobKind = JobKind.EVOLUTION
     result: dict[str, Any] | None = None
+
+
+class JobVersion(NamedTuple):
+    """What changes whenever a job's public record does: every write of the store changes its
+    status, its attempt count, its generations done or its cancel request, and ``updated_at``
+    (a heartbeat only this). ``kind`` never changes."""
+
+    updated_at: datetime
+    status: JobStatus
+    attempts: int
+    generations_done: int
+    cancel_requested: bool
+    kind: JobKind
 
 
 @dataclass(frozen=True)

@@ -15,7 +15,7 @@ from clients.cli import options
 from clients.cli.evolve import CriterionOption, GenerationsOption, PopulationOption, SeedOption
 from clients.cli.remote import TokenOption, UrlOption, connect
 from clients.cli.watch import PollOption, follow
-from clients.client import DEFAULT_URL
+from clients.client import DEFAULT_URL, WAIT_SECONDS
 from worker.fitness import Criterion
 
 JOB_PANEL = "Job"
@@ -55,7 +55,7 @@ def submit(
     wait: Annotated[
         bool, typer.Option("--wait", help="Follow the job until it finishes (as watch).")
     ] = False,
-    poll: PollOption = 1.0,
+    poll: PollOption = WAIT_SECONDS,
     url: UrlOption = DEFAULT_URL,
     token: TokenOption = None,
 ) -> None:

@@ -3,6 +3,10 @@
 On a terminal a progress bar shows the generation, the best and mean fitness (success rate %
 / mean recovery) and the ETA; otherwise one line per generation is printed on stderr. The
 exit status is 0 when the job succeeded and 1 when it failed or was cancelled.
+
+The job is followed with long-polls (:meth:`clients.client.SlipevoClient.wait`): the service
+answers as soon as the job changes, so every generation shows at once, and an idle job costs
+one request per ``--poll`` seconds.
 """
 
 from __future__ import annotations
@@ -14,12 +18,20 @@ from rich.console import Console
 
 from clients.cli.progress import GenerationProgress, figures_text
 from clients.cli.remote import API_ERROR, JobIdArgument, TokenOption, UrlOption, connect
-from clients.client import DEFAULT_URL, SlipevoClient
+from clients.client import DEFAULT_URL, WAIT_SECONDS, SlipevoClient
 from service.records import JobStatus
+from service.schemas.common import MAX_WAIT_SECONDS
 from service.schemas.jobs import JobPublic
 
 PollOption = Annotated[
-    float, typer.Option("--poll", min=0.05, help="Seconds between two looks at the job.")
+    float,
+    typer.Option(
+        "--poll",
+        min=0.05,
+        max=MAX_WAIT_SECONDS,
+        help="The longest the service holds one look at the job (it answers as soon as the job "
+        "changes).",
+    ),
 ]
 
 
@@ -82,7 +94,7 @@ def follow(client: SlipevoClient, job_id: str, poll: float) -> JobPublic:
 
 def watch(
     job_id: JobIdArgument,
-    poll: PollOption = 1.0,
+    poll: PollOption = WAIT_SECONDS,
     url: UrlOption = DEFAULT_URL,
     token: TokenOption = None,
 ) -> None:

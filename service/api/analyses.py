@@ -19,7 +19,16 @@ from service.api.jobs import (
     enqueue,
     queued_fields,
 )
-from service.api.plots import PlotFormat, plot_response
+from service.api.plots import IMAGE, PlotFormat, plot_response
+from service.api.polling import (
+    ETAG_HEADERS,
+    NOT_MODIFIED,
+    IfNoneMatchHeader,
+    Rendered,
+    WaitQuery,
+    conditional,
+    json_of,
+)
 from service.records import Job, JobKind, JobStatus
 from service.schemas.analyses import AnalysesPublic, AnalysisCreate, AnalysisPublic, AnalysisSummary
 from service.schemas.common import responses
@@ -70,10 +79,33 @@ def list_analyses(
     return AnalysesPublic(data=data, count=count, offset=offset, limit=limit)
 
 
-@router.get("/{analysis_id}", response_model=AnalysisPublic, responses=responses(404))
-def get_analysis(analysis_id: str, store: StoreDep) -> AnalysisPublic:
-    """An analysis: status, timestamps, attempts and, once it has succeeded, its result."""
-    return analysis_public(analysis_of(store.get_job(analysis_id)))
+@router.get(
+    "/{analysis_id}",
+    response_model=AnalysisPublic,
+    responses={200: {"headers": ETAG_HEADERS}, **NOT_MODIFIED, **responses(404, 422)},
+)
+async def get_analysis(
+    analysis_id: str,
+    store: StoreDep,
+    request: Request,
+    wait: WaitQuery = 0.0,
+    if_none_match: IfNoneMatchHeader = None,
+) -> Response:
+    """An analysis: status, timestamps, attempts and, once it has succeeded, its result; an
+    ETag, 304 and ``wait`` as for jobs."""
+    renderings = request.app.state.renderings
+
+    def current() -> Rendered:
+        version = store.job_version(analysis_id)
+        return renderings.get(
+            ("analysis", analysis_id),
+            version,
+            lambda: json_of(analysis_public(analysis_of(store.get_job(analysis_id)))),
+        )
+
+    return await conditional(
+        current, media_type="application/json", if_none_match=if_none_match, wait=wait
+    )
 
 
 @router.post("/{analysis_id}/cancel", response_model=AnalysisPublic, responses=responses(404, 409))
@@ -86,14 +118,38 @@ def cancel_analysis(analysis_id: str, store: StoreDep) -> AnalysisPublic:
 @router.get(
     "/{analysis_id}/plot.{fmt}",
     response_class=Response,
-    responses={200: {"content": {"image/png": {}, "image/svg+xml": {}}}, **responses(404, 422)},
+    responses={**IMAGE, **NOT_MODIFIED, **responses(404, 422)},
 )
-def analysis_plot_image(analysis_id: str, fmt: PlotFormat, store: StoreDep) -> Response:
-    """The analysis's figure as PNG or SVG (404 until it has succeeded)."""
-    job = analysis_of(store.get_job(analysis_id))
-    if job.status != JobStatus.SUCCEEDED or job.result is None:
-        raise HTTPException(status.HTTP_404_NOT_FOUND, f"analysis {job.id} is {job.status}")
-    return plot_response(analysis_plot(job.result, fmt), fmt, f"slipevo-{job.id}-{job.kind}")
+async def analysis_plot_image(
+    analysis_id: str,
+    fmt: PlotFormat,
+    store: StoreDep,
+    request: Request,
+    if_none_match: IfNoneMatchHeader = None,
+) -> Response:
+    """The analysis's figure as PNG or SVG (404 until it has succeeded); drawn once."""
+    renderings = request.app.state.renderings
+    kinds: list[JobKind] = []
+
+    def current() -> Rendered:
+        version = store.job_version(analysis_id)
+        if not version.kind.analysis:
+            raise JobNotFoundError(analysis_id)
+        kinds.append(version.kind)
+        if version.status != JobStatus.SUCCEEDED:
+            raise HTTPException(
+                status.HTTP_404_NOT_FOUND, f"analysis {analysis_id} is {version.status}"
+            )
+        return renderings.get(  # a result never changes once stored
+            ("plot", analysis_id, fmt), version.status, lambda: draw(store.get_job(analysis_id))
+        )
+
+    def draw(job: Job) -> bytes:
+        assert job.result is not None  # succeeded
+        return analysis_plot(job.result, fmt)
+
+    stem = lambda: f"slipevo-{analysis_id}-{kinds[-1]}"  # noqa: E731
+    return await plot_response(current, fmt, stem, if_none_match)
 
 
 def analysis_spec(analysis_in: AnalysisCreate, store: Store) -> AnalysisSpec:

@@ -1,5 +1,6 @@
 """Dependencies of the routers, as ``Annotated`` aliases: ``SettingsDep``, ``StoreDep`` and
-``TokenDep`` (the bearer-token check of ``SLIPEVO_API_TOKEN``)."""
+``TokenDep`` (the bearer-token check of ``SLIPEVO_API_TOKEN``). They are ``async`` because they
+never block: FastAPI would otherwise run each in the thread pool, on every request."""
 
 from __future__ import annotations
 
@@ -15,12 +16,12 @@ from service.store import Store
 _bearer = HTTPBearer(auto_error=False, description="SLIPEVO_API_TOKEN, when it is set")
 
 
-def get_settings(request: Request) -> ServiceSettings:
+async def get_settings(request: Request) -> ServiceSettings:
     settings: ServiceSettings = request.app.state.settings
     return settings
 
 
-def get_store(request: Request) -> Store:
+async def get_store(request: Request) -> Store:
     store: Store = request.app.state.store
     return store
 
@@ -29,7 +30,7 @@ SettingsDep = Annotated[ServiceSettings, Depends(get_settings)]
 StoreDep = Annotated[Store, Depends(get_store)]
 
 
-def require_token(
+async def require_token(
     settings: SettingsDep,
     credentials: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)],
 ) -> None:

@@ -1,7 +1,8 @@
 """The jobs resource: submit, list, read, cancel; a job's generations and its best rule set.
 
 A submitted job's work budget (:mod:`worker.budget`) must be within ``SLIPEVO_MAX_LANE_STEPS``
-(422 naming both otherwise).
+(422 naming both otherwise). Reads of a job carry an ETag and may be held until it changes
+(``?wait=``, see :mod:`service.api.polling`).
 """
 
 from __future__ import annotations
@@ -17,6 +18,15 @@ from fastapi import APIRouter, Header, HTTPException, Query, Request, Response, 
 import sim
 from service.api.deps import SettingsDep, StoreDep
 from service.api.errors import unprocessable
+from service.api.polling import (
+    ETAG_HEADERS,
+    NOT_MODIFIED,
+    IfNoneMatchHeader,
+    Rendered,
+    WaitQuery,
+    conditional,
+    json_of,
+)
 from service.records import Generation, Job, JobKind, JobStatus
 from service.schemas.common import KEY_PATTERN, MAX_OFFSET, Responses, responses
 from service.schemas.jobs import (
@@ -166,10 +176,32 @@ def list_jobs(
     return JobsPublic(data=[job_public(j) for j in jobs], count=count, offset=offset, limit=limit)
 
 
-@router.get("/{job_id}", response_model=JobPublic, responses=responses(404))
-def get_job(job_id: str, store: StoreDep) -> JobPublic:
-    """A job: status, progress, best so far, timestamps, attempts, error, work budget."""
-    return job_public(evolution(store.get_job(job_id)))
+@router.get(
+    "/{job_id}",
+    response_model=JobPublic,
+    responses={200: {"headers": ETAG_HEADERS}, **NOT_MODIFIED, **responses(404, 422)},
+)
+async def get_job(
+    job_id: str,
+    store: StoreDep,
+    request: Request,
+    wait: WaitQuery = 0.0,
+    if_none_match: IfNoneMatchHeader = None,
+) -> Response:
+    """A job: status, progress, best so far, timestamps, attempts, error, work budget. With
+    ``If-None-Match`` its ETag: 304 while unchanged; ``wait`` holds the answer until it
+    changes (a long-poll)."""
+    renderings = request.app.state.renderings
+
+    def current() -> Rendered:
+        version = store.job_version(job_id)
+        return renderings.get(
+            ("job", job_id), version, lambda: json_of(job_public(evolution(store.get_job(job_id))))
+        )
+
+    return await conditional(
+        current, media_type="application/json", if_none_match=if_none_match, wait=wait
+    )
 
 
 @router.post("/{job_id}/cancel", response_model=JobPublic, responses=responses(404, 409))

@@ -8,7 +8,7 @@ from sqlalchemy import ColumnElement, func, select
 from sqlalchemy.exc import IntegrityError
 
 from service.models import IdempotencyKeyRow, JobRow
-from service.records import Job, JobKind, JobStatus
+from service.records import Job, JobKind, JobStatus, JobVersion
 from service.store.base import (
     IdempotencyConflictError,
     JobFinishedError,
@@ -95,6 +95,19 @@ class JobsMixin(StoreBase):
         """The job with its attempts, or :class:`JobNotFoundError`."""
         with self._reading() as session:
             return self._job(session, job_id)
+
+    def job_version(self, job_id: str) -> JobVersion:
+        """The job's version (one small query; :class:`JobNotFoundError` for no such job)."""
+        if not is_job_id(job_id):
+            raise JobNotFoundError(job_id)
+        columns = (JobRow.updated_at, JobRow.status, JobRow.attempts, JobRow.generations_done)
+        with self._reading() as session:
+            row = session.execute(
+                select(*columns, JobRow.cancel_requested, JobRow.kind).where(JobRow.id == job_id)
+            ).first()
+        if row is None:
+            raise JobNotFoundError(job_id)
+        return JobVersion(*row)
 
     def list_jobs(
         self,

@@ -49,6 +49,24 @@ def test_wait_returns_the_final_job_and_reports_progress(
     assert len(set(states)) == len(states)  # called only when something changed
 
 
+def test_wait_follows_the_job_with_long_polls(api: SlipevoClient) -> None:
+    """After the first read, every read names the state the client has (If-None-Match) and
+    asks the service to hold the answer until the job changes (``wait``)."""
+    sent: list[httpx.Request] = []
+    api.http.event_hooks["request"].append(sent.append)
+    try:
+        job = api.submit({**TINY_JOB, "seed": 5})
+        final = api.wait(job.id, poll=10, timeout=120)
+    finally:
+        api.http.event_hooks["request"].remove(sent.append)
+    assert final.status == JobStatus.SUCCEEDED
+    reads = [r for r in sent if r.method == "GET" and r.url.path == f"/v1/jobs/{job.id}"]
+    assert len(reads) >= 2 and "if-none-match" not in reads[0].headers
+    for read in reads[1:]:
+        assert read.headers["if-none-match"].startswith('"')
+        assert float(read.url.params["wait"]) > 0
+
+
 def test_job_jobs_generations(api: SlipevoClient, done: tuple[JobPublic, Any]) -> None:
     final, _ = done
     assert api.job(final.id) == final

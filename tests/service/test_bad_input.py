@@ -239,7 +239,7 @@ def test_every_status_a_route_returns_is_documented(tmp_path: Path) -> None:
         for method, operation in operations.items()
     }
     assert {"201", "401", "413", "422"} <= documented[("/v1/jobs", "post")]
-    assert {"200", "401", "404"} <= documented[("/v1/jobs/{job_id}", "get")]
+    assert {"200", "304", "401", "404", "422"} <= documented[("/v1/jobs/{job_id}", "get")]
     assert {"200", "401", "404", "409"} <= documented[("/v1/jobs/{job_id}/cancel", "post")]
     assert {"200", "401", "404", "409"} <= documented[("/v1/analyses/{analysis_id}/cancel", "post")]
     assert {"200", "401", "404", "422"} <= documented[("/v1/jobs/{job_id}/best", "get")]

@@ -1,0 +1,154 @@
+"""Cheap reads for pollers: ETags and 304s, long-polls, and everything rendered once.
+
+A job's public record (JSON) and its figures are rendered once per *version* and kept in a
+bounded in-process cache (:class:`Renderings`). The version is what the store says changes
+whenever the rendering would (:class:`service.records.JobVersion`, one small query): while a
+job is unchanged a read costs that query and no serialisation, and a figure is drawn once per
+(job, figure, format) for as long as its inputs stay the same.
+
+Every such read carries an ``ETag`` (a hash of the rendered bytes) and ``Cache-Control:
+no-cache``; a request whose ``If-None-Match`` names it gets 304 without a body. With
+``?wait=S`` (and ``If-None-Match``) the answer is held up to S seconds, the version checked
+every :data:`WAIT_CHECK_SECONDS`: 200 as soon as the job changed, 304 when it did not in time —
+a client follows a job with one request per change (a long-poll).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import hashlib
+import threading
+import time
+from collections import OrderedDict
+from collections.abc import Callable, Hashable
+from dataclasses import dataclass
+from typing import Annotated, Any
+
+from fastapi import Header, Query, Response, status
+from starlette.concurrency import run_in_threadpool
+
+from service.schemas.common import MAX_WAIT_SECONDS, Responses
+
+#: How often a held read looks at the job again, seconds.
+WAIT_CHECK_SECONDS = 0.2
+
+WaitQuery = Annotated[
+    float,
+    Query(
+        ge=0,
+        le=MAX_WAIT_SECONDS,
+        description="with If-None-Match: hold the answer up to this many seconds until the "
+        "resource changes (200), else 304",
+    ),
+]
+IfNoneMatchHeader = Annotated[
+    str | None,
+    Header(max_length=1000, description="the ETag of the version the client has: 304 if current"),
+]
+
+#: OpenAPI: the headers of a cached read and its 304.
+ETAG_HEADERS = {
+    "ETag": {"description": "the version of this answer", "schema": {"type": "string"}},
+    "Cache-Control": {"description": "no-cache: revalidate", "schema": {"type": "string"}},
+}
+NOT_MODIFIED: Responses = {
+    304: {"description": "Not modified since If-None-Match", "headers": ETAG_HEADERS}
+}
+
+
+@dataclass(frozen=True)
+class Rendered:
+    """One rendering: the version it was made from, its bytes and their ETag."""
+
+    version: Hashable
+    content: bytes
+    etag: str
+
+
+class Renderings:
+    """Renderings by key (e.g. ``("job", id)``), the most recently used first; at most
+    ``max_items`` of them and ``max_bytes`` in all. A key is rendered by one thread at a time,
+    so concurrent requests for a new figure draw it once."""
+
+    def __init__(self, max_items: int = 4096, max_bytes: int = 128 * 2**20) -> None:
+        self.max_items, self.max_bytes = max_items, max_bytes
+        self._items: OrderedDict[Hashable, Rendered] = OrderedDict()
+        self._bytes = 0
+        self._lock = threading.Lock()
+        self._key_locks: dict[Hashable, threading.Lock] = {}
+
+    def get(self, key: Hashable, version: Hashable, render: Callable[[], bytes]) -> Rendered:
+        """The rendering of ``key`` at ``version``, rendered now if it is not cached."""
+        found = self._cached(key, version)
+        if found is not None:
+            return found
+        with self._lock:
+            key_lock = self._key_locks.setdefault(key, threading.Lock())
+        with key_lock:
+            found = self._cached(key, version)
+            if found is None:
+                content = render()
+                etag = '"' + hashlib.blake2b(content, digest_size=12).hexdigest() + '"'
+                found = Rendered(version, content, etag)
+                self._store(key, found)
+        with self._lock:
+            self._key_locks.pop(key, None)
+        return found
+
+    def _cached(self, key: Hashable, version: Hashable) -> Rendered | None:
+        with self._lock:
+            found = self._items.get(key)
+            if found is None or found.version != version:
+                return None
+            self._items.move_to_end(key, last=False)
+            return found
+
+    def _store(self, key: Hashable, rendered: Rendered) -> None:
+        with self._lock:
+            old = self._items.pop(key, None)
+            self._bytes -= 0 if old is None else len(old.content)
+            self._items[key] = rendered
+            self._items.move_to_end(key, last=False)
+            self._bytes += len(rendered.content)
+            while self._items and (
+                len(self._items) > self.max_items or self._bytes > self.max_bytes
+            ):
+                _, dropped = self._items.popitem(last=True)
+                self._bytes -= len(dropped.content)
+
+
+def matches(if_none_match: str | None, etag: str) -> bool:
+    """Whether ``If-None-Match`` names ``etag`` (or is ``*``); weak tags compare equal."""
+    if not if_none_match:
+        return False
+    tags = {tag.strip().removeprefix("W/") for tag in if_none_match.split(",")}
+    return "*" in tags or etag in tags
+
+
+async def conditional(
+    current: Callable[[], Rendered],
+    *,
+    media_type: str,
+    if_none_match: str | None = None,
+    wait: float = 0.0,
+    headers: Callable[[], dict[str, str]] | None = None,
+) -> Response:
+    """200 with the current rendering, or 304 while it still matches ``If-None-Match``
+    (held up to ``wait`` seconds for a change). ``current`` runs in the thread pool;
+    ``headers`` (called after it) adds headers to a 200."""
+    deadline = time.monotonic() + (wait if if_none_match else 0.0)
+    while True:
+        rendered = await run_in_threadpool(current)
+        cache = {"ETag": rendered.etag, "Cache-Control": "no-cache"}
+        if not matches(if_none_match, rendered.etag):
+            extra = {} if headers is None else headers()
+            return Response(rendered.content, media_type=media_type, headers={**cache, **extra})
+        left = deadline - time.monotonic()
+        if left <= 0:
+            return Response(status_code=status.HTTP_304_NOT_MODIFIED, headers=cache)
+        await asyncio.sleep(min(WAIT_CHECK_SECONDS, left))
+
+
+def json_of(model: Any) -> bytes:
+    """A pydantic model as the API's JSON bytes."""
+    return bytes(model.model_dump_json(), "utf-8")

@@ -1,0 +1,144 @@
+"""Cheap polling: ETags and 304s on job and analysis reads, long-polls that answer as soon as
+the job changes, and figures drawn once per input."""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Any
+
+import pytest
+from fastapi.testclient import TestClient
+from service_helpers import FakeEvaluator
+
+from service.api import analyses as analyses_api
+from service.api import plots as plots_api
+from service.app import create_app
+from service.jobworker import JobWorker
+from service.settings import ServiceSettings
+from service.store import Store
+from worker.ga import initial_state, step
+from worker.settings import EvolutionSettings
+
+GRID = {
+    "angles": {"min": 60, "max": 80, "count": 3},
+    "stiffness": {"min": 10_000, "max": 40_000, "count": 3},
+}
+JOB = {"mode": "online", "criterion": "success_rate", "generations": 2, "population": 4,
+       "grid": GRID, "scenario": {"t_max": 3}}  # fmt: skip
+MAP = {"kind": "stability_map", "non_adapting": True, "mode": "online", "grid": GRID,
+       "scenario": {"t_max": 3}}  # fmt: skip
+
+
+@pytest.fixture
+def client(tmp_path: Path) -> Iterator[TestClient]:
+    settings = ServiceSettings(database_url=f"sqlite:///{tmp_path / 'poll.db'}")
+    with TestClient(create_app(settings)) as test_client:
+        yield test_client
+
+
+def run_queue(client: TestClient) -> None:
+    store: Store = client.app.state.store  # type: ignore[attr-defined]
+    JobWorker(store, ServiceSettings(), workers="local").run(until_idle=True)
+
+
+@pytest.mark.parametrize(("path", "payload"), [("/v1/jobs", JOB), ("/v1/analyses", MAP)])
+def test_reads_carry_an_etag_and_answer_304(
+    client: TestClient, path: str, payload: dict[str, Any]
+) -> None:
+    created = client.post(path, json=payload).json()
+    first = client.get(f"{path}/{created['id']}")
+    etag = first.headers["etag"]
+    assert first.status_code == 200 and first.json() == created
+    assert first.headers["cache-control"] == "no-cache"
+    again = client.get(f"{path}/{created['id']}", headers={"If-None-Match": etag})
+    assert again.status_code == 304 and again.content == b"" and again.headers["etag"] == etag
+    other = client.get(f"{path}/{created['id']}", headers={"If-None-Match": '"stale"'})
+    assert other.status_code == 200 and other.headers["etag"] == etag
+    client.post(f"{path}/{created['id']}/cancel")
+    changed = client.get(f"{path}/{created['id']}", headers={"If-None-Match": etag})
+    assert changed.status_code == 200 and changed.json()["status"] == "cancelled"
+    assert changed.headers["etag"] != etag
+
+
+def test_a_long_poll_answers_as_soon_as_the_job_changes(client: TestClient) -> None:
+    job = client.post("/v1/jobs", json=JOB).json()
+    url = f"/v1/jobs/{job['id']}"
+    etag = client.get(url).headers["etag"]
+    start = time.monotonic()
+    unchanged = client.get(url, params={"wait": 0.6}, headers={"If-None-Match": etag})
+    assert unchanged.status_code == 304 and time.monotonic() - start >= 0.6
+    cancel = threading.Timer(0.5, lambda: client.post(f"{url}/cancel"))
+    cancel.start()
+    start = time.monotonic()
+    changed = client.get(url, params={"wait": 30}, headers={"If-None-Match": etag})
+    took = time.monotonic() - start
+    cancel.join()
+    assert changed.status_code == 200 and changed.json()["status"] == "cancelled"
+    assert 0.4 < took < 3
+    assert client.get(url, params={"wait": 61}).status_code == 422
+
+
+def counting(monkeypatch: pytest.MonkeyPatch, module: Any, name: str) -> list[object]:
+    """Count the calls of ``module.name`` (a figure function)."""
+    calls: list[object] = []
+    real: Callable[..., bytes] = getattr(module, name)
+
+    def counted(*args: Any, **kwargs: Any) -> bytes:
+        calls.append(args)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(module, name, counted)
+    return calls
+
+
+def test_figures_are_drawn_once_per_input(
+    client: TestClient, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    job = client.post("/v1/jobs", json=JOB).json()
+    analysis = client.post("/v1/analyses", json=MAP).json()
+    run_queue(client)
+    fitness = counting(monkeypatch, plots_api, "fitness_plot")
+    job_maps = counting(monkeypatch, plots_api, "analysis_plot")
+    maps = counting(monkeypatch, analyses_api, "analysis_plot")
+    urls = [
+        f"/v1/jobs/{job['id']}/plots/fitness.png",
+        f"/v1/jobs/{job['id']}/plots/stability_map.svg",
+        f"/v1/analyses/{analysis['id']}/plot.png",
+    ]
+    for url in urls:
+        first = client.get(url)
+        assert first.status_code == 200 and first.headers["content-type"].startswith("image/")
+        for _ in range(3):
+            again = client.get(url)
+            assert again.content == first.content and again.headers["etag"] == first.headers["etag"]
+        cached = client.get(url, headers={"If-None-Match": first.headers["etag"]})
+        assert cached.status_code == 304
+    assert (len(fitness), len(job_maps), len(maps)) == (1, 1, 1)
+    assert client.get(f"/v1/jobs/{job['id']}/plots/fitness.svg").status_code == 200
+    assert len(fitness) == 2  # another format is another figure
+    assert client.get(f"/v1/analyses/{analysis['id']}/plot.svg").status_code == 200
+    assert len(maps) == 2
+
+
+def test_the_fitness_curve_is_drawn_again_for_a_new_generation(
+    client: TestClient, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    store: Store = client.app.state.store  # type: ignore[attr-defined]
+    job = client.post("/v1/jobs", json={**JOB, "generations": 3}).json()
+    claim = store.claim_next_job("w", 60)
+    assert claim is not None
+    settings = EvolutionSettings.from_dict(job["settings"])
+    state = initial_state(settings)
+    fitness = counting(monkeypatch, plots_api, "fitness_plot")
+    url = f"/v1/jobs/{job['id']}/plots/fitness.png"
+    images = []
+    for _ in range(2):
+        state = step(state, settings, FakeEvaluator())
+        store.record_generation(claim, settings, state, 60)
+        images += [client.get(url).content, client.get(url).content]
+        assert store.heartbeat(claim, 60)  # a heartbeat alone changes no figure
+        images.append(client.get(url).content)
+    assert len(fitness) == 2 and images[0] == images[2] and images[3] == images[5] != images[0]
