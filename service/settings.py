@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from pydantic import Field, SecretStr
+from pydantic import Field, SecretStr, field_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 from worker.run import Workers
@@ -17,16 +17,16 @@ class ServiceSettings(BaseSettings):
 
     database_url: SQLAlchemy URL; unset means SQLite in ``data_dir/slipevo.db``. PostgreSQL is
     ``postgresql+psycopg://user@host:port/db``. api_token: when set, every request but
-    ``/healthz`` needs ``Authorization: Bearer <token>``. lease_seconds: how long a claim lives
-    without a heartbeat; heartbeat_seconds: how often the worker renews it (default a third of
-    the lease).
-    max_attempts: attempts in a row that fail (an error or a lost lease) without recording a
-    new generation before a job fails; retry_wait_seconds: delay before such a job may run
-    again (doubled each time). poll_seconds: how often an idle worker looks for work. workers,
-    ray_cpus: where a job worker evaluates (``local`` or ``ray``) and the CPUs of a local Ray
-    cluster. max_lane_steps: the work budget's limit (:mod:`worker.budget`; the default is 12
-    times SPEC's paper-scale offline evolution, 8.0e13). max_body_bytes: the largest request
-    body (413 above it).
+    ``/healthz`` needs ``Authorization: Bearer <token>``; an empty or blank token is an error
+    (it would lock every client out). lease_seconds: how long a claim lives without a
+    heartbeat; heartbeat_seconds: how often the worker renews it (default a third of the
+    lease). max_attempts: attempts in a row that fail (an error or a lost lease) without
+    recording a new generation before a job fails; retry_wait_seconds: delay before such a job
+    may run again (doubled each time). poll_seconds: how often an idle worker looks for work.
+    workers, ray_cpus: where a job worker evaluates (``local`` or ``ray``) and the CPUs of a
+    local Ray cluster. max_lane_steps: the work budget's limit (:mod:`worker.budget`; the
+    default is 12 times SPEC's paper-scale offline evolution, 8.0e13). max_body_bytes: the
+    largest request body (413 above it).
     """
 
     model_config = SettingsConfigDict(env_prefix="SLIPEVO_", extra="ignore")
@@ -43,6 +43,13 @@ class ServiceSettings(BaseSettings):
     ray_cpus: int | None = Field(default=None, ge=1)
     max_lane_steps: float = Field(default=1e15, gt=0)
     max_body_bytes: int = Field(default=65_536, ge=1024)
+
+    @field_validator("api_token")
+    @classmethod
+    def _not_blank(cls, token: SecretStr | None) -> SecretStr | None:
+        if token is not None and not token.get_secret_value().strip():
+            raise ValueError("an empty or blank token locks every client out: unset it or set one")
+        return token
 
     @property
     def url(self) -> str:

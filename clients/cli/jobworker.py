@@ -15,7 +15,9 @@ from types import FrameType
 from typing import Annotated, Any
 
 import typer
+from pydantic import ValidationError
 
+from clients.cli.errors import fail
 from service.jobworker import JobWorker, ray_session
 from service.queue import RetryStrategy
 from service.settings import ServiceSettings
@@ -61,8 +63,17 @@ RayCpusOption = Annotated[
 
 
 def service_settings(**overrides: Any) -> ServiceSettings:
-    """The environment's settings with the options that were given."""
-    return ServiceSettings(**{key: value for key, value in overrides.items() if value is not None})
+    """The environment's settings with the options that were given; a bad one ends the
+    command with one line naming its variable (exit status 2)."""
+    try:
+        return ServiceSettings(**{k: v for k, v in overrides.items() if v is not None})
+    except ValidationError as exc:
+        reasons = [
+            f"SLIPEVO_{'_'.join(str(p) for p in error['loc']).upper()}: "
+            f"{error['msg'].removeprefix('Value error, ')}"
+            for error in exc.errors()
+        ]
+        fail("; ".join(reasons))
 
 
 def run_worker(

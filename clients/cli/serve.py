@@ -3,10 +3,15 @@
 The worker is a child process (``slipevo worker``) on the same database; it stops when the
 server stops (after its current generation: the running job goes back to the queue at its last
 checkpoint) or when the server process is gone.
+
+Safe by default: on an address other than loopback (127.0.0.0/8, ::1, ``localhost``) the
+service refuses to start without ``SLIPEVO_API_TOKEN`` unless ``--allow-unauthenticated`` is
+given; an empty or blank token is a start-up error (it would lock every client out).
 """
 
 from __future__ import annotations
 
+import ipaddress
 import logging
 import os
 import signal
@@ -18,6 +23,7 @@ from typing import Annotated
 import typer
 import uvicorn
 
+from clients.cli.errors import fail
 from clients.cli.jobworker import (
     DatabaseUrlOption,
     DataDirOption,
@@ -31,6 +37,27 @@ from service.app import create_app
 from service.settings import ServiceSettings
 
 log = logging.getLogger("slipevo.serve")
+#: Seconds the server waits for open requests (a long-poll holds one up to a minute) on stop.
+GRACEFUL_SECONDS = 5
+
+
+def is_loopback(host: str) -> bool:
+    """Whether ``host`` is a loopback address (a name other than ``localhost`` is not)."""
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False
+
+
+def check_exposure(host: str, settings: ServiceSettings, allow_unauthenticated: bool) -> None:
+    """Refuse to serve a non-loopback address without a token (one line, exit status 2)."""
+    if settings.api_token is None and not allow_unauthenticated and not is_loopback(host):
+        fail(
+            f"refusing to serve on {host} without an API token: anyone who can reach it could "
+            "submit and cancel jobs; set SLIPEVO_API_TOKEN, or pass --allow-unauthenticated"
+        )
 
 
 def serve(
@@ -49,12 +76,21 @@ def serve(
             "--shutdown-timeout", min=0, help="Seconds the worker may take to stop gracefully."
         ),
     ] = 300.0,
+    allow_unauthenticated: Annotated[
+        bool,
+        typer.Option(
+            "--allow-unauthenticated",
+            help="Serve a non-loopback address without SLIPEVO_API_TOKEN (open to anyone who "
+            "can reach it).",
+        ),
+    ] = False,
 ) -> None:
     """Run the job service: the API on HOST:PORT and, unless --no-worker, a job worker."""
-    configure_logging()
     settings = service_settings(
         database_url=database_url, data_dir=data_dir, workers=workers, ray_cpus=ray_cpus
     )
+    check_exposure(host, settings, allow_unauthenticated)
+    configure_logging()
     engine = db.make_engine(settings.url)
     db.migrate(engine)  # once, before the worker and the app start
     engine.dispose()
@@ -67,7 +103,10 @@ def serve(
     for signum in (signal.SIGTERM, signal.SIGINT):
         signal.signal(signum, remember)
     try:
-        server = uvicorn.Server(uvicorn.Config(create_app(settings), host=host, port=port))
+        config = uvicorn.Config(
+            create_app(settings), host=host, port=port, timeout_graceful_shutdown=GRACEFUL_SECONDS
+        )
+        server = uvicorn.Server(config)
         server.run()
     finally:
         if child is not None:
