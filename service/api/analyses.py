@@ -46,7 +46,7 @@ ANALYSIS_KINDS = tuple(kind for kind in JobKind if kind.analysis)
     "",
     status_code=status.HTTP_201_CREATED,
     response_model=AnalysisPublic,
-    responses={**CREATED, **responses(413, 422)},
+    responses={**CREATED, **responses(400, 413, 422)},
 )
 def create_analysis(
     analysis_in: AnalysisCreate,
@@ -161,7 +161,7 @@ def analysis_spec(analysis_in: AnalysisCreate, store: Store) -> AnalysisSpec:
         job = _evolution(store, analysis_in.job_id)
         settings = EvolutionSettings.from_dict(job.settings)
         assert job.best is not None
-        genome, mode = job.best.genome, mode or settings.mode
+        genome, mode = tuple(job.best.genome), mode or settings.mode
         grid, scenario = grid or settings.grid, scenario or settings.scenario
     assert mode is not None  # AnalysisCreate requires it without job_id
     try:

@@ -90,7 +90,7 @@ CREATED: Responses = {201: {"headers": {"Location": LOCATION}}}
     "",
     status_code=status.HTTP_201_CREATED,
     response_model=JobPublic,
-    responses={**CREATED, **responses(413, 422)},
+    responses={**CREATED, **responses(400, 413, 422)},
 )
 def create_job(
     job_in: JobCreate,

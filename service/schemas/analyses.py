@@ -7,15 +7,24 @@ adaptation) — exactly one of the three.
 
 from __future__ import annotations
 
-from typing import Any, Self
+from typing import TYPE_CHECKING, Annotated, Any, Literal, Self
 
-from pydantic import BaseModel, Field, StrictBool, field_validator, model_validator
+from pydantic import BaseModel, BeforeValidator, Field, StrictBool, field_validator, model_validator
 
 import sim
-from service.schemas.common import STRICT, Float, Int, Line
+from service.schemas.common import STRICT, Float, Int, Line, json_number
 from service.schemas.jobs import MAX_NAME, MAX_PRIORITY, GridIn, QueuedPublic, ScenarioIn
-from sim.genome import N_GENES
+from sim import genome as gn
 from worker.analyses import MAX_STARTS, MAX_STEP_HEIGHTS, AnalysisKind
+
+#: A binary gene (direction, rise and fall mode): 0 or 1.
+Binary = Annotated[Literal[0, 1], BeforeValidator(json_number)]
+#: A real gene (rise and fall amount).
+Amount = Annotated[Float, Field(ge=gn.AMOUNT_MIN, le=gn.AMOUNT_MAX)]
+if TYPE_CHECKING:
+    Genome = tuple[float, ...]
+else:  # the ten genes of SPEC §3, each with its own values, so that the schema states them
+    Genome = tuple[tuple(Binary if i in gn.BINARY_GENES else Amount for i in range(gn.N_GENES))]
 
 
 class AnalysisCreate(BaseModel):
@@ -24,12 +33,7 @@ class AnalysisCreate(BaseModel):
     model_config = STRICT
 
     kind: AnalysisKind
-    genome: list[Float] | None = Field(
-        default=None,
-        min_length=N_GENES,
-        max_length=N_GENES,
-        description="the rule set's ten genes (SPEC §3)",
-    )
+    genome: Genome | None = Field(default=None, description="the rule set's ten genes (SPEC §3)")
     job_id: Line | None = Field(
         default=None, max_length=MAX_NAME, description="analyse this job's best rule set"
     )
@@ -51,13 +55,6 @@ class AnalysisCreate(BaseModel):
     )
     priority: Int = Field(default=0, ge=-MAX_PRIORITY, le=MAX_PRIORITY)
     name: Line | None = Field(default=None, max_length=MAX_NAME)
-
-    @field_validator("genome")
-    @classmethod
-    def _valid_genome(cls, genome: list[float] | None) -> list[float] | None:
-        if genome is not None:
-            sim.genome.validate(genome)  # GenomeError is a ValueError: 422 on "genome"
-        return genome
 
     @field_validator("step_heights")
     @classmethod

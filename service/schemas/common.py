@@ -28,7 +28,7 @@ KEY_PATTERN = r"^[!-~]{1,200}$"
 MAX_WAIT_SECONDS = 60.0
 
 
-def _json_number(value: Any) -> Any:
+def json_number(value: Any) -> Any:
     """Refuse what JSON Schema's ``integer`` refuses but pydantic's lax int would convert."""
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise ValueError("Input should be a valid integer")
@@ -36,7 +36,7 @@ def _json_number(value: Any) -> Any:
 
 
 #: An integer field: a JSON integer (or an integral number such as 150.0), never true or "1".
-Int = Annotated[int, BeforeValidator(_json_number)]
+Int = Annotated[int, BeforeValidator(json_number)]
 #: A number field: a JSON number, never true or "1" (finite, by :data:`STRICT`).
 Float = StrictFloat
 #: A one-line name or label.

@@ -128,8 +128,13 @@ def test_a_succeeded_job_has_its_fitness_curve_and_the_map_of_its_best(client: T
 @pytest.mark.parametrize(
     ("payload", "field", "reason"),
     [
-        ({**MAP, "genome": GENOME[:9]}, "genome", "at least 10 items"),
-        ({**MAP, "genome": [*GENOME[:3], 1.5, *GENOME[4:]]}, "genome", "gene 4"),
+        ({**MAP, "genome": GENOME[:9]}, "genome", "Field required"),
+        (
+            {**MAP, "genome": [*GENOME[:3], 1.5, *GENOME[4:]]},
+            "genome",
+            "less than or equal to 0.99",
+        ),
+        ({**MAP, "genome": [0.5, *GENOME[1:]]}, "genome", "Input should be 0 or 1"),
         ({**MAP, "kind": "step_sweep"}, "body", "step_heights is required"),
         ({**MAP, "kind": "step_sweep", "step_heights": []}, "step_heights", "at least 1"),
         ({**MAP, "kind": "trajectory", "starts": [[70, 20_000, 1]]}, "starts", "at most 2"),
