@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: run test lint bench reproduce clean
+.PHONY: run test lint bench bench-polling reproduce clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -26,6 +26,9 @@ lint: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python -m benchmarks.run $(BENCH_ARGS)
 	$(BIN)/python -m benchmarks.ga $(BENCH_ARGS_GA)
+
+bench-polling: $(STAMP)  # needs wrk (Debian: apt-get install wrk)
+	$(BIN)/python -m benchmarks.polling $(BENCH_ARGS_POLLING)
 
 reproduce: $(STAMP)
 	$(BIN)/slipevo reproduce $(if $(FULL),--full,)

@@ -21,19 +21,31 @@ from sqlalchemy.pool import NullPool
 
 #: Execution option that marks a write transaction (``BEGIN IMMEDIATE`` on SQLite).
 WRITE_OPTION = "slipevo_write"
+#: Execution option of statements run without a transaction on SQLite (no ``BEGIN``).
+PEEK_OPTION = "slipevo_peek"
 BUSY_TIMEOUT_MS = 30_000
+#: Connections an engine keeps open, and how many more it opens while they are all busy.
+POOL_SIZE = 10
+POOL_OVERFLOW = 30
 #: PostgreSQL advisory lock key that serialises concurrent migrations.
 MIGRATION_LOCK = 0x5117E70
 
 
 def make_engine(url: str) -> Engine:
-    """An engine for ``url``; SQLite files get their folder, pragmas and explicit BEGINs."""
+    """An engine for ``url``; SQLite files get their folder, pragmas and explicit BEGINs.
+
+    Connections are pooled (:data:`POOL_SIZE` kept open, as many more while busy), on SQLite
+    too: opening one and running its pragmas cost more than most of the service's queries.
+    """
     parsed = make_url(url)
+    pool: dict[str, Any] = {"pool_size": POOL_SIZE, "max_overflow": POOL_OVERFLOW}
     if parsed.get_backend_name() != "sqlite":
-        return create_engine(url, pool_pre_ping=True)
+        return create_engine(url, pool_pre_ping=True, **pool)
     if parsed.database and parsed.database != ":memory:":
         Path(parsed.database).parent.mkdir(parents=True, exist_ok=True)
-    engine = create_engine(url, poolclass=NullPool, connect_args={"check_same_thread": False})
+    else:
+        pool = {"poolclass": NullPool}
+    engine = create_engine(url, connect_args={"check_same_thread": False}, **pool)
     event.listen(engine, "connect", _sqlite_connect)
     event.listen(engine, "begin", _sqlite_begin)
     return engine
@@ -42,6 +54,14 @@ def make_engine(url: str) -> Engine:
 def writer(engine: Engine) -> Engine:
     """The same engine whose transactions are write transactions."""
     return engine.execution_options(**{WRITE_OPTION: True})
+
+
+def peeker(engine: Engine) -> Engine:
+    """The same engine without transactions: each statement on its own (autocommit), for the
+    single-statement reads that pollers repeat (a statement is consistent by itself)."""
+    if is_sqlite(engine):  # the driver's autocommit is on (see _sqlite_connect): emit no BEGIN
+        return engine.execution_options(**{PEEK_OPTION: True})
+    return engine.execution_options(isolation_level="AUTOCOMMIT")
 
 
 def is_sqlite(engine: Engine) -> bool:
@@ -74,8 +94,10 @@ def _enable_wal(cursor: Any) -> None:
 
 
 def _sqlite_begin(connection: Connection) -> None:
-    immediate = connection.get_execution_options().get(WRITE_OPTION, False)
-    connection.exec_driver_sql("BEGIN IMMEDIATE" if immediate else "BEGIN")
+    options = connection.get_execution_options()
+    if options.get(PEEK_OPTION, False):
+        return
+    connection.exec_driver_sql("BEGIN IMMEDIATE" if options.get(WRITE_OPTION, False) else "BEGIN")
 
 
 def alembic_config() -> Config:

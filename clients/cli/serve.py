@@ -76,6 +76,13 @@ def serve(
             "--shutdown-timeout", min=0, help="Seconds the worker may take to stop gracefully."
         ),
     ] = 300.0,
+    access_log: Annotated[
+        bool,
+        typer.Option(
+            "--access-log/--no-access-log",
+            help="Log every request (off by default: pollers would fill the log and slow it).",
+        ),
+    ] = False,
     allow_unauthenticated: Annotated[
         bool,
         typer.Option(
@@ -104,7 +111,11 @@ def serve(
         signal.signal(signum, remember)
     try:
         config = uvicorn.Config(
-            create_app(settings), host=host, port=port, timeout_graceful_shutdown=GRACEFUL_SECONDS
+            create_app(settings),
+            host=host,
+            port=port,
+            access_log=access_log,
+            timeout_graceful_shutdown=GRACEFUL_SECONDS,
         )
         server = uvicorn.Server(config)
         server.run()

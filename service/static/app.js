@@ -39,10 +39,11 @@
     return `the service answered ${status}`;
   }
 
-  /** fetch() with the token; a non-2xx answer throws ApiError (a 401 shows the token form). */
+  /** fetch() with the token; a non-2xx answer throws ApiError (a 401 shows the token form).
+   * GETs revalidate the browser's copy (the service answers 304 to its ETag). */
   async function api(path, { method = "GET", body } = {}) {
     const headers = authHeaders();
-    const init = { method, headers, cache: "no-store" };
+    const init = { method, headers, cache: method === "GET" ? "no-cache" : "no-store" };
     if (body !== undefined) {
       headers.set("Content-Type", "application/json");
       init.body = JSON.stringify(body);

@@ -6,9 +6,10 @@ import re
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from datetime import UTC, datetime
+from typing import Any
 from uuid import uuid4
 
-from sqlalchemy import Engine, select
+from sqlalchemy import Engine, Executable, Row, select
 from sqlalchemy.orm import Session, sessionmaker
 
 from service import db
@@ -71,6 +72,7 @@ class StoreBase:
         self.now = clock
         self._read = sessionmaker(engine, expire_on_commit=False)
         self._write = sessionmaker(db.writer(engine), expire_on_commit=False)
+        self._peeker = db.peeker(engine)
 
     def close(self) -> None:
         self.engine.dispose()
@@ -79,6 +81,11 @@ class StoreBase:
         """Raise when the database cannot be reached."""
         with self._reading() as session:
             session.execute(select(1))
+
+    def _peek(self, statement: Executable, **params: Any) -> Row[Any] | None:
+        """The first row of one read-only statement, run outside any transaction."""
+        with self._peeker.connect() as connection:
+            return connection.execute(statement, params).first()
 
     @contextmanager
     def _reading(self) -> Iterator[Session]:

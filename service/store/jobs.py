@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Collection
 
-from sqlalchemy import ColumnElement, func, select
+from sqlalchemy import ColumnElement, bindparam, func, select
 from sqlalchemy.exc import IntegrityError
 
 from service.models import IdempotencyKeyRow, JobRow
@@ -21,6 +21,16 @@ from service.store.base import (
 from service.store.convert import job_of
 from worker.analyses import AnalysisSpec
 from worker.settings import EvolutionSettings
+
+#: The columns of a :class:`JobVersion`, by job id.
+_VERSION = select(
+    JobRow.updated_at,
+    JobRow.status,
+    JobRow.attempts,
+    JobRow.generations_done,
+    JobRow.cancel_requested,
+    JobRow.kind,
+).where(JobRow.id == bindparam("job_id"))
 
 
 class JobsMixin(StoreBase):
@@ -100,14 +110,10 @@ class JobsMixin(StoreBase):
         """The job's version (one small query; :class:`JobNotFoundError` for no such job)."""
         if not is_job_id(job_id):
             raise JobNotFoundError(job_id)
-        columns = (JobRow.updated_at, JobRow.status, JobRow.attempts, JobRow.generations_done)
-        with self._reading() as session:
-            row = session.execute(
-                select(*columns, JobRow.cancel_requested, JobRow.kind).where(JobRow.id == job_id)
-            ).first()
+        row = self._peek(_VERSION, job_id=job_id)
         if row is None:
             raise JobNotFoundError(job_id)
-        return JobVersion(*row)
+        return JobVersion._make(row)
 
     def list_jobs(
         self,
