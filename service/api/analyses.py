@@ -26,8 +26,7 @@ from service.api.polling import (
     IfNoneMatchHeader,
     Rendered,
     WaitQuery,
-    conditional,
-    json_of,
+    record_response,
 )
 from service.records import Job, JobKind, JobStatus
 from service.schemas.analyses import AnalysesPublic, AnalysisCreate, AnalysisPublic, AnalysisSummary
@@ -93,18 +92,8 @@ async def get_analysis(
 ) -> Response:
     """An analysis: status, timestamps, attempts and, once it has succeeded, its result; an
     ETag, 304 and ``wait`` as for jobs."""
-    renderings = request.app.state.renderings
-
-    def current() -> Rendered:
-        version = store.job_version(analysis_id)
-        return renderings.get(
-            ("analysis", analysis_id),
-            version,
-            lambda: json_of(analysis_public(analysis_of(store.get_job(analysis_id)))),
-        )
-
-    return await conditional(
-        current, media_type="application/json", if_none_match=if_none_match, wait=wait
+    return await record_response(
+        request, store, analysis_id, analysis_record, if_none_match=if_none_match, wait=wait
     )
 
 
@@ -211,6 +200,11 @@ def analysis_summary(job: Job) -> AnalysisSummary:
         rendering=NON_ADAPTING if spec.genome is None else sim.genome.render(spec.genes[0]),
         spec=job.settings,
     )
+
+
+def analysis_record(job: Job) -> AnalysisPublic:
+    """The public record of ``job`` if it is an analysis; 404 otherwise."""
+    return analysis_public(analysis_of(job))
 
 
 def analysis_public(job: Job) -> AnalysisPublic:

@@ -22,10 +22,8 @@ from service.api.polling import (
     ETAG_HEADERS,
     NOT_MODIFIED,
     IfNoneMatchHeader,
-    Rendered,
     WaitQuery,
-    conditional,
-    json_of,
+    record_response,
 )
 from service.records import Generation, Job, JobKind, JobStatus
 from service.schemas.common import KEY_PATTERN, MAX_OFFSET, Responses, responses
@@ -191,16 +189,8 @@ async def get_job(
     """A job: status, progress, best so far, timestamps, attempts, error, work budget. With
     ``If-None-Match`` its ETag: 304 while unchanged; ``wait`` holds the answer until it
     changes (a long-poll)."""
-    renderings = request.app.state.renderings
-
-    def current() -> Rendered:
-        version = store.job_version(job_id)
-        return renderings.get(
-            ("job", job_id), version, lambda: json_of(job_public(evolution(store.get_job(job_id))))
-        )
-
-    return await conditional(
-        current, media_type="application/json", if_none_match=if_none_match, wait=wait
+    return await record_response(
+        request, store, job_id, evolution_public, if_none_match=if_none_match, wait=wait
     )
 
 
@@ -270,6 +260,11 @@ def evolution(job: Job) -> Job:
     if job.kind != JobKind.EVOLUTION:
         raise JobNotFoundError(job.id)
     return job
+
+
+def evolution_public(job: Job) -> JobPublic:
+    """The public record of ``job`` if it is an evolution; 404 otherwise."""
+    return job_public(evolution(job))
 
 
 def job_public(job: Job) -> JobPublic:

@@ -22,12 +22,15 @@ import time
 from collections import OrderedDict
 from collections.abc import Callable, Hashable
 from dataclasses import dataclass
-from typing import Annotated, Any
+from typing import Annotated
 
-from fastapi import Header, Query, Response, status
+from fastapi import Header, Query, Request, Response, status
+from pydantic import BaseModel
 from starlette.concurrency import run_in_threadpool
 
+from service.records import Job
 from service.schemas.common import MAX_WAIT_SECONDS, Responses
+from service.store import Store
 
 #: How often a held read looks at the job again, seconds.
 WAIT_CHECK_SECONDS = 0.2
@@ -149,6 +152,29 @@ async def conditional(
         await asyncio.sleep(min(WAIT_CHECK_SECONDS, left))
 
 
-def json_of(model: Any) -> bytes:
+def json_of(model: BaseModel) -> bytes:
     """A pydantic model as the API's JSON bytes."""
-    return bytes(model.model_dump_json(), "utf-8")
+    return model.model_dump_json().encode()
+
+
+async def record_response(
+    request: Request,
+    store: Store,
+    job_id: str,
+    public: Callable[[Job], BaseModel],
+    *,
+    if_none_match: str | None,
+    wait: float,
+) -> Response:
+    """The public record ``public(job)`` of a job or analysis: rendered once per version of the
+    job, with its ETag, a 304 and a long-poll (see the module)."""
+    renderings: Renderings = request.app.state.renderings
+
+    def current() -> Rendered:
+        version = store.job_version(job_id)
+        key = (public.__qualname__, job_id)
+        return renderings.get(key, version, lambda: json_of(public(store.get_job(job_id))))
+
+    return await conditional(
+        current, media_type="application/json", if_none_match=if_none_match, wait=wait
+    )

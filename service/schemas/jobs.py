@@ -162,13 +162,8 @@ class BudgetPublic(BaseModel):
 
     @classmethod
     def of(cls, budget: Budget) -> BudgetPublic:
-        return cls(
-            lanes=budget.lanes,
-            steps_per_lane=budget.steps_per_lane,
-            lane_steps=budget.lane_steps,
-            lanes_per_call=budget.lanes_per_call,
-            bytes_per_call=budget.bytes_per_call,
-        )
+        """The public form of ``budget`` (its fields and properties of the same names)."""
+        return cls.model_validate(budget, from_attributes=True)
 
 
 class QueuedPublic(BaseModel):

@@ -9,11 +9,14 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from fastapi.testclient import TestClient
 from service_helpers import Clock, FakeEvaluator, database_url_for
 
 import sim
 from service import db
+from service.app import create_app
 from service.queue import RetryStrategy
+from service.settings import ServiceSettings
 from service.store import Store
 from worker.settings import EvolutionSettings
 
@@ -76,3 +79,11 @@ def small_settings() -> Callable[..., EvolutionSettings]:
 @pytest.fixture
 def fake_evaluator() -> FakeEvaluator:
     return FakeEvaluator()
+
+
+@pytest.fixture
+def sqlite_client(tmp_path: Path) -> Iterator[TestClient]:
+    """The app with its default settings on a fresh SQLite database."""
+    settings = ServiceSettings(database_url=f"sqlite:///{tmp_path / 'api.db'}")
+    with TestClient(create_app(settings)) as client:
+        yield client

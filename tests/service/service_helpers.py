@@ -10,8 +10,12 @@ from uuid import uuid4
 
 import numpy as np
 import pytest
+from fastapi.testclient import TestClient
 from sqlalchemy import create_engine, make_url, text
 
+from service.jobworker import JobWorker
+from service.settings import ServiceSettings
+from service.store import Store
 from worker.fitness import Fitness
 
 POSTGRES_ENV = "SLIPEVO_TEST_POSTGRES_URL"
@@ -72,3 +76,9 @@ def database_url_for(kind: str, tmp_path: Path) -> Iterator[str]:
         yield url
     finally:
         drop()
+
+
+def run_queue(client: TestClient) -> None:
+    """Run every job queued on the app's store in this process (local evaluation)."""
+    store: Store = client.app.state.store  # type: ignore[attr-defined]
+    JobWorker(store, ServiceSettings(), workers="local").run(until_idle=True)

@@ -3,7 +3,6 @@ estimate and the limit, paper-scale experiments accepted, and dt bounded in SPEC
 
 from __future__ import annotations
 
-from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -33,10 +32,8 @@ HUGE = {
 
 
 @pytest.fixture
-def client(tmp_path: Path) -> Iterator[TestClient]:
-    settings = ServiceSettings(database_url=f"sqlite:///{tmp_path / 'limits.db'}")
-    with TestClient(create_app(settings)) as test_client:
-        yield test_client
+def client(sqlite_client: TestClient) -> TestClient:
+    return sqlite_client
 
 
 def test_paper_scale_experiments_are_accepted_with_room_to_spare(client: TestClient) -> None:

@@ -5,19 +5,15 @@ from __future__ import annotations
 
 import threading
 import time
-from collections.abc import Callable, Iterator
-from pathlib import Path
+from collections.abc import Callable
 from typing import Any
 
 import pytest
 from fastapi.testclient import TestClient
-from service_helpers import FakeEvaluator
+from service_helpers import FakeEvaluator, run_queue
 
 from service.api import analyses as analyses_api
 from service.api import plots as plots_api
-from service.app import create_app
-from service.jobworker import JobWorker
-from service.settings import ServiceSettings
 from service.store import Store
 from worker.ga import initial_state, step
 from worker.settings import EvolutionSettings
@@ -33,15 +29,8 @@ MAP = {"kind": "stability_map", "non_adapting": True, "mode": "online", "grid": 
 
 
 @pytest.fixture
-def client(tmp_path: Path) -> Iterator[TestClient]:
-    settings = ServiceSettings(database_url=f"sqlite:///{tmp_path / 'poll.db'}")
-    with TestClient(create_app(settings)) as test_client:
-        yield test_client
-
-
-def run_queue(client: TestClient) -> None:
-    store: Store = client.app.state.store  # type: ignore[attr-defined]
-    JobWorker(store, ServiceSettings(), workers="local").run(until_idle=True)
+def client(sqlite_client: TestClient) -> TestClient:
+    return sqlite_client
 
 
 @pytest.mark.parametrize(("path", "payload"), [("/v1/jobs", JOB), ("/v1/analyses", MAP)])
