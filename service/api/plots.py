@@ -19,7 +19,13 @@ from fastapi import APIRouter, HTTPException, Request, Response, status
 
 from service.api.deps import StoreDep
 from service.api.jobs import evolution, generation_public
-from service.api.polling import NOT_MODIFIED, IfNoneMatchHeader, Rendered, conditional
+from service.api.polling import (
+    NOT_MODIFIED,
+    IfNoneMatchHeader,
+    Rendered,
+    conditional,
+    in_threadpool,
+)
 from service.records import JobKind, JobStatus
 from service.schemas.common import Responses, responses
 from service.store import JobNotFoundError
@@ -52,7 +58,10 @@ async def plot_response(
         return {"Content-Disposition": f'inline; filename="{stem()}.{fmt}"'}
 
     return await conditional(
-        current, media_type=MEDIA_TYPES[fmt], if_none_match=if_none_match, headers=headers
+        in_threadpool(current),
+        media_type=MEDIA_TYPES[fmt],
+        if_none_match=if_none_match,
+        headers=headers,
     )
 
 

@@ -4,7 +4,9 @@ A job's public record (JSON) and its figures are rendered once per *version* and
 bounded in-process cache (:class:`Renderings`). The version is what the store says changes
 whenever the rendering would (:class:`service.records.JobVersion`, one small query): while a
 job is unchanged a read costs that query and no serialisation, and a figure is drawn once per
-(job, figure, format) for as long as its inputs stay the same.
+(job, figure, format) for as long as its inputs stay the same. Queries and renderings run in
+the thread pool; on SQLite the version of a record is read on the event loop (a local read that
+no writer blocks, in WAL mode, costs less than the hop), so an unchanged record is served there.
 
 Every such read carries an ``ETag`` (a hash of the rendered bytes) and ``Cache-Control:
 no-cache``; a request whose ``If-None-Match`` names it gets 304 without a body. With
@@ -20,7 +22,7 @@ import hashlib
 import threading
 import time
 from collections import OrderedDict
-from collections.abc import Callable, Hashable
+from collections.abc import Awaitable, Callable, Hashable
 from dataclasses import dataclass
 from typing import Annotated
 
@@ -82,13 +84,13 @@ class Renderings:
 
     def get(self, key: Hashable, version: Hashable, render: Callable[[], bytes]) -> Rendered:
         """The rendering of ``key`` at ``version``, rendered now if it is not cached."""
-        found = self._cached(key, version)
+        found = self.cached(key, version)
         if found is not None:
             return found
         with self._lock:
             key_lock = self._key_locks.setdefault(key, threading.Lock())
         with key_lock:
-            found = self._cached(key, version)
+            found = self.cached(key, version)
             if found is None:
                 content = render()
                 etag = '"' + hashlib.blake2b(content, digest_size=12).hexdigest() + '"'
@@ -98,7 +100,8 @@ class Renderings:
             self._key_locks.pop(key, None)
         return found
 
-    def _cached(self, key: Hashable, version: Hashable) -> Rendered | None:
+    def cached(self, key: Hashable, version: Hashable) -> Rendered | None:
+        """The rendering of ``key`` at ``version`` if it is cached."""
         with self._lock:
             found = self._items.get(key)
             if found is None or found.version != version:
@@ -129,7 +132,7 @@ def matches(if_none_match: str | None, etag: str) -> bool:
 
 
 async def conditional(
-    current: Callable[[], Rendered],
+    current: Callable[[], Awaitable[Rendered]],
     *,
     media_type: str,
     if_none_match: str | None = None,
@@ -137,11 +140,11 @@ async def conditional(
     headers: Callable[[], dict[str, str]] | None = None,
 ) -> Response:
     """200 with the current rendering, or 304 while it still matches ``If-None-Match``
-    (held up to ``wait`` seconds for a change). ``current`` runs in the thread pool;
-    ``headers`` (called after it) adds headers to a 200."""
+    (held up to ``wait`` seconds for a change); ``headers`` (called after ``current``) adds
+    headers to a 200."""
     deadline = time.monotonic() + (wait if if_none_match else 0.0)
     while True:
-        rendered = await run_in_threadpool(current)
+        rendered = await current()
         cache = {"ETag": rendered.etag, "Cache-Control": "no-cache"}
         if not matches(if_none_match, rendered.etag):
             extra = {} if headers is None else headers()
@@ -150,6 +153,16 @@ async def conditional(
         if left <= 0:
             return Response(status_code=status.HTTP_304_NOT_MODIFIED, headers=cache)
         await asyncio.sleep(min(WAIT_CHECK_SECONDS, left))
+
+
+def in_threadpool(current: Callable[[], Rendered]) -> Callable[[], Awaitable[Rendered]]:
+    """``current`` (which may query and render) as :func:`conditional` takes it, run in the
+    thread pool."""
+
+    async def run() -> Rendered:
+        return await run_in_threadpool(current)
+
+    return run
 
 
 def json_of(model: BaseModel) -> bytes:
@@ -169,11 +182,18 @@ async def record_response(
     """The public record ``public(job)`` of a job or analysis: rendered once per version of the
     job, with its ETag, a 304 and a long-poll (see the module)."""
     renderings: Renderings = request.app.state.renderings
+    key = (public.__qualname__, job_id)
 
-    def current() -> Rendered:
+    def render() -> Rendered:
         version = store.job_version(job_id)
-        key = (public.__qualname__, job_id)
         return renderings.get(key, version, lambda: json_of(public(store.get_job(job_id))))
+
+    async def current() -> Rendered:
+        if store.reads_are_local:  # an unchanged record costs no thread-pool hop
+            found = renderings.cached(key, store.job_version(job_id))
+            if found is not None:
+                return found
+        return await run_in_threadpool(render)
 
     return await conditional(
         current, media_type="application/json", if_none_match=if_none_match, wait=wait

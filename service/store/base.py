@@ -73,6 +73,9 @@ class StoreBase:
         self._read = sessionmaker(engine, expire_on_commit=False)
         self._write = sessionmaker(db.writer(engine), expire_on_commit=False)
         self._peeker = db.peeker(engine)
+        #: SQLite: a read is a local file read that no writer blocks (WAL), cheap enough to run
+        #: on the API's event loop; PostgreSQL: a network round trip.
+        self.reads_are_local = db.is_sqlite(engine)
 
     def close(self) -> None:
         self.engine.dispose()
