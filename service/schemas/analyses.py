@@ -7,13 +7,24 @@ adaptation) — exactly one of the three.
 
 from __future__ import annotations
 
-from typing import Any, Self
+from typing import TYPE_CHECKING, Annotated, Any, Literal, Self
 
-from pydantic import BaseModel, Field, field_validator, model_validator
+from pydantic import BaseModel, BeforeValidator, Field, StrictBool, field_validator, model_validator
 
 import sim
-from service.schemas.jobs import STRICT, GridIn, QueuedPublic, ScenarioIn
+from service.schemas.common import STRICT, Float, Int, Line, json_number
+from service.schemas.jobs import MAX_NAME, MAX_PRIORITY, GridIn, QueuedPublic, ScenarioIn
+from sim import genome as gn
 from worker.analyses import MAX_STARTS, MAX_STEP_HEIGHTS, AnalysisKind
+
+#: A binary gene (direction, rise and fall mode): 0 or 1.
+Binary = Annotated[Literal[0, 1], BeforeValidator(json_number)]
+#: A real gene (rise and fall amount).
+Amount = Annotated[Float, Field(ge=gn.AMOUNT_MIN, le=gn.AMOUNT_MAX)]
+if TYPE_CHECKING:
+    Genome = tuple[float, ...]
+else:  # the ten genes of SPEC §3, each with its own values, so that the schema states them
+    Genome = tuple[tuple(Binary if i in gn.BINARY_GENES else Amount for i in range(gn.N_GENES))]
 
 
 class AnalysisCreate(BaseModel):
@@ -22,35 +33,28 @@ class AnalysisCreate(BaseModel):
     model_config = STRICT
 
     kind: AnalysisKind
-    genome: list[float] | None = Field(
-        default=None, description="the rule set's ten genes (SPEC §3)"
+    genome: Genome | None = Field(default=None, description="the rule set's ten genes (SPEC §3)")
+    job_id: Line | None = Field(
+        default=None, max_length=MAX_NAME, description="analyse this job's best rule set"
     )
-    job_id: str | None = Field(default=None, description="analyse this job's best rule set")
-    non_adapting: bool = Field(default=False, description="analyse the non-adapting model")
+    non_adapting: StrictBool = Field(default=False, description="analyse the non-adapting model")
     mode: sim.Mode | None = Field(default=None, description="required with genome/non_adapting")
     grid: GridIn | None = Field(default=None, description="default: the job's, else SPEC's")
     scenario: ScenarioIn | None = Field(default=None, description="default: the job's, else SPEC's")
-    step_heights: list[float] | None = Field(
+    step_heights: list[Float] | None = Field(
         default=None,
         min_length=1,
         max_length=MAX_STEP_HEIGHTS,
         description="step_sweep: step heights in m (negative: down) at scenario.step_time",
     )
-    starts: list[tuple[float, float]] | None = Field(
+    starts: list[tuple[Float, Float]] | None = Field(
         default=None,
         min_length=1,
         max_length=MAX_STARTS,
         description="trajectory: starts as [angle in degrees, stiffness in N/m]",
     )
-    priority: int = Field(default=0, ge=-1000, le=1000)
-    name: str | None = Field(default=None, max_length=200)
-
-    @field_validator("genome")
-    @classmethod
-    def _valid_genome(cls, genome: list[float] | None) -> list[float] | None:
-        if genome is not None:
-            sim.genome.validate(genome)  # GenomeError is a ValueError: 422 on "genome"
-        return genome
+    priority: Int = Field(default=0, ge=-MAX_PRIORITY, le=MAX_PRIORITY)
+    name: Line | None = Field(default=None, max_length=MAX_NAME)
 
     @field_validator("step_heights")
     @classmethod

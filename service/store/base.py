@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import re
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from datetime import UTC, datetime
+from typing import Any
+from uuid import uuid4
 
-from sqlalchemy import Engine, select
+from sqlalchemy import Engine, Executable, Row, select
 from sqlalchemy.orm import Session, sessionmaker
 
 from service import db
@@ -40,6 +43,20 @@ def utcnow() -> datetime:
     return datetime.now(UTC)
 
 
+#: A job's id: 32 lowercase hexadecimal digits (``uuid4().hex``).
+_JOB_ID = re.compile(r"[0-9a-f]{32}")
+
+
+def new_job_id() -> str:
+    return uuid4().hex
+
+
+def is_job_id(text: str) -> bool:
+    """Whether ``text`` has the form of a job id (anything else names no job, on any backend:
+    PostgreSQL would refuse a NUL in the query, for one)."""
+    return _JOB_ID.fullmatch(text) is not None
+
+
 class StoreBase:
     """Engine, retry strategy, clock and sessions: one transaction per method."""
 
@@ -55,6 +72,10 @@ class StoreBase:
         self.now = clock
         self._read = sessionmaker(engine, expire_on_commit=False)
         self._write = sessionmaker(db.writer(engine), expire_on_commit=False)
+        self._peeker = db.peeker(engine)
+        #: SQLite: a read is a local file read that no writer blocks (WAL), cheap enough to run
+        #: on the API's event loop; PostgreSQL: a network round trip.
+        self.reads_are_local = db.is_sqlite(engine)
 
     def close(self) -> None:
         self.engine.dispose()
@@ -63,6 +84,11 @@ class StoreBase:
         """Raise when the database cannot be reached."""
         with self._reading() as session:
             session.execute(select(1))
+
+    def _peek(self, statement: Executable, **params: Any) -> Row[Any] | None:
+        """The first row of one read-only statement, run outside any transaction."""
+        with self._peeker.connect() as connection:
+            return connection.execute(statement, params).first()
 
     @contextmanager
     def _reading(self) -> Iterator[Session]:
@@ -75,6 +101,8 @@ class StoreBase:
             yield session
 
     def _job(self, session: Session, job_id: str) -> Job:
+        if not is_job_id(job_id):
+            raise JobNotFoundError(job_id)
         query = select(JobRow).where(JobRow.id == job_id)
         row = session.scalar(query.execution_options(populate_existing=True))
         if row is None:

@@ -3,23 +3,34 @@
 from __future__ import annotations
 
 from collections.abc import Collection
-from uuid import uuid4
 
-from sqlalchemy import ColumnElement, func, select
+from sqlalchemy import ColumnElement, bindparam, func, select
 from sqlalchemy.exc import IntegrityError
 
 from service.models import IdempotencyKeyRow, JobRow
-from service.records import Job, JobKind, JobStatus
+from service.records import Job, JobKind, JobStatus, JobVersion
 from service.store.base import (
     IdempotencyConflictError,
     JobFinishedError,
     JobNotFoundError,
     StoreBase,
     StoreError,
+    is_job_id,
+    new_job_id,
 )
 from service.store.convert import job_of
 from worker.analyses import AnalysisSpec
 from worker.settings import EvolutionSettings
+
+#: The columns of a :class:`JobVersion`, by job id.
+_VERSION = select(
+    JobRow.updated_at,
+    JobRow.status,
+    JobRow.attempts,
+    JobRow.generations_done,
+    JobRow.cancel_requested,
+    JobRow.kind,
+).where(JobRow.id == bindparam("job_id"))
 
 
 class JobsMixin(StoreBase):
@@ -73,7 +84,7 @@ class JobsMixin(StoreBase):
             kind, criterion = JobKind.EVOLUTION, str(settings.criterion)
             total = settings.generations
         return JobRow(
-            id=uuid4().hex,
+            id=new_job_id(),
             name=name,
             kind=kind,
             status=JobStatus.QUEUED,
@@ -94,6 +105,15 @@ class JobsMixin(StoreBase):
         """The job with its attempts, or :class:`JobNotFoundError`."""
         with self._reading() as session:
             return self._job(session, job_id)
+
+    def job_version(self, job_id: str) -> JobVersion:
+        """The job's version (one small query; :class:`JobNotFoundError` for no such job)."""
+        if not is_job_id(job_id):
+            raise JobNotFoundError(job_id)
+        row = self._peek(_VERSION, job_id=job_id)
+        if row is None:
+            raise JobNotFoundError(job_id)
+        return JobVersion._make(row)
 
     def list_jobs(
         self,
@@ -130,6 +150,8 @@ class JobsMixin(StoreBase):
         """Cancel a queued job now, a running one between two generations.
 
         Raises :class:`JobNotFoundError`, or :class:`JobFinishedError` for a finished job."""
+        if not is_job_id(job_id):
+            raise JobNotFoundError(job_id)
         now = self.now()
         with self._writing() as session:
             row = session.scalar(select(JobRow).where(JobRow.id == job_id).with_for_update())
