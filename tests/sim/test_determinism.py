@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib
 import itertools
 import os
 import pickle
@@ -10,6 +11,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 import sim
 
@@ -76,3 +78,22 @@ def test_any_thread_count_gives_bit_identical_lanes() -> None:
         [sys.executable, "-c", code], env=env, capture_output=True, check=True, timeout=600
     )
     assert pickle.loads(child.stdout) == [one, one, one]
+
+
+def test_lanes_beyond_one_call_run_in_several_with_the_same_results(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """evaluate_lanes splits more than LANES_PER_CALL lanes into calls of at most that many."""
+    whole = _outcome_bytes(None)
+    calls: list[int] = []
+    module = importlib.import_module("sim.evaluate")  # the module, not sim.evaluate the function
+    run_lanes = module.run_lanes
+
+    def counted(genes: np.ndarray, index: np.ndarray, *args: object) -> sim.Outcome:
+        calls.append(len(index))
+        return run_lanes(genes, index, *args)
+
+    monkeypatch.setattr(module, "LANES_PER_CALL", 7)
+    monkeypatch.setattr(module, "run_lanes", counted)
+    assert _outcome_bytes(None) == whole
+    assert max(calls) == 7 and sum(calls) == len(_genomes()) * GRID.size

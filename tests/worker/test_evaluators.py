@@ -45,7 +45,8 @@ def test_local_evaluator_matches_sim_evaluate(
 
 
 @pytest.mark.parametrize(
-    ("lanes", "chunks", "expected"), [(10, 3, 3), (5, 8, 5), (1, 1, 1), (7, 0, 1)]
+    ("lanes", "chunks", "expected"),
+    [(10, 3, 3), (5, 8, 5), (1, 1, 1), (7, 0, 1), (4 * sim.LANES_PER_CALL + 1, 2, 5)],
 )
 def test_chunk_count_is_at_least_one_and_at_most_one_per_lane(
     lanes: int, chunks: int, expected: int
