@@ -57,11 +57,18 @@ def writer(engine: Engine) -> Engine:
 
 
 def peeker(engine: Engine) -> Engine:
-    """The same engine without transactions: each statement on its own (autocommit), for the
-    single-statement reads that pollers repeat (a statement is consistent by itself)."""
+    """An engine for the single-statement reads that pollers repeat: no transaction (a statement
+    is consistent by itself), and on PostgreSQL a pool of its own without the ping before each
+    checkout (a round trip as long as the read): a read on a connection the server dropped is
+    retried once by the caller (SQLAlchemy then renews the whole pool)."""
     if is_sqlite(engine):  # the driver's autocommit is on (see _sqlite_connect): emit no BEGIN
         return engine.execution_options(**{PEEK_OPTION: True})
-    return engine.execution_options(isolation_level="AUTOCOMMIT")
+    return create_engine(
+        engine.url,
+        isolation_level="AUTOCOMMIT",
+        pool_size=POOL_SIZE,
+        max_overflow=POOL_OVERFLOW,
+    )
 
 
 def is_sqlite(engine: Engine) -> bool:

@@ -10,6 +10,7 @@ from typing import Any
 from uuid import uuid4
 
 from sqlalchemy import Engine, Executable, Row, select
+from sqlalchemy.exc import DBAPIError
 from sqlalchemy.orm import Session, sessionmaker
 
 from service import db
@@ -79,6 +80,7 @@ class StoreBase:
 
     def close(self) -> None:
         self.engine.dispose()
+        self._peeker.dispose()
 
     def ping(self) -> None:
         """Raise when the database cannot be reached."""
@@ -86,9 +88,16 @@ class StoreBase:
             session.execute(select(1))
 
     def _peek(self, statement: Executable, **params: Any) -> Row[Any] | None:
-        """The first row of one read-only statement, run outside any transaction."""
-        with self._peeker.connect() as connection:
-            return connection.execute(statement, params).first()
+        """The first row of one read-only statement, run outside any transaction (once more
+        when its connection turned out to be dropped, see :func:`service.db.peeker`)."""
+        for attempt in (1, 2):
+            try:
+                with self._peeker.connect() as connection:
+                    return connection.execute(statement, params).first()
+            except DBAPIError as exc:
+                if attempt == 2 or not exc.connection_invalidated:
+                    raise
+        raise AssertionError("unreachable")
 
     @contextmanager
     def _reading(self) -> Iterator[Session]:

@@ -8,6 +8,7 @@ from collections.abc import Callable
 import numpy as np
 import pytest
 from service_helpers import Clock, FakeEvaluator
+from sqlalchemy import text
 
 from service.records import AttemptOutcome, JobStatus
 from service.store import (
@@ -285,3 +286,18 @@ def test_best_genomes_across_jobs(
         fake_evaluator.evaluate(np.array([g.genome for g in everything])).success_rate,
         [g.success_rate for g in everything],
     )
+
+
+def test_a_version_read_survives_a_dropped_connection(
+    store: Store, small_settings: Settings, database_url: str
+) -> None:
+    """PostgreSQL: version reads skip the ping before each checkout; a connection the server
+    dropped (a restart, an idle timeout) is noticed by the read, which runs again."""
+    if not database_url.startswith("postgresql"):
+        pytest.skip("only PostgreSQL drops connections")
+    job = store.create_job(small_settings())[0]
+    with store._peeker.connect() as connection:  # the pooled connection the next read takes
+        pid = connection.execute(text("SELECT pg_backend_pid()")).scalar()
+    with store.engine.begin() as admin:
+        admin.execute(text("SELECT pg_terminate_backend(:pid)"), {"pid": pid})
+    assert store.job_version(job.id).status == JobStatus.QUEUED
