@@ -1,27 +1,54 @@
 # slipevo: the API, the job worker and the Ray nodes all run this image (docker-compose.yml).
-FROM python:3.11-slim
+# BASE_IMAGE: any Debian-based image with python3 (>= 3.11), its venv module and apt; the
+# official Python image by default. Without a registry, build one from Debian's packages
+# (tests/deploy/images/ does: debootstrap, docker import, python3 from apt).
+ARG BASE_IMAGE=python:3.11-slim
+FROM ${BASE_IMAGE}
 
 ENV PYTHONDONTWRITEBYTECODE=1 \
     PYTHONUNBUFFERED=1 \
     PIP_NO_CACHE_DIR=1 \
-    PIP_DISABLE_PIP_VERSION_CHECK=1
+    PIP_DISABLE_PIP_VERSION_CHECK=1 \
+    PATH=/opt/slipevo/bin:$PATH
 
 # curl: the health checks of docker-compose.yml
 RUN apt-get update \
     && apt-get install -y --no-install-recommends curl \
     && rm -rf /var/lib/apt/lists/*
 
-WORKDIR /app
-# The project as pyproject.toml describes it (its packages and the `slipevo` console script).
-COPY pyproject.toml README.md ./
-COPY sim ./sim
-COPY worker ./worker
-COPY service ./service
-COPY clients ./clients
-RUN pip install .
+# The dependencies first, read from pyproject.toml alone: a change of the code reuses this layer.
+COPY pyproject.toml /src/
+RUN python3 -m venv /opt/slipevo \
+    && pip install --upgrade pip \
+    && python3 -c 'import tomllib; print(*tomllib.load(open("/src/pyproject.toml", "rb"))["project"]["dependencies"], sep="\n")' > /tmp/requirements.txt \
+    && pip install -r /tmp/requirements.txt \
+    && rm /tmp/requirements.txt
 
-RUN useradd --create-home slipevo && mkdir -p /data && chown slipevo /data
+# The project as pyproject.toml describes it (its packages and the `slipevo` console script).
+COPY README.md /src/
+COPY sim /src/sim
+COPY worker /src/worker
+COPY service /src/service
+COPY clients /src/clients
+RUN pip install --no-deps /src && rm -rf /src
+
+# A user of its own; site-packages stays read-only to it. Caches go to a writable folder (also
+# for any other uid, `docker run --user`): a JIT compiler's cache (NUMBA_CACHE_DIR) and
+# matplotlib's font cache.
+RUN useradd --create-home slipevo \
+    && mkdir -p /data /var/cache/slipevo/numba /var/cache/slipevo/matplotlib \
+    && chown slipevo /data \
+    && chmod 1777 /var/cache/slipevo/numba /var/cache/slipevo/matplotlib
+ENV SLIPEVO_DATA_DIR=/data \
+    NUMBA_CACHE_DIR=/var/cache/slipevo/numba \
+    MPLCONFIGDIR=/var/cache/slipevo/matplotlib
 USER slipevo
-ENV SLIPEVO_DATA_DIR=/data
+WORKDIR /data
+
+# Warm-up, as the image's user: one small evaluation runs the kernel (a check that the installed
+# package works) and fills the caches above, so a compiled kernel is compiled here, once.
+RUN slipevo evaluate --mode online --genome baseline --angles 60:80:2 --stiffness 10000:40000:2 \
+    --t-max 1 --json > /dev/null
+
 EXPOSE 8000
 CMD ["slipevo", "serve", "--host", "0.0.0.0"]
