@@ -1,17 +1,28 @@
-# slipevo on PostgreSQL and a Ray cluster:
-#   docker compose up --build --scale ray-worker=4
-# The API is on http://localhost:8000 (OpenAPI at /docs); `slipevo submit --url ...` talks to it.
-name: slipevo
+# slipevo on PostgreSQL and a Ray cluster (README, "Deploy"):
+#   docker compose up --build -d --scale ray-worker=4
+# The secrets have no defaults: set them in `.env` next to this file (or in the environment).
+#   SLIPEVO_API_TOKEN  bearer token of every API request but /healthz
+#   POSTGRES_PASSWORD  the database's password
+#   RAY_AUTH_TOKEN     the token that every Ray node and driver of the cluster shares
+# The API is published on port 8000; Ray's ports (GCS, dashboard, client) stay inside the
+# project's network. Valid for Compose v2 (`docker compose`) and v1 (`docker-compose` >= 1.27).
 
 x-slipevo: &slipevo
   build:
     context: .
-    dockerfile: Dockerfile
+    args:
+      BASE_IMAGE: ${BASE_IMAGE:-python:3.11-slim}  # any Debian-based image with python3 >= 3.11
   image: slipevo:latest
   restart: unless-stopped
 
+x-ray: &ray
+  RAY_AUTH_TOKEN: ${RAY_AUTH_TOKEN:?set RAY_AUTH_TOKEN in .env (README, Deploy)}
+  RAY_USAGE_STATS_ENABLED: "0"
+
 x-database: &database
-  SLIPEVO_DATABASE_URL: postgresql+psycopg://slipevo:slipevo@postgres:5432/slipevo
+  # libpq takes the password from PGPASSWORD: any characters, no URL-quoting.
+  SLIPEVO_DATABASE_URL: postgresql+psycopg://slipevo@postgres:5432/slipevo
+  PGPASSWORD: ${POSTGRES_PASSWORD:?set POSTGRES_PASSWORD in .env (README, Deploy)}
 
 services:
   postgres:
@@ -19,7 +30,7 @@ services:
     restart: unless-stopped
     environment:
       POSTGRES_USER: slipevo
-      POSTGRES_PASSWORD: slipevo
+      POSTGRES_PASSWORD: ${POSTGRES_PASSWORD:?set POSTGRES_PASSWORD in .env (README, Deploy)}
       POSTGRES_DB: slipevo
     volumes:
       - pgdata:/var/lib/postgresql/data
@@ -33,6 +44,8 @@ services:
     <<: *slipevo
     command: >-
       ray start --head --block --port=6379 --dashboard-host=0.0.0.0 --num-cpus=0
+    environment:
+      <<: *ray
     shm_size: 2gb
     healthcheck:
       test: ["CMD", "ray", "status", "--address=ray-head:6379"]
@@ -44,6 +57,8 @@ services:
   ray-worker:
     <<: *slipevo
     command: ray start --address=ray-head:6379 --block
+    environment:
+      <<: *ray
     shm_size: 2gb
     depends_on:
       ray-head:
@@ -54,6 +69,7 @@ services:
     command: slipevo serve --no-worker --host 0.0.0.0 --port 8000
     environment:
       <<: *database
+      SLIPEVO_API_TOKEN: ${SLIPEVO_API_TOKEN:?set SLIPEVO_API_TOKEN in .env (README, Deploy)}
     ports:
       - "8000:8000"
     depends_on:
@@ -74,7 +90,7 @@ services:
       && exec slipevo worker --workers ray"
     shm_size: 2gb
     environment:
-      <<: *database
+      <<: [*database, *ray]
       RAY_ADDRESS: ray-head:6379
       SLIPEVO_LEASE_SECONDS: "60"
     depends_on:
