@@ -7,12 +7,10 @@
 # The API is published on port 8000; Ray's ports (GCS, dashboard, client) stay inside the
 # project's network. Valid for Compose v2 (`docker compose`) and v1 (`docker-compose` >= 1.27).
 
+# slipevo's image: built once (by ray-head), run by ray-head, ray-worker, api and jobworker.
 x-slipevo: &slipevo
-  build:
-    context: .
-    args:
-      BASE_IMAGE: ${BASE_IMAGE:-python:3.11-slim}  # any Debian-based image with python3 >= 3.11
   image: slipevo:latest
+  pull_policy: never
   restart: unless-stopped
 
 x-ray: &ray
@@ -42,6 +40,10 @@ services:
 
   ray-head:
     <<: *slipevo
+    build:
+      context: .
+      args:
+        BASE_IMAGE: ${BASE_IMAGE:-python:3.11-slim}  # any Debian-based image with python3 >= 3.11
     command: >-
       ray start --head --block --port=6379 --dashboard-host=0.0.0.0 --num-cpus=0
     environment:

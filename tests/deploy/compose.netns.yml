@@ -10,8 +10,6 @@
 # Commands differ from docker-compose.yml only in address and port options (test_compose.py).
 
 x-slipevo: &slipevo
-  build:
-    network: host
   image: ${TEST_IMAGE:?the slipevo image to build}
   network_mode: service:netns
   volumes:
@@ -35,6 +33,8 @@ services:
 
   ray-head:
     <<: *slipevo
+    build:
+      network: host
 
   ray-worker:
     <<: *slipevo

@@ -127,21 +127,26 @@ def test_the_api_and_worker_commands(compose: dict[str, Any]) -> None:
     assert "container_name" not in services(compose)["ray-worker"]
 
 
-def test_every_build_context_and_dockerfile_exists(compose: dict[str, Any]) -> None:
-    built = [s for s in services(compose).values() if "build" in s]
-    assert len(built) == 4
-    for service in built:
-        context = ROOT / service["build"]["context"]
-        assert context.is_dir()
-        dockerfile = context / service["build"].get("dockerfile", "Dockerfile")
-        text = dockerfile.read_text()
-        assert text.startswith("#")
-        assert "ARG BASE_IMAGE=python:3.11-slim\nFROM ${BASE_IMAGE}\n" in text
-        assert service["build"]["args"]["BASE_IMAGE"] == "${BASE_IMAGE:-python:3.11-slim}"
-        for source in re.findall(r"^COPY (\S+)", text, flags=re.MULTILINE):
-            assert (context / source).exists(), source
-        assert "pip install --no-deps /src" in text
-        assert "USER slipevo" in text and "NUMBA_CACHE_DIR=" in text
+def test_one_service_builds_the_image_the_others_run(compose: dict[str, Any]) -> None:
+    """Built once: Compose labels each service's build, so images built by several services
+    would differ, and the next `up` would recreate every container but the last built."""
+    built = {n: s for n, s in services(compose).items() if "build" in s}
+    assert list(built) == ["ray-head"]
+    runners = [n for n, s in services(compose).items() if s.get("image") == "slipevo:latest"]
+    assert sorted(runners) == ["api", "jobworker", "ray-head", "ray-worker"]
+    for name in runners:
+        assert services(compose)[name]["pull_policy"] == "never", name
+    build = built["ray-head"]["build"]
+    context = ROOT / build["context"]
+    assert context.is_dir()
+    text = (context / build.get("dockerfile", "Dockerfile")).read_text()
+    assert text.startswith("#")
+    assert "ARG BASE_IMAGE=python:3.11-slim\nFROM ${BASE_IMAGE}\n" in text
+    assert build["args"]["BASE_IMAGE"] == "${BASE_IMAGE:-python:3.11-slim}"
+    for source in re.findall(r"^COPY (\S+)", text, flags=re.MULTILINE):
+        assert (context / source).exists(), source
+    assert "pip install --no-deps /src" in text
+    assert "USER slipevo" in text and "NUMBA_CACHE_DIR=" in text
 
 
 def test_every_environment_variable_is_a_setting(compose: dict[str, Any]) -> None:
