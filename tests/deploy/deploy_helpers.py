@@ -20,6 +20,7 @@ import contextlib
 import fcntl
 import hashlib
 import importlib.metadata
+import json
 import os
 import re
 import shutil
@@ -30,6 +31,7 @@ import uuid
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 ROOT = Path(__file__).resolve().parents[2]
 IMAGES = Path(__file__).resolve().parent / "images"
@@ -262,6 +264,32 @@ def slipevo_image(base: str) -> str:
     return tag
 
 
+# --- jobs ----------------------------------------------------------------------------------------
+
+
+def past_generation(generation: int, output: str) -> bool:
+    """Whether the output of ``slipevo submit --wait`` shows the job running past ``generation``."""
+    return any(int(n) >= generation for n in re.findall(r"running: generation (\d+)/", output))
+
+
+def local_evolution(submit: str, folder: Path) -> dict[str, Any]:
+    """``slipevo evolve --workers local`` on this machine with the job options of the ``slipevo
+    submit`` command ``submit`` (those from ``--mode`` to ``--wait``): what the job must find."""
+    words = submit.replace("\\\n", " ").split()
+    options = words[words.index("--mode") : words.index("--wait")]
+    out = folder / "local.json"
+    run(ROOT / ".venv" / "bin" / "slipevo", "evolve", *options, "--workers", "local",
+        "--out", out, timeout=600)  # fmt: skip
+    result: dict[str, Any] = json.loads(out.read_text())
+    return result
+
+
+def same_best(job: dict[str, Any], local: dict[str, Any]) -> bool:
+    """The same best rule set, to the last digit: genome, success rate and mean recovery."""
+    keys = ("genome", "success_rate", "mean_recovery")
+    return all(job[key] == local[key] for key in keys)
+
+
 # --- a shell that runs the README's commands ---------------------------------------------------
 
 
@@ -323,20 +351,26 @@ class Shell:
 
 
 class ReadmeCommands:
-    """The commands of the code blocks of one README section, looked up by their first words.
+    """The commands of the ``sh`` code blocks of one README section (or one of its ``###``
+    subsections), looked up by how they begin.
 
-    A command is a line (with its ``\\`` continuations) without its trailing ``# comment``.
+    A command is a line (with its ``\\`` continuations) without a trailing comment (``  # ...``).
     :meth:`unused` names those no test asked for.
     """
 
-    def __init__(self, section: str) -> None:
-        text = (ROOT / "README.md").read_text()
+    def __init__(self, section: str, subsection: str | None = None) -> None:
+        text = (ROOT / "README.md").read_text() + "\n## \n"
         match = re.search(rf"^## {re.escape(section)}\n(.*?)(?=^## )", text, re.M | re.S)
         assert match, f"README has no section {section!r}"
-        blocks = re.findall(r"^```sh\n(.*?)^```", match.group(1), re.M | re.S)
-        joined = "\n".join(blocks).replace("\\\n", "\\\0")  # keep continuations with their line
+        text = match.group(1) + "\n### \n"
+        if subsection is not None:
+            match = re.search(rf"^### {re.escape(subsection)}\n(.*?)(?=^### )", text, re.M | re.S)
+            assert match, f"README's {section} has no subsection {subsection!r}"
+            text = match.group(1)
+        blocks = re.findall(r"^```sh\n(.*?)^```", text, re.M | re.S)
+        joined = "\n".join(blocks).replace("\\\n", "\\\0")  # continuations stay with their line
         self.commands = [
-            re.sub(r"\s+#[^'\"]*$", "", line).replace("\\\0", "\\\n").strip()
+            re.sub(r"\s{2,}#.*$", "", line).replace("\\\0", "\\\n").strip()
             for line in joined.splitlines()
             if line.strip() and not line.lstrip().startswith("#")
         ]
@@ -345,7 +379,7 @@ class ReadmeCommands:
     def __call__(self, start: str) -> str:
         """The command ``start``, or else the one command that begins with it."""
         found = [c for c in self.commands if c == start] or [
-            c for c in self.commands if c.startswith(start + " ")
+            c for c in self.commands if c.startswith(start)
         ]
         assert len(found) == 1, (start, found, self.commands)
         self.used.add(found[0])
