@@ -48,10 +48,6 @@ GRID = {
     "stiffness": {"min": 10_000, "max": 40_000, "count": 4},
 }
 #: A job slow enough (about 0.7 s a generation) to be killed in the middle.
-SLOW_GRID = {
-    "angles": {"min": 60, "max": 80, "count": 8},
-    "stiffness": {"min": 10_000, "max": 40_000, "count": 8},
-}
 
 
 @pytest.fixture
@@ -95,6 +91,17 @@ def job_in(generations: int, seed: int, grid: dict[str, Any] = GRID) -> dict[str
         "grid": grid,
         "scenario": {"t_max": 10},
     }
+
+
+def slow_job_in(generations: int, seed: int) -> dict[str, Any]:
+    """A job whose generations take long enough (about 0.2 s each with the compiled kernel) for
+    a test to kill its worker between two of them: offline, 16 × 16 starts over SPEC's ranges,
+    t_max 100 s."""
+    grid = {
+        "angles": {"min": 20, "max": 90, "count": 16},
+        "stiffness": {"min": 2_000, "max": 80_000, "count": 16},
+    }
+    return {**job_in(generations, seed, grid), "mode": "offline", "scenario": {"t_max": 100}}
 
 
 def finished(client: httpx.Client, job_id: str) -> dict[str, Any] | None:
@@ -168,7 +175,7 @@ def test_a_killed_worker_is_resumed_from_its_checkpoint(
 ) -> None:
     url = f"sqlite:///{tmp_path / 'data' / 'slipevo.db'}"
     client = start_server(processes, url)
-    job = client.post("/v1/jobs", json=job_in(8, seed=5, grid=SLOW_GRID)).json()
+    job = client.post("/v1/jobs", json=slow_job_in(8, seed=5)).json()
     first = start_worker(processes, url)
     progress = lambda: client.get(f"/v1/jobs/{job['id']}").json()["progress"]["generation"]  # noqa: E731
     wait_for(lambda: progress() >= 2, 120, lambda: processes.log(first))
@@ -204,7 +211,7 @@ def test_a_killed_worker_is_resumed_from_its_checkpoint(
 def test_sigterm_gives_the_job_back(tmp_path: Path, processes: Processes) -> None:
     url = f"sqlite:///{tmp_path / 'data' / 'slipevo.db'}"
     store = Store.open(url)
-    job, _ = store.create_job(EvolutionSettings.from_dict(job_in(8, seed=9, grid=SLOW_GRID)))
+    job, _ = store.create_job(EvolutionSettings.from_dict(slow_job_in(8, seed=9)))
     worker = start_worker(processes, url)
     wait_for(
         lambda: store.get_job(job.id).generations_done >= 1, 120, lambda: processes.log(worker)
@@ -256,11 +263,12 @@ def test_a_job_killed_three_times_still_succeeds(tmp_path: Path, processes: Proc
     (the claim's process is gone) and the result equals an uninterrupted run."""
     url = f"sqlite:///{tmp_path / 'data' / 'slipevo.db'}"
     client = start_server(processes, url)
-    job = client.post("/v1/jobs", json=job_in(6, seed=8, grid=SLOW_GRID)).json()
+    job = client.post("/v1/jobs", json=slow_job_in(12, seed=8)).json()
     progress = lambda: client.get(f"/v1/jobs/{job['id']}").json()["progress"]["generation"]  # noqa: E731
-    for kill in range(3):
+    for _ in range(3):
+        before = progress()
         worker = start_worker(processes, url, env={"SLIPEVO_MAX_ATTEMPTS": "3"})
-        wait_for(lambda: progress() >= kill + 1, 120, lambda: processes.log(worker))  # noqa: B023
+        wait_for(lambda: progress() > before, 120, lambda: processes.log(worker))  # noqa: B023
         worker.send_signal(signal.SIGKILL)
         worker.wait()
     last = start_worker(processes, url, env={"SLIPEVO_MAX_ATTEMPTS": "3"})
@@ -271,7 +279,7 @@ def test_a_job_killed_three_times_still_succeeds(tmp_path: Path, processes: Proc
     assert outcomes == [AttemptOutcome.LEASE_EXPIRED] * 3 + [AttemptOutcome.SUCCEEDED]
     assert all("is gone" in a["error"] for a in done["attempts"][:3])
     generations = client.get(f"/v1/jobs/{job['id']}/generations").json()["data"]
-    assert [g["generation"] for g in generations] == list(range(6))
+    assert [g["generation"] for g in generations] == list(range(12))
     final = uninterrupted(done)
     assert generations[-1]["best_genome"] == final.history[-1].best_genome.tolist()
 
@@ -288,7 +296,7 @@ def test_a_restarted_worker_resumes_its_job_within_seconds(
 
 def resume_after_a_restart(processes: Processes, url: str) -> None:
     client = start_server(processes, url)
-    job = client.post("/v1/jobs", json=job_in(4, seed=2, grid=SLOW_GRID)).json()
+    job = client.post("/v1/jobs", json=slow_job_in(4, seed=2)).json()
     slow_lease = {"SLIPEVO_LEASE_SECONDS": "60", "SLIPEVO_HEARTBEAT_SECONDS": "20"}
     first = start_worker(processes, url, env=slow_lease)
     read = lambda: client.get(f"/v1/jobs/{job['id']}").json()  # noqa: E731
