@@ -38,6 +38,9 @@ ChunkRunner = Callable[[np.ndarray, sim.Problem, sim.Grid, int, int], sim.Outcom
 
 _OUTCOME_FIELDS = ("success", "recovery", "alpha", "k", "distance", "episodes", "hops")
 
+#: Chunks per CPU of the cluster that a :class:`RayRunner` makes of each batch by default.
+CHUNKS_PER_CPU = 2
+
 
 class LaneRunner(Protocol):
     """Anything that runs batches of lanes and returns one outcome per batch, in order."""
@@ -121,7 +124,7 @@ class RayRunner:
         self,
         *,
         num_cpus: int | None = None,
-        chunks_per_cpu: int = 2,
+        chunks_per_cpu: int = CHUNKS_PER_CPU,
         max_retries: int = 3,
         resubmits: int = 2,
         run_chunk: ChunkRunner = evaluate_chunk,

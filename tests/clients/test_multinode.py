@@ -27,6 +27,7 @@ from live_service import TINY_JOB, free_port, processes_in, start_service, wait_
 
 from clients.client import SlipevoClient
 from service.records import JobStatus
+from worker.runners import CHUNKS_PER_CPU
 
 pytestmark = pytest.mark.slow
 
@@ -146,10 +147,11 @@ def test_a_job_runs_its_chunks_on_both_nodes(cluster: Cluster, tmp_path: Path) -
     finally:
         processes.stop_all()
 
-    # 4 evaluations × 2 chunks (one per CPU of the cluster), then the stability map of the best
-    # rule set (the rule set and the non-adapting model) × 2 chunks: each a Ray task.
-    tasks = wait_for(lambda: (t := chunk_tasks(cluster.dashboard)) and len(t) >= 12 and t, 30)
-    assert len(tasks) == 12, [t.node_id for t in tasks]
+    # 4 evaluations, then the stability map of the best rule set (the rule set and the
+    # non-adapting model), each in CHUNKS_PER_CPU chunks per CPU of the cluster (2): Ray tasks.
+    expected = 6 * 2 * CHUNKS_PER_CPU
+    tasks = wait_for(lambda: (t := chunk_tasks(cluster.dashboard)) and len(t) >= expected and t, 30)
+    assert len(tasks) == expected, [t.node_id for t in tasks]
     ran_on = {t.node_id for t in tasks}
     assert ran_on == set(nodes), (ran_on, set(nodes))
     assert second[0] in ran_on  # the joined node did work
