@@ -1,5 +1,5 @@
 # slipevo on PostgreSQL and a Ray cluster (README, "Deploy"):
-#   docker compose up --build -d --scale ray-worker=4
+#   docker compose up --build -d --scale ray-worker=2
 # The secrets have no defaults: set them in `.env` next to this file (or in the environment).
 #   SLIPEVO_API_TOKEN  bearer token of every API request but /healthz
 #   POSTGRES_PASSWORD  the database's password
