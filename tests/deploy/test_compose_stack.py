@@ -44,7 +44,8 @@ from deploy_helpers import (
 )
 from subprocesses import wait_for
 
-pytestmark = [pytest.mark.deploy, pytest.mark.slow]
+# A cold first run builds the images in the fixtures (debootstrap, apt, pip): minutes.
+pytestmark = [pytest.mark.deploy, pytest.mark.slow, pytest.mark.timeout(2400)]
 
 OVERRIDE = "tests/deploy/compose.netns.yml"
 CHUNK_TASK = "_run_remote_chunk"

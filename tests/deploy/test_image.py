@@ -16,7 +16,8 @@ from pathlib import Path
 import pytest
 from deploy_helpers import run
 
-pytestmark = [pytest.mark.deploy, pytest.mark.slow]
+# A cold first run builds the images in the fixtures (debootstrap, apt, pip): minutes.
+pytestmark = [pytest.mark.deploy, pytest.mark.slow, pytest.mark.timeout(2400)]
 
 ROOT = Path(__file__).resolve().parents[2]
 SMALL = ["--angles", "60:80:5", "--stiffness", "10000:40000:5", "--t-max", "20"]
