@@ -12,7 +12,7 @@ at most ``ceil(t_max / dt)`` of them. The budget of a job is
 - ``lane_steps`` = lanes × steps_per_lane, the figure the service's limit applies to. Real runs
   cost far less (most lanes fall early, periodic gaits are skipped), but never more;
 - ``lanes_per_call``: the most lanes one kernel call holds at once — a generation's (or a
-  batch's) lanes, at most :data:`LANES_PER_CALL`; ``bytes_per_call`` = lanes_per_call ×
+  batch's) lanes, at most ``sim.LANES_PER_CALL``; ``bytes_per_call`` = lanes_per_call ×
   :data:`BYTES_PER_LANE`.
 
 SPEC's paper-scale evolution (50 genomes × 1,600 starts × 100 generations, t_max 100 s, dt 1 ms)
@@ -29,10 +29,9 @@ import sim
 from worker.analyses import ABLATION_VARIANTS, AnalysisKind, AnalysisSpec
 from worker.settings import EvolutionSettings
 
-#: The most lanes one kernel call holds at once; a larger generation is evaluated in chunks.
-LANES_PER_CALL = 100_000
-#: Peak memory of one lane in a kernel call, bytes (measured: 0.82 KB per lane for 20,000 lanes
-#: of the NumPy kernel, state arrays and outcome included; rounded up).
+#: Peak memory of one lane in a kernel call and its outcome, bytes: an upper bound (measured:
+#: 129 B per lane for 65,536 lanes of ``sim.evaluate``, tracemalloc; the runners' chunked
+#: outcomes and their interleaving add a few copies of the 56 B outcome row).
 BYTES_PER_LANE = 1024
 
 
@@ -68,7 +67,7 @@ def _budget(batches: list[int], problem: sim.Problem) -> Budget:
     return Budget(
         lanes=sum(batches),
         steps_per_lane=steps_per_lane(problem),
-        lanes_per_call=min(max(batches), LANES_PER_CALL),
+        lanes_per_call=min(max(batches), sim.LANES_PER_CALL),
     )
 
 

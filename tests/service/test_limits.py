@@ -9,6 +9,7 @@ from typing import Any
 import pytest
 from fastapi.testclient import TestClient
 
+import sim
 from service.app import create_app
 from service.settings import ServiceSettings
 
@@ -51,7 +52,7 @@ def test_the_budget_is_in_the_public_record(client: TestClient) -> None:
     assert job["budget"]["lane_steps"] == PAPER_OFFLINE_LANE_STEPS
     assert job["budget"]["lanes"] == 50 * 1600 * 100 + 3200
     assert job["budget"]["steps_per_lane"] == 100 * 100_000
-    assert job["budget"]["lanes_per_call"] == 50 * 1600
+    assert job["budget"]["lanes_per_call"] == min(50 * 1600, sim.LANES_PER_CALL)
     assert job["budget"]["bytes_per_call"] > 0
     assert client.get(f"/v1/jobs/{job['id']}").json()["budget"] == job["budget"]
     assert client.get("/v1/jobs").json()["data"][0]["budget"] == job["budget"]

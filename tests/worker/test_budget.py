@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sim
 from worker.analyses import AnalysisKind, AnalysisSpec
-from worker.budget import BYTES_PER_LANE, LANES_PER_CALL, budget_of
+from worker.budget import BYTES_PER_LANE, budget_of
 from worker.settings import EvolutionSettings
 
 GENOME = (0, 1, 0, 0.93, 0.4, 0, 1, 1, 0.04, 0.72)
@@ -19,7 +19,7 @@ def test_paper_scale_evolutions() -> None:
         assert budget.lanes == 50 * 1600 * 100 + 2 * 1600
         assert budget.steps_per_lane == steps
         assert budget.lane_steps == (50 * 1600 * 100 + 3200) * steps
-        assert budget.lanes_per_call == 80_000  # one generation, within the bound
+        assert budget.lanes_per_call == min(80_000, sim.LANES_PER_CALL)  # one generation, or the bound
         assert budget.bytes_per_call == 80_000 * BYTES_PER_LANE
 
 
@@ -38,7 +38,7 @@ def test_a_large_generation_is_held_in_bounded_calls() -> None:
     huge = sim.Grid(sim.Axis(20, 90, 200), sim.Axis(2000, 80_000, 200))
     budget = budget_of(EvolutionSettings(population=500, grid=huge, generations=1))
     assert budget.lanes == 500 * 40_000 + 2 * 40_000
-    assert budget.lanes_per_call == LANES_PER_CALL < 500 * 40_000
+    assert budget.lanes_per_call == sim.LANES_PER_CALL < 500 * 40_000
 
 
 def test_analyses_count_their_batches() -> None:
