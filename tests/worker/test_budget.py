@@ -19,8 +19,8 @@ def test_paper_scale_evolutions() -> None:
         assert budget.lanes == 50 * 1600 * 100 + 2 * 1600
         assert budget.steps_per_lane == steps
         assert budget.lane_steps == (50 * 1600 * 100 + 3200) * steps
-        assert budget.lanes_per_call == min(80_000, sim.LANES_PER_CALL)  # one generation, or the bound
-        assert budget.bytes_per_call == 80_000 * BYTES_PER_LANE
+        assert budget.lanes_per_call == min(80_000, sim.LANES_PER_CALL)  # a generation, at most
+        assert budget.bytes_per_call == budget.lanes_per_call * BYTES_PER_LANE
 
 
 def test_steps_round_up_and_follow_the_scenario() -> None:
