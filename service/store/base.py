@@ -84,8 +84,8 @@ class StoreBase:
 
     def ping(self) -> None:
         """Raise when the database cannot be reached."""
-        with self._reading() as session:
-            session.execute(select(1))
+        with self._reading() as tx:
+            tx.execute(select(1))
 
     def _peek(self, statement: Executable, **params: Any) -> Row[Any] | None:
         """The first row of one read-only statement, run outside any transaction (once more
@@ -101,25 +101,25 @@ class StoreBase:
 
     @contextmanager
     def _reading(self) -> Iterator[Session]:
-        with self._read.begin() as session:
-            yield session
+        with self._read.begin() as tx:
+            yield tx
 
     @contextmanager
     def _writing(self) -> Iterator[Session]:
-        with self._write.begin() as session:
-            yield session
+        with self._write.begin() as tx:
+            yield tx
 
-    def _job(self, session: Session, job_id: str) -> Job:
+    def _job(self, tx: Session, job_id: str) -> Job:
         if not is_job_id(job_id):
             raise JobNotFoundError(job_id)
         query = select(JobRow).where(JobRow.id == job_id)
-        row = session.scalar(query.execution_options(populate_existing=True))
+        row = tx.scalar(query.execution_options(populate_existing=True))
         if row is None:
             raise JobNotFoundError(job_id)
-        return job_of(row, self._attempts(session, [job_id]).get(job_id, []))
+        return job_of(row, self._attempts(tx, [job_id]).get(job_id, []))
 
-    def _attempts(self, session: Session, job_ids: list[str]) -> dict[str, list[AttemptRow]]:
-        rows = session.scalars(
+    def _attempts(self, tx: Session, job_ids: list[str]) -> dict[str, list[AttemptRow]]:
+        rows = tx.scalars(
             select(AttemptRow)
             .where(AttemptRow.job_id.in_(job_ids))
             .order_by(AttemptRow.job_id, AttemptRow.number)

@@ -49,18 +49,18 @@ class JobsMixin(StoreBase):
         the job and whether it is new (False: the job the idempotency key created earlier)."""
         for _ in range(3):
             try:
-                with self._writing() as session:
+                with self._writing() as tx:
                     if idempotency_key is not None:
-                        earlier = session.get(IdempotencyKeyRow, idempotency_key)
+                        earlier = tx.get(IdempotencyKeyRow, idempotency_key)
                         if earlier is not None:
                             if earlier.fingerprint != fingerprint:
                                 raise IdempotencyConflictError(idempotency_key)
-                            return self._job(session, earlier.job_id), False
+                            return self._job(tx, earlier.job_id), False
                     row = self._new_job_row(settings, priority, name)
-                    session.add(row)
+                    tx.add(row)
                     if idempotency_key is not None:
-                        session.flush()
-                        session.add(
+                        tx.flush()
+                        tx.add(
                             IdempotencyKeyRow(
                                 key=idempotency_key,
                                 fingerprint=fingerprint,
@@ -68,7 +68,7 @@ class JobsMixin(StoreBase):
                                 created_at=row.created_at,
                             )
                         )
-                    session.flush()
+                    tx.flush()
                     return job_of(row, []), True
             except IntegrityError:
                 continue  # another request took the key first: read its job
@@ -103,8 +103,8 @@ class JobsMixin(StoreBase):
 
     def get_job(self, job_id: str) -> Job:
         """The job with its attempts, or :class:`JobNotFoundError`."""
-        with self._reading() as session:
-            return self._job(session, job_id)
+        with self._reading() as tx:
+            return self._job(tx, job_id)
 
     def job_version(self, job_id: str) -> JobVersion:
         """The job's version (one small query; :class:`JobNotFoundError` for no such job)."""
@@ -132,10 +132,10 @@ class JobsMixin(StoreBase):
             where.append(JobRow.status == status)
         if mode is not None:
             where.append(JobRow.mode == mode)
-        with self._reading() as session:
-            count = session.scalar(select(func.count()).select_from(JobRow).where(*where)) or 0
+        with self._reading() as tx:
+            count = tx.scalar(select(func.count()).select_from(JobRow).where(*where)) or 0
             rows = list(
-                session.scalars(
+                tx.scalars(
                     select(JobRow)
                     .where(*where)
                     .order_by(JobRow.seq.desc())
@@ -143,7 +143,7 @@ class JobsMixin(StoreBase):
                     .limit(limit)
                 )
             )
-            attempts = self._attempts(session, [row.id for row in rows])
+            attempts = self._attempts(tx, [row.id for row in rows])
             return [job_of(row, attempts.get(row.id, [])) for row in rows], count
 
     def request_cancel(self, job_id: str) -> Job:
@@ -153,8 +153,8 @@ class JobsMixin(StoreBase):
         if not is_job_id(job_id):
             raise JobNotFoundError(job_id)
         now = self.now()
-        with self._writing() as session:
-            row = session.scalar(select(JobRow).where(JobRow.id == job_id).with_for_update())
+        with self._writing() as tx:
+            row = tx.scalar(select(JobRow).where(JobRow.id == job_id).with_for_update())
             if row is None:
                 raise JobNotFoundError(job_id)
             if row.status.finished:
@@ -162,5 +162,5 @@ class JobsMixin(StoreBase):
             row.cancel_requested, row.updated_at = True, now
             if row.status == JobStatus.QUEUED:
                 row.status, row.finished_at = JobStatus.CANCELLED, now
-            session.flush()
-            return self._job(session, job_id)
+            tx.flush()
+            return self._job(tx, job_id)

@@ -26,9 +26,9 @@ class LeasesMixin(StoreBase):
     def claim_next_job(self, worker_id: str, lease_seconds: float) -> Claim | None:
         """Take the next queued job (highest priority, then oldest) for ``worker_id``."""
         now = self.now()
-        with self._writing() as session:
+        with self._writing() as tx:
             for _ in range(10):
-                row = session.scalar(
+                row = tx.scalar(
                     select(JobRow)
                     .where(JobRow.status == JobStatus.QUEUED, JobRow.not_before <= now)
                     .order_by(JobRow.priority.desc(), JobRow.seq)
@@ -38,7 +38,7 @@ class LeasesMixin(StoreBase):
                 if row is None:
                     return None
                 number = row.attempts + 1
-                taken = session.execute(
+                taken = tx.execute(
                     update(JobRow)
                     .where(JobRow.id == row.id, JobRow.status == JobStatus.QUEUED)
                     .where(JobRow.attempts == row.attempts)
@@ -54,7 +54,7 @@ class LeasesMixin(StoreBase):
                 )
                 if _rowcount(taken) != 1:
                     continue  # taken by another worker between the select and the update
-                session.add(
+                tx.add(
                     AttemptRow(
                         job_id=row.id,
                         number=number,
@@ -64,15 +64,15 @@ class LeasesMixin(StoreBase):
                         start_generation=row.generations_done,
                     )
                 )
-                session.flush()
-                return Claim(self._job(session, row.id), number, worker_id)
+                tx.flush()
+                return Claim(self._job(tx, row.id), number, worker_id)
         return None
 
     def heartbeat(self, claim: Claim, lease_seconds: float) -> bool:
         """Extend the claim's lease; False when the claim was lost."""
         now = self.now()
-        with self._writing() as session:
-            result = session.execute(
+        with self._writing() as tx:
+            result = tx.execute(
                 _fenced(claim)
                 .values(lease_expires_at=now + timedelta(seconds=lease_seconds), updated_at=now)
                 .execution_options(synchronize_session=False)
@@ -90,8 +90,8 @@ class LeasesMixin(StoreBase):
         if state.best is None or state.fitness is None or state.evaluated is None:
             raise ValueError("the state has no evaluated generation")
         now, stats, best = self.now(), state.history[-1], state.best
-        with self._writing() as session:
-            moved = session.execute(
+        with self._writing() as tx:
+            moved = tx.execute(
                 _fenced(claim)
                 .where(JobRow.generations_done == state.generation - 1)
                 .values(
@@ -107,12 +107,12 @@ class LeasesMixin(StoreBase):
             )
             if _rowcount(moved) != 1:
                 raise LeaseLostError(f"job {claim.job.id}: attempt {claim.attempt} cannot record")
-            session.add(
+            tx.add(
                 GenerationRow(
                     job_id=claim.job.id, attempt=claim.attempt, created_at=now, **stats.to_dict()
                 )
             )
-            session.merge(
+            tx.merge(
                 CheckpointRow(
                     job_id=claim.job.id,
                     generation=state.generation,
@@ -120,13 +120,11 @@ class LeasesMixin(StoreBase):
                     created_at=now,
                 )
             )
-            self._add_genomes(session, claim.job.id, state, stats.generation)
-            cancel = session.scalar(
-                select(JobRow.cancel_requested).where(JobRow.id == claim.job.id)
-            )
+            self._add_genomes(tx, claim.job.id, state, stats.generation)
+            cancel = tx.scalar(select(JobRow.cancel_requested).where(JobRow.id == claim.job.id))
             return bool(cancel)
 
-    def _add_genomes(self, session: Session, job_id: str, state: GAState, generation: int) -> None:
+    def _add_genomes(self, tx: Session, job_id: str, state: GAState, generation: int) -> None:
         assert state.evaluated is not None and state.fitness is not None
         rows: dict[str, dict[str, Any]] = {}
         for genome, success, recovery in zip(
@@ -146,7 +144,7 @@ class LeasesMixin(StoreBase):
             )
         insert = pg_insert if self.engine.dialect.name == "postgresql" else sqlite_insert
         statement = insert(GenomeRow).values(list(rows.values()))
-        session.execute(statement.on_conflict_do_nothing(index_elements=["job_id", "key"]))
+        tx.execute(statement.on_conflict_do_nothing(index_elements=["job_id", "key"]))
 
     def finish(self, claim: Claim, result: dict[str, Any] | None = None) -> Job:
         """The claim's run is complete: the job succeeded, with ``result`` (JSON-ready)."""
@@ -175,8 +173,8 @@ class LeasesMixin(StoreBase):
         result: dict[str, Any] | None = None,
     ) -> Job:
         now = self.now()
-        with self._writing() as session:
-            row = session.scalar(
+        with self._writing() as tx:
+            row = tx.scalar(
                 select(JobRow)
                 .where(
                     JobRow.id == claim.job.id,
@@ -192,26 +190,26 @@ class LeasesMixin(StoreBase):
                 row.result = result
             if status == JobStatus.SUCCEEDED and row.kind.analysis:
                 row.generations_done = row.generations_total  # an analysis is one step
-            self._close_attempt(session, row, outcome, now, error)
-            self._settle(session, row, status, now, error)
-            return self._job(session, row.id)
+            self._close_attempt(tx, row, outcome, now, error)
+            self._settle(tx, row, status, now, error)
+            return self._job(tx, row.id)
 
     def _close_attempt(
         self,
-        session: Session,
+        tx: Session,
         row: JobRow,
         outcome: AttemptOutcome,
         now: datetime,
         error: str | None,
     ) -> None:
-        attempt = session.get(AttemptRow, (row.id, row.attempts))
+        attempt = tx.get(AttemptRow, (row.id, row.attempts))
         assert attempt is not None
         attempt.outcome, attempt.ended_at = outcome, now
         attempt.end_generation, attempt.error = row.generations_done, error
-        session.flush()
+        tx.flush()
 
     def _settle(
-        self, session: Session, row: JobRow, status: JobStatus, now: datetime, error: str | None
+        self, tx: Session, row: JobRow, status: JobStatus, now: datetime, error: str | None
     ) -> None:
         """Move a running job to ``status``; FAILED and QUEUED go through the retry rules
         (:mod:`service.queue`). A job that succeeds loses the error of an earlier attempt
@@ -219,7 +217,7 @@ class LeasesMixin(StoreBase):
         if status in (JobStatus.QUEUED, JobStatus.FAILED) and row.cancel_requested:
             status = JobStatus.CANCELLED
         elif status == JobStatus.FAILED:
-            attempts = session.scalars(
+            attempts = tx.scalars(
                 select(AttemptRow).where(AttemptRow.job_id == row.id).order_by(AttemptRow.number)
             )
             failures = failure_streak(attempts)
@@ -246,8 +244,8 @@ class LeasesMixin(StoreBase):
         now = self.now()
         expired = JobRow.lease_expires_at < now
         running = JobRow.status == JobStatus.RUNNING
-        with self._reading() as session:  # idle workers poll: take no write lock for nothing
-            if session.scalar(select(JobRow.seq).where(running, expired).limit(1)) is None:
+        with self._reading() as tx:  # idle workers poll: take no write lock for nothing
+            if tx.scalar(select(JobRow.seq).where(running, expired).limit(1)) is None:
                 return []
         return self._give_back([expired], now, "the lease of worker {} expired")
 
@@ -255,8 +253,8 @@ class LeasesMixin(StoreBase):
         """Give back at once every running job whose worker ``gone(worker_id)`` knows has
         ended (e.g. its process on this host is no longer running), as an expired lease would
         be. Returns the jobs as they are now."""
-        with self._reading() as session:
-            running = session.execute(
+        with self._reading() as tx:
+            running = tx.execute(
                 select(JobRow.id, JobRow.worker_id).where(JobRow.status == JobStatus.RUNNING)
             ).all()
         orphans = [job_id for job_id, worker in running if worker is not None and gone(worker)]
@@ -278,9 +276,9 @@ class LeasesMixin(StoreBase):
         """End the current attempt of the running jobs that match ``where`` as
         ``lease_expired`` (with ``reason`` naming the worker) and settle them by the retry
         rules. ``owners``: only while each job is still held by this worker."""
-        with self._writing() as session:
+        with self._writing() as tx:
             rows = list(
-                session.scalars(
+                tx.scalars(
                     select(JobRow)
                     .where(JobRow.status == JobStatus.RUNNING, *where)
                     .order_by(JobRow.seq)
@@ -290,10 +288,10 @@ class LeasesMixin(StoreBase):
             rows = [row for row in rows if owners is None or owners[row.id] == row.worker_id]
             for row in rows:
                 error = f"attempt {row.attempts}: " + reason.format(row.worker_id)
-                self._close_attempt(session, row, AttemptOutcome.LEASE_EXPIRED, now, error)
-                self._settle(session, row, JobStatus.FAILED, now, error)
-            session.flush()
-            return [self._job(session, row.id) for row in rows]
+                self._close_attempt(tx, row, AttemptOutcome.LEASE_EXPIRED, now, error)
+                self._settle(tx, row, JobStatus.FAILED, now, error)
+            tx.flush()
+            return [self._job(tx, row.id) for row in rows]
 
 
 def _fenced(claim: Claim) -> Any:

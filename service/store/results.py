@@ -19,18 +19,18 @@ class ResultsMixin(StoreBase):
         """The job's GA state after its last recorded generation (None before the first)."""
         if not is_job_id(job_id):
             return None
-        with self._reading() as session:
-            text = session.scalar(select(CheckpointRow.state).where(CheckpointRow.job_id == job_id))
+        with self._reading() as tx:
+            text = tx.scalar(select(CheckpointRow.state).where(CheckpointRow.job_id == job_id))
         return None if text is None else GAState.from_json(text)
 
     def generations(self, job_id: str) -> list[Generation]:
         """The job's recorded generations in order (:class:`JobNotFoundError` for no such job)."""
         if not is_job_id(job_id):
             raise JobNotFoundError(job_id)
-        with self._reading() as session:
-            if session.scalar(select(JobRow.seq).where(JobRow.id == job_id)) is None:
+        with self._reading() as tx:
+            if tx.scalar(select(JobRow.seq).where(JobRow.id == job_id)) is None:
                 raise JobNotFoundError(job_id)
-            rows = session.scalars(
+            rows = tx.scalars(
                 select(GenerationRow)
                 .where(GenerationRow.job_id == job_id)
                 .order_by(GenerationRow.generation)
@@ -51,5 +51,5 @@ class ResultsMixin(StoreBase):
         if mode is not None:
             query = query.where(JobRow.mode == mode)
         query = query.order_by(*order, GenomeRow.pk).limit(limit)
-        with self._reading() as session:
-            return [genome_of(row, row_mode) for row, row_mode in session.execute(query)]
+        with self._reading() as tx:
+            return [genome_of(row, row_mode) for row, row_mode in tx.execute(query)]
