@@ -31,7 +31,9 @@ from pathlib import Path
 from typing import Any
 
 import numba
-from numba.core import caching
+import numpy as np
+from numba.core import caching, types
+from numba.extending import intrinsic
 
 #: Serialises kernel calls (see the module docstring).
 LAUNCH_LOCK = threading.Lock()
@@ -112,6 +114,27 @@ def njit(*args: Any, **options: Any) -> Any:
         return dispatcher
 
     return wrap(args[0]) if args and callable(args[0]) else wrap
+
+
+@intrinsic
+def _take_next(typingctx: Any, counter: Any) -> Any:
+    """Typing and code of :data:`take_next`: an LLVM ``atomicrmw add`` (Numba has no function
+    for it)."""
+    if not (isinstance(counter, types.Array) and counter.dtype == types.int64):
+        return None
+
+    def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
+        array = context.make_array(signature.args[0])(context, builder, args[0])
+        one = context.get_constant(types.int64, 1)
+        return builder.atomic_rmw("add", array.data, one, "monotonic")
+
+    return types.int64(counter), codegen
+
+
+#: ``take_next(counter)``, compiled code only: atomically add 1 to ``counter[0]`` (an int64
+#: array) and return its value before, so that threads sharing one counter take distinct lanes
+#: 0, 1, 2, … between them.
+take_next: Callable[[np.ndarray], int] = _take_next  # type: ignore[assignment]
 
 
 if CACHE_DIR is None:

@@ -193,12 +193,13 @@ def _record_path(path: np.ndarray, counts: np.ndarray, t: float, x: float, y: fl
 
 @njit
 def run_stream(
-    first: int, stride: int, genome_index: np.ndarray, alpha0: np.ndarray, k0: np.ndarray,
+    queue: np.ndarray, genome_index: np.ndarray, alpha0: np.ndarray, k0: np.ndarray,
     table: np.ndarray, P: np.ndarray, out: np.ndarray, rec: np.ndarray, path: np.ndarray,
     counts: np.ndarray,
 ) -> None:  # fmt: skip
-    """Run lanes ``first``, ``first + stride``, … of the call, ``SLOTS`` at a time; write their
-    rows of ``out`` (n, OUT_FIELDS). rec (m, 8), path (p, 4), counts (4,): the recorder
+    """Run lanes of the call, ``SLOTS`` at a time, taking each next one from the shared lane
+    counter ``queue`` (int64 (1,), :func:`jit.take_next`) until none is left; write their rows
+    of ``out`` (n, OUT_FIELDS). rec (m, 8), path (p, 4), counts (4,): the recorder
     (:func:`sim.lane.record_event`, :func:`_record_path`), shapes (0, 8) and (0, 4) when off."""
     g, l0sq = P[ln.GRAVITY], P[ln.L0] * P[ln.L0]
     h2, hh4, h, hh2, hh6, h6 = stance.step_constants(P[ln.DT])
@@ -206,11 +207,10 @@ def run_stream(
     S = np.zeros((ln.SLOT_ROWS, SLOTS))  # the slots (sim.lane), stance state stepped in place
     lanes = np.zeros((SLOTS, ln.LANE_FIELDS))
     busy = np.zeros(SLOTS, np.bool_)
-    queue = np.int64(first)  # a prange index may be unsigned
     active = 0
     for s in range(SLOTS):
-        busy[s], queue = _fill(s, queue, stride, genome_index, alpha0, k0, lanes, table, P, S,
-                               out, rec, counts)  # fmt: skip
+        busy[s] = _fill(s, queue, genome_index, alpha0, k0, lanes, table, P, S, out, rec,
+                        counts)  # fmt: skip
         active += busy[s]
     T0 = ln.START_OF_STEP
     while active > 0:
@@ -236,8 +236,8 @@ def run_stream(
             lane = lanes[s]
             if S[ln.SR2, s] >= l0sq or S[ln.SY, s] <= 0.0 or S[ln.STEPS, s] >= S[ln.DEADLINE, s]:
                 if not _stance_event(s, S, lane, table, P, out, rec, counts):
-                    busy[s], queue = _fill(s, queue, stride, genome_index, alpha0, k0, lanes,
-                                           table, P, S, out, rec, counts)  # fmt: skip
+                    busy[s] = _fill(s, queue, genome_index, alpha0, k0, lanes, table, P, S,
+                                    out, rec, counts)  # fmt: skip
                     active -= not busy[s]
             elif recording:
                 _record_path(
@@ -248,23 +248,25 @@ def run_stream(
 
 @njit
 def _fill(
-    slot: int, queue: int, stride: int, genome_index: np.ndarray, alpha0: np.ndarray,
+    slot: int, queue: np.ndarray, genome_index: np.ndarray, alpha0: np.ndarray,
     k0: np.ndarray, lanes: np.ndarray, table: np.ndarray, P: np.ndarray, S: np.ndarray,
     out: np.ndarray, rec: np.ndarray, counts: np.ndarray,
-) -> tuple[bool, int]:  # fmt: skip
-    """Start lanes from ``queue`` in ``slot`` until one is in stance (True) or none is left
-    (False, the slot parked); returns that and the next lane of the queue."""
+) -> bool:  # fmt: skip
+    """Start lanes taken from ``queue`` in ``slot`` until one is in stance (True) or none is
+    left (False, the slot parked)."""
     lane = lanes[slot]
-    while queue < genome_index.size:
+    while True:
+        i = jit.take_next(queue)
+        if i >= genome_index.size:
+            break
         lane[:] = 0.0
-        lane[ln.LANE], lane[ln.GENOME] = queue, genome_index[queue]
-        lane[ln.ALPHA], lane[ln.K] = alpha0[queue], k0[queue]
-        queue += stride
+        lane[ln.LANE], lane[ln.GENOME] = i, genome_index[i]
+        lane[ln.ALPHA], lane[ln.K] = alpha0[i], k0[i]
         if ln.advance(ln.START, 0.0, 0.0, 0.0, 0.0, 0.0, lane, table, P, S, slot, out, rec,
                       counts):  # fmt: skip
-            return True, queue
+            return True
     _park(S, slot, P[ln.L0], P[ln.GRAVITY])
-    return False, queue
+    return False
 
 
 @njit(parallel=True)
@@ -272,9 +274,11 @@ def run_parallel(
     streams: int, genome_index: np.ndarray, alpha0: np.ndarray, k0: np.ndarray,
     table: np.ndarray, P: np.ndarray, out: np.ndarray,
 ) -> None:  # fmt: skip
-    """All lanes of a call over ``streams`` threads: stream i runs lanes i, i + streams, …"""
-    for i in numba.prange(streams):
-        run_stream(i, streams, genome_index, alpha0, k0, table, P, out,
+    """All lanes of a call over ``streams`` threads, each taking the next lane not yet taken
+    (so a thread that drew cheap lanes takes more: the threads finish together)."""
+    queue = np.zeros(1, np.int64)
+    for _ in numba.prange(streams):
+        run_stream(queue, genome_index, alpha0, k0, table, P, out,
                    np.empty((0, EVENT_COLUMNS)), np.empty((0, PATH_COLUMNS)),
                    np.zeros(4, np.int64))  # fmt: skip
 
@@ -319,8 +323,8 @@ def record_lane(
     path = np.zeros((max(2, points), PATH_COLUMNS))
     counts = np.array([0, 0, 1, 0], dtype=np.int64)
     out = np.zeros((1, ln.OUT_FIELDS))
-    run_stream(0, 1, np.zeros(1, np.int64), np.array([float(alpha0)]), np.array([float(k0)]),
-               rule_table(genes, problem.rules, problem.adapt), pack_problem(problem), out, rec,
-               path, counts)  # fmt: skip
+    run_stream(np.zeros(1, np.int64), np.zeros(1, np.int64), np.array([float(alpha0)]),
+               np.array([float(k0)]), rule_table(genes, problem.rules, problem.adapt),
+               pack_problem(problem), out, rec, path, counts)  # fmt: skip
     happened = int(counts[0])
     return Outcome.from_rows(out), rec[: min(happened, events)], path[: counts[1]], happened

@@ -6,9 +6,9 @@ batch, in order. Every lane's outcome depends only on its own inputs, so every r
 bit-identical outcomes, however it splits the lanes.
 
 - :class:`LocalRunner` runs each batch in this process, on all its threads (``sim.threads``);
-- :class:`RayRunner` splits every batch into strided chunks, a few per CPU of the cluster, and
-  runs all chunks of all batches as Ray tasks (one thread per CPU a task holds), submitted
-  before one gather.
+- :class:`RayRunner` splits every batch into strided chunks, one per node-sized share of the
+  cluster by default, and runs all chunks of all batches as Ray tasks (a task holds the CPUs
+  of a node and runs its chunk on as many threads), submitted before one gather.
 
 Either way a kernel call holds at most ``sim.LANES_PER_CALL`` lanes: a chunk of more lanes is
 run in several calls (:func:`evaluate_chunk`), and a Ray batch has at least
@@ -38,8 +38,9 @@ ChunkRunner = Callable[[np.ndarray, sim.Problem, sim.Grid, int, int], sim.Outcom
 
 _OUTCOME_FIELDS = ("success", "recovery", "alpha", "k", "distance", "episodes", "hops")
 
-#: Chunks per CPU of the cluster that a :class:`RayRunner` makes of each batch by default.
-CHUNKS_PER_CPU = 2
+#: Chunks per task-sized share of the cluster that a :class:`RayRunner` makes of each batch
+#: by default (BENCHMARKS.md: one, when a task holds a whole node).
+CHUNKS_PER_TASK = 1
 
 
 class LaneRunner(Protocol):
@@ -104,13 +105,17 @@ class RayRunner:
     without the dashboard and without worker logs. :meth:`close` shuts down only a Ray that
     this runner started.
 
-    Chunks: per batch, C = :func:`chunk_count` (lanes, CPUs × ``chunks_per_cpu``) strided lane
-    sets ``c::C`` (see :func:`evaluate_chunk`), CPUs from ``ray.cluster_resources()``; each
-    task holds one CPU and runs its chunk on one thread. A chunk costs the sum of its own lanes'
-    work, and strided chunks cost about the same; two chunks per CPU (the default) let a CPU
-    that finishes early take another (BENCHMARKS.md). Each distinct (problem, grid) is
-    ``ray.put`` once per runner, the genomes once per batch; all chunk tasks of all batches are
-    submitted before one ``ray.get``.
+    Chunks: each task holds ``cpus_per_task`` CPUs (None, the default: as many as the smallest
+    node with CPUs has, so that a task fills a node) and runs its chunk on that many threads,
+    whose lanes the kernel hands out one at a time to whichever thread is free, so the threads
+    of a task finish together. Per batch, C = :func:`chunk_count` (lanes, task slots ×
+    ``chunks_per_task``) strided lane sets ``c::C`` (see :func:`evaluate_chunk`), where the
+    task slots are the cluster's CPUs (``ray.cluster_resources()``) // ``cpus_per_task``. A
+    chunk costs the sum of its own lanes' work, and strided chunks cost about the same (within a
+    few percent, BENCHMARKS.md); more chunks per task let a node that finishes early take
+    another, at a few milliseconds per task. Each distinct (problem, grid) is ``ray.put`` once
+    per runner, the genomes once per batch; all chunk tasks of all batches are submitted before
+    one ``ray.get``.
 
     Faults: Ray re-runs a task whose worker died up to ``max_retries`` times; a chunk that still
     fails with a system error (worker crashed, node died, object lost) is resubmitted by the
@@ -124,16 +129,20 @@ class RayRunner:
         self,
         *,
         num_cpus: int | None = None,
-        chunks_per_cpu: int = CHUNKS_PER_CPU,
+        cpus_per_task: int | None = None,
+        chunks_per_task: int = CHUNKS_PER_TASK,
         max_retries: int = 3,
         resubmits: int = 2,
         run_chunk: ChunkRunner = evaluate_chunk,
     ) -> None:
         import ray
 
-        if chunks_per_cpu < 1 or max_retries < 0 or resubmits < 0:
-            raise ValueError("chunks_per_cpu must be >= 1, max_retries and resubmits >= 0")
-        self.chunks_per_cpu = chunks_per_cpu
+        if (cpus_per_task or 1) < 1 or chunks_per_task < 1 or max_retries < 0 or resubmits < 0:
+            raise ValueError(
+                "cpus_per_task and chunks_per_task must be >= 1, max_retries and resubmits >= 0"
+            )
+        self.cpus_per_task = cpus_per_task
+        self.chunks_per_task = chunks_per_task
         self.max_retries = max_retries
         self.resubmits = resubmits
         self.run_chunk = run_chunk
@@ -180,20 +189,32 @@ class RayRunner:
 
         return max(1, int(ray.cluster_resources().get("CPU", 1)))
 
+    def task_cpus(self) -> int:
+        """CPUs each task holds: ``cpus_per_task``, or the CPUs of the smallest alive node that
+        has any (at least 1)."""
+        import ray
+
+        if self.cpus_per_task is not None:
+            return self.cpus_per_task
+        sizes = [node["Resources"].get("CPU", 0) for node in ray.nodes() if node["Alive"]]
+        return max(1, int(min((size for size in sizes if size >= 1), default=1)))
+
     def run(self, batches: Sequence[Batch]) -> list[sim.Outcome]:
         import ray
 
-        cpus = self.cluster_cpus()
+        task_cpus = self.task_cpus()
+        slots = max(1, self.cluster_cpus() // task_cpus)
         plan: list[tuple[Any, Any, int, int]] = []  # (genomes ref, settings ref, chunk, chunks)
         shape: list[int] = []  # chunks per batch
         for genomes, problem, grid in batches:
-            chunks = chunk_count(len(genomes) * grid.size, cpus * self.chunks_per_cpu)
+            chunks = chunk_count(len(genomes) * grid.size, slots * self.chunks_per_task)
             genomes_ref, settings_ref = ray.put(genomes), self._settings_ref(problem, grid)
             plan += [(genomes_ref, settings_ref, chunk, chunks) for chunk in range(chunks)]
             shape.append(chunks)
 
         def submit(task: int) -> Any:
-            return self._task.options(max_retries=self.max_retries).remote(*plan[task])
+            options = {"max_retries": self.max_retries, "num_cpus": task_cpus}
+            return self._task.options(**options).remote(*plan[task])
 
         results = self._gather(submit, len(plan))
         self.last_node_ids = tuple(node for node, _ in results)

@@ -77,7 +77,7 @@ def test_ray_fitness_is_bit_identical_to_local(
         mode, scenario=sim.Scenario(t_max=5.0), rules=sim.Rules(max_episodes=10)
     )
     local = LocalEvaluator(problem, small_grid).evaluate(genomes)
-    evaluator = RayEvaluator(problem, small_grid, chunks_per_cpu=3)
+    evaluator = RayEvaluator(problem, small_grid, cpus_per_task=1, chunks_per_task=3)
     assert evaluator.cluster_cpus() == 2
     assert _bits(evaluator.evaluate(genomes)) == _bits(local)
     # 8 genomes × 16 starts in 2 CPUs × 3 chunks, all run on this machine's one node.
@@ -85,6 +85,32 @@ def test_ray_fitness_is_bit_identical_to_local(
     assert evaluator.last_node_ids == (node,) * 6
     evaluator.close()
     assert ray.is_initialized()  # it did not start Ray, so it does not stop it
+
+
+def threads_runner(log: Path) -> ChunkRunner:
+    """A chunk runner that appends the kernel threads it runs on to ``log``, then runs."""
+
+    def run(
+        genomes: np.ndarray, problem: sim.Problem, grid: sim.Grid, chunk: int, chunks: int
+    ) -> sim.Outcome:
+        with open(log, "a") as out:
+            out.write(f"{sim.threads()}\n")
+        return evaluate_chunk(genomes, problem, grid, chunk, chunks)
+
+    return run
+
+
+def test_by_default_one_task_fills_the_node_on_all_its_threads(
+    cluster: None, genomes: np.ndarray, small_grid: sim.Grid, tmp_path: Path
+) -> None:
+    problem = sim.make_problem("offline", scenario=sim.Scenario(t_max=5.0))
+    log = tmp_path / "threads"
+    evaluator = RayEvaluator(problem, small_grid, run_chunk=threads_runner(log))
+    assert evaluator.task_cpus() == 2  # the one node's CPUs
+    fitness = evaluator.evaluate(genomes)
+    assert len(evaluator.last_node_ids) == 1  # one chunk: 2 CPUs // 2 per task × 1
+    assert _attempts(log) == [2]  # run on both threads
+    assert _bits(fitness) == _bits(LocalEvaluator(problem, small_grid).evaluate(genomes))
 
 
 def test_ray_evolution_equals_local_evolution(
@@ -104,7 +130,8 @@ def test_a_worker_killed_mid_evaluation_is_retried_by_ray(
     evaluator = RayEvaluator(
         problem,
         small_grid,
-        chunks_per_cpu=2,
+        cpus_per_task=1,
+        chunks_per_task=2,
         max_retries=2,
         resubmits=0,
         run_chunk=crashing_runner(marker, log),
@@ -125,7 +152,8 @@ def test_a_crashed_chunk_is_resubmitted_by_the_driver(
     evaluator = RayEvaluator(
         problem,
         small_grid,
-        chunks_per_cpu=2,
+        cpus_per_task=1,
+        chunks_per_task=2,
         max_retries=0,
         resubmits=1,
         run_chunk=crashing_runner(marker, log),
@@ -174,7 +202,7 @@ def test_an_analysis_on_ray_equals_the_local_one(cluster: None, small_grid: sim.
         scenario=sim.Scenario(t_max=5.0, step_time=2.0),
         step_heights=(-0.5, 0.0, 0.1),
     )
-    runner = RayRunner(chunks_per_cpu=2)
+    runner = RayRunner(cpus_per_task=1, chunks_per_task=2)
     remote = run_analysis(spec, runner)
     assert len(runner.last_node_ids) == 6 * 4  # 3 heights × (rule, baseline) × 4 chunks
     assert remote == run_analysis(spec, LocalRunner())

@@ -35,7 +35,7 @@ def test_own_one_cpu_cluster_gives_local_results(
         assert ray.is_initialized()
         assert evaluator.cluster_cpus() == 1
         remote = evolve(settings, CachingEvaluator(evaluator))
-        assert len(evaluator.last_node_ids) == evaluator.chunks_per_cpu  # chunks on 1 CPU
+        assert len(evaluator.last_node_ids) == evaluator.chunks_per_task  # chunks on 1 CPU
     assert not ray.is_initialized()
     assert remote.to_json() == local.to_json()
 
