@@ -15,7 +15,7 @@ from fastapi import APIRouter, FastAPI
 from service.api import analyses, errors, genomes, health, jobs, plots
 from service.api.dashboard import include_dashboard
 from service.api.deps import TokenDep
-from service.api.polling import Renderings
+from service.api.polling import Renderings, SharedReads
 from service.queue import RetryStrategy
 from service.schemas.common import responses
 from service.settings import ServiceSettings
@@ -45,6 +45,7 @@ def create_app(settings: ServiceSettings | None = None) -> FastAPI:
     )
     app.state.settings = settings
     app.state.renderings = Renderings()
+    app.state.shared_reads = SharedReads()
     v1 = APIRouter(prefix=API_PREFIX, dependencies=[TokenDep], responses=responses(401))
     v1.include_router(jobs.router)
     v1.include_router(plots.router)

@@ -26,7 +26,9 @@ class ServiceSettings(BaseSettings):
     workers, ray_cpus: where a job worker evaluates (``local`` or ``ray``) and the CPUs of a
     local Ray cluster. max_lane_steps: the work budget's limit (:mod:`worker.budget`; the
     default is 12 times SPEC's paper-scale offline evolution, 8.0e13). max_body_bytes: the
-    largest request body (413 above it).
+    largest request body (413 above it). worker_nice: the CPU priority (``nice``, 0–19) a job
+    worker lowers itself to at start, with its kernel threads and a local Ray it starts, so that
+    an API on the same machine stays prompt while a job computes (0 leaves it as it is).
     """
 
     model_config = SettingsConfigDict(env_prefix="SLIPEVO_", extra="ignore")
@@ -43,6 +45,7 @@ class ServiceSettings(BaseSettings):
     ray_cpus: int | None = Field(default=None, ge=1)
     max_lane_steps: float = Field(default=1e15, gt=0)
     max_body_bytes: int = Field(default=65_536, ge=1024)
+    worker_nice: int = Field(default=10, ge=0, le=19)
 
     @field_validator("api_token")
     @classmethod

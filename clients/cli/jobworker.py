@@ -9,6 +9,7 @@ signal ends it at once; the job's lease then expires and another worker resumes 
 from __future__ import annotations
 
 import logging
+import os
 import signal
 from pathlib import Path
 from types import FrameType
@@ -84,6 +85,7 @@ def run_worker(
     parent_pid: int | None = None,
 ) -> None:
     """Open (and migrate) the store and run a job worker until it is stopped."""
+    lower_priority(settings.worker_nice)  # before any thread starts: they all inherit it
     retry = RetryStrategy(settings.max_attempts, settings.retry_wait_seconds)
     store = Store.open(settings.url, retry=retry)
     try:
@@ -93,6 +95,14 @@ def run_worker(
             worker.run(until_idle=until_idle)
     finally:
         store.close()
+
+
+def lower_priority(nice: int) -> None:
+    """Run this process (and the threads and processes it starts from now on) at ``nice`` at
+    least: the kernel then yields the CPU to an API server on the same machine."""
+    current = os.getpriority(os.PRIO_PROCESS, 0)
+    if nice > current:
+        os.setpriority(os.PRIO_PROCESS, 0, nice)
 
 
 def stop_on_signals(worker: JobWorker) -> None:

@@ -7,6 +7,8 @@ job is unchanged a read costs that query and no serialisation, and a figure is d
 (job, figure, format) for as long as its inputs stay the same. Queries and renderings run in
 the thread pool; on SQLite the version of a record is read on the event loop (a local read that
 no writer blocks, in WAL mode, costs less than the hop), so an unchanged record is served there.
+Elsewhere (PostgreSQL) concurrent polls of one job share its version queries
+(:class:`SharedReads`): many pollers of a job cost about one query per round trip, not one each.
 
 Every such read carries an ``ETag`` (a hash of the rendered bytes) and ``Cache-Control:
 no-cache``; a request whose ``If-None-Match`` names it gets 304 without a body. With
@@ -123,6 +125,37 @@ class Renderings:
                 self._bytes -= len(dropped.content)
 
 
+class SharedReads:
+    """Reads by key (e.g. a job's version) that concurrent requests share: a request joins the
+    read of its key that has not started yet, or schedules one. A read that has started is
+    never joined, so every answer comes from a read that began after its request arrived (as
+    fresh as a read of its own)."""
+
+    def __init__(self) -> None:
+        self._next: dict[Hashable, asyncio.Future[object]] = {}
+
+    async def read(self, key: Hashable, query: Callable[[], object]) -> object:
+        """The result of ``query()`` run in the thread pool by a read that starts after now
+        (its exception, if it raised)."""
+        loop = asyncio.get_running_loop()
+        future = self._next.get(key)
+        if future is None or future.get_loop() is not loop:  # (a test's app outlives its loop)
+            future = loop.create_future()
+            self._next[key] = future
+            task = asyncio.ensure_future(self._run(key, future, query))
+            future.add_done_callback(lambda _: task)  # keeps the task referenced until done
+        return await asyncio.shield(future)
+
+    async def _run(
+        self, key: Hashable, future: asyncio.Future[object], query: Callable[[], object]
+    ) -> None:
+        del self._next[key]  # from here on, newcomers schedule the next read
+        try:
+            future.set_result(await run_in_threadpool(query))
+        except Exception as error:  # handed to every request that shares the read
+            future.set_exception(error)
+
+
 def matches(if_none_match: str | None, etag: str) -> bool:
     """Whether ``If-None-Match`` names ``etag`` (or is ``*``); weak tags compare equal."""
     if not if_none_match:
@@ -182,18 +215,19 @@ async def record_response(
     """The public record ``public(job)`` of a job or analysis: rendered once per version of the
     job, with its ETag, a 304 and a long-poll (see the module)."""
     renderings: Renderings = request.app.state.renderings
+    shared: SharedReads = request.app.state.shared_reads
     key = (public.__qualname__, job_id)
 
-    def render() -> Rendered:
-        version = store.job_version(job_id)
+    def render(version: Hashable) -> Rendered:
         return renderings.get(key, version, lambda: json_of(public(store.get_job(job_id))))
 
     async def current() -> Rendered:
         if store.reads_are_local:  # an unchanged record costs no thread-pool hop
-            found = renderings.cached(key, store.job_version(job_id))
-            if found is not None:
-                return found
-        return await run_in_threadpool(render)
+            version: Hashable = store.job_version(job_id)
+        else:
+            version = await shared.read(("version", job_id), lambda: store.job_version(job_id))
+        found = renderings.cached(key, version)
+        return found if found is not None else await run_in_threadpool(render, version)
 
     return await conditional(
         current, media_type="application/json", if_none_match=if_none_match, wait=wait

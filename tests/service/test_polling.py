@@ -3,6 +3,7 @@ the job changes, and figures drawn once per input."""
 
 from __future__ import annotations
 
+import asyncio
 import threading
 import time
 from collections.abc import Callable
@@ -14,6 +15,7 @@ from service_helpers import FakeEvaluator, run_queue
 
 from service.api import analyses as analyses_api
 from service.api import plots as plots_api
+from service.api.polling import SharedReads
 from service.store import Store
 from worker.ga import initial_state, step
 from worker.settings import EvolutionSettings
@@ -131,3 +133,44 @@ def test_the_fitness_curve_is_drawn_again_for_a_new_generation(
         assert store.heartbeat(claim, 60)  # a heartbeat alone changes no figure
         images.append(client.get(url).content)
     assert len(fitness) == 2 and images[0] == images[2] and images[3] == images[5] != images[0]
+
+
+def test_concurrent_reads_share_a_query_that_has_not_started_yet() -> None:
+    """50 polls that arrive together cost one query; a poll that arrives while a query runs
+    gets a query that starts after it arrived (never an answer read before it came)."""
+    calls: list[float] = []
+    started = threading.Event()
+    release = threading.Event()
+
+    def query() -> int:
+        calls.append(time.monotonic())
+        number = len(calls)
+        started.set()
+        release.wait(10)
+        return number
+
+    async def scenario() -> tuple[list[object], object, list[float]]:
+        reads = SharedReads()
+        together = [asyncio.ensure_future(reads.read("job", query)) for _ in range(50)]
+        await asyncio.to_thread(started.wait, 10)  # the first query runs now
+        arrived = time.monotonic()
+        late = asyncio.ensure_future(reads.read("job", query))
+        await asyncio.sleep(0.05)
+        release.set()
+        return await asyncio.gather(*together), await late, [arrived]
+
+    first, late, (arrived,) = asyncio.run(scenario())
+    assert first == [1] * 50  # one query for the 50
+    assert late == 2 and calls[1] >= arrived  # its own query, begun after it arrived
+
+
+def test_a_failed_shared_read_fails_every_request_that_shared_it() -> None:
+    def query() -> int:
+        raise LookupError("no such job")
+
+    async def scenario() -> list[BaseException | object]:
+        reads = SharedReads()
+        waits = [reads.read("job", query) for _ in range(3)]
+        return await asyncio.gather(*waits, return_exceptions=True)
+
+    assert [type(result) for result in asyncio.run(scenario())] == [LookupError] * 3
