@@ -45,7 +45,7 @@ class ServiceSettings(BaseSettings):
     ray_cpus: int | None = Field(default=None, ge=1)
     max_lane_steps: float = Field(default=1e15, gt=0)
     max_body_bytes: int = Field(default=65_536, ge=1024)
-    worker_nice: int = Field(default=10, ge=0, le=19)
+    worker_nice: int = Field(default=19, ge=0, le=19)
 
     @field_validator("api_token")
     @classmethod

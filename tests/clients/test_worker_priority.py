@@ -32,10 +32,10 @@ def test_a_worker_lowers_its_priority_and_its_threads_inherit_it() -> None:
     assert done.stdout.split() == ["7", "7"]
 
 
-def test_the_default_is_nice_10_and_bounds_are_those_of_nice(
+def test_the_default_is_nice_19_and_bounds_are_those_of_nice(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
-    assert ServiceSettings().worker_nice == 10
+    assert ServiceSettings().worker_nice == 19
     monkeypatch.setenv("SLIPEVO_WORKER_NICE", "20")
     with pytest.raises(ValidationError, match="worker_nice"):
         ServiceSettings()
