@@ -48,12 +48,14 @@ class Evaluation:
     @property
     def success_rate(self) -> np.ndarray:
         """Percentage of starts that succeed, per genome, shape (n,)."""
-        return 100.0 * self.success.reshape(len(self.genomes), -1).mean(axis=1)
+        rate: np.ndarray = 100.0 * self.success.reshape(len(self.genomes), -1).mean(axis=1)
+        return rate
 
     @property
     def mean_recovery(self) -> np.ndarray:
         """Recovery averaged over all starts (failures at the cap), per genome, shape (n,)."""
-        return self.recovery.reshape(len(self.genomes), -1).mean(axis=1)
+        recovery: np.ndarray = self.recovery.reshape(len(self.genomes), -1).mean(axis=1)
+        return recovery
 
 
 def make_problem(

@@ -77,7 +77,8 @@ def parse(text: str) -> np.ndarray:
         values = [float(v) for v in text.split(",")]
     except ValueError:
         raise GenomeError(f"a genome is ten comma-separated numbers, got {text!r}") from None
-    return validate(values)[0]
+    genome: np.ndarray = validate(values)[0]
+    return genome
 
 
 class ParameterRule(NamedTuple):

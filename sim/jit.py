@@ -28,7 +28,7 @@ import threading
 import warnings
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar, overload
 
 import numba
 import numpy as np
@@ -103,9 +103,16 @@ class _Cache(caching.FunctionCache):
 _OPTIONS: dict[str, Any] = {"error_model": "numpy", "fastmath": False}
 
 
+Function = TypeVar("Function", bound=Callable[..., Any])
+
+
+@overload
+def njit(function: Function, /) -> Function: ...
+@overload
+def njit(**options: Any) -> Callable[[Function], Function]: ...
 def njit(*args: Any, **options: Any) -> Any:
     """``numba.njit`` with the kernel's options and cache (see the module docstring); used as
-    ``@njit`` or ``@njit(parallel=True)``."""
+    ``@njit`` or ``@njit(parallel=True)``. (Typed as returning the function it compiles.)"""
 
     def wrap(function: Callable[..., Any]) -> Any:
         dispatcher = numba.njit(**{**_OPTIONS, **options})(function)

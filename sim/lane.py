@@ -90,8 +90,10 @@ def rule_delta(table: np.ndarray, genome: int, param: int, r: float, gain: float
     """
     branch = 1 if r > 0.0 else 0
     if table[genome, branch, param, 0] != 0.0:
-        return table[genome, branch, param, 1]
-    return table[genome, branch, param, 2] * abs(r) * gain
+        step: float = table[genome, branch, param, 1]
+        return step
+    amount: float = table[genome, branch, param, 2] * abs(r) * gain
+    return amount
 
 
 @njit

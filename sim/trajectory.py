@@ -145,7 +145,8 @@ def _stride(path: np.ndarray, dt: float) -> int:
     """Every how many RK4 steps the recorder kept a stance point (from the first two)."""
     if len(path) < 2 or path[1, 3] != path[0, 3]:
         return 1
-    return max(1, round((path[1, 0] - path[0, 0]) / dt))
+    stride: int = round((path[1, 0] - path[0, 0]) / dt)
+    return max(1, stride)
 
 
 def _path(

@@ -196,7 +196,8 @@ class RayRunner:
 
         if self.cpus_per_task is not None:
             return self.cpus_per_task
-        sizes = [node["Resources"].get("CPU", 0) for node in ray.nodes() if node["Alive"]]
+        nodes = ray.nodes()
+        sizes = [node["Resources"].get("CPU", 0) for node in nodes if node["Alive"]]
         return max(1, int(min((size for size in sizes if size >= 1), default=1)))
 
     def run(self, batches: Sequence[Batch]) -> list[sim.Outcome]:
@@ -265,5 +266,6 @@ def _run_remote_chunk(
 
     problem, grid, run_chunk = settings
     context = ray.get_runtime_context()
-    sim.set_threads(max(1, int(context.get_assigned_resources().get("CPU", 1))))
+    assigned = context.get_assigned_resources()
+    sim.set_threads(max(1, int(assigned.get("CPU", 1))))
     return context.get_node_id(), run_chunk(genomes, problem, grid, chunk, chunks)
