@@ -17,6 +17,10 @@ For each claimed evolution the worker
 An analysis is one step: run, then its result is stored as the job finishes (a cancellation
 requested meanwhile takes effect only if the analysis fails and would be retried).
 
+Every lease, heartbeat and retry time is the database's (:class:`service.store.Store`), so
+workers on hosts whose clocks disagree never take each other's jobs; the worker's own clock
+only serves its reports (a warning when it is far from the database's).
+
 Whenever the worker looks for work it first gives back to the queue the claims of workers that
 are certainly gone (:mod:`service.identity`: their process on this host has ended, or they held
 this worker's own explicit id before a restart) — at once, so a restarted worker resumes its
@@ -31,6 +35,7 @@ import threading
 import traceback
 from collections.abc import Callable, Iterator
 from contextlib import AbstractContextManager, contextmanager
+from datetime import datetime
 from types import TracebackType
 from typing import Any
 
@@ -39,7 +44,7 @@ import numpy as np
 from service import identity
 from service.records import Claim, JobStatus
 from service.settings import ServiceSettings
-from service.store import LeaseLostError, Store
+from service.store import LeaseLostError, Store, utcnow
 from worker.analyses import AnalysisKind, AnalysisSpec, run_analysis
 from worker.evaluators import Evaluator
 from worker.ga import evolve
@@ -49,6 +54,8 @@ from worker.settings import EvolutionSettings
 from worker.state import GAState
 
 log = logging.getLogger("slipevo.jobworker")
+#: Seconds between this host's clock and the database's beyond which a claim is reported.
+CLOCK_SKEW_WARNING = 5.0
 
 #: (settings, workers) -> a context manager yielding an evaluator (``worker.run.evaluator_for``).
 EvaluatorFactory = Callable[[EvolutionSettings, Workers], AbstractContextManager[Evaluator]]
@@ -130,6 +137,7 @@ class JobWorker:
         evaluators: EvaluatorFactory | None = None,
         runners: RunnerFactory | None = None,
         parent_pid: int | None = None,
+        clock: Callable[[], datetime] = utcnow,
     ) -> None:
         self.store = store
         self.settings = settings
@@ -138,6 +146,8 @@ class JobWorker:
         self.evaluators = evaluators or self._evaluator
         self.runners = runners or self._runner
         self.parent_pid = parent_pid
+        #: This host's clock: reports only (the queue's times are the database's).
+        self.clock = clock
         self.stop = threading.Event()
 
     def _evaluator(
@@ -174,8 +184,20 @@ class JobWorker:
         claim = self.store.claim_next_job(self.worker_id, self.settings.lease_seconds)
         if claim is None:
             return False
+        self._report_skew(claim)
         self.run_job(claim)
         return True
+
+    def _report_skew(self, claim: Claim) -> None:
+        """Warn when this host's clock is far from the database's (leases do not mind)."""
+        skew = (self.clock() - claim.claimed_at).total_seconds()
+        if abs(skew) > CLOCK_SKEW_WARNING:
+            log.warning(
+                "worker %s: this host's clock is %+.0f s off the database's (leases, heartbeats "
+                "and retries follow the database's)",
+                self.worker_id,
+                skew,
+            )
 
     def _stopping(self) -> bool:
         if self.parent_pid is not None and os.getppid() != self.parent_pid:

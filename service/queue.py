@@ -16,7 +16,7 @@ from typing import Protocol
 
 from service.records import FAILURES, AttemptOutcome, JobStatus
 
-#: The transitions a job may make; anything else is refused by the store.
+#: The transitions a job may make; the store refuses anything else (``IllegalTransitionError``).
 TRANSITIONS: dict[JobStatus, frozenset[JobStatus]] = {
     JobStatus.QUEUED: frozenset({JobStatus.RUNNING, JobStatus.CANCELLED}),
     JobStatus.RUNNING: frozenset(
@@ -84,7 +84,8 @@ class RetryStrategy:
 
     def retry_at(self, failures: int, now: datetime) -> datetime | None:
         """When the job may run again after ``failures`` failed attempts in a row without
-        progress (0: the last one made progress); None: give up."""
+        progress (0: the last one made progress), ``now`` being the database's time; None:
+        give up."""
         if failures < 0:
             raise ValueError(f"failures must be >= 0, got {failures}")
         if failures == 0:

@@ -122,11 +122,13 @@ class JobVersion(NamedTuple):
 
 @dataclass(frozen=True)
 class Claim:
-    """A job claimed by a worker: ``attempt`` and ``worker_id`` fence every later write."""
+    """A job claimed by a worker: ``attempt`` and ``worker_id`` fence every later write;
+    ``claimed_at`` is the database's time of the claim."""
 
     job: Job
     attempt: int
     worker_id: str
+    claimed_at: datetime
 
 
 @dataclass(frozen=True)

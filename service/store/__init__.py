@@ -13,7 +13,11 @@ PostgreSQL (SQLite has no row locks and serialises writers), then taken by a con
 ``UPDATE … WHERE id = ? AND status = 'queued'`` whose row count must be 1. A claim is fenced:
 every later write of the worker (heartbeat, generation, finish) matches the job's current
 attempt number and worker id, and fails with :class:`LeaseLostError` when the job was given to
-another worker in the meantime.
+another worker in the meantime. Every change of a job's status goes through the state machine
+(:data:`service.queue.TRANSITIONS`); anything else raises :class:`IllegalTransitionError`.
+
+Every time is the database's clock, read in the transaction that uses it (``now()``; SQLite:
+``'now'``), never a worker's: see :class:`~service.store.base.StoreBase`.
 """
 
 from __future__ import annotations
@@ -22,6 +26,7 @@ from service import db
 from service.queue import RetryStrategy
 from service.store.base import (
     IdempotencyConflictError,
+    IllegalTransitionError,
     JobFinishedError,
     JobNotFoundError,
     LeaseLostError,
@@ -35,6 +40,7 @@ from service.store.results import ResultsMixin
 
 __all__ = [
     "IdempotencyConflictError",
+    "IllegalTransitionError",
     "JobFinishedError",
     "JobNotFoundError",
     "LeaseLostError",

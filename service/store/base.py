@@ -1,22 +1,26 @@
-"""The store's foundation: its errors, sessions and the job reader every part shares."""
+"""The store's foundation: its errors, sessions, the database's clock and the job reader every
+part shares."""
 
 from __future__ import annotations
 
 import re
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
-from datetime import UTC, datetime
+from datetime import UTC, datetime, timedelta
 from typing import Any
 from uuid import uuid4
 
 from sqlalchemy import Engine, Executable, Row, select
 from sqlalchemy.exc import DBAPIError
+from sqlalchemy.ext.compiler import compiles
 from sqlalchemy.orm import Session, sessionmaker
+from sqlalchemy.sql.compiler import SQLCompiler
+from sqlalchemy.sql.functions import FunctionElement
 
 from service import db
-from service.models import AttemptRow, JobRow
-from service.queue import RetryStrategy
-from service.records import Job
+from service.models import AttemptRow, JobRow, UTCDateTime
+from service.queue import RetryStrategy, can_move
+from service.records import Job, JobStatus
 from service.store.convert import job_of
 
 
@@ -40,8 +44,49 @@ class LeaseLostError(StoreError):
     """The claim is no longer the job's current one (its lease expired, or it was cancelled)."""
 
 
+class IllegalTransitionError(StoreError):
+    """A change of a job's status that :data:`service.queue.TRANSITIONS` does not allow."""
+
+
 def utcnow() -> datetime:
+    """This host's clock (UTC): for what the host reports, never for the queue's times."""
     return datetime.now(UTC)
+
+
+class DatabaseNow(FunctionElement[datetime]):
+    """The database's clock, UTC: ``now()`` on PostgreSQL (the transaction's start), on SQLite
+    ``'now'`` to the millisecond (the clock of the host that holds the file), written as the
+    store writes its datetimes."""
+
+    type = UTCDateTime()
+    inherit_cache = True
+    name = "database_now"
+
+
+@compiles(DatabaseNow, "postgresql")
+def _postgresql_now(element: DatabaseNow, compiler: SQLCompiler, **kw: Any) -> str:
+    return "now()"
+
+
+@compiles(DatabaseNow, "sqlite")
+def _sqlite_now(element: DatabaseNow, compiler: SQLCompiler, **kw: Any) -> str:
+    return "strftime('%Y-%m-%d %H:%M:%f000', 'now')"
+
+
+def move(row: JobRow, target: JobStatus) -> None:
+    """Set ``row``'s status to ``target`` if the state machine allows it, else raise
+    :class:`IllegalTransitionError` (the row unchanged). Every change of status goes here."""
+    if not can_move(row.status, target):
+        raise IllegalTransitionError(f"job {row.id}: {row.status} cannot become {target}")
+    row.status = target
+
+
+def moving(source: JobStatus, target: JobStatus) -> Any:
+    """The condition of an UPDATE that moves jobs in ``source`` to ``target`` (refused with
+    :class:`IllegalTransitionError` before any SQL when the state machine does not allow it)."""
+    if not can_move(source, target):
+        raise IllegalTransitionError(f"{source} cannot become {target}")
+    return JobRow.status == source
 
 
 #: A job's id: 32 lowercase hexadecimal digits (``uuid4().hex``).
@@ -59,18 +104,24 @@ def is_job_id(text: str) -> bool:
 
 
 class StoreBase:
-    """Engine, retry strategy, clock and sessions: one transaction per method."""
+    """Engine, retry strategy, the database's clock and sessions: one transaction per method.
+
+    Every time the store writes or compares (leases, heartbeats, retries, timestamps) is read
+    from the database's clock in the transaction that uses it, never from the host's: workers
+    on hosts whose clocks differ agree on when a lease runs out. ``shift`` is added to that
+    clock (tests move time on with it instead of waiting; it is zero otherwise).
+    """
 
     def __init__(
         self,
         engine: Engine,
         *,
         retry: RetryStrategy | None = None,
-        clock: Callable[[], datetime] = utcnow,
+        shift: Callable[[], timedelta] | None = None,
     ) -> None:
         self.engine = engine
         self.retry = retry or RetryStrategy()
-        self.now = clock
+        self._shift = shift or (lambda: timedelta(0))
         self._read = sessionmaker(engine, expire_on_commit=False)
         self._write = sessionmaker(db.writer(engine), expire_on_commit=False)
         self._peeker = db.peeker(engine)
@@ -98,6 +149,12 @@ class StoreBase:
                 if attempt == 2 or not exc.connection_invalidated:
                     raise
         raise AssertionError("unreachable")
+
+    def _now(self, tx: Session) -> datetime:
+        """The database's clock (plus the shift), read in ``tx``."""
+        now = tx.scalar(select(DatabaseNow()))
+        assert now is not None
+        return now + self._shift()
 
     @contextmanager
     def _reading(self) -> Iterator[Session]:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Collection
+from datetime import datetime
 
 from sqlalchemy import ColumnElement, bindparam, func, select
 from sqlalchemy.exc import IntegrityError
@@ -16,6 +17,7 @@ from service.store.base import (
     StoreBase,
     StoreError,
     is_job_id,
+    move,
     new_job_id,
 )
 from service.store.convert import job_of
@@ -56,7 +58,7 @@ class JobsMixin(StoreBase):
                             if earlier.fingerprint != fingerprint:
                                 raise IdempotencyConflictError(idempotency_key)
                             return self._job(tx, earlier.job_id), False
-                    row = self._new_job_row(settings, priority, name)
+                    row = self._new_job_row(settings, priority, name, self._now(tx))
                     tx.add(row)
                     if idempotency_key is not None:
                         tx.flush()
@@ -75,9 +77,12 @@ class JobsMixin(StoreBase):
         raise StoreError(f"could not create a job for idempotency key {idempotency_key!r}")
 
     def _new_job_row(
-        self, settings: EvolutionSettings | AnalysisSpec, priority: int, name: str | None
+        self,
+        settings: EvolutionSettings | AnalysisSpec,
+        priority: int,
+        name: str | None,
+        now: datetime,
     ) -> JobRow:
-        now = self.now()
         if isinstance(settings, AnalysisSpec):  # one step, no generations, no criterion
             kind, criterion, total = JobKind(settings.kind), "", 1
         else:
@@ -152,8 +157,8 @@ class JobsMixin(StoreBase):
         Raises :class:`JobNotFoundError`, or :class:`JobFinishedError` for a finished job."""
         if not is_job_id(job_id):
             raise JobNotFoundError(job_id)
-        now = self.now()
         with self._writing() as tx:
+            now = self._now(tx)
             row = tx.scalar(select(JobRow).where(JobRow.id == job_id).with_for_update())
             if row is None:
                 raise JobNotFoundError(job_id)
@@ -161,6 +166,7 @@ class JobsMixin(StoreBase):
                 raise JobFinishedError(f"job {job_id} is {row.status}")
             row.cancel_requested, row.updated_at = True, now
             if row.status == JobStatus.QUEUED:
-                row.status, row.finished_at = JobStatus.CANCELLED, now
+                move(row, JobStatus.CANCELLED)
+                row.finished_at = now
             tx.flush()
             return self._job(tx, job_id)

@@ -3,7 +3,7 @@ attempt and the requeueing of expired leases (the retry rules are :mod:`service.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from datetime import datetime, timedelta
 from typing import Any
 
@@ -15,7 +15,7 @@ from sqlalchemy.orm import Session
 from service.models import AttemptRow, CheckpointRow, GenerationRow, GenomeRow, JobRow
 from service.queue import failure_streak
 from service.records import AttemptOutcome, Claim, Job, JobStatus
-from service.store.base import LeaseLostError, StoreBase
+from service.store.base import LeaseLostError, StoreBase, move, moving
 from worker.settings import EvolutionSettings
 from worker.state import GAState
 
@@ -25,8 +25,8 @@ class LeasesMixin(StoreBase):
 
     def claim_next_job(self, worker_id: str, lease_seconds: float) -> Claim | None:
         """Take the next queued job (highest priority, then oldest) for ``worker_id``."""
-        now = self.now()
         with self._writing() as tx:
+            now = self._now(tx)
             for _ in range(10):
                 row = tx.scalar(
                     select(JobRow)
@@ -40,7 +40,7 @@ class LeasesMixin(StoreBase):
                 number = row.attempts + 1
                 taken = tx.execute(
                     update(JobRow)
-                    .where(JobRow.id == row.id, JobRow.status == JobStatus.QUEUED)
+                    .where(JobRow.id == row.id, moving(JobStatus.QUEUED, JobStatus.RUNNING))
                     .where(JobRow.attempts == row.attempts)
                     .values(
                         status=JobStatus.RUNNING,
@@ -65,13 +65,13 @@ class LeasesMixin(StoreBase):
                     )
                 )
                 tx.flush()
-                return Claim(self._job(tx, row.id), number, worker_id)
+                return Claim(self._job(tx, row.id), number, worker_id, claimed_at=now)
         return None
 
     def heartbeat(self, claim: Claim, lease_seconds: float) -> bool:
         """Extend the claim's lease; False when the claim was lost."""
-        now = self.now()
         with self._writing() as tx:
+            now = self._now(tx)
             result = tx.execute(
                 _fenced(claim)
                 .values(lease_expires_at=now + timedelta(seconds=lease_seconds), updated_at=now)
@@ -89,8 +89,9 @@ class LeasesMixin(StoreBase):
         """
         if state.best is None or state.fitness is None or state.evaluated is None:
             raise ValueError("the state has no evaluated generation")
-        now, stats, best = self.now(), state.history[-1], state.best
+        stats, best = state.history[-1], state.best
         with self._writing() as tx:
+            now = self._now(tx)
             moved = tx.execute(
                 _fenced(claim)
                 .where(JobRow.generations_done == state.generation - 1)
@@ -172,8 +173,8 @@ class LeasesMixin(StoreBase):
         *,
         result: dict[str, Any] | None = None,
     ) -> Job:
-        now = self.now()
         with self._writing() as tx:
+            now = self._now(tx)
             row = tx.scalar(
                 select(JobRow)
                 .where(
@@ -229,7 +230,8 @@ class LeasesMixin(StoreBase):
                 error = f"gave up after {streak}: {error}"
         elif status == JobStatus.QUEUED:
             row.not_before = now
-        row.status, row.worker_id, row.lease_expires_at, row.updated_at = status, None, None, now
+        move(row, status)
+        row.worker_id, row.lease_expires_at, row.updated_at = None, None, now
         if status == JobStatus.SUCCEEDED:
             row.error = None
         elif error is not None:
@@ -241,13 +243,12 @@ class LeasesMixin(StoreBase):
         """Give back every running job whose lease expired (its attempt is recorded as
         ``lease_expired``): queued again, or failed by the retry rules, or cancelled when that
         was requested. Returns the jobs as they are now."""
-        now = self.now()
-        expired = JobRow.lease_expires_at < now
         running = JobRow.status == JobStatus.RUNNING
         with self._reading() as tx:  # idle workers poll: take no write lock for nothing
+            expired = JobRow.lease_expires_at < self._now(tx)
             if tx.scalar(select(JobRow.seq).where(running, expired).limit(1)) is None:
                 return []
-        return self._give_back([expired], now, "the lease of worker {} expired")
+        return self._give_back(None, "the lease of worker {} expired")
 
     def requeue_orphans(self, gone: Callable[[str], bool]) -> list[Job]:
         """Give back at once every running job whose worker ``gone(worker_id)`` knows has
@@ -261,26 +262,26 @@ class LeasesMixin(StoreBase):
         if not orphans:
             return []
         owners = {job_id: str(worker) for job_id, worker in running if job_id in orphans}
-        return self._give_back(
-            [JobRow.id.in_(orphans)], self.now(), "worker {} is gone", owners=owners
-        )
+        return self._give_back(JobRow.id.in_(orphans), "worker {} is gone", owners=owners)
 
     def _give_back(
         self,
-        where: Sequence[ColumnElement[bool]],
-        now: datetime,
+        where: ColumnElement[bool] | None,
         reason: str,
         *,
         owners: dict[str, str] | None = None,
     ) -> list[Job]:
-        """End the current attempt of the running jobs that match ``where`` as
-        ``lease_expired`` (with ``reason`` naming the worker) and settle them by the retry
-        rules. ``owners``: only while each job is still held by this worker."""
+        """End the current attempt of the running jobs that match ``where`` (None: those
+        whose lease expired) as ``lease_expired`` (with ``reason`` naming the worker) and settle
+        them by the retry rules. ``owners``: only while each job is still held by this worker."""
         with self._writing() as tx:
+            now = self._now(tx)
+            if where is None:
+                where = JobRow.lease_expires_at < now
             rows = list(
                 tx.scalars(
                     select(JobRow)
-                    .where(JobRow.status == JobStatus.RUNNING, *where)
+                    .where(JobRow.status == JobStatus.RUNNING, where)
                     .order_by(JobRow.seq)
                     .with_for_update(skip_locked=True)
                 )

@@ -36,7 +36,7 @@ def clock() -> Clock:
 
 @pytest.fixture
 def make_store(database_url: str, clock: Clock) -> Iterator[Callable[..., Store]]:
-    """Stores on the test database (migrated once), all on the test clock."""
+    """Stores on the test database (migrated once), all on the test clock's shift."""
     engines = []
     db.migrate(db.make_engine(database_url))
 
@@ -44,7 +44,7 @@ def make_store(database_url: str, clock: Clock) -> Iterator[Callable[..., Store]
         engine = db.make_engine(database_url)
         engines.append(engine)
         retry = RetryStrategy(max_attempts=max_attempts, wait_seconds=wait_seconds)
-        return Store(engine, retry=retry, clock=clock)
+        return Store(engine, retry=retry, shift=clock)
 
     yield make
     for engine in engines:

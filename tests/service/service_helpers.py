@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Callable, Iterator
-from datetime import UTC, datetime, timedelta
+from datetime import timedelta
 from pathlib import Path
 from uuid import uuid4
 
@@ -22,16 +22,17 @@ POSTGRES_ENV = "SLIPEVO_TEST_POSTGRES_URL"
 
 
 class Clock:
-    """A settable UTC clock for the store (leases expire when it is advanced)."""
+    """A settable shift of the database's clock for the store (``Store(shift=...)``): leases
+    expire when it is advanced, without waiting."""
 
     def __init__(self) -> None:
-        self.now = datetime(2026, 1, 1, tzinfo=UTC)
+        self.shift = timedelta(0)
 
-    def __call__(self) -> datetime:
-        return self.now
+    def __call__(self) -> timedelta:
+        return self.shift
 
     def advance(self, seconds: float) -> None:
-        self.now += timedelta(seconds=seconds)
+        self.shift += timedelta(seconds=seconds)
 
 
 class FakeEvaluator:

@@ -132,7 +132,7 @@ def test_the_heartbeat_keeps_a_slow_job(
     make_store: Callable[..., Store], small_settings: Settings
 ) -> None:
     """Real time: generations slower than the lease survive because of the heartbeat."""
-    store, lease = Store(make_store().engine), 0.3  # the real clock
+    store, lease = Store(make_store().engine), 0.3  # the database's clock, not shifted
     job = store.create_job(small_settings(generations=2))[0]
     service = ServiceSettings(lease_seconds=lease, heartbeat_seconds=lease / 6, poll_seconds=0.01)
     worker = JobWorker(

@@ -9,9 +9,9 @@ from datetime import UTC, datetime, timedelta
 
 import pytest
 
-from service.queue import RetryStrategy, can_move
+from service.queue import TRANSITIONS, RetryStrategy, can_move
 from service.records import JobStatus
-from service.store import Store
+from service.store import IllegalTransitionError, Store
 from worker.settings import EvolutionSettings
 
 NOW = datetime(2026, 1, 1, tzinfo=UTC)
@@ -78,3 +78,32 @@ def test_concurrent_claims_never_share_a_job(
         assert job.status == JobStatus.RUNNING and len(job.attempts) == 1
         owner = next(i for i, mine in enumerate(claimed) if job_id in mine)
         assert job.attempts[0].worker_id == f"w{owner}"
+
+
+def test_the_store_enforces_the_state_machine(
+    store: Store, small_settings: Callable[..., EvolutionSettings], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Each change of status in the store asks TRANSITIONS: with a transition taken out of it,
+    the write that would make it is refused and changes nothing."""
+    queued, running = (store.create_job(small_settings())[0] for _ in range(2))
+    claim = store.claim_next_job("w", 60)
+    assert claim is not None and claim.job.id == queued.id
+    narrower = {
+        JobStatus.QUEUED: frozenset({JobStatus.RUNNING}),
+        JobStatus.RUNNING: frozenset({JobStatus.QUEUED, JobStatus.FAILED}),
+    }
+    for source, targets in narrower.items():
+        monkeypatch.setitem(TRANSITIONS, source, targets)
+    with pytest.raises(IllegalTransitionError):
+        store.finish(claim)  # running -> succeeded
+    with pytest.raises(IllegalTransitionError):
+        store.request_cancel(running.id)  # queued -> cancelled
+    after = store.get_job(queued.id)
+    assert after.status == JobStatus.RUNNING and after.attempts[0].ended_at is None
+    assert store.get_job(running.id).status == JobStatus.QUEUED
+    monkeypatch.setitem(TRANSITIONS, JobStatus.QUEUED, frozenset())
+    with pytest.raises(IllegalTransitionError):
+        store.claim_next_job("w2", 60)  # queued -> running
+    assert store.get_job(running.id).attempts == ()
+    monkeypatch.undo()
+    assert store.finish(claim).status == JobStatus.SUCCEEDED
