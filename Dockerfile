@@ -51,4 +51,5 @@ RUN slipevo evaluate --mode online --genome baseline --angles 60:80:2 --stiffnes
     --t-max 1 --json > /dev/null
 
 EXPOSE 8000
-CMD ["slipevo", "serve", "--host", "0.0.0.0"]
+# The schema first (a new database gets its tables; an up-to-date one is left alone), then the API.
+CMD ["sh", "-c", "slipevo db upgrade && exec slipevo serve --host 0.0.0.0"]

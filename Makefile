@@ -13,6 +13,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 run: $(STAMP)
+	$(BIN)/slipevo db upgrade
 	$(BIN)/slipevo serve
 
 test: $(STAMP)

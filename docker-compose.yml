@@ -68,7 +68,8 @@ services:
 
   api:
     <<: *slipevo
-    command: slipevo serve --no-worker --host 0.0.0.0 --port 8000
+    # The schema first (the job worker starts once the API is healthy, so after the upgrade).
+    command: sh -c "slipevo db upgrade && exec slipevo serve --no-worker --host 0.0.0.0 --port 8000"
     environment:
       <<: *database
       SLIPEVO_API_TOKEN: ${SLIPEVO_API_TOKEN:?set SLIPEVO_API_TOKEN in .env (README, Deploy)}

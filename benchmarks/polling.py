@@ -91,6 +91,9 @@ def measure(url: str, args: argparse.Namespace) -> dict[str, float]:
     port = _free_port()
     python = [sys.executable, "-m", "clients.cli"]
     log = (folder / "service.log").open("wb")
+    if (args.source / "clients" / "cli" / "database.py").exists():  # older ones upgrade on open
+        subprocess.run([*python, "db", "upgrade"], cwd=args.source, env=env, stdout=log,
+                       stderr=log, check=True)  # fmt: skip
     server = subprocess.Popen([*python, "serve", "--no-worker", "--port", str(port)],
                               cwd=args.source, env=env, stdout=log, stderr=log)  # fmt: skip
     worker = subprocess.Popen([*python, "worker"], cwd=args.source, env=env, stdout=log, stderr=log)

@@ -1,6 +1,7 @@
 """The FastAPI app factory: ``create_app(settings)``; OpenAPI at ``/docs``.
 
-At start-up the store is opened on ``settings.url`` and migrated (``alembic upgrade head``).
+At start-up the store is opened on ``settings.url``, whose schema must be at this code's
+revision (``slipevo db upgrade``; :class:`service.db.SchemaVersionError` otherwise).
 Errors are answered as the schema documents them (:mod:`service.api.errors`): bad input 422
 (never echoed), a body over ``SLIPEVO_MAX_BODY_BYTES`` 413, unknown job 404, finished job 409.
 """
@@ -25,7 +26,7 @@ API_PREFIX = "/v1"
 
 
 def create_app(settings: ServiceSettings | None = None) -> FastAPI:
-    """The service's app; its store opens (and migrates) when the app starts."""
+    """The service's app; its store opens when the app starts."""
     settings = settings or ServiceSettings()
 
     @asynccontextmanager

@@ -1,9 +1,12 @@
-"""Engines, SQLite connection pragmas and programmatic Alembic migrations.
+"""Engines, SQLite connection pragmas and the schema's version: explicit Alembic upgrades.
 
 SQLite: every connection gets WAL mode, a busy timeout and foreign keys; the pysqlite driver's
 own transaction handling is switched off so that SQLAlchemy's ``begin`` emits ``BEGIN`` for
 readers and ``BEGIN IMMEDIATE`` for writers (engines from :func:`writer`), so that a write
 transaction never fails half-way on a lock upgrade. The file's folder is created when missing.
+
+The schema is upgraded only on request (:func:`upgrade`, ``slipevo db upgrade``); opening a
+store checks that the database is at this code's revision (:func:`check_schema`).
 """
 
 from __future__ import annotations
@@ -15,6 +18,9 @@ from typing import Any
 
 from alembic import command
 from alembic.config import Config
+from alembic.migration import MigrationContext
+from alembic.script import ScriptDirectory
+from alembic.util import CommandError
 from sqlalchemy import Engine, create_engine, event, make_url, text
 from sqlalchemy.engine import Connection
 from sqlalchemy.pool import NullPool
@@ -27,8 +33,17 @@ BUSY_TIMEOUT_MS = 30_000
 #: Connections an engine keeps open, and how many more it opens while they are all busy.
 POOL_SIZE = 10
 POOL_OVERFLOW = 30
-#: PostgreSQL advisory lock key that serialises concurrent migrations.
+#: PostgreSQL advisory lock key that serialises concurrent upgrades.
 MIGRATION_LOCK = 0x5117E70
+
+
+class SchemaVersionError(Exception):
+    """The database's schema is not at this code's revision (behind it, or unknown to it)."""
+
+    def __init__(self, message: str, *, behind: bool) -> None:
+        super().__init__(message)
+        #: True when an upgrade would bring the database to this code's revision.
+        self.behind = behind
 
 
 def make_engine(url: str) -> Engine:
@@ -86,9 +101,11 @@ def _sqlite_connect(dbapi_connection: Any, _record: Any) -> None:
 
 
 def _enable_wal(cursor: Any) -> None:
-    """``PRAGMA journal_mode=WAL``, retried for up to the busy timeout: while another connection
-    holds a lock on the file (e.g. migrating a new database), SQLite refuses the switch with
-    'database is locked' at once, without waiting in its busy handler."""
+    """``PRAGMA journal_mode=WAL``, retried for up to the busy timeout. The mode is kept in the
+    file, so only the first connections to a new file switch it; while another one holds a lock
+    on that file (two ``slipevo db upgrade`` at once, or a service checking the version of a
+    file being upgraded), SQLite refuses the switch with 'database is locked' at once, without
+    waiting in its busy handler."""
     deadline = time.monotonic() + BUSY_TIMEOUT_MS / 1000
     while True:
         try:
@@ -114,11 +131,47 @@ def alembic_config() -> Config:
     return config
 
 
-def migrate(engine: Engine) -> None:
-    """``alembic upgrade head`` on ``engine``, serialised against concurrent migrators."""
+def head_revision() -> str:
+    """The revision this code's schema is at (the newest migration)."""
+    head = ScriptDirectory.from_config(alembic_config()).get_current_head()
+    assert head is not None
+    return head
+
+
+def current_revision(engine: Engine) -> str | None:
+    """The revision of the database's schema (None: no slipevo tables yet)."""
+    with engine.connect() as connection:
+        return MigrationContext.configure(connection).get_current_revision()
+
+
+def check_schema(engine: Engine) -> None:
+    """Raise :class:`SchemaVersionError` unless the database is at :func:`head_revision`."""
+    current, head = current_revision(engine), head_revision()
+    if current == head:
+        return
+    if current is None:
+        raise SchemaVersionError(
+            f"the database has no tables yet, this slipevo needs revision {head}", behind=True
+        )
+    try:
+        ScriptDirectory.from_config(alembic_config()).get_revision(current)
+    except CommandError:
+        raise SchemaVersionError(
+            f"the database is at revision {current}, unknown to this slipevo (at {head}): "
+            "a newer slipevo wrote it",
+            behind=False,
+        ) from None
+    raise SchemaVersionError(
+        f"the database is at revision {current}, behind this slipevo's {head}", behind=True
+    )
+
+
+def upgrade(engine: Engine, revision: str = "head") -> None:
+    """``alembic upgrade`` on ``engine`` (to the newest revision by default), serialised
+    against concurrent upgrades on PostgreSQL by an advisory lock (SQLite: by its write lock)."""
     config = alembic_config()
     with writer(engine).connect() as connection, connection.begin():
         if engine.dialect.name == "postgresql":
             connection.execute(text("SELECT pg_advisory_xact_lock(:key)"), {"key": MIGRATION_LOCK})
         config.attributes["connection"] = connection
-        command.upgrade(config, "head")
+        command.upgrade(config, revision)

@@ -3,7 +3,8 @@
 Evaluates on Ray by default (the cluster at ``RAY_ADDRESS``, or a local one started once for
 all jobs) or in this process (``--workers local``). SIGTERM or Ctrl-C stops the worker after the
 current generation: the running job goes back to the queue at its last checkpoint (a second
-signal ends it at once; the job's lease then expires and another worker resumes it).
+signal ends it at once; the job's lease then expires and another worker resumes it). The
+database must be at this slipevo's schema revision (``slipevo db upgrade``).
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ import typer
 from pydantic import ValidationError
 
 from clients.cli.errors import fail
+from clients.cli.schema import require_schema
 from service.jobworker import JobWorker, ray_session
 from service.queue import RetryStrategy
 from service.settings import ServiceSettings
@@ -83,7 +85,9 @@ def run_worker(
     worker_id: str | None = None,
     parent_pid: int | None = None,
 ) -> None:
-    """Open (and migrate) the store and run a job worker until it is stopped."""
+    """Open the store (refused in one line unless its schema is at this slipevo's revision) and
+    run a job worker until it is stopped."""
+    require_schema(settings.url, "worker")
     retry = RetryStrategy(settings.max_attempts, settings.retry_wait_seconds)
     store = Store.open(settings.url, retry=retry)
     try:
@@ -111,6 +115,7 @@ def stop_on_signals(worker: JobWorker) -> None:
 
 def configure_logging() -> None:
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(levelname)s %(message)s")
+    logging.getLogger("alembic").setLevel(logging.WARNING)  # the schema check's chatter
 
 
 def worker(

@@ -2,7 +2,8 @@
 
 The worker is a child process (``slipevo worker``) on the same database; it stops when the
 server stops (after its current generation: the running job goes back to the queue at its last
-checkpoint) or when the server process is gone.
+checkpoint) or when the server process is gone. The database must be at this slipevo's schema
+revision (``slipevo db upgrade``): ``serve`` refuses to start otherwise.
 
 Safe by default: on an address other than loopback (127.0.0.0/8, ::1, ``localhost``) the
 service refuses to start without ``SLIPEVO_API_TOKEN`` unless ``--allow-unauthenticated`` is
@@ -32,7 +33,7 @@ from clients.cli.jobworker import (
     configure_logging,
     service_settings,
 )
-from service import db
+from clients.cli.schema import require_schema
 from service.app import create_app
 from service.settings import ServiceSettings
 
@@ -97,10 +98,8 @@ def serve(
         database_url=database_url, data_dir=data_dir, workers=workers, ray_cpus=ray_cpus
     )
     check_exposure(host, settings, allow_unauthenticated)
+    require_schema(settings.url, "serve")  # before the worker and the app start
     configure_logging()
-    engine = db.make_engine(settings.url)
-    db.migrate(engine)  # once, before the worker and the app start
-    engine.dispose()
     child = start_worker(settings) if worker else None
     signals: list[int] = []
 

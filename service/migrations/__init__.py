@@ -1,1 +1,1 @@
-"""Alembic migrations of the service's tables (run by :func:`service.db.migrate`)."""
+"""Alembic migrations of the service's tables (run by :func:`service.db.upgrade`)."""

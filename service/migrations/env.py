@@ -1,7 +1,7 @@
-"""Alembic environment: runs on the connection :func:`service.db.migrate` passes in.
+"""Alembic environment: runs on the connection :func:`service.db.upgrade` passes in.
 
-Offline SQL generation and ``alembic.ini`` are not used: migrations always run programmatically
-at start (``alembic upgrade head``), inside the caller's transaction.
+Offline SQL generation and ``alembic.ini`` are not used: migrations run programmatically, on
+request (``slipevo db upgrade``), inside the caller's transaction.
 """
 
 from alembic import context
@@ -10,7 +10,7 @@ from service.models import Base
 
 connection = context.config.attributes.get("connection")
 if connection is None:
-    raise RuntimeError("run migrations through service.db.migrate(engine)")
+    raise RuntimeError("run migrations through service.db.upgrade(engine)")
 context.configure(
     connection=connection,
     target_metadata=Base.metadata,

@@ -56,7 +56,12 @@ class Store(JobsMixin, LeasesMixin, ResultsMixin):
 
     @classmethod
     def open(cls, url: str, *, retry: RetryStrategy | None = None) -> Store:
-        """A store on ``url``, its schema migrated to the latest revision."""
+        """A store on ``url``; :class:`service.db.SchemaVersionError` unless its schema is at
+        this code's revision (``slipevo db upgrade`` upgrades it: opening never does)."""
         engine = db.make_engine(url)
-        db.migrate(engine)
+        try:
+            db.check_schema(engine)
+        except BaseException:
+            engine.dispose()
+            raise
         return cls(engine, retry=retry)

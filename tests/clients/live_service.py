@@ -6,7 +6,7 @@ from pathlib import Path
 from typing import Any
 
 import httpx
-from subprocesses import Processes, free_port, wait_for
+from subprocesses import Processes, free_port, upgraded, wait_for
 
 __all__ = ["FAST", "TINY_JOB", "TINY_OPTIONS", "Processes", "free_port", "healthy",
            "processes_in", "start_service", "wait_for"]  # fmt: skip
@@ -64,6 +64,7 @@ def healthy(url: str) -> bool:
 def start_service(processes: Processes, database_url: str, *worker_args: str) -> str:
     """``slipevo serve --no-worker`` on a free port and a ``slipevo worker``; the base URL."""
     port = free_port()
+    upgraded(database_url)
     processes.start("serve", "--no-worker", "--port", str(port), "--database-url", database_url)
     url = f"http://127.0.0.1:{port}"
     wait_for(lambda: healthy(url), 60, processes.output)

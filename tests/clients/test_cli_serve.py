@@ -49,6 +49,7 @@ def test_serve_refuses_a_non_loopback_address_without_a_token(tmp_path: Path) ->
 def test_a_token_or_the_flag_lets_it_start(tmp_path: Path, extra: list[str]) -> None:
     """Past the check, the server tries to bind the address (and fails: it is not here)."""
     token = {} if extra else {"SLIPEVO_API_TOKEN": "s3cret"}
+    assert slipevo(tmp_path, "db", "upgrade").returncode == 0
     args = ["serve", "--no-worker", "--host", REMOTE, "--port", "0", *extra]
     result = slipevo(tmp_path, *args, **token)
     assert "refusing" not in result.stderr

@@ -115,8 +115,10 @@ def test_every_command_and_option_exists(compose: dict[str, Any]) -> None:
 
 def test_the_api_and_worker_commands(compose: dict[str, Any]) -> None:
     api = commands(services(compose)["api"])
-    assert api[0][:2] == ["slipevo", "serve"] and "--no-worker" in api[0]
-    assert "0.0.0.0" in api[0]
+    assert api[0] == ["slipevo", "db", "upgrade"]  # the schema before the API and the worker
+    assert api[-1][:3] == ["exec", "slipevo", "serve"] and "--no-worker" in api[-1]
+    assert "0.0.0.0" in api[-1]
+    assert "api" in services(compose)["jobworker"]["depends_on"]
     worker = commands(services(compose)["jobworker"])[-1]
     assert worker[-4:] == ["slipevo", "worker", "--workers", "ray"]
     head = commands(services(compose)["ray-head"])[0]

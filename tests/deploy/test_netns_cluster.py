@@ -170,7 +170,9 @@ def test_a_cluster_across_hosts_survives_losing_a_job_worker_host(network: Netwo
 
     # The API, then the first job-worker host.
     api_url = f"http://{api.address}:8000"
-    api.shell().start(placeholders(readme("SLIPEVO_API_TOKEN=API_TOKEN slipevo serve"), values))
+    api_shell = api.shell()
+    api_shell.run(placeholders(readme("slipevo db upgrade"), values), timeout=120)
+    api_shell.start(placeholders(readme("SLIPEVO_API_TOKEN=API_TOKEN slipevo serve"), values))
     health = ("curl", "-s", f"{api_url}/healthz")
     wait_for(lambda: '"ok"' in client.run(*health, timeout=10, check=False), 60)
     job_worker_host(first, readme, values)

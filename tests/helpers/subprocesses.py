@@ -12,6 +12,19 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from service import db
+
+
+def upgraded(url: str) -> str:
+    """``url``, its database upgraded to this slipevo's schema (what ``slipevo db upgrade``
+    does, run in this process): the service and its workers refuse any other."""
+    engine = db.make_engine(url)
+    try:
+        db.upgrade(engine)
+    finally:
+        engine.dispose()
+    return url
+
 
 class Processes:
     """Subprocesses (``python -m clients.cli ...``) of one test, with their output in files.

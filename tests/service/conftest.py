@@ -11,6 +11,7 @@ from typing import Any
 import pytest
 from fastapi.testclient import TestClient
 from service_helpers import Clock, FakeEvaluator, database_url_for
+from subprocesses import upgraded
 
 import sim
 from service import db
@@ -36,9 +37,9 @@ def clock() -> Clock:
 
 @pytest.fixture
 def make_store(database_url: str, clock: Clock) -> Iterator[Callable[..., Store]]:
-    """Stores on the test database (migrated once), all on the test clock's shift."""
+    """Stores on the test database (upgraded once), all on the test clock's shift."""
     engines = []
-    db.migrate(db.make_engine(database_url))
+    upgraded(database_url)
 
     def make(max_attempts: int = 3, wait_seconds: float = 0.0) -> Store:
         engine = db.make_engine(database_url)
@@ -83,7 +84,7 @@ def fake_evaluator() -> FakeEvaluator:
 
 @pytest.fixture
 def sqlite_client(tmp_path: Path) -> Iterator[TestClient]:
-    """The app with its default settings on a fresh SQLite database."""
-    settings = ServiceSettings(database_url=f"sqlite:///{tmp_path / 'api.db'}")
+    """The app with its default settings on a fresh (upgraded) SQLite database."""
+    settings = ServiceSettings(database_url=upgraded(f"sqlite:///{tmp_path / 'api.db'}"))
     with TestClient(create_app(settings)) as client:
         yield client

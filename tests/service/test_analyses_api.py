@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 import pytest
 from fastapi.testclient import TestClient
+from subprocesses import upgraded
 
 import sim
 from service.app import create_app
@@ -31,7 +32,7 @@ JOB = {"mode": "online", "criterion": "success_rate", "generations": 2, "populat
 
 @pytest.fixture
 def client(tmp_path: Path) -> Iterator[TestClient]:
-    settings = ServiceSettings(database_url=f"sqlite:///{tmp_path / 'api.db'}")
+    settings = ServiceSettings(database_url=upgraded(f"sqlite:///{tmp_path / 'api.db'}"))
     with TestClient(create_app(settings)) as test_client:
         yield test_client
 

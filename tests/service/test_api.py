@@ -11,6 +11,7 @@ from typing import Any
 
 import pytest
 from fastapi.testclient import TestClient
+from subprocesses import upgraded
 
 import sim
 from service.app import create_app
@@ -43,7 +44,7 @@ def body(**changes: Any) -> dict[str, Any]:
 
 
 def service_settings(tmp_path: Path, **extra: Any) -> ServiceSettings:
-    return ServiceSettings(database_url=f"sqlite:///{tmp_path / 'api.db'}", **extra)
+    return ServiceSettings(database_url=upgraded(f"sqlite:///{tmp_path / 'api.db'}"), **extra)
 
 
 @pytest.fixture

@@ -12,6 +12,7 @@ from urllib.parse import quote
 
 import pytest
 from fastapi.testclient import TestClient
+from subprocesses import upgraded
 
 from service.app import create_app
 from service.settings import ServiceSettings
@@ -42,7 +43,8 @@ ANALYSIS_NUMBERS = [
 
 def app_client(database_url: str) -> TestClient:
     return TestClient(
-        create_app(ServiceSettings(database_url=database_url)), raise_server_exceptions=False
+        create_app(ServiceSettings(database_url=upgraded(database_url))),
+        raise_server_exceptions=False,
     )
 
 
@@ -231,7 +233,8 @@ def test_a_405_names_every_method_of_the_path(client: TestClient) -> None:
 
 
 def test_every_status_a_route_returns_is_documented(tmp_path: Path) -> None:
-    with TestClient(create_app(ServiceSettings(database_url=f"sqlite:///{tmp_path}/o.db"))) as c:
+    settings = ServiceSettings(database_url=upgraded(f"sqlite:///{tmp_path}/o.db"))
+    with TestClient(create_app(settings)) as c:
         paths = c.get("/openapi.json").json()["paths"]
     documented = {
         (path, method): set(operation["responses"])

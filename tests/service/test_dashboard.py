@@ -21,7 +21,7 @@ import httpx
 import pytest
 from fastapi.testclient import TestClient
 from pydantic import SecretStr
-from subprocesses import Processes, free_port, wait_for
+from subprocesses import Processes, free_port, upgraded, wait_for
 
 from service.app import create_app
 from service.schemas.jobs import JobCreate
@@ -71,7 +71,7 @@ TINY_GRID = {
 
 
 def test_the_page_and_its_files_need_no_token(tmp_path: Path) -> None:
-    database_url = f"sqlite:///{tmp_path / 'slipevo.db'}"
+    database_url = upgraded(f"sqlite:///{tmp_path / 'slipevo.db'}")
     settings = ServiceSettings(database_url=database_url, api_token=SecretStr(TOKEN))
     with TestClient(create_app(settings)) as client:
         page = client.get("/")
@@ -164,7 +164,7 @@ def test_a_job_from_the_form_to_its_results(tmp_path: Path, processes: Processes
     executable = _chromium()
     from playwright.sync_api import expect, sync_playwright
 
-    database_url = f"sqlite:///{tmp_path / 'data' / 'slipevo.db'}"
+    database_url = upgraded(f"sqlite:///{tmp_path / 'data' / 'slipevo.db'}")
     port = free_port()
     url = f"http://127.0.0.1:{port}"
     processes.start("serve", "--no-worker", "--port", str(port), "--database-url", database_url)

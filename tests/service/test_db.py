@@ -1,5 +1,6 @@
-"""Database set-up: SQLite pragmas, migrations that match the models and run concurrently, the
-status enum enforced by the database itself, and the settings' environment variables."""
+"""Database set-up: SQLite pragmas, migrations that match the models and run concurrently, a
+store that refuses a database not at this code's revision (opening never upgrades), the status
+enum enforced by the database itself, and the settings' environment variables."""
 
 from __future__ import annotations
 
@@ -34,8 +35,8 @@ def test_sqlite_connections_get_wal_and_a_busy_timeout(tmp_path: Path) -> None:
 
 def test_migrations_create_exactly_the_models(database_url: str) -> None:
     engine = db.make_engine(database_url)
-    db.migrate(engine)
-    db.migrate(engine)  # a second upgrade changes nothing
+    db.upgrade(engine)
+    db.upgrade(engine)  # a second upgrade changes nothing
     with engine.connect() as connection:
         context = MigrationContext.configure(connection)
         assert context.get_current_revision() is not None
@@ -44,7 +45,7 @@ def test_migrations_create_exactly_the_models(database_url: str) -> None:
     engine.dispose()
 
 
-def test_concurrent_migrations_of_a_new_database(database_url: str) -> None:
+def test_concurrent_upgrades_of_a_new_database(database_url: str) -> None:
     errors: list[BaseException] = []
     start = threading.Barrier(3)
 
@@ -52,7 +53,7 @@ def test_concurrent_migrations_of_a_new_database(database_url: str) -> None:
         engine = db.make_engine(database_url)
         try:
             start.wait()
-            db.migrate(engine)
+            db.upgrade(engine)
         except BaseException as exc:
             errors.append(exc)
         finally:
@@ -96,3 +97,23 @@ def test_settings_come_from_slipevo_variables(
     monkeypatch.setenv("SLIPEVO_MAX_ATTEMPTS", "0")
     with pytest.raises(ValueError, match="max_attempts"):
         ServiceSettings()
+
+
+def test_opening_a_store_never_upgrades_and_refuses_another_revision(database_url: str) -> None:
+    engine = db.make_engine(database_url)
+    with pytest.raises(db.SchemaVersionError, match="no tables yet") as empty:
+        Store.open(database_url)
+    assert empty.value.behind and db.current_revision(engine) is None  # nothing was created
+    db.upgrade(engine, "0001")
+    with pytest.raises(db.SchemaVersionError, match="at revision 0001, behind") as behind:
+        Store.open(database_url)
+    assert behind.value.behind
+    db.upgrade(engine)
+    assert db.current_revision(engine) == db.head_revision()
+    Store.open(database_url).close()
+    with engine.begin() as connection:
+        connection.execute(text("UPDATE alembic_version SET version_num = 'f00d'"))
+    with pytest.raises(db.SchemaVersionError, match="f00d, unknown to this slipevo") as ahead:
+        Store.open(database_url)
+    assert not ahead.value.behind
+    engine.dispose()

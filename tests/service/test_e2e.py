@@ -25,7 +25,7 @@ from typing import Any
 import httpx
 import pytest
 from service_helpers import database_url_for
-from subprocesses import Processes, free_port, wait_for
+from subprocesses import Processes, free_port, upgraded, wait_for
 
 from service.records import AttemptOutcome, JobStatus
 from service.store import Store
@@ -61,7 +61,7 @@ def start_server(processes: Processes, database_url: str) -> httpx.Client:
     """``slipevo serve --no-worker`` on a free port; a client once /healthz answers."""
     port = free_port()
     server = processes.start(
-        "serve", "--no-worker", "--port", str(port), "--database-url", database_url
+        "serve", "--no-worker", "--port", str(port), "--database-url", upgraded(database_url)
     )
     client = httpx.Client(base_url=f"http://127.0.0.1:{port}", timeout=10)
     wait_for(lambda: _healthy(client), 60, lambda: processes.log(server))
@@ -149,6 +149,7 @@ def test_serve_runs_an_embedded_worker_and_stops_cleanly(
     tmp_path: Path, processes: Processes
 ) -> None:
     port = free_port()
+    upgraded(f"sqlite:///{tmp_path / 'd' / 'slipevo.db'}")  # the database of --data-dir
     server = processes.start("serve", "--port", str(port), "--data-dir", str(tmp_path / "d"))
     client = httpx.Client(base_url=f"http://127.0.0.1:{port}", timeout=10)
     wait_for(lambda: _healthy(client), 60, lambda: processes.log(server))
@@ -210,7 +211,7 @@ def test_a_killed_worker_is_resumed_from_its_checkpoint(
 
 def test_sigterm_gives_the_job_back(tmp_path: Path, processes: Processes) -> None:
     url = f"sqlite:///{tmp_path / 'data' / 'slipevo.db'}"
-    store = Store.open(url)
+    store = Store.open(upgraded(url))
     job, _ = store.create_job(EvolutionSettings.from_dict(slow_job_in(8, seed=9)))
     worker = start_worker(processes, url)
     wait_for(
@@ -230,7 +231,7 @@ def test_two_workers_never_run_the_same_job(
     kind: str, tmp_path: Path, processes: Processes
 ) -> None:
     for url in database_url_for(kind, tmp_path):
-        store = Store.open(url)
+        store = Store.open(upgraded(url))
         small = {**job_in(2, seed=0), "population": 4}
         ids = []
         for seed in range(12):

@@ -8,6 +8,7 @@ from typing import Any
 
 import pytest
 from fastapi.testclient import TestClient
+from subprocesses import upgraded
 
 import sim
 from service.app import create_app
@@ -87,7 +88,8 @@ def test_work_over_the_limit_is_refused_naming_the_estimate_and_the_limit(
 
 
 def test_the_limit_is_a_setting(tmp_path: Path) -> None:
-    settings = ServiceSettings(database_url=f"sqlite:///{tmp_path / 'l.db'}", max_lane_steps=1e9)
+    url = upgraded(f"sqlite:///{tmp_path / 'l.db'}")
+    settings = ServiceSettings(database_url=url, max_lane_steps=1e9)
     small = {"mode": "online", "criterion": "success_rate", "generations": 1, "population": 4}
     small["grid"] = {"angles": {"count": 5}, "stiffness": {"count": 5}}  # 100 + 50 lanes
     with TestClient(create_app(settings)) as client:

@@ -17,7 +17,7 @@ from pathlib import Path
 import httpx
 import pytest
 from service_helpers import database_url_for
-from subprocesses import Processes, free_port, wait_for
+from subprocesses import Processes, free_port, upgraded, wait_for
 
 import sim
 from service.jobworker import JobWorker
@@ -52,7 +52,7 @@ parameters = {{ analysis_id = "{analysis}" }}
 
 def seed(url: str) -> tuple[str, str]:
     """A succeeded evolution and a succeeded analysis, run here: their ids."""
-    store = Store.open(url)
+    store = Store.open(upgraded(url))
     try:
         settings = EvolutionSettings(
             generations=2, population=4, grid=GRID, scenario=sim.Scenario(t_max=2)
