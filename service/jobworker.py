@@ -32,7 +32,6 @@ import traceback
 from collections.abc import Callable, Iterator
 from contextlib import AbstractContextManager, contextmanager
 from types import TracebackType
-from typing import Any
 
 import numpy as np
 
@@ -40,7 +39,7 @@ from service import identity
 from service.records import Claim, JobStatus
 from service.settings import ServiceSettings
 from service.store import LeaseLostError, Store
-from worker.analyses import AnalysisKind, AnalysisSpec, run_analysis
+from worker.analyses import AnalysisKind, AnalysisResult, AnalysisSpec, run_analysis
 from worker.evaluators import Evaluator
 from worker.ga import evolve
 from worker.run import Workers, evaluator_for, runner_for
@@ -192,7 +191,7 @@ class JobWorker:
                 result = run(claim, beat)
             if beat.lost.is_set():
                 raise LeaseLostError(f"job {job.id}: the heartbeat lost the lease")
-            return self.store.finish(claim, result).status
+            return self.store.finish(claim, result.model_dump(mode="json")).status
         except _StopRequestedError as stop:
             end = self.store.cancel_running if stop.cancelled else self.store.release
             return end(claim).status
@@ -207,7 +206,7 @@ class JobWorker:
             except LeaseLostError:
                 return None
 
-    def _evolve(self, claim: Claim, beat: _Heartbeat) -> dict[str, Any]:
+    def _evolve(self, claim: Claim, beat: _Heartbeat) -> AnalysisResult:
         """Evolve from the last checkpoint; the stability map of the best rule set."""
         settings = EvolutionSettings.from_dict(claim.job.settings)
         state = self.store.latest_checkpoint(claim.job.id)
@@ -222,11 +221,11 @@ class JobWorker:
         assert final.best is not None  # evolve ran at least one generation
         return self._run(best_map_spec(settings, final.best.genome))
 
-    def _analyse(self, claim: Claim, beat: _Heartbeat) -> dict[str, Any]:
+    def _analyse(self, claim: Claim, beat: _Heartbeat) -> AnalysisResult:
         log.info("job %s: analysis %s, attempt %d", claim.job.id, claim.job.kind, claim.attempt)
         return self._run(AnalysisSpec.from_dict(claim.job.settings))
 
-    def _run(self, spec: AnalysisSpec) -> dict[str, Any]:
+    def _run(self, spec: AnalysisSpec) -> AnalysisResult:
         with self.runners(self.workers) as runner:
             return run_analysis(spec, runner)
 

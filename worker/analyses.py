@@ -12,7 +12,7 @@
 |                 |                    | starts (offline: all episodes, one after the other)       |
 
 An analysis is an :class:`AnalysisSpec` (frozen; JSON round trip with :meth:`AnalysisSpec.to_dict`
-and :meth:`AnalysisSpec.from_dict`); :func:`run_analysis` runs it and returns a JSON-ready dict.
+and :meth:`AnalysisSpec.from_dict`); :func:`run_analysis` runs it and returns its typed result (:mod:`worker.results`).
 Grid evaluations go through a :class:`worker.runners.LaneRunner` (all batches of an analysis in
 one run, so on Ray they share the cluster); trajectories are single lanes and run in-process with
 :func:`sim.trace`. Per-start arrays are nested lists of shape A × K (row i = ``grid.angles[i]``).
@@ -20,37 +20,42 @@ one run, so on Ray they share the cluster); trajectories are single lanes and ru
 Every result has: ``kind``, ``mode``, ``genome`` (null: the non-adapting model), ``rendering``,
 ``recovery_unit`` (``seconds`` online, ``episodes`` offline), ``recovery_cap`` (the recovery of
 a failed start: t_max or max_episodes), ``grid`` ({"angles": [deg], "stiffness": [N/m]}),
-``scenario`` and the kind's own fields (see the ``_stability_map`` … functions).
+``scenario`` and the kind's own fields: one model per kind in :mod:`worker.results`
+(:class:`~worker.results.StabilityMapResult` …).
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field, replace
-from enum import StrEnum
 from typing import Any
 
 import numpy as np
 
 import sim
 from sim import genome as gn
+from worker.results import (
+    AblationResult,
+    AblationVariant,
+    AnalysisKind,
+    AnalysisResult,
+    GridValues,
+    StabilityMapResult,
+    StepSweepResult,
+    TrajectoryResult,
+    TrajectoryRun,
+    recovery_unit,
+)
 from worker.runners import LaneRunner
 from worker.settings import grid_from_dict
+
+__all__ = ["AnalysisKind", "AnalysisResult", "AnalysisSpec", "run_analysis"]
 
 MAX_STEP_HEIGHTS = 40
 MAX_STARTS = 12
 MAX_APEX_POINTS = 5_000  # per run: longer apex series are thinned evenly (ends kept)
 MAX_PATH_POINTS = 2_000  # per run: the same for the body path
 NON_ADAPTING = "non-adapting (fixed angle and stiffness)"
-
-
-class AnalysisKind(StrEnum):
-    """What an analysis computes (see the module's table)."""
-
-    STABILITY_MAP = "stability_map"
-    STEP_SWEEP = "step_sweep"
-    ABLATION = "ablation"
-    TRAJECTORY = "trajectory"
 
 
 @dataclass(frozen=True)
@@ -145,26 +150,27 @@ class AnalysisSpec:
         return cls(**data)
 
 
-def run_analysis(spec: AnalysisSpec, runner: LaneRunner) -> dict[str, Any]:
-    """Run ``spec``; its JSON-ready result (see the module docstring)."""
-    return {**_common(spec), **_ANALYSES[spec.kind](spec, runner)}
+def run_analysis(spec: AnalysisSpec, runner: LaneRunner) -> AnalysisResult:
+    """Run ``spec``; its result (see the module docstring)."""
+    return _ANALYSES[spec.kind](spec, runner)
 
 
 def _common(spec: AnalysisSpec) -> dict[str, Any]:
+    """The fields every result shares (:class:`worker.results.AnalysisResultBase`)."""
     offline = spec.mode == sim.Mode.OFFLINE
     problem = spec.problem()
     return {
-        "kind": str(spec.kind),
-        "mode": str(spec.mode),
+        "kind": spec.kind,
+        "mode": spec.mode,
         "genome": None if spec.genome is None else list(spec.genome),
         "rendering": NON_ADAPTING if spec.genome is None else gn.render(spec.genes[0]),
-        "recovery_unit": "episodes" if offline else "seconds",
+        "recovery_unit": recovery_unit(spec.mode),
         "recovery_cap": float(problem.rules.max_episodes if offline else spec.scenario.t_max),
-        "grid": {
-            "angles": spec.grid.angles.values().tolist(),
-            "stiffness": spec.grid.stiffness.values().tolist(),
-        },
-        "scenario": asdict(spec.scenario),
+        "grid": GridValues(
+            angles=spec.grid.angles.values().tolist(),
+            stiffness=spec.grid.stiffness.values().tolist(),
+        ),
+        "scenario": spec.scenario,
     }
 
 
@@ -194,93 +200,94 @@ def _map(evaluation: sim.Evaluation) -> dict[str, Any]:
     }
 
 
-def _stability_map(spec: AnalysisSpec, runner: LaneRunner) -> dict[str, Any]:
-    """success, recovery, final_alpha (deg), final_k (N/m): A × K; success_rate (%),
-    mean_recovery; baseline_success (A × K), baseline_success_rate, baseline_mean_recovery."""
+def _stability_map(spec: AnalysisSpec, runner: LaneRunner) -> StabilityMapResult:
+    """The rule set's map and the non-adapting model's on the same grid."""
     runs = [(spec.genes, spec.problem())]
     if spec.genome is not None:
         runs.append(_baseline(spec))
     evaluations = _evaluate(runner, spec.grid, runs)
     rule, baseline = evaluations[0], evaluations[-1]
     base = _map(baseline)
-    return {
+    return StabilityMapResult(
+        **_common(spec),
         **_map(rule),
-        "final_alpha": rule.alpha[0].tolist(),
-        "final_k": rule.k[0].tolist(),
-        "baseline_success": base["success"],
-        "baseline_success_rate": base["success_rate"],
-        "baseline_mean_recovery": base["mean_recovery"],
-    }
+        final_alpha=rule.alpha[0].tolist(),
+        final_k=rule.k[0].tolist(),
+        baseline_success=base["success"],
+        baseline_success_rate=base["success_rate"],
+        baseline_mean_recovery=base["mean_recovery"],
+    )
 
 
-def _step_sweep(spec: AnalysisSpec, runner: LaneRunner) -> dict[str, Any]:
-    """step_heights (m), step_time (s); per height: success_rate, mean_recovery and the same of
-    the non-adapting model (baseline_success_rate, baseline_mean_recovery)."""
+def _step_sweep(spec: AnalysisSpec, runner: LaneRunner) -> StepSweepResult:
+    """Per step height: the rule set's figures and the non-adapting model's."""
     scenarios = [replace(spec.scenario, step_height=h) for h in spec.step_heights]
     runs = []
     for scenario in scenarios:
         runs += [(spec.genes, spec.problem(scenario=scenario)), _baseline(spec, scenario)]
     evaluations = _evaluate(runner, spec.grid, runs)
     rule, baseline = evaluations[0::2], evaluations[1::2]
-    return {
-        "step_heights": list(spec.step_heights),
-        "step_time": spec.scenario.step_time,
-        "success_rate": [float(e.success_rate[0]) for e in rule],
-        "mean_recovery": [float(e.mean_recovery[0]) for e in rule],
-        "baseline_success_rate": [float(e.success_rate[0]) for e in baseline],
-        "baseline_mean_recovery": [float(e.mean_recovery[0]) for e in baseline],
-    }
+    return StepSweepResult(
+        **_common(spec),
+        step_heights=list(spec.step_heights),
+        step_time=spec.scenario.step_time,
+        success_rate=[float(e.success_rate[0]) for e in rule],
+        mean_recovery=[float(e.mean_recovery[0]) for e in rule],
+        baseline_success_rate=[float(e.success_rate[0]) for e in baseline],
+        baseline_mean_recovery=[float(e.mean_recovery[0]) for e in baseline],
+    )
 
 
 ABLATION_VARIANTS = (sim.Adapt.BOTH, sim.Adapt.ANGLE, sim.Adapt.STIFFNESS, sim.Adapt.NONE)
 
 
-def _ablation(spec: AnalysisSpec, runner: LaneRunner) -> dict[str, Any]:
-    """variants: per ``adapt`` of :data:`ABLATION_VARIANTS`, {adapt, success, recovery (A × K),
-    success_rate, mean_recovery}. ``none`` is the non-adapting model."""
+def _ablation(spec: AnalysisSpec, runner: LaneRunner) -> AblationResult:
+    """One variant per ``adapt`` of :data:`ABLATION_VARIANTS`; ``none`` is the non-adapting
+    model."""
     runs = [(spec.genes, spec.problem(adapt=adapt)) for adapt in ABLATION_VARIANTS]
     evaluations = _evaluate(runner, spec.grid, runs)
     variants = [
-        {"adapt": str(adapt), **_map(evaluation)}
+        AblationVariant(adapt=adapt, **_map(evaluation))
         for adapt, evaluation in zip(ABLATION_VARIANTS, evaluations, strict=True)
     ]
-    return {"variants": variants}
+    return AblationResult(**_common(spec), variants=variants)
 
 
-def _trajectory(spec: AnalysisSpec, runner: LaneRunner) -> dict[str, Any]:
-    """runs: per start, the apex series (apex_t s, alpha deg, k N/m, episode), the body path
-    (path_t s, path_x m, path_y m, path_episode) and the lane's figures; baseline_success (A × K)
-    of the non-adapting model on ``grid`` (flat ground: the J curve the paths are drawn over)."""
+def _trajectory(spec: AnalysisSpec, runner: LaneRunner) -> TrajectoryResult:
+    """Per start, the traced run; the non-adapting model's success on ``grid`` on flat ground
+    (the J curve the paths are drawn over)."""
     flat = replace(spec.scenario, step_height=0.0)
     (baseline,) = _evaluate(runner, spec.grid, [_baseline(spec, flat)])
     genome = None if spec.genome is None else spec.genes[0]
     runs = [_trace(genome, start, spec) for start in spec.starts]
-    return {"runs": runs, "baseline_success": baseline.success[0].tolist()}
+    return TrajectoryResult(
+        **_common(spec), runs=runs, baseline_success=baseline.success[0].tolist()
+    )
 
 
 def _trace(
     genome: np.ndarray | None, start: tuple[float, float], spec: AnalysisSpec
-) -> dict[str, Any]:
+) -> TrajectoryRun:
     run = sim.trace(genome, start, spec.mode, scenario=spec.scenario)
     apex = _thin(len(run.apex_t), MAX_APEX_POINTS)
     path = _thin(len(run.path_t), MAX_PATH_POINTS)
-    return {
-        "start": list(start),
-        "apex_t": run.apex_t[apex].tolist(),
-        "alpha": run.alpha[apex].tolist(),
-        "k": run.k[apex].tolist(),
-        "episode": run.episode[apex].tolist(),
-        "path_t": run.path_t[path].tolist(),
-        "path_x": run.path_x[path].tolist(),
-        "path_y": run.path_y[path].tolist(),
-        "path_episode": run.path_episode[path].tolist(),
-        "thinned": bool(len(apex) < len(run.apex_t) or len(path) < len(run.path_t)),
-        "success": run.success,
-        "recovery": run.recovery,
-        "final_alpha": run.final_alpha,
-        "final_k": run.final_k,
-        "distance": run.distance,
-    }
+    return TrajectoryRun(
+        start=start,
+        apex_t=run.apex_t[apex].tolist(),
+        alpha=run.alpha[apex].tolist(),
+        k=run.k[apex].tolist(),
+        episode=run.episode[apex].tolist(),
+        path_t=run.path_t[path].tolist(),
+        path_x=run.path_x[path].tolist(),
+        path_y=run.path_y[path].tolist(),
+        path_episode=run.path_episode[path].tolist(),
+        thinned=bool(len(apex) < len(run.apex_t) or len(path) < len(run.path_t)),
+        success=run.success,
+        recovery=run.recovery,
+        final_alpha=run.final_alpha,
+        final_k=run.final_k,
+        distance=run.distance,
+    )
 
 
 def _thin(n: int, most: int) -> np.ndarray:
@@ -290,7 +297,7 @@ def _thin(n: int, most: int) -> np.ndarray:
     return np.unique(np.linspace(0, n - 1, most).round().astype(int))
 
 
-_ANALYSES: dict[AnalysisKind, Callable[[AnalysisSpec, LaneRunner], dict[str, Any]]] = {
+_ANALYSES: dict[AnalysisKind, Callable[[AnalysisSpec, LaneRunner], AnalysisResult]] = {
     AnalysisKind.STABILITY_MAP: _stability_map,
     AnalysisKind.STEP_SWEEP: _step_sweep,
     AnalysisKind.ABLATION: _ablation,

@@ -32,7 +32,8 @@ from worker.evaluators import Evaluator
 from worker.fitness import Criterion, Fitness
 from worker.operators import mutate, random_genomes, rank, two_point_crossover
 from worker.settings import MIN_POPULATION, EvolutionSettings
-from worker.state import Best, GAState, GenerationStats
+from worker.results import GenerationStats
+from worker.state import Best, GAState
 
 __all__ = [
     "Composition",

@@ -11,9 +11,9 @@ from __future__ import annotations
 from collections.abc import Iterator
 from contextlib import contextmanager
 from enum import StrEnum
-from typing import Any
 
 from sim import genome as gn
+from worker.results import BestRuleSet, recovery_unit
 from worker.evaluators import CachingEvaluator, Evaluator, LocalEvaluator, RayEvaluator
 from worker.runners import LaneRunner, LocalRunner, RayRunner
 from worker.settings import EvolutionSettings
@@ -51,18 +51,18 @@ def runner_for(workers: Workers | str, *, ray_cpus: int | None = None) -> Iterat
         yield runner
 
 
-def best_record(settings: EvolutionSettings, state: GAState) -> dict[str, Any]:
-    """The best rule set of a run as a JSON-ready dict: genes, rendering, figures, settings."""
+def best_record(settings: EvolutionSettings, state: GAState) -> BestRuleSet:
+    """The best rule set of a run: genes, rendering, figures, settings."""
     if state.best is None:
         raise ValueError("the run has not evaluated any generation yet")
     best = state.best
-    return {
-        "genome": best.genome.tolist(),
-        "rendering": gn.render(best.genome),
-        "success_rate": best.success_rate,
-        "mean_recovery": best.mean_recovery,
-        "recovery_unit": "episodes" if settings.mode == "offline" else "seconds",
-        "generation": best.generation,
-        "generations_evaluated": state.generation,
-        "settings": settings.to_dict(),
-    }
+    return BestRuleSet(
+        genome=best.genome.tolist(),
+        rendering=gn.render(best.genome),
+        success_rate=best.success_rate,
+        mean_recovery=best.mean_recovery,
+        recovery_unit=recovery_unit(settings.mode),
+        generation=best.generation,
+        generations_evaluated=state.generation,
+        settings=settings.to_dict(),
+    )

@@ -40,6 +40,7 @@ import numpy as np
 
 from worker.fitness import Fitness
 from worker.operators import N_GENES
+from worker.results import GenerationStats
 from worker.settings import EvolutionSettings
 
 FORMAT = "slipevo.ga-state/1"
@@ -87,69 +88,6 @@ class Best:
             mean_recovery=data["mean_recovery"],
             generation=int(data["generation"]),
         )
-
-
-@dataclass(frozen=True)
-class GenerationStats:
-    """Summary of one evaluated generation.
-
-    best_*: the generation's best genome under the run's criterion and its two figures;
-    mean_* and median_*: over the generation's genomes. Success rates in percent, recoveries in
-    episodes (offline) or seconds (online).
-    """
-
-    generation: int
-    best_genome: np.ndarray
-    best_success_rate: float
-    best_mean_recovery: float
-    mean_success_rate: float
-    median_success_rate: float
-    mean_mean_recovery: float
-    median_mean_recovery: float
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "best_genome", _frozen(self.best_genome, (N_GENES,)))
-
-    def __eq__(self, other: object) -> bool:
-        if not isinstance(other, GenerationStats):
-            return NotImplemented
-        return self.to_dict() == other.to_dict()
-
-    __hash__ = None  # type: ignore[assignment]
-
-    @classmethod
-    def of(
-        cls, generation: int, genomes: np.ndarray, fitness: Fitness, best: int
-    ) -> GenerationStats:
-        """The summary of ``genomes`` (n, 10) with ``fitness``; ``best`` is the best's index."""
-        return cls(
-            generation=generation,
-            best_genome=genomes[best],
-            best_success_rate=float(fitness.success_rate[best]),
-            best_mean_recovery=float(fitness.mean_recovery[best]),
-            mean_success_rate=float(np.mean(fitness.success_rate)),
-            median_success_rate=float(np.median(fitness.success_rate)),
-            mean_mean_recovery=float(np.mean(fitness.mean_recovery)),
-            median_mean_recovery=float(np.median(fitness.mean_recovery)),
-        )
-
-    def to_dict(self) -> dict[str, Any]:
-        return {
-            "generation": self.generation,
-            "best_genome": self.best_genome.tolist(),
-            "best_success_rate": self.best_success_rate,
-            "best_mean_recovery": self.best_mean_recovery,
-            "mean_success_rate": self.mean_success_rate,
-            "median_success_rate": self.median_success_rate,
-            "mean_mean_recovery": self.mean_mean_recovery,
-            "median_mean_recovery": self.median_mean_recovery,
-        }
-
-    @classmethod
-    def from_dict(cls, data: dict[str, Any]) -> GenerationStats:
-        values = dict(data)
-        values["best_genome"] = np.array(values["best_genome"], dtype=float)
-        return cls(**values)
 
 
 @dataclass(frozen=True)

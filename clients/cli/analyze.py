@@ -22,7 +22,7 @@ from clients.cli.inputs import GenomeOption, parse_genome
 from clients.cli.remote import TokenOption, UrlOption, connect
 from clients.cli.submit import axis_in
 from clients.client import DEFAULT_URL
-from worker.analyses import AnalysisKind, AnalysisSpec, run_analysis
+from worker.analyses import AnalysisKind, AnalysisResult, AnalysisSpec, run_analysis
 from worker.plots import analysis_plot
 from worker.run import Workers, runner_for
 from worker.settings import grid_from_dict
@@ -178,7 +178,7 @@ def _request(
     return {key: value for key, value in body.items() if value is not None}
 
 
-def _here(request: dict[str, Any], workers: Workers) -> dict[str, Any]:
+def _here(request: dict[str, Any], workers: Workers) -> AnalysisResult:
     scenario = sim.Scenario(**request.get("scenario", {}))
     grid = request.get("grid")
     try:
@@ -199,7 +199,7 @@ def _here(request: dict[str, Any], workers: Workers) -> dict[str, Any]:
 
 def _on_service(
     request: dict[str, Any], wait: bool, url: str, token: str | None
-) -> dict[str, Any] | None:
+) -> AnalysisResult | None:
     with connect(url, token) as client:
         analysis = client.submit_analysis(request)
         typer.echo(analysis.id, err=wait)
@@ -212,8 +212,8 @@ def _on_service(
     return done.result
 
 
-def _write(result: dict[str, Any], out: Path | None, plot: Path | None) -> None:
-    text = json.dumps(result)
+def _write(result: AnalysisResult, out: Path | None, plot: Path | None) -> None:
+    text = json.dumps(result.model_dump(mode="json"))
     if out is None and plot is None:
         typer.echo(text)
     if out is not None:

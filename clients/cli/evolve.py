@@ -18,6 +18,7 @@ from clients.cli import options
 from clients.cli.progress import GenerationProgress, figures_text
 from worker.fitness import Criterion
 from worker.ga import evolve as run_ga
+from worker.results import BestRuleSet
 from worker.run import Workers, best_record, evaluator_for
 from worker.settings import EvolutionSettings
 from worker.state import GAState, load_checkpoint, save_checkpoint
@@ -127,7 +128,7 @@ def evolve(
         final = run_ga(settings, evaluator, state=state, on_generation=on_generation)
     record = best_record(settings, final)
     if out is not None:
-        out.write_text(json.dumps(record, indent=2) + "\n")
+        out.write_text(json.dumps(record.model_dump(mode="json"), indent=2) + "\n")
     report.summary(record)
 
 
@@ -168,13 +169,13 @@ class _Report:
         )
         self.view.show(state.generation, self.settings.generations, figures)
 
-    def summary(self, record: dict[str, object]) -> None:
+    def summary(self, record: BestRuleSet) -> None:
         out = Console(highlight=False)
-        out.print(f"best rule set: {record['rendering']}")
+        out.print(f"best rule set: {record.rendering}")
         out.print(
-            f"genome {','.join(f'{g:g}' for g in record['genome'])}  "  # type: ignore[attr-defined]
-            f"success {record['success_rate']:.2f}%  mean recovery {record['mean_recovery']:.2f} "
-            f"{record['recovery_unit']}  (generation {record['generation']})"
+            f"genome {','.join(f'{g:g}' for g in record.genome)}  "
+            f"success {record.success_rate:.2f}%  mean recovery {record.mean_recovery:.2f} "
+            f"{record.recovery_unit}  (generation {record.generation})"
         )
 
 

@@ -19,6 +19,7 @@ from clients.cli.remote import JobIdArgument, TokenOption, UrlOption, connect
 from clients.client import DEFAULT_URL
 from service.api.plots import JobPlot
 from worker.plots import analysis_plot, fitness_plot
+from worker.results import GenerationStats, analysis_result
 
 plot_app = typer.Typer(
     name="plot", help="Write a figure (PNG or SVG) of a job, an analysis or a file.",
@@ -83,13 +84,18 @@ def file_figure(
         data: Any = json.loads(source.read_text())
     except (OSError, ValueError) as exc:
         fail(f"Invalid value for 'FILE': {source} is not JSON ({exc})")
-    if isinstance(data, dict) and "kind" in data:
-        _save(path, analysis_plot(data, fmt))
-    elif isinstance(data, dict) and "state" in data and "settings" in data:
-        history, criterion = data["state"]["history"], data["settings"]["criterion"]
-        _save(path, fitness_plot(history, criterion=criterion, fmt=fmt))
-    else:
-        fail(f"Invalid value for 'FILE': {source} is neither an analysis result nor a checkpoint")
+    try:
+        if isinstance(data, dict) and "kind" in data:
+            _save(path, analysis_plot(analysis_result(data), fmt))
+            return
+        if isinstance(data, dict) and "state" in data and "settings" in data:
+            history = [GenerationStats.from_dict(g) for g in data["state"]["history"]]
+            criterion = data["settings"]["criterion"]
+            _save(path, fitness_plot(history, criterion=criterion, fmt=fmt))
+            return
+    except (ValueError, KeyError, TypeError) as exc:  # pydantic's ValidationError is a ValueError
+        fail(f"Invalid value for 'FILE': {source} is not a valid result or checkpoint ({exc})")
+    fail(f"Invalid value for 'FILE': {source} is neither an analysis result nor a checkpoint")
 
 
 def register(app: typer.Typer) -> None:

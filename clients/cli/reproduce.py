@@ -67,7 +67,7 @@ def reproduce_command(
 
     command = _command(full, out_dir, chosen, seeds)
     results = reproduce(config, out_dir, workers=chosen, command=command, log=log)
-    total = results["timings"]["total"]
+    total = results.timings["total"]
     print(f"wrote {out_dir / REPORT} and {out_dir / 'reproduction'}/ in {total / 60:.1f} min")
 
 

@@ -16,7 +16,6 @@ import json
 import time
 from datetime import UTC, datetime
 from pathlib import Path
-from typing import Any
 
 from clients.reproduce.claims import claims
 from clients.reproduce.experiments import (
@@ -31,9 +30,19 @@ from clients.reproduce.experiments import (
     run_experiments,
 )
 from clients.reproduce.report import report
+from clients.reproduce.results import ClaimId, Reproduction
 from worker.run import Workers
 
-__all__ = ["FIGURES", "REPORT", "Config", "full_config", "quick_config", "reproduce"]
+__all__ = [
+    "FIGURES",
+    "REPORT",
+    "ClaimId",
+    "Config",
+    "Reproduction",
+    "full_config",
+    "quick_config",
+    "reproduce",
+]
 
 
 def reproduce(
@@ -43,7 +52,7 @@ def reproduce(
     workers: Workers | str = Workers.LOCAL,
     command: str = "slipevo reproduce",
     log: Log = lambda line: None,
-) -> dict[str, Any]:
+) -> Reproduction:
     """Run everything, write the figures, results.json and the report; the results."""
     folder = Path(out_dir) / FIGURES
     folder.mkdir(parents=True, exist_ok=True)
@@ -57,9 +66,11 @@ def reproduce(
         "command": command,
     }
     start = time.perf_counter()
-    results = {**header, **run_experiments(config, Workers(workers), folder, timings, log)}
-    results["timings"] = {**timings.parts, "total": time.perf_counter() - start}
-    results["claims"] = claims(results)
-    (folder / "results.json").write_text(json.dumps(results, indent=1, default=float) + "\n")
+    parts = run_experiments(config, Workers(workers), folder, timings, log)
+    total = {**timings.parts, "total": time.perf_counter() - start}
+    results = Reproduction(**header, **parts, timings=total)
+    results = results.model_copy(update={"claims": claims(results)})
+    document = results.model_dump(mode="json")
+    (folder / "results.json").write_text(json.dumps(document, indent=1) + "\n")
     (Path(out_dir) / REPORT).write_text(report(results))
     return results

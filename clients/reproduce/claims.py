@@ -1,27 +1,25 @@
-"""The report's table: each of the paper's findings against slipevo's numbers (a :class:`Claim`
-per row, with a verdict: agrees, partly, differs or n/a)."""
+"""The report's table: each of the paper's findings against slipevo's numbers (a
+:class:`~clients.reproduce.results.Claim` per row, with a stable id and a verdict: agrees,
+partly, differs or n/a)."""
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
 from clients.reproduce.experiments import CRITERIA, PAPER_STEP
+from clients.reproduce.results import (
+    BaselinePart,
+    Claim,
+    ClaimId,
+    GARun,
+    MapPart,
+    Reproduction,
+    Verdict,
+)
 from worker.fitness import Criterion
-
-
-@dataclass(frozen=True)
-class Claim:
-    """One row of the report's table."""
-
-    claim: str
-    paper: str
-    slipevo: str
-    verdict: str  # agrees / partly / differs / n/a
-    where: str  # the figure or command
+from worker.results import StabilityMapResult, TrajectoryRun
 
 
 def duration(seconds: float) -> str:
@@ -35,13 +33,13 @@ def percent(value: float) -> str:
     return f"{value:.2f}%"
 
 
-def _verdict(ok: bool, partly: bool = False) -> str:
-    return "agrees" if ok else ("partly" if partly else "differs")
+def _verdict(ok: bool, partly: bool = False) -> Verdict:
+    return Verdict.AGREES if ok else (Verdict.PARTLY if partly else Verdict.DIFFERS)
 
 
-def _grid_args(results: dict[str, Any]) -> str:
+def _grid_args(results: Reproduction) -> str:
     """The grid and t_max options of the slipevo commands of this reproduction."""
-    config = results["config"]
+    config = results.config
     axes = [config["grid"]["angles"], config["grid"]["stiffness"]]
     spans = [f"{a['min']:g}:{a['max']:g}:{a['count']}" for a in axes]
     return f"--angles {spans[0]} --stiffness {spans[1]} --t-max {config['t_max']:g}"
@@ -51,123 +49,139 @@ def _link(path: str) -> str:
     return f"[{Path(path).name}]({path})"
 
 
-def _runs(results: dict[str, Any], mode: str, criterion: str | None = None) -> list[dict]:
-    return [r for r in results["runs"] if r["mode"] == mode and criterion in (None, r["criterion"])]
-
-
-def baseline_claims(results: dict[str, Any]) -> list[Claim]:
-    """The non-adapting model's success rate and mean recovery (Fig. 2)."""
-    base, args = results["baseline"], _grid_args(results)
-    paper = base.get("paper_grid")
-    extra = (
-        f"; SPEC grid, 100 s: {percent(paper['success_rate'])}, "
-        f"{paper['mean_recovery']:.2f} episodes"
-        if paper
-        else ""
+def _claim(
+    claim_id: ClaimId, claim: str, paper: str, slipevo: str, verdict: Verdict | str, where: str
+) -> Claim:
+    """A row of the table (the columns in the table's order)."""
+    return Claim(
+        id=claim_id, claim=claim, paper=paper, slipevo=slipevo, verdict=verdict, where=where
     )
-    rate = paper["success_rate"] if paper else base["success_rate"]
-    recovery = paper["mean_recovery"] if paper else base["mean_recovery"]
-    where = f"{_link(base['figure'])}; `slipevo evaluate --mode offline --genome baseline {args}`"
+
+
+def baseline_claims(results: Reproduction) -> list[Claim]:
+    """The non-adapting model's success rate and mean recovery (Fig. 2)."""
+    base, args = results.baseline, _grid_args(results)
+    rate, recovery, extra = _paper_grid(base)
+    where = f"{_link(base.figure)}; `slipevo evaluate --mode offline --genome baseline {args}`"
     return [
-        Claim(
+        _claim(
+            ClaimId.BASELINE_SUCCESS_RATE,
             "Non-adapting model: success rate",
             "3% (SPEC: 2.81%, 45/1,600)",
-            percent(base["success_rate"]) + extra,
+            percent(base.success_rate) + extra,
             _verdict(abs(rate - 2.81) <= 0.15),
             where,
         ),
-        Claim(
+        _claim(
+            ClaimId.BASELINE_MEAN_RECOVERY,
             "Non-adapting model: mean recovery",
             "97 episodes (SPEC: 97.19)",
-            f"{base['mean_recovery']:.2f} episodes" + (extra and " (above)"),
+            f"{base.mean_recovery:.2f} episodes" + (extra and " (above)"),
             _verdict(abs(recovery - 97.19) <= 0.2),
             where,
         ),
     ]
 
 
-def _ga_command(results: dict[str, Any], run: dict[str, Any]) -> str:
-    config = results["config"]
+def _paper_grid(base: BaselinePart) -> tuple[float, float, str]:
+    """The success rate and mean recovery to compare with SPEC's (on SPEC's grid when it was
+    evaluated there), and the text that says so."""
+    paper = base.paper_grid
+    if paper is None:
+        return base.success_rate, base.mean_recovery, ""
+    extra = (
+        f"; SPEC grid, 100 s: {percent(paper.success_rate)}, {paper.mean_recovery:.2f} episodes"
+    )
+    return paper.success_rate, paper.mean_recovery, extra
+
+
+def _ga_command(results: Reproduction, run: GARun) -> str:
+    config = results.config
     return (
-        f"`slipevo evolve --mode {run['mode']} --criterion {run['criterion']} "
+        f"`slipevo evolve --mode {run.mode} --criterion {run.criterion} "
         f"--generations {config['generations']} --population {config['population']} "
-        f"--seed {run['seed']} {_grid_args(results)}`"
+        f"--seed {run.seed} {_grid_args(results)}`"
     )
 
 
-def _best_text(runs: list[dict[str, Any]], unit: str) -> str:
+def _best_text(runs: list[GARun], unit: str) -> str:
     """'97.22%, 12.40 episodes (success_rate, seed 1)' per run."""
     return "; ".join(
-        f"{r['best']['success_rate']:.2f}%, {r['best']['mean_recovery']:.2f} {unit} "
-        f"({r['criterion']}, seed {r['seed']})"
+        f"{r.best.success_rate:.2f}%, {r.best.mean_recovery:.2f} {unit} "
+        f"({r.criterion}, seed {r.seed})"
         for r in runs
     )
 
 
-def _top(runs: list[dict[str, Any]]) -> tuple[float, float]:
+def _top(runs: list[GARun]) -> tuple[float, float]:
     """(success rate %, −mean recovery) of the best of ``runs``: larger is better."""
-    return max((r["best"]["success_rate"], -r["best"]["mean_recovery"]) for r in runs)
+    return max((r.best.success_rate, -r.best.mean_recovery) for r in runs)
 
 
-def _failures_claim(best_map: dict[str, Any]) -> Claim:
+def _failures_claim(best_map: MapPart) -> Claim:
     """Where the best offline rule set fails: the paper says only on the 90° row."""
-    failed = ~np.array(best_map["success"])
-    top_row = np.isclose(best_map["grid"]["angles"], 90.0)
+    failed = ~np.array(best_map.success)
+    top_row = np.isclose(best_map.grid.angles, 90.0)
     on_row = int(failed[top_row].sum())
     text = (
         f"{int(failed.sum())} failed starts, {on_row} of them on the 90° row "
         f"({int(failed[top_row].size)} starts)" if top_row.any() else "the grid has no 90° row"
     )  # fmt: skip
-    return Claim(
+    return _claim(
+        ClaimId.OFFLINE_FAILURES,
         "Offline best: the only failed starts are at 90°", "yes (Table 1 text)", text,
-        _verdict(top_row.any() and on_row == int(failed.sum())), _link(best_map["figure"]),
+        _verdict(bool(top_row.any()) and on_row == int(failed.sum())), _link(best_map.figure),
     )  # fmt: skip
 
 
-def offline_claims(results: dict[str, Any]) -> list[Claim]:
+def offline_claims(results: Reproduction) -> list[Claim]:
     """Table 1: offline rules near 99%; recovery_time beats success_rate; the angle rule."""
     rows = []
     for criterion in CRITERIA:
-        runs = _runs(results, "offline", str(criterion))
-        top = max(r["best"]["success_rate"] for r in runs)
+        runs = results.runs_of("offline", criterion)
+        top = max(r.best.success_rate for r in runs)
         rows.append(
-            Claim(
+            _claim(
+                ClaimId.offline_ga(criterion),
                 f"Offline GA, criterion {criterion}: best rule set's success",
                 "~99% (90–100%)",
                 _best_text(runs, "episodes"),
                 _verdict(top >= 90, top >= 70),
-                f"{_link(runs[0]['figure'])}; {_ga_command(results, runs[0])}",
+                f"{_link(runs[0].figure)}; {_ga_command(results, runs[0])}",
             )
         )
-    best = {c: _top(_runs(results, "offline", str(c))) for c in CRITERIA}
+    best = {c: _top(results.runs_of("offline", c)) for c in CRITERIA}
     ours, theirs = best[Criterion.RECOVERY_TIME], best[Criterion.SUCCESS_RATE]
-    rows.append(Claim(
+    rows.append(_claim(
+        ClaimId.OFFLINE_CRITERIA,
         "Offline: rules evolved for mean recovery beat those evolved for success rate",
         "yes (Table 1)",
         f"recovery_time {percent(ours[0])}, {-ours[1]:.2f} episodes vs success_rate "
         f"{percent(theirs[0])}, {-theirs[1]:.2f} episodes",
         _verdict(ours >= theirs, ours[1] > theirs[1]), "the two rows above",
     ))  # fmt: skip
-    rows.append(_failures_claim(results["maps"]["offline"]))
-    genome = results["maps"]["offline"]["genome"]
+    offline = results.maps.offline
+    rows.append(_failures_claim(offline))
+    genome = offline.genome or []
     increase, fixed_fall = genome[0] == 1, genome[2] == 1
     rows.append(
-        Claim(
+        _claim(
+            ClaimId.OFFLINE_ANGLE_RULE,
             "Offline best angle rule: α increases with the distance, decreases by a fixed amount",
             "Increase, fall Fixed",
-            results["maps"]["offline"]["rendering"].split(";")[0],
+            offline.rendering.split(";")[0],
             _verdict(increase and fixed_fall, increase or fixed_fall),
-            _link(results["maps"]["offline"]["figure"]),
+            _link(offline.figure),
         )
     )
     return rows
 
 
-def widening(best_map: dict[str, Any]) -> dict[str, int]:
+def widening(best_map: StabilityMapResult) -> dict[str, int]:
     """Starts only the rule set stabilises, by their side of the 'J' curve: left (a lower α than
     every non-adapting stable start of the nearest stiffness column that has any), right
     (higher) or inside; all ``elsewhere`` when the non-adapting model has no stable start."""
-    success, base = np.array(best_map["success"]), np.array(best_map["baseline_success"])
+    success, base = np.array(best_map.success), np.array(best_map.baseline_success)
     counts = {"left": 0, "right": 0, "inside": 0, "elsewhere": 0}
     columns = np.flatnonzero(base.any(axis=0))
     for i, j in np.argwhere(success & ~base):
@@ -179,123 +193,128 @@ def widening(best_map: dict[str, Any]) -> dict[str, int]:
     return counts
 
 
-def online_claims(results: dict[str, Any]) -> list[Claim]:
+def online_claims(results: Reproduction) -> list[Claim]:
     """Fig. 10: a smaller gain than offline, to lower angles; the angle against ΔKE."""
-    online, offline = results["maps"]["online"], results["maps"]["offline"]
-    runs = _runs(results, "online")
+    online, offline = results.maps.online, results.maps.offline
+    runs = results.runs_of("online")
     rows = [
-        Claim(
+        _claim(
+            ClaimId.ONLINE_GA,
             "Online GA: best rule set's success (far above non-adapting, below offline)",
             "Fig. 10 (table lost): a far smaller gain than offline",
-            _best_text(runs, "s") + f" [offline best {offline['success_rate']:.2f}%]",
-            _verdict(
-                offline["success_rate"] > online["success_rate"] > online["baseline_success_rate"]
-            ),
-            f"{_link(runs[0]['figure'])}; {_ga_command(results, runs[0])}",
+            _best_text(runs, "s") + f" [offline best {offline.success_rate:.2f}%]",
+            _verdict(offline.success_rate > online.success_rate > online.baseline_success_rate),
+            f"{_link(runs[0].figure)}; {_ga_command(results, runs[0])}",
         )
     ]
     side = widening(online)
     gained = sum(side.values())
     rows.append(
-        Claim(
+        _claim(
+            ClaimId.ONLINE_WIDENING,
             "Online: the stable region widens to lower angles only",
             "yes (Fig. 10)",
             f"{gained} starts gained: {side['left']} left of the J curve, {side['right']} right, "
             f"{side['inside']} inside (by the nearest stiffness with non-adapting stable starts)",
             _verdict(gained > 0 and side["right"] == 0, side["left"] > side["right"]),
-            _link(online["figure"]),
+            _link(online.figure),
         )
     )
-    genome = online["genome"]
+    genome = online.genome or []
     against, unfixed = genome[0] == 0, genome[1] == 0 and genome[2] == 0
     rows.append(
-        Claim(
+        _claim(
+            ClaimId.ONLINE_ANGLE_RULE,
             "Online best angle rule: α moves against ΔKE, by amounts proportional to it",
             "Decrease, Unfixed",
-            online["rendering"].split(";")[0],
+            online.rendering.split(";")[0],
             _verdict(against and unfixed, against),
-            _link(online["figure"]),
+            _link(online.figure),
         )
     )
     return rows
 
 
-def ablation_claims(results: dict[str, Any]) -> list[Claim]:
+def ablation_claims(results: Reproduction) -> list[Claim]:
     """Fig. 12: the angle half keeps the success rate, stiffness alone is much weaker."""
-    ablation = results["ablation"]
-    v = {x["adapt"]: x for x in ablation["variants"]}
-    rate = {name: x["success_rate"] for name, x in v.items()}
-    where = _link(ablation["figure"])
+    ablation = results.ablation
+    v = {str(x.adapt): x for x in ablation.variants}
+    rate = {name: x.success_rate for name, x in v.items()}
+    where = _link(ablation.figure)
     keeps = rate["angle"] >= 0.8 * rate["both"]
     weaker = rate["stiffness"] <= 0.75 * rate["both"] and rate["stiffness"] < rate["angle"]
-    slower = v["angle"]["mean_recovery"] > v["both"]["mean_recovery"]
+    slower = v["angle"].mean_recovery > v["both"].mean_recovery
     text = ", ".join(f"{name} {percent(r)}" for name, r in rate.items())
     return [
-        Claim(
+        _claim(
+            ClaimId.ABLATION_SUCCESS,
             "Online ablation: α-only keeps the success rate; k-only much less successful",
             "yes (Fig. 12)",
             text,
             _verdict(keeps and weaker, keeps or weaker),
             where,
         ),
-        Claim(
+        _claim(
+            ClaimId.ABLATION_RECOVERY,
             "Online ablation: α-only recovers more slowly than α and k",
             "yes (Fig. 12, 13)",
-            f"α only {v['angle']['mean_recovery']:.2f} s vs both "
-            f"{v['both']['mean_recovery']:.2f} s",
+            f"α only {v['angle'].mean_recovery:.2f} s vs both {v['both'].mean_recovery:.2f} s",
             _verdict(slower),
             where,
         ),
     ]
 
 
-def _ends(run: dict[str, Any]) -> str:
+def _ends(run: TrajectoryRun) -> str:
     """'final α 89.1°, k 16,000 kN/m' of one traced run."""
-    return f"final α {run['final_alpha']:.1f}°, k {run['final_k'] / 1000:,.0f} kN/m"
+    return f"final α {run.final_alpha:.1f}°, k {run.final_k / 1000:,.0f} kN/m"
 
 
-def step_claims(results: dict[str, Any]) -> list[Claim]:
+def step_claims(results: Reproduction) -> list[Claim]:
     """Fig. 14: from (69°, 26 kN/m) facing −2.5 m, online survives, offline fails each time."""
-    step = results["step"]
-    on, off = step["online"]["runs"][0], step["offline"]["runs"][0]
-    episodes = int(max(off["episode"], default=0))
-    where = _link(step["figure"])
+    step = results.step
+    on, off = step.online.runs[0], step.offline.runs[0]
+    episodes = int(max(off.episode, default=0))
+    where = _link(step.figure)
     online = (
-        f"survived, recovery {on['recovery']:.2f} s" if on["success"]
-        else f"fell at x = {on['distance']:.1f} m"
+        f"survived, recovery {on.recovery:.2f} s" if on.success
+        else f"fell at x = {on.distance:.1f} m"
     )  # fmt: skip
     offline = (
-        f"survived after {off['recovery']:g} failed episodes" if off["success"]
+        f"survived after {off.recovery:g} failed episodes" if off.success
         else f"failed all {episodes} episodes"
     )  # fmt: skip
     return [
-        Claim("Step −2.5 m from (69°, 26 kN/m): online best survives on the first attempt",
-              "yes (Fig. 14)", f"{online} ({_ends(on)})", _verdict(bool(on["success"])),
-              where),
-        Claim("… the offline best fails at the step in every episode", "yes (Fig. 14)",
-              f"{offline} ({_ends(off)})", _verdict(not off["success"]), where),
+        _claim(ClaimId.STEP_ONLINE,
+               "Step −2.5 m from (69°, 26 kN/m): online best survives on the first attempt",
+               "yes (Fig. 14)", f"{online} ({_ends(on)})", _verdict(on.success), where),
+        _claim(ClaimId.STEP_OFFLINE,
+               "… the offline best fails at the step in every episode", "yes (Fig. 14)",
+               f"{offline} ({_ends(off)})", _verdict(not off.success), where),
     ]  # fmt: skip
 
 
-def sweep_claims(results: dict[str, Any]) -> list[Claim]:
+def sweep_claims(results: Reproduction) -> list[Claim]:
     """Fig. 15–16: non-adapting at 0% by −0.5 m and no step up; the online rule holds."""
-    sweep = results["sweep"]
-    heights = sweep["step_heights"]
-    rule = dict(zip(heights, sweep["success_rate"], strict=True))
-    base = dict(zip(heights, sweep["baseline_success_rate"], strict=True))
+    sweep = results.sweep
+    heights = sweep.step_heights
+    rule = dict(zip(heights, sweep.success_rate, strict=True))
+    base = dict(zip(heights, sweep.baseline_success_rate, strict=True))
     up = [h for h in heights if h > 0]
-    where = _link(sweep["figure"])
+    where = _link(sweep.figure)
     rows = []
     if -0.5 in base:
         deeper = base.get(-1.0)
         text = percent(base[-0.5]) + ("" if deeper is None else f"; at −1 m {percent(deeper)}")
-        rows.append(Claim(
+        rows.append(_claim(
+            ClaimId.SWEEP_BASELINE_DOWN,
             "Non-adapting model at a −0.5 m step", "0% (SPEC §7: 0% by 0.5–1 m)", text,
             _verdict(base[-0.5] == 0.0, deeper == 0.0), where,
         ))  # fmt: skip
     if up:
         rows.append(
-            Claim(
+            _claim(
+                ClaimId.SWEEP_BASELINE_UP,
                 "Non-adapting model: no step up at all",
                 "0% for every step up",
                 ", ".join(f"+{h:g} m: {percent(base[h])}" for h in up),
@@ -306,7 +325,8 @@ def sweep_claims(results: dict[str, Any]) -> list[Claim]:
     if PAPER_STEP in rule and 0.0 in rule:
         flat, down = rule[0.0], rule[PAPER_STEP]
         rows.append(
-            Claim(
+            _claim(
+                ClaimId.SWEEP_ONLINE_DOWN,
                 "Online best keeps its flat-ground success rate down to −2.5 m",
                 "yes (Fig. 16)",
                 f"flat {percent(flat)}, −2.5 m {percent(down)}",
@@ -317,7 +337,8 @@ def sweep_claims(results: dict[str, Any]) -> list[Claim]:
     if up:
         top = max(up)
         rows.append(
-            Claim(
+            _claim(
+                ClaimId.SWEEP_ONLINE_UP,
                 f"Online best takes a +{top:g} m step up from some starts",
                 "yes, up to +0.3 m",
                 ", ".join(f"+{h:g} m: {percent(rule[h])}" for h in up),
@@ -328,27 +349,28 @@ def sweep_claims(results: dict[str, Any]) -> list[Claim]:
     return rows
 
 
-def timing_claims(results: dict[str, Any]) -> list[Claim]:
+def timing_claims(results: Reproduction) -> list[Claim]:
     """The paper's run times (single-threaded C++, i7-6700, paper scale) against ours."""
     rows = []
     for mode, paper in (("offline", "~48 h"), ("online", "~4 h")):
-        walls = [r["wall_s"] for r in _runs(results, mode)]
-        scale = "paper scale" if results["setting"] == "full" else f"{results['setting']} setting"
+        walls = [r.wall_s for r in results.runs_of(mode)]
+        scale = "paper scale" if results.setting == "full" else f"{results.setting} setting"
         rows.append(
-            Claim(
+            _claim(
+                ClaimId.timing(mode),
                 f"Wall time of one {mode} GA run",
                 f"{paper} (paper scale)",
                 f"{duration(min(walls))}–{duration(max(walls))} ({scale}, "
-                f"{results['workers']}, {results['machine']['cores']} cores)",
-                "n/a",
+                f"{results.workers}, {results.machine.cores} cores)",
+                Verdict.NOT_APPLICABLE,
                 "header",
             )
         )
     return rows
 
 
-def claims(results: dict[str, Any]) -> list[dict[str, str]]:
-    """Every row of the report's table, as dicts."""
+def claims(results: Reproduction) -> list[Claim]:
+    """Every row of the report's table, in order."""
     makers = (
         baseline_claims,
         offline_claims,
@@ -358,4 +380,4 @@ def claims(results: dict[str, Any]) -> list[dict[str, str]]:
         sweep_claims,
         timing_claims,
     )
-    return [asdict(claim) for make in makers for claim in make(results)]
+    return [claim for make in makers for claim in make(results)]

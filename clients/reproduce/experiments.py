@@ -26,18 +26,32 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 from matplotlib import image
+from pydantic import BaseModel
 
 import sim
+from clients.reproduce.results import (
+    AblationPart,
+    BaselinePart,
+    GARun,
+    MapPart,
+    Maps,
+    PaperGrid,
+    RunGeneration,
+    StepPart,
+    SweepPart,
+    TrajectoryPart,
+)
 from worker import plots
-from worker.analyses import AnalysisKind, AnalysisSpec, run_analysis
+from worker.analyses import AnalysisKind, AnalysisResult, AnalysisSpec, run_analysis
 from worker.fitness import Criterion
 from worker.ga import evolve
 from worker.operators import rank
 from worker.run import Workers, best_record, evaluator_for, runner_for
+from worker.results import StabilityMapResult, recovery_unit
 from worker.runners import LaneRunner
 from worker.settings import EvolutionSettings
 
@@ -49,6 +63,7 @@ STEP_HEIGHTS = (-2.5, -2.0, -1.5, -1.0, -0.5, -0.25, 0.0, 0.1, 0.2, 0.3)  # m
 FIGURES = "reproduction"  # the figures' folder inside the output folder
 REPORT = "REPRODUCTION.md"
 Log = Callable[[str], None]
+Part = TypeVar("Part", bound=BaseModel)
 
 
 @dataclass(frozen=True)
@@ -165,46 +180,54 @@ def machine() -> dict[str, Any]:
 # --- the experiments ------------------------------------------------------------------------
 
 
-def analysis(runner: LaneRunner, kind: AnalysisKind, **fields: Any) -> dict[str, Any]:
+def analysis(runner: LaneRunner, kind: AnalysisKind, **fields: Any) -> AnalysisResult:
     """Run one :class:`AnalysisSpec` of ``kind`` with ``fields``; its result."""
     return run_analysis(AnalysisSpec(kind=kind, **fields), runner)
 
 
 def figure(
+    part: type[Part],
     config: Config,
     runner: LaneRunner,
     folder: Path,
     name: str,
     kind: AnalysisKind,
     **fields: Any,
-) -> dict[str, Any]:
+) -> Part:
     """:func:`analysis` on the config's grid and flat scenario (unless ``fields`` say
-    otherwise), with its figure saved as ``name`` (the result's ``figure``)."""
+    otherwise), with its figure saved as ``name``: the ``part`` (the result and ``figure``)."""
     fields = {"grid": config.grid, "scenario": config.scenario(), **fields}
     if fields.get("genome") is not None:
         fields["genome"] = tuple(fields["genome"])
     result = analysis(runner, kind, **fields)
-    result["figure"] = _save(folder, name, plots.analysis_plot(result))
-    return result
+    path = _save(folder, name, plots.analysis_plot(result))
+    return part.model_validate({**dict(result), "figure": path})
 
 
-def baseline_part(config: Config, runner: LaneRunner, folder: Path) -> dict[str, Any]:
+def baseline_part(config: Config, runner: LaneRunner, folder: Path) -> BaselinePart:
     """The non-adapting map on the config's grid, in offline units (recovery in episodes, as the
     paper's 97), and its figures on SPEC's grid at 100 s (``paper_grid``) when asked."""
     kind = AnalysisKind.STABILITY_MAP
-    result = figure(config, runner, folder, "baseline_map.png", kind, mode=sim.Mode.OFFLINE)
+    result = figure(
+        BaselinePart, config, runner, folder, "baseline_map.png", kind, mode=sim.Mode.OFFLINE
+    )
     if config.paper_baseline and not config.is_paper_scale:
         paper = analysis(runner, AnalysisKind.STABILITY_MAP, mode=sim.Mode.OFFLINE)
-        result["paper_grid"] = {k: paper[k] for k in ("success_rate", "mean_recovery", "grid")}
+        assert isinstance(paper, StabilityMapResult)
+        grid = PaperGrid(
+            success_rate=paper.success_rate, mean_recovery=paper.mean_recovery, grid=paper.grid
+        )
+        result = result.model_copy(update={"paper_grid": grid})
     return result
 
 
 def ga_run(
     config: Config, mode: sim.Mode, criterion: Criterion, seed: int, workers: Workers, log: Log
-) -> dict[str, Any]:
-    """One GA run: its best record, per-generation stats and wall time (s)."""
+) -> tuple[dict[str, Any], bytes]:
+    """One GA run: the fields of its :class:`GARun` but the figure (its best record,
+    per-generation stats and wall time, s), and its fitness figure (PNG)."""
     settings = config.settings(mode, criterion, seed)
-    unit = "episodes" if mode == sim.Mode.OFFLINE else "seconds"
+    unit = recovery_unit(mode)
     start = time.perf_counter()
 
     def report(state: Any) -> None:
@@ -217,64 +240,59 @@ def ga_run(
 
     with evaluator_for(settings, workers) as evaluator:
         final = evolve(settings, evaluator, on_generation=report)
-    history = [{**s.to_dict(), "recovery_unit": unit} for s in final.history]
-    return {
-        "mode": str(mode),
-        "criterion": str(criterion),
-        "seed": seed,
-        "wall_s": time.perf_counter() - start,
-        "best": best_record(settings, final),
-        "history": history,
-    }
+    wall_s = time.perf_counter() - start
+    history = [RunGeneration(**dict(s), recovery_unit=unit) for s in final.history]
+    title = f"Evolution — {mode}, criterion {criterion}, seed {seed}"
+    png = plots.fitness_plot(history, criterion=criterion, title=title, recovery_unit=unit)
+    run = {"mode": mode, "criterion": criterion, "seed": seed, "wall_s": wall_s,
+           "best": best_record(settings, final), "history": history}  # fmt: skip
+    return run, png
 
 
-def evolution_part(
-    config: Config, workers: Workers, folder: Path, log: Log
-) -> list[dict[str, Any]]:
+def evolution_part(config: Config, workers: Workers, folder: Path, log: Log) -> list[GARun]:
     """Every GA run (mode × criterion × seed), each with its fitness figure."""
     runs = []
     for mode in MODES:
         for criterion in CRITERIA:
             for seed in config.seeds:
-                run = ga_run(config, mode, criterion, seed, workers, log)
+                run, png = ga_run(config, mode, criterion, seed, workers, log)
                 suffix = "" if seed == config.seeds[0] else f"_s{seed}"
-                title = f"Evolution — {mode}, criterion {criterion}, seed {seed}"
-                png = plots.fitness_plot(run["history"], criterion=str(criterion), title=title)
-                run["figure"] = _save(folder, f"fitness_{mode}_{criterion}{suffix}.png", png)
-                runs.append(run)
+                path = _save(folder, f"fitness_{mode}_{criterion}{suffix}.png", png)
+                runs.append(GARun(**run, figure=path))
     return runs
 
 
-def best_of(runs: list[dict[str, Any]], mode: sim.Mode) -> dict[str, Any]:
+def best_of(runs: list[GARun], mode: sim.Mode) -> GARun:
     """The run of ``mode`` whose best rule set has the highest success rate (ties: lower mean
     recovery, then the earlier run)."""
-    mine = [run for run in runs if run["mode"] == str(mode)]
-    success = np.array([run["best"]["success_rate"] for run in mine])
-    recovery = np.array([run["best"]["mean_recovery"] for run in mine])
+    mine = [run for run in runs if run.mode == mode]
+    success = np.array([run.best.success_rate for run in mine])
+    recovery = np.array([run.best.mean_recovery for run in mine])
     return mine[int(rank(success, recovery, criterion=Criterion.SUCCESS_RATE)[0])]
 
 
 def map_part(
     config: Config, runner: LaneRunner, genome: list[float], mode: sim.Mode, folder: Path
-) -> dict[str, Any]:
+) -> MapPart:
     """The stability map of ``genome`` (with the non-adapting region), figure map_MODE_best."""
     kind, name = AnalysisKind.STABILITY_MAP, f"map_{mode}_best.png"
-    return figure(config, runner, folder, name, kind, mode=mode, genome=genome)
+    return figure(MapPart, config, runner, folder, name, kind, mode=mode, genome=genome)
 
 
 def ablation_part(
     config: Config, runner: LaneRunner, genome: list[float], folder: Path
-) -> dict[str, Any]:
+) -> AblationPart:
     """The best online rule set with both halves, α only, k only and neither."""
     online = {"mode": sim.Mode.ONLINE, "genome": genome}
-    return figure(config, runner, folder, "ablation_online.png", AnalysisKind.ABLATION, **online)
+    kind = AnalysisKind.ABLATION
+    return figure(AblationPart, config, runner, folder, "ablation_online.png", kind, **online)
 
 
-def trajectory_starts(best_map: dict[str, Any]) -> list[tuple[float, float]]:
+def trajectory_starts(best_map: StabilityMapResult) -> list[tuple[float, float]]:
     """(deg, N/m): the paper's start, the lowest-angle and the middle start that only the rule
     set stabilises, and the middle start it fails from (those that exist)."""
-    angles, stiffness = best_map["grid"]["angles"], best_map["grid"]["stiffness"]
-    success, base = np.array(best_map["success"]), np.array(best_map["baseline_success"])
+    angles, stiffness = best_map.grid.angles, best_map.grid.stiffness
+    success, base = np.array(best_map.success), np.array(best_map.baseline_success)
     gained, failed = np.argwhere(success & ~base), np.argwhere(~success)
     picks = [gained[0], gained[len(gained) // 2]] if len(gained) else []
     picks += [failed[len(failed) // 2]] if len(failed) else []
@@ -286,62 +304,61 @@ def trajectory_part(
     config: Config,
     runner: LaneRunner,
     genome: list[float],
-    best_map: dict[str, Any],
+    best_map: StabilityMapResult,
     folder: Path,
-) -> dict[str, Any]:
+) -> TrajectoryPart:
     """α–k paths of the best online rule set from :func:`trajectory_starts` (flat ground)."""
     starts = tuple(trajectory_starts(best_map))
     online = {"mode": sim.Mode.ONLINE, "genome": genome, "starts": starts}
     kind, name = AnalysisKind.TRAJECTORY, "trajectory_online.png"
-    return figure(config, runner, folder, name, kind, **online)
+    return figure(TrajectoryPart, config, runner, folder, name, kind, **online)
 
 
 def step_part(
     config: Config, runner: LaneRunner, genomes: dict[str, list[float]], folder: Path
-) -> dict[str, Any]:
+) -> StepPart:
     """Offline and online best from :data:`PAPER_START` facing a step of :data:`PAPER_STEP` m
     at t_max / 2; one figure per mode and both stacked (step_2_5_offline_vs_online)."""
-    results: dict[str, Any] = {}
+    parts: dict[str, TrajectoryPart] = {}
     for mode in MODES:
-        results[str(mode)] = figure(
-            config, runner, folder, f"step_2_5_{mode}.png", AnalysisKind.TRAJECTORY,
-            mode=mode, genome=genomes[str(mode)], scenario=config.scenario(PAPER_STEP),
-            starts=(PAPER_START,),
+        parts[str(mode)] = figure(
+            TrajectoryPart, config, runner, folder, f"step_2_5_{mode}.png",
+            AnalysisKind.TRAJECTORY, mode=mode, genome=genomes[str(mode)],
+            scenario=config.scenario(PAPER_STEP), starts=(PAPER_START,),
         )  # fmt: skip
-    parts = [results[str(mode)]["figure"] for mode in MODES]
-    results["figure"] = _stack(folder, "step_2_5_offline_vs_online.png", parts)
-    return results
+    stacked = _stack(folder, "step_2_5_offline_vs_online.png", [p.figure for p in parts.values()])
+    return StepPart(**parts, figure=stacked)
 
 
-def sweep_part(
-    config: Config, runner: LaneRunner, genome: list[float], folder: Path
-) -> dict[str, Any]:
+def sweep_part(config: Config, runner: LaneRunner, genome: list[float], folder: Path) -> SweepPart:
     """Success rate and mean recovery per step height, the best online rule set vs none."""
     online = {"mode": sim.Mode.ONLINE, "genome": genome, "step_heights": config.step_heights}
     kind, name = AnalysisKind.STEP_SWEEP, "step_sweep_online.png"
-    return figure(config, runner, folder, name, kind, **online)
+    return figure(SweepPart, config, runner, folder, name, kind, **online)
 
 
 def run_experiments(
     config: Config, workers: Workers, folder: Path, timings: Timings, log: Log
 ) -> dict[str, Any]:
-    """Every part of the module's table, timed; the results by part."""
+    """Every part of the module's table, timed; the parts by name (the fields of
+    :class:`~clients.reproduce.results.Reproduction` from ``baseline`` to ``sweep``)."""
     out: dict[str, Any] = {}
     with runner_for(workers) as runner:
         with timings.part("baseline"):
             out["baseline"] = baseline_part(config, runner, folder)
-        log(f"baseline: {out['baseline']['success_rate']:.2f}% of starts")
+        log(f"baseline: {out['baseline'].success_rate:.2f}% of starts")
         with timings.part("evolution"):
             out["runs"] = evolution_part(config, workers, folder, log)
-        best = {str(m): best_of(out["runs"], m)["best"]["genome"] for m in MODES}
+        best = {str(m): best_of(out["runs"], m).best.genome for m in MODES}
         online = best[str(sim.Mode.ONLINE)]
         with timings.part("maps"):
-            out["maps"] = {str(m): map_part(config, runner, best[str(m)], m, folder) for m in MODES}
+            maps = {str(m): map_part(config, runner, best[str(m)], m, folder) for m in MODES}
+            out["maps"] = Maps(**maps)
         log("maps done")
         with timings.part("ablation"):
             out["ablation"] = ablation_part(config, runner, online, folder)
         with timings.part("trajectories"):
-            online_map = out["maps"][str(sim.Mode.ONLINE)]
+            online_map = out["maps"].online
             out["trajectory"] = trajectory_part(config, runner, online, online_map, folder)
         with timings.part("step"):
             out["step"] = step_part(config, runner, best, folder)

@@ -34,6 +34,7 @@ from service.schemas.common import responses
 from service.store import JobNotFoundError, Store
 from worker.analyses import NON_ADAPTING, AnalysisKind, AnalysisSpec
 from worker.plots import analysis_plot
+from worker.results import analysis_result
 from worker.settings import EvolutionSettings
 
 router = APIRouter(prefix="/analyses", tags=["analyses"])
@@ -135,7 +136,7 @@ async def analysis_plot_image(
 
     def draw(job: Job) -> bytes:
         assert job.result is not None  # succeeded
-        return analysis_plot(job.result, fmt)
+        return analysis_plot(analysis_result(job.result), fmt)
 
     stem = lambda: f"slipevo-{analysis_id}-{kinds[-1]}"  # noqa: E731
     return await plot_response(current, fmt, stem, if_none_match)
@@ -208,4 +209,6 @@ def analysis_record(job: Job) -> AnalysisPublic:
 
 
 def analysis_public(job: Job) -> AnalysisPublic:
-    return AnalysisPublic(**analysis_summary(job).model_dump(), result=job.result)
+    """The public record of an analysis, its stored result parsed into its typed model."""
+    result = None if job.result is None else analysis_result(job.result)
+    return AnalysisPublic(**analysis_summary(job).model_dump(), result=result)

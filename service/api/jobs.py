@@ -224,7 +224,7 @@ def job_best(
     if state is None:
         raise HTTPException(status.HTTP_404_NOT_FOUND, f"job {job_id} has no generation yet")
     settings = EvolutionSettings.from_dict(job.settings)
-    best = BestPublic(job_id=job.id, status=job.status, **best_record(settings, state))
+    best = BestPublic(job_id=job.id, status=job.status, **best_record(settings, state).model_dump())
     if format == BestFormat.CSV:
         headers = {"Content-Disposition": f'attachment; filename="slipevo-{job.id}-best.csv"'}
         return Response(best_csv(best), media_type="text/csv", headers=headers)

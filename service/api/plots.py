@@ -30,6 +30,7 @@ from service.records import JobKind, JobStatus
 from service.schemas.common import Responses, responses
 from service.store import JobNotFoundError
 from worker.plots import PlotFormat, analysis_plot, fitness_plot
+from worker.results import analysis_result
 
 router = APIRouter(prefix="/jobs", tags=["jobs"])
 
@@ -103,10 +104,10 @@ async def job_plot(
     def draw() -> bytes:
         job = evolution(store.get_job(job_id))
         if name == JobPlot.FITNESS:
-            generations = [generation_public(g).model_dump() for g in store.generations(job_id)]
+            generations = [generation_public(g) for g in store.generations(job_id)]
             title = f"{job.name or job.id}: {job.mode}, {job.criterion}"
             return fitness_plot(generations, criterion=str(job.criterion), title=title, fmt=fmt)
         assert job.result is not None  # succeeded
-        return analysis_plot(job.result, fmt)
+        return analysis_plot(analysis_result(job.result), fmt)
 
     return await plot_response(current, fmt, lambda: f"slipevo-{job_id}-{name}", if_none_match)

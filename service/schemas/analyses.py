@@ -16,6 +16,7 @@ from service.schemas.common import STRICT, Float, Int, Line, json_number
 from service.schemas.jobs import MAX_NAME, MAX_PRIORITY, GridIn, QueuedPublic, ScenarioIn
 from sim import genome as gn
 from worker.analyses import MAX_STARTS, MAX_STEP_HEIGHTS, AnalysisKind
+from worker.results import AnalysisResult
 
 #: A binary gene (direction, rise and fall mode): 0 or 1.
 Binary = Annotated[Literal[0, 1], BeforeValidator(json_number)]
@@ -89,9 +90,9 @@ class AnalysisSummary(QueuedPublic):
 
 class AnalysisPublic(AnalysisSummary):
     """An analysis; ``result`` once it has succeeded (the fields of its kind, see
-    :mod:`worker.analyses`)."""
+    :mod:`worker.results`)."""
 
-    result: dict[str, Any] | None
+    result: AnalysisResult | None = Field(description="null until the analysis has succeeded")
 
 
 class AnalysesPublic(BaseModel):

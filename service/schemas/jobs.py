@@ -20,6 +20,7 @@ from service.records import AttemptOutcome, JobStatus
 from service.schemas.common import STRICT, Float, Int, Line
 from worker.budget import Budget
 from worker.fitness import Criterion
+from worker.results import BestRuleSet, GenerationStats
 from worker.settings import MIN_POPULATION, EvolutionSettings
 
 MAX_AXIS_COUNT = 200
@@ -199,16 +200,11 @@ class JobsPublic(BaseModel):
     limit: int
 
 
-class GenerationPublic(BaseModel):
-    generation: int
+class GenerationPublic(GenerationStats):
+    """One recorded generation: its statistics (:class:`worker.results.GenerationStats`), the
+    attempt that recorded it and when."""
+
     attempt: int
-    best_genome: list[float]
-    best_success_rate: float
-    best_mean_recovery: float
-    mean_success_rate: float
-    median_success_rate: float
-    mean_mean_recovery: float
-    median_mean_recovery: float
     created_at: datetime
 
 
@@ -218,16 +214,8 @@ class GenerationsPublic(BaseModel):
     count: int
 
 
-class BestPublic(BaseModel):
+class BestPublic(BestRuleSet):
     """The best rule set of a job (``worker.run.best_record``, as ``slipevo evolve --out``)."""
 
     job_id: str
     status: JobStatus
-    genome: list[float]
-    rendering: str
-    success_rate: float
-    mean_recovery: float
-    recovery_unit: str
-    generation: int
-    generations_evaluated: int
-    settings: dict[str, Any]

@@ -5,7 +5,6 @@ from __future__ import annotations
 import json
 from dataclasses import replace
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import pytest
@@ -13,7 +12,17 @@ from typer.testing import CliRunner
 
 import sim
 from clients.cli.main import app
-from clients.reproduce import FIGURES, REPORT, Config, quick_config, reproduce
+from clients.reproduce import (
+    FIGURES,
+    REPORT,
+    ClaimId,
+    Config,
+    Reproduction,
+    quick_config,
+    reproduce,
+)
+from clients.reproduce.claims import claims
+from clients.reproduce.report import report
 
 GRID = sim.Grid(angles=sim.Axis(60.0, 80.0, 3), stiffness=sim.Axis(10_000.0, 40_000.0, 3))
 TINY = Config(
@@ -38,7 +47,7 @@ PNGS = (
 
 
 @pytest.fixture(scope="module")
-def run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict[str, Any]]:
+def run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Reproduction]:
     out = tmp_path_factory.mktemp("reproduce")
     return out, reproduce(TINY, out, workers="local", command="slipevo reproduce --tiny")
 
@@ -49,7 +58,7 @@ def _row(report: str, claim: str) -> str:
 
 
 def test_the_report_the_figures_and_results_json_are_written(
-    run: tuple[Path, dict[str, Any]],
+    run: tuple[Path, Reproduction],
 ) -> None:
     out, results = run
     for name in PNGS:
@@ -59,16 +68,36 @@ def test_the_report_the_figures_and_results_json_are_written(
     for name in set(PNGS) - {"step_2_5_offline.png", "step_2_5_online.png"}:  # stacked
         assert f"]({FIGURES}/{name})" in report, name
     saved = json.loads((out / FIGURES / "results.json").read_text())
-    assert saved["claims"] == results["claims"] and len(results["claims"]) >= 15
-    assert {r["verdict"] for r in results["claims"]} <= {"agrees", "partly", "differs", "n/a"}
-    assert set(results["timings"]) >= {"baseline", "evolution", "step sweep", "total"}
+    assert Reproduction.model_validate(saved) == results
+    assert saved["claims"] == [c.model_dump(mode="json") for c in results.claims]
+    assert len(results.claims) >= 15
+    assert {r["verdict"] for r in saved["claims"]} <= {"agrees", "partly", "differs", "n/a"}
+    assert set(results.timings) >= {"baseline", "evolution", "step sweep", "total"}
+    assert report(Reproduction.model_validate(saved)) == report(results)
 
 
-def test_the_baseline_row_is_the_non_adapting_model(run: tuple[Path, dict[str, Any]]) -> None:
+def test_claims_have_stable_ids_and_are_found_by_them(run: tuple[Path, Reproduction]) -> None:
+    _, results = run
+    ids = [row.id for row in results.claims]
+    assert len(ids) == len(set(ids))
+    assert set(ids) <= set(ClaimId) and ClaimId.STEP_ONLINE in ids
+    row = results.claim(ClaimId.BASELINE_SUCCESS_RATE)
+    assert row.claim == "Non-adapting model: success rate"
+    assert row.slipevo.startswith(f"{results.baseline.success_rate:.2f}%")
+    assert results.claim(ClaimId.offline_ga("recovery_time")).claim.startswith(
+        "Offline GA, criterion recovery_time"
+    )
+    assert results.claim(ClaimId.timing("online")).verdict == "n/a"
+    fewer = results.model_copy(update={"claims": results.claims[1:]})
+    with pytest.raises(KeyError):
+        fewer.claim(ClaimId.BASELINE_SUCCESS_RATE)
+
+
+def test_the_baseline_row_is_the_non_adapting_model(run: tuple[Path, Reproduction]) -> None:
     out, results = run
     ev = sim.evaluate(None, "offline", grid=GRID, scenario=TINY.scenario())
-    assert results["baseline"]["success_rate"] == float(ev.success_rate[0])
-    assert results["baseline"]["mean_recovery"] == float(ev.mean_recovery[0])
+    assert results.baseline.success_rate == float(ev.success_rate[0])
+    assert results.baseline.mean_recovery == float(ev.mean_recovery[0])
     report = (out / REPORT).read_text()
     assert f"| {float(ev.success_rate[0]):.2f}% |" in _row(
         report, "Non-adapting model: success rate"
@@ -79,38 +108,38 @@ def test_the_baseline_row_is_the_non_adapting_model(run: tuple[Path, dict[str, A
 
 
 def test_the_best_rule_sets_and_their_analyses_match_the_kernel(
-    run: tuple[Path, dict[str, Any]],
+    run: tuple[Path, Reproduction],
 ) -> None:
     out, results = run
-    online = [r for r in results["runs"] if r["mode"] == "online"]
-    best = max(online, key=lambda r: (r["best"]["success_rate"], -r["best"]["mean_recovery"]))
-    genome = np.array(best["best"]["genome"])
-    assert results["maps"]["online"]["genome"] == best["best"]["genome"]
+    online = [r for r in results.runs if r.mode == "online"]
+    best = max(online, key=lambda r: (r.best.success_rate, -r.best.mean_recovery))
+    genome = np.array(best.best.genome)
+    assert results.maps.online.genome == best.best.genome
     flat = TINY.scenario()
     ev = sim.evaluate(genome, "online", grid=GRID, scenario=flat)
-    assert results["maps"]["online"]["success_rate"] == float(ev.success_rate[0])
+    assert results.maps.online.success_rate == float(ev.success_rate[0])
     angle = sim.evaluate(genome, "online", grid=GRID, scenario=flat, adapt="angle")
-    variants = {v["adapt"]: v for v in results["ablation"]["variants"]}
-    assert variants["angle"]["success_rate"] == float(angle.success_rate[0])
+    variants = {v.adapt: v for v in results.ablation.variants}
+    assert variants[sim.Adapt.ANGLE].success_rate == float(angle.success_rate[0])
     down = sim.evaluate(None, "online", grid=GRID, scenario=replace(flat, step_height=-0.5))
-    sweep = results["sweep"]
-    assert sweep["step_time"] == TINY.t_max / 2
-    at = sweep["step_heights"].index(-0.5)
-    assert sweep["baseline_success_rate"][at] == float(down.success_rate[0])
+    sweep = results.sweep
+    assert sweep.step_time == TINY.t_max / 2
+    at = sweep.step_heights.index(-0.5)
+    assert sweep.baseline_success_rate[at] == float(down.success_rate[0])
     report = (out / REPORT).read_text()
     assert f"| {float(down.success_rate[0]):.2f}% |" in _row(
         report, "Non-adapting model at a −0.5 m step"
     )
 
 
-def test_the_step_start_is_the_papers(run: tuple[Path, dict[str, Any]]) -> None:
+def test_the_step_start_is_the_papers(run: tuple[Path, Reproduction]) -> None:
     _, results = run
     for mode in ("offline", "online"):
-        (trace,) = results["step"][mode]["runs"]
-        assert trace["start"] == [69.0, 26_000.0]
-        genome = np.array(results["maps"][mode]["genome"])
+        (trace,) = results.step.of(mode).runs
+        assert trace.start == (69.0, 26_000.0)
+        genome = np.array(results.maps.of(mode).genome)
         alone = sim.trace(genome, (69.0, 26_000.0), mode, scenario=TINY.scenario(-2.5))
-        assert trace["success"] == alone.success
+        assert trace.success == alone.success
 
 
 def test_the_settings_of_quick_and_the_command() -> None:
@@ -120,3 +149,18 @@ def test_the_settings_of_quick_and_the_command() -> None:
     result = CliRunner().invoke(app, ["reproduce", "--help"])
     assert result.exit_code == 0 and "--full" in result.output and "--seeds" in result.output
     assert CliRunner().invoke(app, ["reproduce", "--seeds", "0"]).exit_code == 2
+
+
+DOCS = Path(__file__).parents[2] / "docs"
+
+
+def test_the_committed_reproduction_reads_back_and_reports_the_same() -> None:
+    """docs/reproduction/results.json, written before results were typed (claims without ids),
+    parses; its claims and report computed again are the committed ones."""
+    saved = json.loads((DOCS / FIGURES / "results.json").read_text())
+    committed = saved.pop("claims")
+    results = Reproduction.model_validate(saved)
+    rows = claims(results)
+    assert [row.model_dump(mode="json", exclude={"id"}) for row in rows] == committed
+    again = results.model_copy(update={"claims": rows})
+    assert report(again) == (DOCS / REPORT).read_text()

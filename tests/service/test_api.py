@@ -252,7 +252,7 @@ def test_a_finished_job_its_generations_and_best(client: TestClient) -> None:
     settings = EvolutionSettings.from_dict(job["settings"])
     with evaluator_for(settings, "local") as evaluator:
         final = evolve(settings, evaluator)
-    expected = best_record(settings, final)
+    expected = best_record(settings, final).model_dump(mode="json")
 
     best = client.get(f"/v1/jobs/{job_id}/best").json()
     assert best.pop("job_id") == job_id and best.pop("status") == "succeeded"
@@ -263,7 +263,7 @@ def test_a_finished_job_its_generations_and_best(client: TestClient) -> None:
     assert generations["count"] == 2 and generations["job_id"] == job_id
     for got, stats in zip(generations["data"], final.history, strict=True):
         assert got["generation"] == stats.generation and got["attempt"] == 1
-        assert got["best_genome"] == stats.best_genome.tolist()
+        assert got["best_genome"] == stats.best_genome
         assert got["best_success_rate"] == stats.best_success_rate
         assert got["mean_success_rate"] == stats.mean_success_rate
         assert got["median_success_rate"] == stats.median_success_rate

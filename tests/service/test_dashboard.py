@@ -47,7 +47,7 @@ CHROMIUM_ARGS = [
     "--disable-component-update",
     "--disable-sync",
 ]
-#: The figures' width in pixels (worker/plots.py: 9 × 6 in at 100 dpi).
+#: The figures' width in pixels (worker/plots: 9 × 6 in at 100 dpi).
 PLOT_WIDTH = 900
 #: A tiny job, as the form's fields: a 4 × 4 grid, 6 genomes, 2 generations, 10 s runs.
 TINY_FORM = {

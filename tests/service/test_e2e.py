@@ -198,7 +198,7 @@ def test_a_killed_worker_is_resumed_from_its_checkpoint(
     assert [g["attempt"] for g in generations] == [1] * resumed_at + [2] * (8 - resumed_at)
     final = uninterrupted(done)
     for got, stats in zip(generations, final.history, strict=True):
-        assert got["best_genome"] == stats.best_genome.tolist()
+        assert got["best_genome"] == stats.best_genome
         assert got["mean_mean_recovery"] == stats.mean_mean_recovery
     best = client.get(f"/v1/jobs/{job['id']}/best").json()
     assert best["genome"] == final.best.genome.tolist()
@@ -281,7 +281,7 @@ def test_a_job_killed_three_times_still_succeeds(tmp_path: Path, processes: Proc
     generations = client.get(f"/v1/jobs/{job['id']}/generations").json()["data"]
     assert [g["generation"] for g in generations] == list(range(12))
     final = uninterrupted(done)
-    assert generations[-1]["best_genome"] == final.history[-1].best_genome.tolist()
+    assert generations[-1]["best_genome"] == final.history[-1].best_genome
 
 
 @pytest.mark.parametrize("kind", ["sqlite", "postgresql"])

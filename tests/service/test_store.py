@@ -97,7 +97,7 @@ def test_record_generation_stores_everything_and_resumes(
     generations = store.generations(job.id)
     assert [g.generation for g in generations] == [0, 1]
     for stored, expected in zip(generations, run[-1].history, strict=True):
-        assert stored.best_genome == expected.best_genome.tolist()
+        assert stored.best_genome == expected.best_genome
         assert stored.median_mean_recovery == expected.median_mean_recovery
     distinct = {tuple(g) for s in run for g in s.evaluated.tolist()}  # type: ignore[union-attr]
     genomes = store.best_genomes(criterion="success_rate", limit=1000)

@@ -1,7 +1,8 @@
-"""worker.plots: every figure renders a real 900 × 600 PNG and a valid SVG from real results.
+"""worker.plots: every figure renders a real 900 × 600 PNG and a valid SVG from real typed
+results.
 
-The inputs are built from small real simulations (5 × 5 starts, t_max 5 s, 10 episodes) and
-passed through JSON, as the service stores them.
+The inputs are built from small real simulations (5 × 5 starts, t_max 5 s, 10 episodes), passed
+through JSON, as the service stores them, and parsed into their models (:mod:`worker.results`).
 """
 
 from __future__ import annotations
@@ -26,13 +27,19 @@ from matplotlib.image import imread
 import sim
 from worker import plots
 from worker.fitness import Fitness
-from worker.state import GenerationStats
+from worker.results import (
+    AnalysisResult,
+    GenerationStats,
+    StabilityMapResult,
+    TrajectoryResult,
+    analysis_result,
+)
 
 GRID = sim.Grid(angles=sim.Axis(60.0, 80.0, 5), stiffness=sim.Axis(10_000.0, 40_000.0, 5))
 SCENARIO = sim.Scenario(t_max=5.0)
 RULES = sim.Rules(max_episodes=10)
 GENOME = [0, 1, 0, 0.927211, 0.3963, 0, 1, 1, 0.0400397, 0.718711]
-Result = dict[str, Any]
+Result = dict[str, Any]  # a result as JSON, before it is parsed
 
 
 # --- building real results ------------------------------------------------------------------
@@ -122,10 +129,7 @@ def ablation(mode: str = "online") -> Result:
                 "mean_recovery": ev.mean_recovery[0],
             }
         )
-    base = _evaluate(mode, None)
-    return _jsonable(
-        _common("ablation", mode) | {"variants": variants, "baseline_success": base.success[0]}
-    )
+    return _jsonable(_common("ablation", mode) | {"variants": variants})
 
 
 def trajectory(mode: str, starts: list[tuple[float, float]]) -> Result:
@@ -152,6 +156,7 @@ def trajectory(mode: str, starts: list[tuple[float, float]]) -> Result:
                     "distance",
                 )
             }
+            | {"thinned": False}
         )
     base = _evaluate(mode, None)
     return _jsonable(
@@ -160,7 +165,7 @@ def trajectory(mode: str, starts: list[tuple[float, float]]) -> Result:
 
 
 @functools.cache
-def generations(count: int) -> list[Result]:
+def generations(count: int) -> list[GenerationStats]:
     """Real generation summaries: each 'generation' is 4 real genomes evaluated online."""
     rng = np.random.default_rng(3)
     out = []
@@ -172,8 +177,9 @@ def generations(count: int) -> list[Result]:
         ev = sim.evaluate(genomes, "online", grid=GRID, scenario=SCENARIO)
         fitness = Fitness(ev.success_rate, ev.mean_recovery)
         best = int(np.argmax(ev.success_rate))
-        out.append(GenerationStats.of(number, genomes, fitness, best).to_dict())
-    return _jsonable(out)
+        stats = GenerationStats.of(number, genomes, fitness, best).to_dict()
+        out.append(GenerationStats.from_dict(_jsonable(stats)))
+    return out
 
 
 # --- decoding what was rendered -------------------------------------------------------------
@@ -218,8 +224,20 @@ ALL_FIGURES = [*BUILDERS, "fitness_0", "fitness_1", "fitness_3"]
 
 
 @functools.cache
-def result(name: str) -> Result:
-    return BUILDERS[name]()
+def result(name: str) -> AnalysisResult:
+    return analysis_result(BUILDERS[name]())
+
+
+def stability_map_result(name: str) -> StabilityMapResult:
+    found = result(name)
+    assert isinstance(found, StabilityMapResult)
+    return found
+
+
+def trajectory_result(name: str) -> TrajectoryResult:
+    found = result(name)
+    assert isinstance(found, TrajectoryResult)
+    return found
 
 
 @functools.cache
@@ -265,12 +283,12 @@ def test_plot_shortcuts_render_the_same_figures() -> None:
 
 
 def test_stability_map_greys_failed_starts_and_darkens_quick_ones() -> None:
-    data = result("map_online")
-    success, recovery = np.array(data["success"]), np.array(data["recovery"])
+    data = stability_map_result("map_online")
+    success, recovery = np.array(data.success), np.array(data.recovery)
     assert success.any() and (~success).any()  # the data must have both for the test to mean much
     figure, png = rendered("map_online")
     image = pixels(png)
-    angles, stiffness = data["grid"]["angles"], np.array(data["grid"]["stiffness"]) / 1000
+    angles, stiffness = data.grid.angles, np.array(data.grid.stiffness) / 1000
     grey = np.array(to_rgb(plots.FAILED_COLOR))
     for i, j in np.argwhere(~success):  # the legend is outside the axes: every cell is visible
         assert np.abs(at_data(figure, image, 0, angles[i], stiffness[j]) - grey).max() < 0.02
@@ -285,17 +303,27 @@ def test_stability_map_greys_failed_starts_and_darkens_quick_ones() -> None:
     assert np.abs(quick_px - grey).max() > 0.1 and np.abs(slow_px - grey).max() > 0.1
 
 
+def in_axes(figure: Figure, image: np.ndarray) -> np.ndarray:
+    """The pixels inside the figure's first axes, 3 px off its frame (after it was rendered)."""
+    box = figure.axes[0].get_window_extent()
+    top, bottom = round(plots.HEIGHT_PX - box.y1) + 3, round(plots.HEIGHT_PX - box.y0) - 3
+    return image[top:bottom, round(box.x0) + 3 : round(box.x1) - 3]
+
+
 def test_grey_and_outline_follow_the_data() -> None:
-    data = result("map_offline")
-    failed = (~np.array(data["success"])).sum()
-    image = pixels(rendered("map_offline")[1])
+    data = stability_map_result("map_offline")
+    failed = (~np.array(data.success)).sum()
+    figure, png = rendered("map_offline")
+    image = in_axes(figure, pixels(png))
     grey = count_color(image, plots.FAILED_COLOR)
     assert grey > 1000 * failed
     assert count_color(image, plots.BASELINE_EDGE_COLOR) > 200  # the 'J' curve is outlined
-    all_ok = data | {"success": np.ones_like(data["success"], bool).tolist()}
-    no_baseline = {k: v for k, v in all_ok.items() if not k.startswith("baseline_")}
-    image = pixels(plots.analysis_plot(no_baseline))
-    assert count_color(image, plots.FAILED_COLOR) < grey / 10  # only anti-aliased text is left
+    everywhere = np.ones_like(data.success, bool).tolist()
+    all_ok = data.model_copy(update={"success": everywhere, "baseline_success": [
+        [False] * len(row) for row in everywhere]})  # fmt: skip
+    figure = plots.analysis_figure(all_ok)
+    image = in_axes(figure, pixels(plots.render(figure)))
+    assert count_color(image, plots.FAILED_COLOR) == 0
     assert count_color(image, plots.BASELINE_EDGE_COLOR) == 0
 
 
@@ -309,21 +337,21 @@ def test_ablation_draws_one_map_per_variant_on_one_scale() -> None:
 
 
 def test_trajectory_draws_every_run_from_its_start() -> None:
-    data = result("trajectory_online")
+    data = trajectory_result("trajectory_online")
     figure, png = rendered("trajectory_online")
     left = figure.axes[0]
     lines = [line for line in left.get_lines() if line.get_marker() == "."]
-    assert len(lines) == len(data["runs"])
-    for line, run in zip(lines, data["runs"], strict=True):
+    assert len(lines) == len(data.runs)
+    for line, run in zip(lines, data.runs, strict=True):
         xs, ys = line.get_data()
-        assert (xs[0], ys[0]) == pytest.approx((run["start"][0], run["start"][1] / 1000))
-        assert (xs[-1], ys[-1]) == pytest.approx((run["final_alpha"], run["final_k"] / 1000))
-        assert len(xs) >= len(run["alpha"]) + 1
+        assert (xs[0], ys[0]) == pytest.approx((run.start[0], run.start[1] / 1000))
+        assert (xs[-1], ys[-1]) == pytest.approx((run.final_alpha, run.final_k / 1000))
+        assert len(xs) >= len(run.alpha) + 1
     assert count_color(pixels(png), plots.STABLE_COLOR) > 500  # the non-adapting stable starts
 
 
 def test_offline_episodes_follow_each_other_along_x() -> None:
-    episodes = set(result("trajectory_offline_one")["runs"][0]["path_episode"])
+    episodes = set(trajectory_result("trajectory_offline_one").runs[0].path_episode)
     assert len(episodes) > 1  # this start fails before it recovers
     figure = rendered("trajectory_offline_one")[0]
     paths = [line for line in figure.axes[1].get_lines() if line.get_linestyle() == "-"]
@@ -340,20 +368,18 @@ def test_fitness_marks_the_optimised_criterion_and_handles_few_generations() -> 
     rate_ax, recovery_ax = figure.axes
     assert "optimised" in recovery_ax.get_title() and "optimised" not in rate_ax.get_title()
     best = rate_ax.get_lines()[0].get_ydata()
-    assert list(best) == [gens[0]["best_success_rate"]]
+    assert list(best) == [gens[0].best_success_rate]
+    assert recovery_ax.get_ylabel() == "mean recovery (s or episodes)"
+    unit = plots.fitness_figure(gens, criterion="recovery_time", recovery_unit="seconds")
+    assert unit.axes[1].get_ylabel() == "mean recovery (seconds)"
     empty = plots.fitness_figure([], criterion="success_rate", title="nothing")
     assert empty.get_suptitle() == "nothing" and not empty.axes
     assert any(text.get_text() == "no generation yet" for text in rendered("fitness_0")[0].texts)
 
 
-def test_arrays_are_accepted_as_well_as_lists() -> None:
-    ev, base = _evaluate("online"), _evaluate("online", None)
-    data = result("map_online") | {
-        "success": ev.success[0],
-        "recovery": ev.recovery[0],
-        "baseline_success": base.success[0],
-    }
-    mesh = plots.analysis_figure(data).axes[0].collections[0]
+def test_the_map_shows_the_results_own_values() -> None:
+    ev = _evaluate("online")
+    mesh = rendered("map_online")[0].axes[0].collections[0]
     shown = mesh.get_array()
     assert np.array_equal(np.ma.getdata(shown).reshape(5, 5).T, ev.recovery[0])
     assert np.array_equal(np.ma.getmaskarray(shown).reshape(5, 5).T, ~ev.success[0])
@@ -367,16 +393,17 @@ def test_figures_render_in_threads_as_they_do_alone() -> None:
 
 
 def test_bad_kind_format_and_criterion_raise_value_error() -> None:
-    with pytest.raises(ValueError, match="unknown analysis kind"):
-        plots.analysis_figure(result("map_online") | {"kind": "histogram"})
+    with pytest.raises(ValueError, match="histogram"):  # no typed result has an unknown kind
+        analysis_result(BUILDERS["map_online"]() | {"kind": "histogram"})
     with pytest.raises(ValueError):
         plots.render(plots.fitness_figure([], criterion="success_rate"), "jpeg")
     with pytest.raises(ValueError, match="criterion"):
         plots.fitness_figure(generations(1), criterion="distance")
 
 
-def test_the_module_never_imports_pyplot() -> None:
-    tree = ast.parse(Path(plots.__file__).read_text())
+@pytest.mark.parametrize("module", sorted(Path(plots.__file__).parent.glob("*.py")))
+def test_the_package_never_imports_pyplot(module: Path) -> None:
+    tree = ast.parse(module.read_text())
     modules = [
         alias.name
         for node in ast.walk(tree)
@@ -389,5 +416,5 @@ def test_the_module_never_imports_pyplot() -> None:
         if isinstance(node, ast.ImportFrom)
         for alias in node.names
     ]
-    assert "matplotlib.figure.Figure" in modules
+    assert module.name == "__init__.py" or any(name.startswith("matplotlib") for name in modules)
     assert not [name for name in modules if "pyplot" in name]

@@ -1,0 +1,93 @@
+"""Figures of rule-set analyses and evolution runs, drawn from typed results
+(:mod:`worker.results`) and rendered to PNG or SVG bytes.
+
+Every figure is 9 × 6 in at 100 dpi (a PNG is exactly 900 × 600 px), built without pyplot so
+that figures can be drawn in threads. Axes everywhere: attack angle α in degrees, leg stiffness
+k in kN/m, step height and body position in metres, recovery in seconds (online) or episodes
+(offline; the result's ``recovery_unit``).
+
+Modules, one per family of figures: :mod:`~worker.plots.maps` (stability map, ablation),
+:mod:`~worker.plots.curves` (step sweep, fitness per generation),
+:mod:`~worker.plots.trajectories` (α–k and body paths); :mod:`~worker.plots.common` holds the
+size, format, colours and helpers they share.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from typing import Any
+
+from matplotlib.figure import Figure
+
+from worker.fitness import Criterion
+from worker.plots.common import (
+    BASELINE_EDGE_COLOR,
+    DPI,
+    FAILED_COLOR,
+    FIGSIZE,
+    HEIGHT_PX,
+    STABLE_COLOR,
+    UNSTABLE_COLOR,
+    WIDTH_PX,
+    PlotFormat,
+    new_figure,
+    render,
+)
+from worker.plots.curves import fitness_figure, step_sweep_figure
+from worker.plots.maps import ablation_figure, stability_map_figure
+from worker.plots.trajectories import trajectory_figure
+from worker.results import AnalysisKind, AnalysisResult, GenerationStats, RecoveryUnit
+
+__all__ = [
+    "BASELINE_EDGE_COLOR",
+    "DPI",
+    "FAILED_COLOR",
+    "FIGSIZE",
+    "HEIGHT_PX",
+    "STABLE_COLOR",
+    "UNSTABLE_COLOR",
+    "WIDTH_PX",
+    "PlotFormat",
+    "ablation_figure",
+    "analysis_figure",
+    "analysis_plot",
+    "fitness_figure",
+    "fitness_plot",
+    "new_figure",
+    "render",
+    "stability_map_figure",
+    "step_sweep_figure",
+    "trajectory_figure",
+]
+
+_BUILDERS: dict[AnalysisKind, Callable[[Any], Figure]] = {
+    AnalysisKind.STABILITY_MAP: stability_map_figure,
+    AnalysisKind.STEP_SWEEP: step_sweep_figure,
+    AnalysisKind.ABLATION: ablation_figure,
+    AnalysisKind.TRAJECTORY: trajectory_figure,
+}
+
+
+def analysis_figure(result: AnalysisResult) -> Figure:
+    """The figure of an analysis result, by its ``kind``."""
+    return _BUILDERS[result.kind](result)
+
+
+def analysis_plot(result: AnalysisResult, fmt: PlotFormat | str = PlotFormat.PNG) -> bytes:
+    """:func:`analysis_figure` of ``result``, rendered."""
+    return render(analysis_figure(result), fmt)
+
+
+def fitness_plot(
+    generations: Sequence[GenerationStats],
+    *,
+    criterion: Criterion | str,
+    title: str | None = None,
+    recovery_unit: RecoveryUnit | None = None,
+    fmt: PlotFormat | str = PlotFormat.PNG,
+) -> bytes:
+    """:func:`fitness_figure` of ``generations``, rendered."""
+    figure = fitness_figure(
+        generations, criterion=criterion, title=title, recovery_unit=recovery_unit
+    )
+    return render(figure, fmt)
