@@ -12,7 +12,8 @@
 |                 |                    | starts (offline: all episodes, one after the other)       |
 
 An analysis is an :class:`AnalysisSpec` (frozen; JSON round trip with :meth:`AnalysisSpec.to_dict`
-and :meth:`AnalysisSpec.from_dict`); :func:`run_analysis` runs it and returns its typed result (:mod:`worker.results`).
+and :meth:`AnalysisSpec.from_dict`); :func:`run_analysis` runs it and returns its typed result
+(:mod:`worker.results`).
 Grid evaluations go through a :class:`worker.runners.LaneRunner` (all batches of an analysis in
 one run, so on Ray they share the cluster); trajectories are single lanes and run in-process with
 :func:`sim.trace`. Per-start arrays are nested lists of shape A × K (row i = ``grid.angles[i]``).

@@ -31,8 +31,8 @@ import numpy as np
 from worker.evaluators import Evaluator
 from worker.fitness import Criterion, Fitness
 from worker.operators import mutate, random_genomes, rank, two_point_crossover
-from worker.settings import MIN_POPULATION, EvolutionSettings
 from worker.results import GenerationStats
+from worker.settings import MIN_POPULATION, EvolutionSettings
 from worker.state import Best, GAState
 
 __all__ = [

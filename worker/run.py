@@ -13,8 +13,8 @@ from contextlib import contextmanager
 from enum import StrEnum
 
 from sim import genome as gn
-from worker.results import BestRuleSet, recovery_unit
 from worker.evaluators import CachingEvaluator, Evaluator, LocalEvaluator, RayEvaluator
+from worker.results import BestRuleSet, recovery_unit
 from worker.runners import LaneRunner, LocalRunner, RayRunner
 from worker.settings import EvolutionSettings
 from worker.state import GAState

@@ -16,6 +16,7 @@ import json
 import time
 from datetime import UTC, datetime
 from pathlib import Path
+from typing import Any
 
 from clients.reproduce.claims import claims
 from clients.reproduce.experiments import (
@@ -57,7 +58,7 @@ def reproduce(
     folder = Path(out_dir) / FIGURES
     folder.mkdir(parents=True, exist_ok=True)
     timings = Timings()
-    header = {
+    header: dict[str, Any] = {
         "setting": config.setting,
         "config": config.to_dict(),
         "date": datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC"),

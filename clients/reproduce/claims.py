@@ -50,7 +50,7 @@ def _link(path: str) -> str:
 
 
 def _claim(
-    claim_id: ClaimId, claim: str, paper: str, slipevo: str, verdict: Verdict | str, where: str
+    claim_id: ClaimId, claim: str, paper: str, slipevo: str, verdict: Verdict, where: str
 ) -> Claim:
     """A row of the table (the columns in the table's order)."""
     return Claim(
@@ -89,9 +89,7 @@ def _paper_grid(base: BaselinePart) -> tuple[float, float, str]:
     paper = base.paper_grid
     if paper is None:
         return base.success_rate, base.mean_recovery, ""
-    extra = (
-        f"; SPEC grid, 100 s: {percent(paper.success_rate)}, {paper.mean_recovery:.2f} episodes"
-    )
+    extra = f"; SPEC grid, 100 s: {percent(paper.success_rate)}, {paper.mean_recovery:.2f} episodes"
     return paper.success_rate, paper.mean_recovery, extra
 
 

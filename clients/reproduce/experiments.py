@@ -50,8 +50,8 @@ from worker.analyses import AnalysisKind, AnalysisResult, AnalysisSpec, run_anal
 from worker.fitness import Criterion
 from worker.ga import evolve
 from worker.operators import rank
-from worker.run import Workers, best_record, evaluator_for, runner_for
 from worker.results import StabilityMapResult, recovery_unit
+from worker.run import Workers, best_record, evaluator_for, runner_for
 from worker.runners import LaneRunner
 from worker.settings import EvolutionSettings
 

@@ -190,7 +190,9 @@ class Reproduction(Result):
                 return row
         raise KeyError(claim_id)
 
-    def runs_of(self, mode: sim.Mode | str, criterion: Criterion | str | None = None) -> list[GARun]:
+    def runs_of(
+        self, mode: sim.Mode | str, criterion: Criterion | str | None = None
+    ) -> list[GARun]:
         """The runs of ``mode`` (and ``criterion``), in order."""
         return [
             run

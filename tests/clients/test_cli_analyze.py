@@ -39,7 +39,7 @@ def test_analyze_here_equals_the_analysis_and_plots_it(tmp_path: Path) -> None:
     spec = AnalysisSpec(kind="step_sweep", mode="offline", genome=sim.genome.parse(GENOME),
                         grid=GRID, scenario=sim.Scenario(t_max=4, step_time=2),
                         step_heights=(-0.5, 0))  # fmt: skip
-    assert json.loads(out.read_text()) == json.loads(json.dumps(run_analysis(spec, LocalRunner())))
+    assert json.loads(out.read_text()) == run_analysis(spec, LocalRunner()).model_dump(mode="json")
     assert png_size(figure) == (900, 600)
     again = tmp_path / "again.svg"
     assert slipevo("plot", "file", str(out), "-o", str(again)).returncode == 0

@@ -22,7 +22,7 @@ from clients.reproduce import (
     reproduce,
 )
 from clients.reproduce.claims import claims
-from clients.reproduce.report import report
+from clients.reproduce.report import report as make_report
 
 GRID = sim.Grid(angles=sim.Axis(60.0, 80.0, 3), stiffness=sim.Axis(10_000.0, 40_000.0, 3))
 TINY = Config(
@@ -63,17 +63,17 @@ def test_the_report_the_figures_and_results_json_are_written(
     out, results = run
     for name in PNGS:
         assert (out / FIGURES / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name
-    report = (out / REPORT).read_text()
-    assert "slipevo reproduce --tiny" in report and "**setting**: tiny" in report
+    written = (out / REPORT).read_text()
+    assert "slipevo reproduce --tiny" in written and "**setting**: tiny" in written
     for name in set(PNGS) - {"step_2_5_offline.png", "step_2_5_online.png"}:  # stacked
-        assert f"]({FIGURES}/{name})" in report, name
+        assert f"]({FIGURES}/{name})" in written, name
     saved = json.loads((out / FIGURES / "results.json").read_text())
-    assert Reproduction.model_validate(saved) == results
-    assert saved["claims"] == [c.model_dump(mode="json") for c in results.claims]
-    assert len(results.claims) >= 15
+    assert saved == results.model_dump(mode="json")
+    assert Reproduction.model_validate(saved).model_dump(mode="json") == saved
+    assert saved["claims"][0]["id"] == "baseline.success_rate" and len(results.claims) >= 15
     assert {r["verdict"] for r in saved["claims"]} <= {"agrees", "partly", "differs", "n/a"}
     assert set(results.timings) >= {"baseline", "evolution", "step sweep", "total"}
-    assert report(Reproduction.model_validate(saved)) == report(results)
+    assert make_report(Reproduction.model_validate(saved)) == written
 
 
 def test_claims_have_stable_ids_and_are_found_by_them(run: tuple[Path, Reproduction]) -> None:
@@ -163,4 +163,4 @@ def test_the_committed_reproduction_reads_back_and_reports_the_same() -> None:
     rows = claims(results)
     assert [row.model_dump(mode="json", exclude={"id"}) for row in rows] == committed
     again = results.model_copy(update={"claims": rows})
-    assert report(again) == (DOCS / REPORT).read_text()
+    assert make_report(again) == (DOCS / REPORT).read_text()

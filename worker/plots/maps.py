@@ -98,9 +98,7 @@ def stability_map_figure(result: StabilityMapResult) -> Figure:
         f"{recovery_text(result.baseline_mean_recovery, unit)})",
         fontsize=9,
     )
-    _map_legend(
-        figure, failed=bool((~success).any()), baseline_rate=result.baseline_success_rate
-    )
+    _map_legend(figure, failed=bool((~success).any()), baseline_rate=result.baseline_success_rate)
     suptitle(figure, "Stability map", result)
     return figure
 
