@@ -12,6 +12,7 @@ import pytest
 import sim
 from worker.analyses import AnalysisKind, AnalysisSpec, run_analysis
 from worker.evaluators import LocalEvaluator
+from worker.results import analysis_result
 from worker.runners import LocalRunner
 
 GRID = sim.Grid(angles=sim.Axis(60.0, 80.0, 5), stiffness=sim.Axis(10_000.0, 40_000.0, 5))
@@ -31,8 +32,10 @@ def analyse(kind: str, mode: str = "online", genome: object = ONLINE_BEST, **opt
         scenario=options.pop("scenario", SCENARIO),  # type: ignore[arg-type]
         **options,  # type: ignore[arg-type]
     )
-    result = run_analysis(spec, LocalRunner())
-    assert json.loads(json.dumps(result)) == result  # JSON-ready, exactly
+    typed = run_analysis(spec, LocalRunner())
+    assert typed.kind == kind
+    result = typed.model_dump(mode="json")  # the JSON the service stores
+    assert json.loads(json.dumps(result)) == result and analysis_result(result) == typed
     return result
 
 
@@ -55,7 +58,7 @@ def test_the_non_adapting_map_on_specs_grid_has_specs_figures() -> None:
     """SPEC §4: the non-adapting model succeeds from 45 of the 1,600 default starts, mean
     recovery 97.1875 (s online; the same number of episodes offline)."""
     spec = AnalysisSpec(kind=AnalysisKind.STABILITY_MAP, mode=sim.Mode.ONLINE)
-    result = run_analysis(spec, LocalRunner())
+    result = run_analysis(spec, LocalRunner()).model_dump(mode="json")
     assert np.sum(result["success"]) == 45 and result["success_rate"] == 100 * 45 / 1600
     assert result["mean_recovery"] == pytest.approx(97.1875)
     assert result["grid"]["angles"][0] == 20 and result["grid"]["angles"][-1] == 90
