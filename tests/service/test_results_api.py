@@ -15,6 +15,7 @@ from typing import Any
 
 import pytest
 from fastapi.testclient import TestClient
+from subprocesses import upgraded
 
 from service.app import create_app
 from service.settings import ServiceSettings
@@ -33,7 +34,7 @@ KINDS = {
 
 @pytest.fixture
 def client(tmp_path: Path) -> Iterator[TestClient]:
-    settings = ServiceSettings(database_url=f"sqlite:///{tmp_path / 'api.db'}")
+    settings = ServiceSettings(database_url=upgraded(f"sqlite:///{tmp_path / 'api.db'}"))
     with TestClient(create_app(settings)) as test_client:
         yield test_client
 
