@@ -8,7 +8,8 @@ Imports nothing from the other slipevo packages. Public API:
 - :func:`trace` — one lane's trajectory (apex events, α and k over time, body path)
 - threads: :func:`threads`, :func:`set_threads` (all cores by default, see :mod:`sim.jit`)
 - settings: :class:`Grid`, :class:`Axis`, :class:`Scenario`, :class:`Body`, :class:`Rules`,
-  :class:`Mode`, :class:`Adapt`
+  :class:`Mode`, :class:`Adapt`; :mod:`sim.settings` how each is declared once (type, unit,
+  default, bounds and a request's limits)
 - rule sets: :mod:`sim.genome` (validate, parse, render, the update Δp)
 """
 

@@ -3,15 +3,26 @@
 Every constant is SPEC.md's default; every one may be overridden. All are frozen dataclasses so
 that they can be hashed, compared and shipped to Ray workers as they are.
 
-Units: metres, seconds, kilograms, newtons per metre, degrees for angles.
+Each field is the one declaration of its setting: type, default, and (a :class:`sim.settings.Setting`)
+unit, meaning, the model's bounds (checked here) and a request's limits (the service's API and
+``slipevo analyze``; see :mod:`sim.settings`). Units: metres, seconds, kilograms, newtons per
+metre, degrees for angles.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 from enum import StrEnum
+from typing import Annotated
 
 import numpy as np
+
+from sim.settings import CONFIG, Interval, Setting, check
+
+#: The longest time a request may simulate, s (10 × SPEC's 100 s).
+MAX_TIME = 1000.0
+#: The largest leg stiffness a request may start from, N/m.
+MAX_STIFFNESS = 1e7
 
 
 class Mode(StrEnum):
@@ -20,9 +31,14 @@ class Mode(StrEnum):
     OFFLINE = "offline"  # between episodes, from the distance travelled
     ONLINE = "online"  # at every flight apex, from the change in kinetic energy
 
+    @property
+    def recovery_unit(self) -> str:
+        """The unit of a recovery in this mode: ``episodes`` offline, ``seconds`` online."""
+        return "episodes" if self is Mode.OFFLINE else "seconds"
+
 
 class Adapt(StrEnum):
-    """Which parameters a rule set is allowed to change (the baseline changes none)."""
+    """Which parameters a rule set is allowed to change (the non-adapting model changes none)."""
 
     BOTH = "both"
     ANGLE = "angle"
@@ -42,34 +58,37 @@ class Adapt(StrEnum):
 class Body:
     """The hopper and its start state (SPEC §1). The start is an apex at x = 0, t = 0."""
 
-    mass: float = 80.0  # kg
-    leg_length: float = 1.0  # m, rest length l0
-    gravity: float = 9.81  # m/s²
-    start_height: float = 1.0  # m above the ground
-    start_speed: float = 5.0  # m/s, horizontal; vertical speed is 0 at the apex
+    __pydantic_config__ = CONFIG
+
+    mass: Annotated[float, Setting("kg", "body mass", gt=0)] = 80.0
+    leg_length: Annotated[float, Setting("m", "rest length l0 of the leg", gt=0)] = 1.0
+    gravity: Annotated[float, Setting("m/s²", "gravitational acceleration", gt=0)] = 9.81
+    start_height: Annotated[float, Setting("m", "start apex above the ground", gt=0)] = 1.0
+    start_speed: Annotated[
+        float, Setting("m/s", "horizontal start speed (vertical: 0 at the apex)", gt=0)
+    ] = 5.0
 
     def __post_init__(self) -> None:
-        for name in ("mass", "leg_length", "gravity", "start_height", "start_speed"):
-            if not getattr(self, name) > 0:
-                raise ValueError(f"Body.{name} must be > 0, got {getattr(self, name)!r}")
+        check(self)
 
 
 @dataclass(frozen=True)
 class Rules:
     """Scales of the rule update Δp = s·m (SPEC §3) and the online threshold (SPEC §4)."""
 
-    fixed_step_angle: float = 5.0  # degrees, F_α
-    fixed_step_stiffness: float = 5_000.0  # N/m, F_k
-    gain_angle: float = 100.0  # degrees, U_α
-    gain_stiffness: float = 100_000.0  # N/m, U_k
-    threshold: float = 0.01  # online: parameters change only when |r| > threshold
-    max_episodes: int = 100  # offline: episodes per start
+    __pydantic_config__ = CONFIG
+
+    fixed_step_angle: Annotated[float, Setting("deg", "fixed step F_α")] = 5.0
+    fixed_step_stiffness: Annotated[float, Setting("N/m", "fixed step F_k")] = 5_000.0
+    gain_angle: Annotated[float, Setting("deg", "gain U_α")] = 100.0
+    gain_stiffness: Annotated[float, Setting("N/m", "gain U_k")] = 100_000.0
+    threshold: Annotated[
+        float, Setting("", "online: parameters change only when |r| exceeds it", ge=0)
+    ] = 0.01
+    max_episodes: Annotated[int, Setting("", "offline: episodes per start", ge=1)] = 100
 
     def __post_init__(self) -> None:
-        if self.max_episodes < 1:
-            raise ValueError(f"Rules.max_episodes must be >= 1, got {self.max_episodes}")
-        if self.threshold < 0:
-            raise ValueError(f"Rules.threshold must be >= 0, got {self.threshold}")
+        check(self)
 
 
 @dataclass(frozen=True)
@@ -80,21 +99,32 @@ class Scenario:
     the ground at ``step_height`` (negative is a step down).
     """
 
-    t_max: float = 100.0  # s, a run that has not fallen by then survives
-    dt: float = 1e-3  # s, RK4 step of the stance phase
-    step_height: float = 0.0  # m
-    step_time: float = 50.0  # s
-    shortcut: bool = True  # SPEC §6: skip ahead on periodic gaits (exact)
+    __pydantic_config__ = CONFIG
+
+    t_max: Annotated[
+        float,
+        Setting("s", "a run that has not fallen by then survives", gt=0,
+                limits=Interval(le=MAX_TIME)),
+    ] = 100.0  # fmt: skip
+    # SPEC's 1 ms agrees with 0.1 ms; a request's steps below 1e-5 s only add rounding and cost
+    dt: Annotated[
+        float,
+        Setting("s", "RK4 step of the stance phase", gt=0, le=0.01, limits=Interval(ge=1e-5)),
+    ] = 1e-3
+    step_height: Annotated[
+        float,
+        Setting("m", "ground level from step_time on (negative: a step down)",
+                limits=Interval(ge=-100, le=100)),
+    ] = 0.0  # fmt: skip
+    step_time: Annotated[
+        float,
+        Setting("s", "flights with an apex at or after it see step_height", ge=0,
+                limits=Interval(le=MAX_TIME)),
+    ] = 50.0  # fmt: skip
+    shortcut: Annotated[bool, Setting("", "skip ahead on periodic gaits (SPEC §6, exact)")] = True
 
     def __post_init__(self) -> None:
-        if not self.t_max > 0:
-            raise ValueError(f"Scenario.t_max must be > 0, got {self.t_max!r}")
-        if not 0 < self.dt <= 0.01:
-            raise ValueError(f"Scenario.dt must be in (0, 0.01] s, got {self.dt!r}")
-        if not np.isfinite(self.step_height):
-            raise ValueError("Scenario.step_height must be finite")
-        if self.step_time < 0:
-            raise ValueError(f"Scenario.step_time must be >= 0, got {self.step_time!r}")
+        check(self)
 
     def ground_at(self, t_apex: np.ndarray) -> np.ndarray:
         """Ground level (m) seen by flights whose apex is at ``t_apex`` (s); same shape."""
@@ -103,17 +133,21 @@ class Scenario:
 
 @dataclass(frozen=True)
 class Axis:
-    """``count`` values equally spaced from ``min`` to ``max`` inclusive."""
+    """``count`` values equally spaced from ``min`` to ``max`` inclusive (the unit and limits of
+    ``min`` and ``max`` are those of the grid axis)."""
 
-    min: float
-    max: float
-    count: int
+    __pydantic_config__ = CONFIG
+
+    min: Annotated[float, Setting("", "the first value", inherit=True)]
+    max: Annotated[float, Setting("", "the last value", inherit=True)]
+    count: Annotated[int, Setting("", "number of values", ge=1, limits=Interval(le=200))]
 
     def __post_init__(self) -> None:
-        if self.count < 1:
-            raise ValueError(f"Axis.count must be >= 1, got {self.count}")
+        check(self)
         if self.count > 1 and not self.max > self.min:
-            raise ValueError(f"Axis.max ({self.max}) must exceed Axis.min ({self.min})")
+            raise ValueError(
+                f"max must exceed min when count > 1 (Axis.min {self.min}, Axis.max {self.max})"
+            )
 
     def values(self) -> np.ndarray:
         """The axis values, shape (count,)."""
@@ -137,8 +171,16 @@ class Axis:
 class Grid:
     """The start grid of SPEC §2: angles (degrees) × stiffnesses (N/m), angle-major order."""
 
-    angles: Axis = field(default_factory=lambda: Axis(20.0, 90.0, 40))
-    stiffness: Axis = field(default_factory=lambda: Axis(2_000.0, 80_000.0, 40))
+    __pydantic_config__ = CONFIG
+
+    angles: Annotated[
+        Axis,
+        Setting("deg", "start angles of attack, from the horizontal", limits=Interval(gt=0, le=90)),
+    ] = field(default_factory=lambda: Axis(20.0, 90.0, 40))
+    stiffness: Annotated[
+        Axis,
+        Setting("N/m", "start leg stiffnesses", limits=Interval(gt=0, le=MAX_STIFFNESS)),
+    ] = field(default_factory=lambda: Axis(2_000.0, 80_000.0, 40))
 
     @property
     def shape(self) -> tuple[int, int]:

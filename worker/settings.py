@@ -1,14 +1,26 @@
-"""The settings of one evolution run (SPEC §5) and their JSON-ready form."""
+"""The settings of one evolution run (SPEC §5) and their JSON-ready form.
+
+Each field of :class:`EvolutionSettings` is the one declaration of its setting (type, default,
+unit, bounds and a request's limits, see :mod:`sim.settings`); the JSON round trip of every
+settings dataclass goes through pydantic (:func:`to_json_dict`, :func:`from_json_dict`), which
+reads the same declarations.
+"""
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field
-from typing import Any
+import functools
+from dataclasses import dataclass, field
+from typing import Annotated, Any, TypeVar
+
+from pydantic import TypeAdapter
 
 import sim
+from sim.settings import CONFIG, Interval, Setting, check
 from worker.fitness import Criterion
 
 MIN_POPULATION = 4  # the smallest population for which every part of a generation is non-empty
+
+T = TypeVar("T")
 
 
 @dataclass(frozen=True)
@@ -22,27 +34,38 @@ class EvolutionSettings:
     grid, scenario, adapt, body, rules: passed to the simulation (SPEC §1–§4).
     """
 
-    mode: sim.Mode = sim.Mode.ONLINE
-    criterion: Criterion = Criterion.SUCCESS_RATE
-    generations: int = 100
-    population: int = 50
-    seed: int = 0
-    grid: sim.Grid = field(default_factory=sim.Grid)
-    scenario: sim.Scenario = field(default_factory=sim.Scenario)
-    adapt: sim.Adapt = sim.Adapt.BOTH
-    body: sim.Body = field(default_factory=sim.Body)
-    rules: sim.Rules = field(default_factory=sim.Rules)
+    __pydantic_config__ = CONFIG
+
+    mode: Annotated[sim.Mode, Setting("", "when the rules learn")] = sim.Mode.ONLINE
+    criterion: Annotated[Criterion, Setting("", "what is optimised")] = Criterion.SUCCESS_RATE
+    generations: Annotated[
+        int,
+        Setting("", "populations to evaluate (generation 0 is the random one)", ge=0,
+                limits=Interval(ge=1, le=1000)),
+    ] = 100  # fmt: skip
+    population: Annotated[
+        int, Setting("", "genomes per generation", ge=MIN_POPULATION, limits=Interval(le=500))
+    ] = 50
+    seed: Annotated[
+        int, Setting("", "seeds the run's only generator", ge=0, limits=Interval(le=2**63 - 1))
+    ] = 0
+    grid: Annotated[sim.Grid, Setting("", "the start grid (SPEC §2)")] = field(
+        default_factory=sim.Grid
+    )
+    scenario: Annotated[sim.Scenario, Setting("", "the scenario (SPEC §1)")] = field(
+        default_factory=sim.Scenario
+    )
+    adapt: Annotated[sim.Adapt, Setting("", "which parameters the rules change")] = sim.Adapt.BOTH
+    body: Annotated[sim.Body, Setting("", "the hopper (SPEC §1)")] = field(default_factory=sim.Body)
+    rules: Annotated[sim.Rules, Setting("", "the rule update's scales (SPEC §3, §4)")] = field(
+        default_factory=sim.Rules
+    )
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "mode", sim.Mode(self.mode))
         object.__setattr__(self, "criterion", Criterion(self.criterion))
         object.__setattr__(self, "adapt", sim.Adapt(self.adapt))
-        if self.generations < 0:
-            raise ValueError(f"generations must be >= 0, got {self.generations}")
-        if self.population < MIN_POPULATION:
-            raise ValueError(f"population must be >= {MIN_POPULATION}, got {self.population}")
-        if self.seed < 0:
-            raise ValueError(f"seed must be >= 0, got {self.seed}")
+        check(self)
 
     def problem(self) -> sim.Problem:
         """The simulation problem of these settings."""
@@ -52,23 +75,31 @@ class EvolutionSettings:
 
     def to_dict(self) -> dict[str, Any]:
         """A JSON-ready dict (enums as their strings, nested settings as dicts)."""
-        data = asdict(self)
-        for key in ("mode", "criterion", "adapt"):
-            data[key] = str(data[key])
-        return data
+        return to_json_dict(self)
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> EvolutionSettings:
         """The inverse of :meth:`to_dict`; missing keys take their defaults."""
-        data = dict(data)
-        if "grid" in data:
-            data["grid"] = grid_from_dict(data["grid"])
-        for key, kind in (("scenario", sim.Scenario), ("body", sim.Body), ("rules", sim.Rules)):
-            if key in data:
-                data[key] = kind(**data[key])
-        return cls(**data)
+        return from_json_dict(cls, data)
+
+
+@functools.cache
+def _adapter(cls: type[T]) -> TypeAdapter[T]:
+    return TypeAdapter(cls)
+
+
+def to_json_dict(value: object) -> dict[str, Any]:
+    """A settings dataclass as a JSON-ready dict (enums as strings, tuples as lists)."""
+    data: dict[str, Any] = _adapter(type(value)).dump_python(value, mode="json")
+    return data
+
+
+def from_json_dict(cls: type[T], data: dict[str, Any]) -> T:
+    """The settings dataclass ``cls`` from :func:`to_json_dict`'s form; missing keys take their
+    defaults. Raises ``ValueError`` (pydantic's ``ValidationError``) for a bad value."""
+    return _adapter(cls).validate_python(data)
 
 
 def grid_from_dict(data: dict[str, Any]) -> sim.Grid:
     """A grid from ``asdict(grid)``: ``{"angles": {min, max, count}, "stiffness": {…}}``."""
-    return sim.Grid(angles=sim.Axis(**data["angles"]), stiffness=sim.Axis(**data["stiffness"]))
+    return from_json_dict(sim.Grid, data)

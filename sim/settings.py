@@ -1,0 +1,153 @@
+"""How a setting is declared: once, on its frozen dataclass field, with type, unit, default and
+bounds::
+
+    dt: Annotated[float, Setting("s", "RK4 step of the stance phase", gt=0, le=0.01,
+                                 limits=Interval(ge=1e-5))] = 1e-3
+
+- the field's type and default are the dataclass's;
+- ``gt``/``ge``/``lt``/``le`` are the model's bounds: :func:`check` enforces them (and that a
+  number is finite) when the dataclass is built, and pydantic reads them (a :class:`Setting` is
+  ``annotated_types`` grouped metadata) when it validates the dataclass;
+- ``limits`` are tighter bounds for a request (the service's API and ``slipevo analyze``), e.g.
+  the most a request may ask of the model; :attr:`Setting.request` is the interval a request
+  accepts (the tighter of the two on each side);
+- ``inherit`` marks a field whose unit and limits are those of the field holding its dataclass
+  (an :class:`sim.params.Axis`'s ``min`` and ``max`` take the unit and limits of the grid axis).
+
+Everything else (the API's request models, ``GET /v1/defaults``, the command-line help and the
+JSON round trip) is derived from these declarations.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+import typing
+from collections.abc import Iterator
+from dataclasses import dataclass
+from typing import Any
+
+import annotated_types
+from annotated_types import Interval
+
+#: pydantic's configuration of every settings dataclass (``__pydantic_config__``): a JSON form
+#: with a key the dataclass does not know is refused, not silently ignored.
+CONFIG: dict[str, Any] = {"extra": "forbid"}
+
+__all__ = [
+    "CONFIG",
+    "Interval",
+    "Setting",
+    "check",
+    "describe",
+    "interval_text",
+    "settings_of",
+    "tighter",
+    "within",
+]
+
+
+@dataclass(frozen=True)
+class Setting(annotated_types.GroupedMetadata):
+    """One setting's unit, meaning and bounds (see the module docstring)."""
+
+    unit: str
+    doc: str
+    gt: float | None = None
+    ge: float | None = None
+    lt: float | None = None
+    le: float | None = None
+    limits: Interval | None = None
+    inherit: bool = False
+
+    @property
+    def bounds(self) -> Interval:
+        """The model's bounds."""
+        return Interval(gt=self.gt, ge=self.ge, lt=self.lt, le=self.le)
+
+    @property
+    def request(self) -> Interval:
+        """The bounds a request accepts: the tighter of the model's and the limits on each side."""
+        return tighter(self.bounds, self.limits or Interval())
+
+    def __iter__(self) -> Iterator[object]:
+        yield from self.bounds
+
+
+def tighter(a: Interval, b: Interval) -> Interval:
+    """The intersection of two intervals, each side stated once (``gt`` wins a tie)."""
+    lower = _pick([("gt", a.gt), ("ge", a.ge), ("gt", b.gt), ("ge", b.ge)], max)
+    upper = _pick([("lt", a.lt), ("le", a.le), ("lt", b.lt), ("le", b.le)], min)
+    return Interval(**dict(lower + upper))
+
+
+def _pick(sides: list[tuple[str, Any]], best: Any) -> list[tuple[str, Any]]:
+    given = [(name, value) for name, value in sides if value is not None]
+    if not given:
+        return []
+    value = best(v for _, v in given)
+    strict = any(name in ("gt", "lt") and v == value for name, v in given)
+    return [(given[0][0][0] + ("t" if strict else "e"), value)]
+
+
+def interval_text(interval: Interval) -> str:
+    """``> 0``, ``>= 1``, ``<= 5``, ``in (0, 0.01]``; empty when unbounded."""
+    low = ("(", interval.gt) if interval.gt is not None else ("[", interval.ge)
+    high = (")", interval.lt) if interval.lt is not None else ("]", interval.le)
+    if low[1] is not None and high[1] is not None:
+        return f"in {low[0]}{low[1]:g}, {high[1]:g}{high[0]}"
+    if low[1] is not None:
+        return f"{'>' if low[0] == '(' else '>='} {low[1]:g}"
+    if high[1] is not None:
+        return f"{'<' if high[0] == ')' else '<='} {high[1]:g}"
+    return ""
+
+
+def describe(setting: Setting, interval: Interval | None = None, unit: str | None = None) -> str:
+    """``"RK4 step of the stance phase; s, in (0, 0.01]"``: doc, unit and bounds in one line."""
+    bounds = interval_text(setting.bounds if interval is None else interval)
+    tail = ", ".join(part for part in (setting.unit if unit is None else unit, bounds) if part)
+    return f"{setting.doc}; {tail}" if tail else setting.doc
+
+
+@functools.cache
+def settings_of(cls: type) -> dict[str, tuple[Any, Setting]]:
+    """Field name → (type, :class:`Setting`) of the dataclass ``cls``, in field order."""
+    hints = typing.get_type_hints(cls, include_extras=True)
+    found = {}
+    for f in dataclasses.fields(cls):
+        hint = hints[f.name]
+        if typing.get_origin(hint) is typing.Annotated:
+            kind, *metadata = typing.get_args(hint)
+            for item in metadata:
+                if isinstance(item, Setting):
+                    found[f.name] = (kind, item)
+    return found
+
+
+def check(obj: object) -> None:
+    """Raise ``ValueError("Cls.name must be …, got …")`` unless every number setting of the
+    dataclass instance ``obj`` is finite and within its bounds."""
+    name = type(obj).__name__
+    for field_name, (kind, setting) in settings_of(type(obj)).items():
+        value = getattr(obj, field_name)
+        if kind not in (int, float) or isinstance(value, bool):
+            continue
+        if not math.isfinite(value):
+            raise ValueError(f"{name}.{field_name} must be finite, got {value!r}")
+        if not within(value, setting.bounds):
+            unit = f" {setting.unit}" if setting.unit else ""
+            bounds = interval_text(setting.bounds)
+            raise ValueError(f"{name}.{field_name} must be {bounds}{unit}, got {value!r}")
+
+
+def within(value: float, interval: Interval) -> bool:
+    """Whether ``value`` lies in ``interval``."""
+    return (
+        (interval.gt is None or value > interval.gt)
+        and (interval.ge is None or value >= interval.ge)
+        and (interval.lt is None or value < interval.lt)
+        and (interval.le is None or value <= interval.le)
+    )
+
