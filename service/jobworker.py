@@ -246,13 +246,17 @@ class JobWorker:
 
 
 def best_map_spec(settings: EvolutionSettings, genome: np.ndarray) -> AnalysisSpec:
-    """The stability map of ``genome`` on an evolution's grid and scenario."""
+    """The stability map of ``genome`` under an evolution's own settings (mode, grid, scenario,
+    adapt, body and rules)."""
     return AnalysisSpec(
         kind=AnalysisKind.STABILITY_MAP,
         mode=settings.mode,
         genome=tuple(float(g) for g in genome),
         grid=settings.grid,
         scenario=settings.scenario,
+        adapt=settings.adapt,
+        body=settings.body,
+        rules=settings.rules,
     )
 
 

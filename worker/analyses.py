@@ -18,7 +18,7 @@ one run, so on Ray they share the cluster); trajectories are single lanes and ru
 :func:`sim.trace`. Per-start arrays are nested lists of shape A × K (row i = ``grid.angles[i]``).
 
 Every result has: ``kind``, ``mode``, ``genome`` (null: the non-adapting model), ``rendering``,
-``recovery_unit`` (``seconds`` online, ``episodes`` offline), ``recovery_cap`` (the recovery of
+``recovery_unit`` (:attr:`sim.Mode.recovery_unit`), ``recovery_cap`` (the recovery of
 a failed start: t_max or max_episodes), ``grid`` ({"angles": [deg], "stiffness": [N/m]}),
 ``scenario`` and the kind's own fields (see the ``_stability_map`` … functions).
 """
@@ -30,18 +30,20 @@ from dataclasses import asdict, dataclass, field, replace
 from enum import StrEnum
 from typing import Any
 
+from sim.settings import CONFIG, interval_text, settings_of, within
+
 import numpy as np
 
 import sim
 from sim import genome as gn
 from worker.runners import LaneRunner
-from worker.settings import grid_from_dict
+from worker.settings import from_json_dict, to_json_dict
 
 MAX_STEP_HEIGHTS = 40
 MAX_STARTS = 12
 MAX_APEX_POINTS = 5_000  # per run: longer apex series are thinned evenly (ends kept)
 MAX_PATH_POINTS = 2_000  # per run: the same for the body path
-NON_ADAPTING = "non-adapting (fixed angle and stiffness)"
+NON_ADAPTING = gn.NON_ADAPTING
 
 
 class AnalysisKind(StrEnum):
@@ -60,8 +62,12 @@ class AnalysisSpec:
     genome: ten genes, or None for the non-adapting model. step_heights (m, negative = down):
     the steps of a ``step_sweep`` at ``scenario.step_time``. starts: (angle deg, stiffness N/m)
     of a ``trajectory``. grid: the start grid of the map-like kinds (for ``trajectory``, the
-    grid of the non-adapting map its paths are drawn over).
+    grid of the non-adapting map its paths are drawn over). adapt, body, rules: the model the
+    rule set runs in, as in :class:`worker.settings.EvolutionSettings` (an evolution's own for
+    the map of its best rule set); the non-adapting model's adapt is always ``none``.
     """
+
+    __pydantic_config__ = CONFIG
 
     kind: AnalysisKind
     mode: sim.Mode = sim.Mode.ONLINE
@@ -70,10 +76,15 @@ class AnalysisSpec:
     scenario: sim.Scenario = field(default_factory=sim.Scenario)
     step_heights: tuple[float, ...] = ()
     starts: tuple[tuple[float, float], ...] = ()
+    adapt: sim.Adapt = sim.Adapt.BOTH
+    body: sim.Body = field(default_factory=sim.Body)
+    rules: sim.Rules = field(default_factory=sim.Rules)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "kind", AnalysisKind(self.kind))
         object.__setattr__(self, "mode", sim.Mode(self.mode))
+        object.__setattr__(self, "adapt", sim.Adapt.NONE if self.genome is None else self.adapt)
+        object.__setattr__(self, "adapt", sim.Adapt(self.adapt))
         if self.genome is not None:
             genes = gn.validate(self.genome)
             if len(genes) != 1:
@@ -96,12 +107,8 @@ class AnalysisSpec:
         if self.kind == AnalysisKind.TRAJECTORY:
             if not 1 <= len(self.starts) <= MAX_STARTS:
                 raise ValueError(f"trajectory needs 1 to {MAX_STARTS} starts")
-            for angle, stiffness in self.starts:
-                if not (0 < angle <= 90 and 0 < stiffness <= 1e7):
-                    raise ValueError(
-                        f"start ({angle}, {stiffness}): the angle must be in (0, 90] degrees "
-                        "and the stiffness in (0, 1e7] N/m"
-                    )
+            for start in self.starts:
+                _check_start(start)
         elif self.starts:
             raise ValueError(f"starts is an option of trajectory, not of {self.kind}")
 
@@ -110,39 +117,41 @@ class AnalysisSpec:
         """The genome as shape (1, 10) (the baseline genome for the non-adapting model)."""
         return gn.validate(gn.BASELINE if self.genome is None else self.genome)
 
-    @property
-    def adapt(self) -> sim.Adapt:
-        """How the rule set adapts: both halves, or nothing for the non-adapting model."""
-        return sim.Adapt.NONE if self.genome is None else sim.Adapt.BOTH
-
     def problem(
         self, *, adapt: sim.Adapt | None = None, scenario: sim.Scenario | None = None
     ) -> sim.Problem:
         """The simulation problem, optionally with another ``adapt`` or scenario."""
         return sim.make_problem(
-            self.mode, scenario=scenario or self.scenario, adapt=adapt or self.adapt
+            self.mode,
+            scenario=scenario or self.scenario,
+            adapt=adapt or self.adapt,
+            body=self.body,
+            rules=self.rules,
         )
 
     def to_dict(self) -> dict[str, Any]:
         """A JSON-ready dict (enums as strings, tuples as lists)."""
-        data = asdict(self)
-        data["kind"], data["mode"] = str(self.kind), str(self.mode)
-        data["genome"] = None if self.genome is None else list(self.genome)
-        data["step_heights"] = list(self.step_heights)
-        data["starts"] = [list(s) for s in self.starts]
-        return data
+        return to_json_dict(self)
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> AnalysisSpec:
-        """The inverse of :meth:`to_dict`; missing keys take their defaults."""
-        data = dict(data)
-        if "grid" in data:
-            data["grid"] = grid_from_dict(data["grid"])
-        if "scenario" in data:
-            data["scenario"] = sim.Scenario(**data["scenario"])
-        data["starts"] = tuple(tuple(s) for s in data.get("starts", ()))
-        data["step_heights"] = tuple(data.get("step_heights", ()))
-        return cls(**data)
+        """The inverse of :meth:`to_dict`; missing keys take their defaults (a spec stored
+        before adapt, body and rules were part of it: the defaults it ran with)."""
+        return from_json_dict(cls, data)
+
+
+_SINGULAR = {"angles": "angle"}
+
+
+def _check_start(start: tuple[float, float]) -> None:
+    """A trajectory start within the limits of the grid's axes (:class:`sim.Grid`)."""
+    for (name, (_, setting)), value in zip(settings_of(sim.Grid).items(), start, strict=True):
+        bounds = setting.request
+        if not within(value, bounds):
+            raise ValueError(
+                f"start ({start[0]}, {start[1]}): the {_SINGULAR.get(name, name)} must be "
+                f"{interval_text(bounds)} {setting.unit}"
+            )
 
 
 def run_analysis(spec: AnalysisSpec, runner: LaneRunner) -> dict[str, Any]:
@@ -158,7 +167,7 @@ def _common(spec: AnalysisSpec) -> dict[str, Any]:
         "mode": str(spec.mode),
         "genome": None if spec.genome is None else list(spec.genome),
         "rendering": NON_ADAPTING if spec.genome is None else gn.render(spec.genes[0]),
-        "recovery_unit": "episodes" if offline else "seconds",
+        "recovery_unit": spec.mode.recovery_unit,
         "recovery_cap": float(problem.rules.max_episodes if offline else spec.scenario.t_max),
         "grid": {
             "angles": spec.grid.angles.values().tolist(),
@@ -261,7 +270,10 @@ def _trajectory(spec: AnalysisSpec, runner: LaneRunner) -> dict[str, Any]:
 def _trace(
     genome: np.ndarray | None, start: tuple[float, float], spec: AnalysisSpec
 ) -> dict[str, Any]:
-    run = sim.trace(genome, start, spec.mode, scenario=spec.scenario)
+    run = sim.trace(
+        genome, start, spec.mode, scenario=spec.scenario, adapt=spec.adapt, body=spec.body,
+        rules=spec.rules,
+    )
     apex = _thin(len(run.apex_t), MAX_APEX_POINTS)
     path = _thin(len(run.path_t), MAX_PATH_POINTS)
     return {
