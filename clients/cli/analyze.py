@@ -17,15 +17,17 @@ from typing import Annotated, Any
 import typer
 
 import sim
+from pydantic import ValidationError
+
 from clients.cli import options
 from clients.cli.inputs import GenomeOption, parse_genome
 from clients.cli.remote import TokenOption, UrlOption, connect
 from clients.cli.submit import axis_in
 from clients.client import DEFAULT_URL
+from service.schemas.analyses import AnalysisCreate
 from worker.analyses import AnalysisKind, AnalysisSpec, run_analysis
 from worker.plots import analysis_plot
 from worker.run import Workers, runner_for
-from worker.settings import grid_from_dict
 
 KIND_PANEL = "Options of the kind"
 
@@ -65,7 +67,9 @@ AnglesOption = Annotated[
         "--angles",
         parser=options.parse_axis,
         metavar="MIN:MAX:COUNT",
-        help="Start angles, degrees [SPEC's 20:90:40, or the job's].",
+        help=options.help_of(
+            sim.Grid, "angles", tail=f" [{options.axis_text(options.DEFAULT_GRID.angles)}, or the job's]"
+        ),
         rich_help_panel=options.GRID_PANEL,
     ),
 ]
@@ -75,21 +79,27 @@ StiffnessOption = Annotated[
         "--stiffness",
         parser=options.parse_axis,
         metavar="MIN:MAX:COUNT",
-        help="Start stiffnesses, N/m [SPEC's 2000:80000:40, or the job's].",
+        help=options.help_of(
+            sim.Grid,
+            "stiffness",
+            tail=f" [{options.axis_text(options.DEFAULT_GRID.stiffness)}, or the job's]",
+        ),
         rich_help_panel=options.GRID_PANEL,
     ),
 ]
 
 
-def _scenario_option(name: str, metavar: str, text: str) -> Any:
+def _scenario_option(name: str, metavar: str, field: str) -> Any:
+    default = getattr(options.DEFAULT_SCENARIO, field)
+    text = options.help_of(sim.Scenario, field, tail=f" [{default:g}, or the job's]")
     return typer.Option(name, metavar=metavar, help=text, rich_help_panel=options.SCENARIO_PANEL)
 
 
-TMaxOption = Annotated[float | None, _scenario_option("--t-max", "SECONDS", "[100, or the job's]")]
+TMaxOption = Annotated[float | None, _scenario_option("--t-max", "SECONDS", "t_max")]
 StepHeightOption = Annotated[
-    float | None, _scenario_option("--step-height", "METRES", "Ground after --step-time [0].")
+    float | None, _scenario_option("--step-height", "METRES", "step_height")
 ]
-StepTimeOption = Annotated[float | None, _scenario_option("--step-time", "SECONDS", "[50]")]
+StepTimeOption = Annotated[float | None, _scenario_option("--step-time", "SECONDS", "step_time")]
 StepHeightsOption = Annotated[
     str | None,
     typer.Option(
@@ -179,22 +189,22 @@ def _request(
 
 
 def _here(request: dict[str, Any], workers: Workers) -> dict[str, Any]:
-    scenario = sim.Scenario(**request.get("scenario", {}))
-    grid = request.get("grid")
+    """Run the request here, after the checks and conversion the service makes."""
+    with runner_for(workers) as runner:
+        return run_analysis(local_spec(request), runner)
+
+
+def local_spec(request: dict[str, Any]) -> AnalysisSpec:
+    """The spec of a ``POST /v1/analyses`` body without ``job_id``, as the service makes it
+    (:meth:`AnalysisCreate.to_spec`), or ``typer.BadParameter`` naming the field and reason."""
     try:
-        spec = AnalysisSpec(
-            kind=request["kind"],
-            mode=request["mode"],
-            genome=None if request.get("non_adapting") else tuple(request["genome"]),
-            grid=sim.Grid() if grid is None else grid_from_dict(grid),
-            scenario=scenario,
-            step_heights=tuple(request.get("step_heights", ())),
-            starts=tuple(tuple(s) for s in request.get("starts", ())),
-        )
+        return AnalysisCreate.model_validate(request).to_spec()
+    except ValidationError as exc:
+        error = exc.errors()[0]
+        where = ".".join(str(part) for part in error["loc"]) or "request"
+        raise typer.BadParameter(f"{where}: {error['msg']}") from None
     except ValueError as exc:
         raise typer.BadParameter(str(exc)) from None
-    with runner_for(workers) as runner:
-        return run_analysis(spec, runner)
 
 
 def _on_service(

@@ -142,27 +142,15 @@ async def analysis_plot_image(
 
 
 def analysis_spec(analysis_in: AnalysisCreate, store: Store) -> AnalysisSpec:
-    """The spec of a request; a job's best rule set, mode, grid and scenario for ``job_id``."""
-    genome, mode = analysis_in.genome, analysis_in.mode
-    grid = None if analysis_in.grid is None else analysis_in.grid.to_grid()
-    scenario = None if analysis_in.scenario is None else analysis_in.scenario.to_scenario()
-    if analysis_in.job_id is not None:
-        job = _evolution(store, analysis_in.job_id)
-        settings = EvolutionSettings.from_dict(job.settings)
-        assert job.best is not None
-        genome, mode = tuple(job.best.genome), mode or settings.mode
-        grid, scenario = grid or settings.grid, scenario or settings.scenario
-    assert mode is not None  # AnalysisCreate requires it without job_id
+    """The spec of a request (:meth:`AnalysisCreate.to_spec`); for ``job_id``, that job's best
+    rule set and settings."""
     try:
-        return AnalysisSpec(
-            kind=analysis_in.kind,
-            mode=mode,
-            genome=None if genome is None else tuple(genome),
-            grid=grid or sim.Grid(),
-            scenario=scenario or sim.Scenario(),
-            step_heights=tuple(analysis_in.step_heights or ()),
-            starts=tuple(analysis_in.starts or ()),
-        )
+        if analysis_in.job_id is None:
+            return analysis_in.to_spec()
+        job = _evolution(store, analysis_in.job_id)
+        assert job.best is not None
+        settings = EvolutionSettings.from_dict(job.settings)
+        return analysis_in.to_spec(settings, tuple(job.best.genome))
     except ValueError as exc:  # a combination the schema's limits let through
         unprocessable(["body"], str(exc))
 

@@ -1,21 +1,28 @@
 """Schemas of the analyses resource: ``AnalysisCreate``, ``AnalysisPublic``, ``AnalysesPublic``.
 
 An analysis studies one rule set: ``genome`` (ten numbers), ``job_id`` (that job's best rule
-set; mode, grid and scenario default to the job's) or ``non_adapting`` (the model without
-adaptation) — exactly one of the three.
+set; mode, grid and scenario default to the job's, adapt, body and rules are the job's) or
+``non_adapting`` (the non-adapting model) — exactly one of the three.
+
+:meth:`AnalysisCreate.to_spec` is the one conversion of a request into an
+:class:`worker.analyses.AnalysisSpec`: the service's ``POST /v1/analyses`` and
+``slipevo analyze`` (here) both use it, so that they accept exactly the same requests.
 """
 
 from __future__ import annotations
 
 from typing import TYPE_CHECKING, Annotated, Any, Literal, Self
 
-from pydantic import BaseModel, BeforeValidator, Field, StrictBool, field_validator, model_validator
+from pydantic import BaseModel, BeforeValidator, Field, StrictBool, model_validator
 
 import sim
-from service.schemas.common import STRICT, Float, Int, Line, json_number
-from service.schemas.jobs import MAX_NAME, MAX_PRIORITY, GridIn, QueuedPublic, ScenarioIn
+from service.schemas.common import STRICT, Float, Line, json_number
+from service.schemas.jobs import MAX_NAME, GridIn, Name, Priority, QueuedPublic, ScenarioIn
+from service.schemas.settings import request_field
 from sim import genome as gn
-from worker.analyses import MAX_STARTS, MAX_STEP_HEIGHTS, AnalysisKind
+from sim.settings import settings_of
+from worker.analyses import MAX_STARTS, MAX_STEP_HEIGHTS, AnalysisKind, AnalysisSpec
+from worker.settings import EvolutionSettings
 
 #: A binary gene (direction, rise and fall mode): 0 or 1.
 Binary = Annotated[Literal[0, 1], BeforeValidator(json_number)]
@@ -25,6 +32,8 @@ if TYPE_CHECKING:
     Genome = tuple[float, ...]
 else:  # the ten genes of SPEC §3, each with its own values, so that the schema states them
     Genome = tuple[tuple(Binary if i in gn.BINARY_GENES else Amount for i in range(gn.N_GENES))]
+#: A step height of a sweep, m: the bounds of :attr:`sim.Scenario.step_height`.
+StepHeight = Annotated[Float, request_field(settings_of(sim.Scenario)["step_height"][1])]
 
 
 class AnalysisCreate(BaseModel):
@@ -41,7 +50,7 @@ class AnalysisCreate(BaseModel):
     mode: sim.Mode | None = Field(default=None, description="required with genome/non_adapting")
     grid: GridIn | None = Field(default=None, description="default: the job's, else SPEC's")
     scenario: ScenarioIn | None = Field(default=None, description="default: the job's, else SPEC's")
-    step_heights: list[Float] | None = Field(
+    step_heights: list[StepHeight] | None = Field(
         default=None,
         min_length=1,
         max_length=MAX_STEP_HEIGHTS,
@@ -53,16 +62,8 @@ class AnalysisCreate(BaseModel):
         max_length=MAX_STARTS,
         description="trajectory: starts as [angle in degrees, stiffness in N/m]",
     )
-    priority: Int = Field(default=0, ge=-MAX_PRIORITY, le=MAX_PRIORITY)
-    name: Line | None = Field(default=None, max_length=MAX_NAME)
-
-    @field_validator("step_heights")
-    @classmethod
-    def _bounded_heights(cls, heights: list[float] | None) -> list[float] | None:
-        if heights is not None and not all(-100 <= h <= 100 for h in heights):
-            raise ValueError("step heights must be within ±100 m")
-        return heights
-
+    priority: Priority = 0
+    name: Name = None
     @model_validator(mode="after")
     def _one_rule_set(self) -> Self:
         given = [self.genome is not None, self.job_id is not None, self.non_adapting]
@@ -74,7 +75,30 @@ class AnalysisCreate(BaseModel):
             raise ValueError("step_heights is required for step_sweep and only for it")
         if (self.kind == AnalysisKind.TRAJECTORY) != (self.starts is not None):
             raise ValueError("starts is required for trajectory and only for it")
+        if self.job_id is None:
+            self.to_spec()  # what the spec refuses beyond the fields' bounds
         return self
+
+    def to_spec(
+        self, job: EvolutionSettings | None = None, best: tuple[float, ...] | None = None
+    ) -> AnalysisSpec:
+        """The spec of this request; with ``job_id``, ``job`` is that job's settings and ``best``
+        its best genome (mode, grid and scenario default to the job's; adapt, body and rules are
+        the job's). ``ValueError`` for a combination the fields' bounds let through."""
+        genome = self.genome if job is None else best
+        base = job or EvolutionSettings(mode=self.mode or sim.Mode.ONLINE)
+        return AnalysisSpec(
+            kind=self.kind,
+            mode=self.mode or base.mode,
+            genome=None if genome is None else tuple(genome),
+            grid=base.grid if self.grid is None else self.grid.to_grid(),
+            scenario=base.scenario if self.scenario is None else self.scenario.to_scenario(),
+            step_heights=tuple(self.step_heights or ()),
+            starts=tuple(self.starts or ()),
+            adapt=base.adapt,
+            body=base.body,
+            rules=base.rules,
+        )
 
 
 class AnalysisSummary(QueuedPublic):

@@ -2,130 +2,108 @@
 an analysis shares), ``JobPublic``, ``JobsPublic``,
 ``GenerationPublic``, ``GenerationsPublic`` and ``BestPublic``.
 
-The limits keep a request within the model's meaning, in SPEC's terms: dt from 1e-5 s (SPEC's
-1 ms agrees with 0.1 ms; smaller steps only add rounding and cost) to 0.01 s; t_max and
-step_time up to 1,000 s (10 × SPEC's 100 s); up to 200 values per grid axis (5 × SPEC's 40);
-population 4 to 500 (10 × SPEC's 50); 1 to 1,000 generations (10 × SPEC's 100). Within them,
-the work budget (:mod:`worker.budget`) bounds what one request may cost."""
+``JobCreate``, ``GridIn`` and ``ScenarioIn`` are derived from the settings dataclasses
+(:class:`worker.settings.EvolutionSettings`, :class:`sim.Grid`, :class:`sim.Scenario`), whose
+fields declare each setting's default, unit, bounds and a request's limits; the limits keep a
+request within the model's meaning, in SPEC's terms: dt from 1e-5 s (SPEC's 1 ms agrees with
+0.1 ms; smaller steps only add rounding and cost) to 0.01 s; t_max and step_time up to 1,000 s
+(10 × SPEC's 100 s); up to 200 values per grid axis (5 × SPEC's 40); population 4 to 500
+(10 × SPEC's 50); 1 to 1,000 generations (10 × SPEC's 100). Within them, the work budget
+(:mod:`worker.budget`) bounds what one request may cost."""
 
 from __future__ import annotations
 
 from datetime import datetime
-from typing import Any, Self
+from typing import TYPE_CHECKING, Annotated, Any
 
-from pydantic import BaseModel, Field, model_validator
+from pydantic import BaseModel, Field
 
 import sim
 from service.records import AttemptOutcome, JobStatus
-from service.schemas.common import STRICT, Float, Int, Line
+from service.schemas.common import Int, Line
+from service.schemas.settings import SettingsIn, request_model
+from sim.settings import settings_of
 from worker.budget import Budget
-from worker.fitness import Criterion
-from worker.settings import MIN_POPULATION, EvolutionSettings
+from worker.settings import EvolutionSettings
 
-MAX_AXIS_COUNT = 200
-MAX_POPULATION = 500
-MAX_GENERATIONS = 1000
-MAX_T_MAX = 1000.0
-MIN_DT = 1e-5
-MAX_DT = 0.01
-MAX_STIFFNESS = 1e7
 MAX_PRIORITY = 1000
 MAX_NAME = 200
 
-_DEFAULT_GRID = sim.Grid()
-_DEFAULT_SCENARIO = sim.Scenario()
+
+#: What a queued request has besides its settings: a priority (higher runs first) and a name.
+Priority = Annotated[Int, Field(ge=-MAX_PRIORITY, le=MAX_PRIORITY)]
+Name = Annotated[Line | None, Field(max_length=MAX_NAME)]
 
 
-class AxisIn(BaseModel):
-    """``count`` values equally spaced from ``min`` to ``max`` inclusive."""
-
-    model_config = STRICT
-
-    min: Float
-    max: Float
-    count: Int = Field(ge=1, le=MAX_AXIS_COUNT)
-
-    @model_validator(mode="after")
-    def _ordered(self) -> Self:
-        if self.count > 1 and not self.max > self.min:
-            raise ValueError("max must exceed min when count > 1")
-        return self
-
-
-class AngleAxisIn(AxisIn):
-    """Start angles of attack, degrees from the horizontal, in (0, 90]."""
-
-    min: Float = Field(default=_DEFAULT_GRID.angles.min, gt=0, le=90)
-    max: Float = Field(default=_DEFAULT_GRID.angles.max, gt=0, le=90)
-    count: Int = Field(default=_DEFAULT_GRID.angles.count, ge=1, le=MAX_AXIS_COUNT)
-
-
-class StiffnessAxisIn(AxisIn):
-    """Start leg stiffnesses, N/m, in (0, 10⁷]."""
-
-    min: Float = Field(default=_DEFAULT_GRID.stiffness.min, gt=0, le=MAX_STIFFNESS)
-    max: Float = Field(default=_DEFAULT_GRID.stiffness.max, gt=0, le=MAX_STIFFNESS)
-    count: Int = Field(default=_DEFAULT_GRID.stiffness.count, ge=1, le=MAX_AXIS_COUNT)
-
-
-class GridIn(BaseModel):
-    """The start grid (SPEC §2); SPEC's 40 × 40 by default."""
-
-    model_config = STRICT
-
-    angles: AngleAxisIn = Field(default_factory=AngleAxisIn)
-    stiffness: StiffnessAxisIn = Field(default_factory=StiffnessAxisIn)
-
-    def to_grid(self) -> sim.Grid:
-        return sim.Grid(
-            angles=sim.Axis(self.angles.min, self.angles.max, self.angles.count),
-            stiffness=sim.Axis(self.stiffness.min, self.stiffness.max, self.stiffness.count),
-        )
-
-
-class ScenarioIn(BaseModel):
-    """Time limit, integrator step and terrain step (SPEC §1); SPEC's values by default."""
-
-    model_config = STRICT
-
-    t_max: Float = Field(default=_DEFAULT_SCENARIO.t_max, gt=0, le=MAX_T_MAX, description="s")
-    dt: Float = Field(
-        default=_DEFAULT_SCENARIO.dt, ge=MIN_DT, le=MAX_DT, description="s, the RK4 step"
-    )
-    step_height: Float = Field(default=_DEFAULT_SCENARIO.step_height, ge=-100, le=100)
-    step_time: Float = Field(default=_DEFAULT_SCENARIO.step_time, ge=0, le=MAX_T_MAX)
-
-    def to_scenario(self) -> sim.Scenario:
-        return sim.Scenario(
-            t_max=self.t_max, dt=self.dt, step_height=self.step_height, step_time=self.step_time
-        )
-
-
-class JobCreate(BaseModel):
+class JobCreateBase(SettingsIn):
     """A request to evolve rule sets (SPEC §5)."""
 
-    model_config = STRICT
-
-    mode: sim.Mode
-    criterion: Criterion
-    generations: Int = Field(ge=1, le=MAX_GENERATIONS)
-    population: Int = Field(default=50, ge=MIN_POPULATION, le=MAX_POPULATION)
-    seed: Int = Field(default=0, ge=0, le=2**63 - 1)
-    priority: Int = Field(default=0, ge=-MAX_PRIORITY, le=MAX_PRIORITY)
-    name: Line | None = Field(default=None, max_length=MAX_NAME)
-    grid: GridIn = Field(default_factory=GridIn)
-    scenario: ScenarioIn = Field(default_factory=ScenarioIn)
+    if TYPE_CHECKING:  # fields of JobCreate that are not settings
+        priority: int
+        name: str | None
 
     def to_settings(self) -> EvolutionSettings:
-        return EvolutionSettings(
-            mode=self.mode,
-            criterion=self.criterion,
-            generations=self.generations,
-            population=self.population,
-            seed=self.seed,
-            grid=self.grid.to_grid(),
-            scenario=self.scenario.to_scenario(),
-        )
+        settings: EvolutionSettings = self.value()
+        return settings
+
+
+class GridInBase(SettingsIn):
+    def to_grid(self) -> sim.Grid:
+        grid: sim.Grid = self.value()
+        return grid
+
+
+class ScenarioInBase(SettingsIn):
+    def to_scenario(self) -> sim.Scenario:
+        scenario: sim.Scenario = self.value()
+        return scenario
+
+
+def _axis_model(name: str, field: str, doc: str) -> type[SettingsIn]:
+    setting = settings_of(sim.Grid)[field][1]
+    default = getattr(sim.Grid(), field)
+    return request_model(sim.Axis, name, doc=doc, parent=setting, defaults=default)
+
+
+if TYPE_CHECKING:
+
+    class GridIn(GridInBase): ...
+
+    class ScenarioIn(ScenarioInBase): ...
+
+    class JobCreate(JobCreateBase): ...
+
+else:
+    AngleAxisIn = _axis_model(
+        "AngleAxisIn", "angles", "Start angles of attack, degrees from the horizontal."
+    )
+    StiffnessAxisIn = _axis_model("StiffnessAxisIn", "stiffness", "Start leg stiffnesses, N/m.")
+    GridIn = request_model(
+        sim.Grid,
+        "GridIn",
+        doc="The start grid (SPEC §2); SPEC's 40 × 40 by default.",
+        base=GridInBase,
+        nested={"angles": AngleAxisIn, "stiffness": StiffnessAxisIn},
+    )
+    ScenarioIn = request_model(
+        sim.Scenario,
+        "ScenarioIn",
+        doc="Time limit, integrator step and terrain step (SPEC §1); SPEC's values by default.",
+        base=ScenarioInBase,
+        exclude=("shortcut",),
+    )
+    JobCreate = request_model(
+        EvolutionSettings,
+        "JobCreate",
+        doc="A request to evolve rule sets (SPEC §5).",
+        base=JobCreateBase,
+        exclude=("adapt", "body", "rules"),
+        required=("mode", "criterion", "generations"),
+        nested={"grid": GridIn, "scenario": ScenarioIn},
+        extra={"priority": (Priority, 0), "name": (Name, None)},
+        order=("mode", "criterion", "generations", "population", "seed", "priority", "name",
+               "grid", "scenario"),
+    )  # fmt: skip
 
 
 class AttemptPublic(BaseModel):

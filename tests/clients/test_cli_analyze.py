@@ -61,7 +61,7 @@ def test_plot_file_draws_a_checkpoints_fitness_curve(tmp_path: Path) -> None:
     ("args", "message"),
     [
         (["trajectory", "--genome", "baseline", "--start", "70x"], "expected ANGLE:STIFFNESS"),
-        (["step_sweep", "--genome", "baseline"], "step heights"),
+        (["step_sweep", "--genome", "baseline"], "step_heights is required"),
         (["ablation"], "exactly one of --genome and --job"),
         (["ablation", "--genome", "1,2"], "10 comma-separated genes"),
         (["ablation", "--genome", "baseline", "--plot", "x.gif"], ".png or .svg"),

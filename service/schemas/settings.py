@@ -1,0 +1,121 @@
+"""Request models derived from the settings dataclasses (one declaration per setting, see
+:mod:`sim.settings`): each field's type, default, description (meaning, unit, bounds) and
+request bounds come from its dataclass field; the dataclass itself checks what spans fields
+(e.g. an axis's max above its min), so that a request is refused for exactly what the model
+refuses, within a request's limits.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+from typing import Any, ClassVar, Self
+
+from annotated_types import Interval
+from pydantic import BaseModel, Field, StrictBool, create_model, model_validator
+
+from service.schemas.common import STRICT, Float, Int
+from sim.settings import Setting, describe, settings_of
+
+
+class SettingsIn(BaseModel):
+    """A request model of the settings dataclass :attr:`settings_class` (see
+    :func:`request_model`); :meth:`value` is the dataclass it describes."""
+
+    model_config = STRICT
+    settings_class: ClassVar[type]
+
+    def settings_values(self) -> dict[str, Any]:
+        """The fields of the dataclass: nested request models as their dataclasses."""
+        names = {f.name for f in dataclasses.fields(self.settings_class)}
+        values = {}
+        for name in type(self).model_fields:
+            if name in names:
+                value = getattr(self, name)
+                values[name] = value.value() if isinstance(value, SettingsIn) else value
+        return values
+
+    def value(self) -> Any:
+        """The settings dataclass of this request (``ValueError`` if the model refuses it)."""
+        return self.settings_class(**self.settings_values())
+
+    @model_validator(mode="after")
+    def _model_accepts(self) -> Self:
+        self.value()
+        return self
+
+
+def request_model(
+    cls: type,
+    name: str,
+    *,
+    doc: str | None = None,
+    base: type[SettingsIn] = SettingsIn,
+    exclude: tuple[str, ...] = (),
+    required: tuple[str, ...] = (),
+    nested: dict[str, type[SettingsIn]] | None = None,
+    parent: Setting | None = None,
+    defaults: object | None = None,
+    extra: dict[str, Any] | None = None,
+    order: tuple[str, ...] = (),
+) -> type[SettingsIn]:
+    """The request model ``name`` of the settings dataclass ``cls``: one field per setting but
+    ``exclude`` (those take the dataclass's defaults), ``required`` ones without a default,
+    ``nested`` request models for dataclass-valued fields; ``parent``: the setting of the field
+    that holds ``cls``, whose unit and limits the ``inherit`` settings take; ``defaults``: an
+    instance whose values are the defaults (else the dataclass's own); ``extra``: fields that
+    are not settings (name → (annotation, default)); ``order``: the fields' order, where it is
+    not the dataclass's (a request's JSON form, e.g. an idempotency fingerprint, keeps it)."""
+    fields: dict[str, Any] = {}
+    for field_name, (kind, setting) in settings_of(cls).items():
+        if field_name in exclude:
+            continue
+        if nested and field_name in nested:
+            model = nested[field_name]
+            fields[field_name] = (model, Field(default_factory=model, description=setting.doc))
+            continue
+        own = setting
+        if setting.inherit and parent is not None:
+            own = dataclasses.replace(setting, unit=parent.unit, limits=parent.limits)
+        default = _default(cls, field_name, defaults, field_name in required)
+        fields[field_name] = (_annotation(kind), request_field(own, default))
+    fields.update(extra or {})
+    if order:
+        fields = {name: fields[name] for name in order}
+    model = create_model(name, __base__=base, __doc__=doc or cls.__doc__, **fields)
+    model.settings_class = cls
+    return model
+
+
+def request_field(setting: Setting, default: Any = ...) -> Any:
+    """A pydantic ``Field`` of one setting: its default, description and request bounds."""
+    bounds: Interval = setting.request
+    given = {"gt": bounds.gt, "ge": bounds.ge, "lt": bounds.lt, "le": bounds.le}
+    limits = {name: value for name, value in given.items() if value is not None}
+    if default is not ...:
+        limits["default"] = default
+    return Field(description=describe(setting, bounds), **limits)
+
+
+def _default(cls: type, name: str, defaults: object | None, required: bool) -> Any:
+    if required:
+        return ...
+    if defaults is not None:
+        return getattr(defaults, name)
+    f = next(f for f in dataclasses.fields(cls) if f.name == name)
+    if f.default_factory is not dataclasses.MISSING:
+        return f.default_factory()
+    return f.default if f.default is not dataclasses.MISSING else ...
+
+
+def _annotation(kind: Any) -> Any:
+    """The strict request type of a setting's type (see :mod:`service.schemas.common`)."""
+    if kind is bool:
+        return StrictBool
+    if kind is int:
+        return Int
+    if kind is float:
+        return Float
+    if isinstance(kind, type) and issubclass(kind, enum.Enum):
+        return kind
+    raise TypeError(f"no request type for {kind!r}")
