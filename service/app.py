@@ -12,7 +12,7 @@ from contextlib import asynccontextmanager
 
 from fastapi import APIRouter, FastAPI
 
-from service.api import analyses, errors, genomes, health, jobs, plots
+from service.api import analyses, defaults, errors, genomes, health, jobs, plots
 from service.api.dashboard import include_dashboard
 from service.api.deps import TokenDep
 from service.api.polling import Renderings
@@ -50,6 +50,7 @@ def create_app(settings: ServiceSettings | None = None) -> FastAPI:
     v1.include_router(plots.router)
     v1.include_router(analyses.router)
     v1.include_router(genomes.router)
+    v1.include_router(defaults.router)
     app.include_router(v1)
     app.include_router(health.router)
     include_dashboard(app)

@@ -141,7 +141,7 @@
   }
 
   const percent = (value) => (typeof value === "number" ? `${fixed(value, 2)} %` : "—");
-  const recoveryUnit = (mode) => (mode === "offline" ? "episodes" : "s");
+  const recoveryUnit = (mode) => (mode === "offline" ? "episodes" : "seconds"); // sim.Mode.recovery_unit
 
   function recovery(value, unit) {
     return typeof value === "number" && Number.isFinite(value) ? `${fixed(value, 2)} ${unit}` : "—";
@@ -231,6 +231,7 @@
     $("job-view").hidden = true;
     $("list-view").hidden = false;
     document.title = "slipevo dashboard";
+    loadFormDefaults();
     poll(refreshList);
   }
 
@@ -325,6 +326,35 @@
     const name = form.elements.namedItem("name").value.trim();
     if (name) request.name = name;
     return request;
+  }
+
+  /** The form's defaults and bounds come from the service (GET /v1/defaults), once. */
+  let formDefaults = null;
+
+  async function loadFormDefaults() {
+    if (formDefaults) return;
+    try {
+      formDefaults = await (await api("/v1/defaults")).json();
+    } catch {
+      return; // asked again on the next visit of the list (e.g. once the token is given)
+    }
+    for (const control of form.querySelectorAll("input[data-loc], select[data-loc]")) {
+      const loc = control.dataset.loc;
+      const value = loc
+        .split(".")
+        .reduce((node, key) => (node == null ? node : node[key]), formDefaults.job);
+      if (control.tagName === "SELECT") {
+        for (const option of control.options) option.defaultSelected = option.value === value;
+        continue;
+      }
+      if (value !== undefined) control.defaultValue = value === null ? "" : String(value);
+      const field = formDefaults.fields[loc];
+      if (!field) continue;
+      if (field.ge !== null && field.ge !== undefined) control.min = String(field.ge);
+      if (field.le !== null && field.le !== undefined) control.max = String(field.le);
+      if (field.description) control.title = field.description;
+    }
+    form.dataset.defaults = "loaded";
   }
 
   function clearFormErrors() {

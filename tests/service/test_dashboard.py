@@ -1,7 +1,8 @@
 """The web dashboard at ``/``.
 
 - the page and its static files are served, with their content types, without the API token
-  (the API itself still wants it), and the submit form's defaults are JobCreate's;
+  (the API itself still wants it), and the submit form's defaults and bounds are the API's
+  (``GET /v1/defaults``);
 - in a real headless Chromium (Debian's, driven by playwright) on a real ``slipevo serve`` and
   ``slipevo worker``: the page asks for the token, shows the empty job list, reports a 422 next
   to the form, submits a tiny job, follows it to ``succeeded`` in the list and shows its best
@@ -26,6 +27,7 @@ from subprocesses import Processes, free_port, wait_for
 from service.app import create_app
 from service.schemas.jobs import JobCreate
 from service.settings import ServiceSettings
+from worker.settings import EvolutionSettings
 
 STATIC = Path(__file__).resolve().parents[2] / "service" / "static"
 TOKEN = "dashboard-test-token"
@@ -97,32 +99,35 @@ def test_the_page_and_its_files_need_no_token(tmp_path: Path) -> None:
         assert "/" not in client.get("/openapi.json", headers=headers).json()["paths"]
 
 
-def test_the_form_defaults_are_the_schemas() -> None:
+def test_the_form_takes_its_defaults_and_bounds_from_the_api(tmp_path: Path) -> None:
+    """The page states no default or bound of its own: app.js fills the form from
+    ``GET /v1/defaults`` (JobCreate's defaults, generations those of the evolution settings),
+    whose every field the form has."""
     html = (STATIC / "index.html").read_text()
     inputs = {
-        loc: value
-        for tag in re.findall(r"<input [^>]*>", html)
+        loc: tag for tag in re.findall(r"<input [^>]*>", html)
         if (loc := _attribute(tag, "data-loc")) is not None
-        and (value := _attribute(tag, "value")) is not None
-    }
-    defaults = JobCreate.model_validate(
-        {"mode": "online", "criterion": "success_rate", "generations": 1}
-    ).model_dump()
-    for loc, value in inputs.items():
-        if loc == "generations":  # required: the form proposes a value
-            assert int(value) >= 1
-            continue
-        expected: Any = defaults
+    }  # fmt: skip
+    for loc, tag in inputs.items():
+        assert _attribute(tag, "value") in (None, ""), loc
+        assert _attribute(tag, "min") is None and _attribute(tag, "max") is None, loc
+    assert " selected" not in html
+    script = (STATIC / "app.js").read_text()
+    assert 'api("/v1/defaults")' in script and "control.defaultValue" in script
+    database_url = f"sqlite:///{tmp_path / 'slipevo.db'}"
+    with TestClient(create_app(ServiceSettings(database_url=database_url))) as client:
+        defaults = client.get("/v1/defaults").json()
+    job = defaults["job"]
+    assert JobCreate.model_validate(job).to_settings() == EvolutionSettings()
+    for loc in inputs:
+        value: Any = job
         for part in loc.split("."):
-            expected = expected[part]
-        if expected is None:
-            assert value == "", loc
-        else:
-            assert float(value) == expected, loc
+            value = value[part]
+        assert loc == "name" or loc in defaults["fields"], loc
     grid = {f"grid.{axis}.{key}" for axis in ("angles", "stiffness") for key in ("min", "max")}
-    assert {"population", "seed", "name", "scenario.t_max"} | grid <= set(inputs)
+    assert {"generations", "population", "seed", "name", "scenario.t_max"} | grid <= set(inputs)
     for loc in ("mode", "criterion"):
-        assert f'data-loc="{loc}"' in html
+        assert f'data-loc="{loc}"' in html and isinstance(job[loc], str)
 
 
 def _attribute(tag: str, name: str) -> str | None:
@@ -193,6 +198,10 @@ def test_a_job_from_the_form_to_its_results(tmp_path: Path, processes: Processes
             page.get_by_role("button", name="Save token").click()
             expect(page.locator("#token-panel")).to_be_hidden()
             expect(page.locator("#jobs-empty")).to_contain_text("No jobs yet")
+            # The form's defaults are the service's (GET /v1/defaults), not the page's.
+            generations = page.get_by_label("Generations", exact=True)
+            expect(generations).to_have_value(str(EvolutionSettings().generations))
+            expect(page.get_by_label("Population", exact=True)).to_have_attribute("min", "4")
             assert page.evaluate("localStorage.getItem('slipevo.apiToken')") == TOKEN
 
             # A refused job: the service's 422 is shown next to the field.

@@ -1,0 +1,62 @@
+"""Schema of ``GET /v1/defaults``: a job request's defaults and every field's bounds, derived
+from the request models (and so from the settings' one declaration, :mod:`sim.settings`)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import annotated_types
+from pydantic import BaseModel, Field
+
+from service.schemas.jobs import JobCreate
+from service.schemas.settings import SettingsIn
+from worker.settings import EvolutionSettings
+
+
+class FieldPublic(BaseModel):
+    """One request field: its meaning and unit, default and bounds (null: unbounded)."""
+
+    description: str | None
+    default: Any = None
+    gt: float | None = None
+    ge: float | None = None
+    lt: float | None = None
+    le: float | None = None
+
+
+class DefaultsPublic(BaseModel):
+    """What a form needs to propose a job request."""
+
+    job: dict[str, Any] = Field(
+        description="a JobCreate body of the defaults (mode, criterion and generations: those of "
+        "the evolution settings)"
+    )
+    fields: dict[str, FieldPublic] = Field(
+        description="every number field of JobCreate by its dotted path, e.g. grid.angles.min"
+    )
+
+
+def job_defaults() -> DefaultsPublic:
+    """The defaults and bounds of a job request."""
+    settings = EvolutionSettings()
+    required = {"mode": settings.mode, "criterion": settings.criterion}
+    job = JobCreate.model_validate({**required, "generations": settings.generations})
+    body = job.model_dump(mode="json")
+    return DefaultsPublic(job=body, fields=dict(_fields(type(job), body, "")))
+
+
+def _fields(model: type[BaseModel], values: dict[str, Any], prefix: str) -> Any:
+    for name, info in model.model_fields.items():
+        annotation = info.annotation
+        if isinstance(annotation, type) and issubclass(annotation, SettingsIn):
+            yield from _fields(annotation, values[name], f"{prefix}{name}.")
+            continue
+        bounds = {
+            key: getattr(item, key)
+            for item in info.metadata
+            for key in ("gt", "ge", "lt", "le")
+            if isinstance(item, annotated_types.BaseMetadata) and hasattr(item, key)
+        }
+        if bounds or isinstance(values[name], int | float):
+            default = values[name]
+            yield f"{prefix}{name}", FieldPublic(description=info.description, default=default, **bounds)
