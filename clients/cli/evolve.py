@@ -16,6 +16,7 @@ from rich.console import Console
 
 from clients.cli import options
 from clients.cli.progress import GenerationProgress, figures_text
+from sim.settings import Interval, settings_of
 from worker.fitness import Criterion
 from worker.ga import evolve as run_ga
 from worker.run import Workers, best_record, evaluator_for
@@ -23,6 +24,10 @@ from worker.settings import EvolutionSettings
 from worker.state import GAState, load_checkpoint, save_checkpoint
 
 GA_PANEL = "Genetic algorithm (SPEC §5)"
+#: The defaults of the GA options (the settings' own, :class:`EvolutionSettings`).
+DEFAULTS = EvolutionSettings()
+_GA = settings_of(EvolutionSettings)
+_MIN_GENERATIONS = _GA["generations"][1].request.ge  # a run evaluates at least one
 
 CriterionOption = Annotated[
     Criterion,
@@ -37,19 +42,29 @@ GenerationsOption = Annotated[
     int | None,
     typer.Option(
         "--generations",
-        min=1,
-        show_default="100",
-        help="Populations to evaluate (generation 0 is the random one).",
+        min=_MIN_GENERATIONS,
+        show_default=str(DEFAULTS.generations),
+        help=options.help_of(EvolutionSettings, "generations", Interval(ge=_MIN_GENERATIONS)),
         rich_help_panel=GA_PANEL,
     ),
 ]
 PopulationOption = Annotated[
     int,
-    typer.Option("--population", min=4, help="Genomes per generation.", rich_help_panel=GA_PANEL),
+    typer.Option(
+        "--population",
+        min=_GA["population"][1].ge,
+        help=options.help_of(EvolutionSettings, "population"),
+        rich_help_panel=GA_PANEL,
+    ),
 ]
 SeedOption = Annotated[
     int,
-    typer.Option("--seed", min=0, help="Seeds the run's only generator.", rich_help_panel=GA_PANEL),
+    typer.Option(
+        "--seed",
+        min=_GA["seed"][1].ge,
+        help=options.help_of(EvolutionSettings, "seed"),
+        rich_help_panel=GA_PANEL,
+    ),
 ]
 WorkersOption = Annotated[
     Workers,
@@ -82,10 +97,10 @@ ResumeOption = Annotated[
 
 def evolve(
     mode: options.Mode,
-    criterion: CriterionOption = Criterion.SUCCESS_RATE,
+    criterion: CriterionOption = DEFAULTS.criterion,
     generations: GenerationsOption = None,
-    population: PopulationOption = 50,
-    seed: SeedOption = 0,
+    population: PopulationOption = DEFAULTS.population,
+    seed: SeedOption = DEFAULTS.seed,
     angles: options.Angles = options.DEFAULT_GRID.angles,
     stiffness: options.Stiffness = options.DEFAULT_GRID.stiffness,
     t_max: options.TMax = options.DEFAULT_SCENARIO.t_max,
@@ -110,7 +125,7 @@ def evolve(
         settings = EvolutionSettings(
             mode=mode,
             criterion=criterion,
-            generations=100 if generations is None else generations,
+            generations=DEFAULTS.generations if generations is None else generations,
             population=population,
             seed=seed,
             grid=options.make_grid(angles, stiffness),

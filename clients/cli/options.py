@@ -26,9 +26,17 @@ from typing import Annotated
 import typer
 
 import sim
+from sim.settings import Interval, describe, settings_of
 
 DEFAULT_GRID = sim.Grid()
 DEFAULT_SCENARIO = sim.Scenario()
+
+
+def help_of(cls: type, name: str, bounds: Interval | None = None, tail: str = "") -> str:
+    """The help of the setting ``name`` of the dataclass ``cls``: its meaning, unit and bounds
+    (the model's, or ``bounds``), from its one declaration (:mod:`sim.settings`)."""
+    text = describe(settings_of(cls)[name][1], bounds)
+    return f"{text[:1].upper()}{text[1:]}{tail}."
 
 GRID_PANEL = "Start grid (SPEC §2)"
 SCENARIO_PANEL = "Scenario (SPEC §1)"
@@ -61,7 +69,7 @@ Angles = Annotated[
         parser=parse_axis,
         metavar="MIN:MAX:COUNT",
         show_default=axis_text(DEFAULT_GRID.angles),
-        help="Start angles of attack, degrees from the horizontal.",
+        help=help_of(sim.Grid, "angles"),
         rich_help_panel=GRID_PANEL,
     ),
 ]
@@ -72,7 +80,7 @@ Stiffness = Annotated[
         parser=parse_axis,
         metavar="MIN:MAX:COUNT",
         show_default=axis_text(DEFAULT_GRID.stiffness),
-        help="Start leg stiffnesses, N/m.",
+        help=help_of(sim.Grid, "stiffness"),
         rich_help_panel=GRID_PANEL,
     ),
 ]
@@ -81,7 +89,7 @@ TMax = Annotated[
     typer.Option(
         "--t-max",
         metavar="SECONDS",
-        help="A run that has not fallen by then survives.",
+        help=help_of(sim.Scenario, "t_max"),
         rich_help_panel=SCENARIO_PANEL,
     ),
 ]
@@ -90,7 +98,7 @@ Dt = Annotated[
     typer.Option(
         "--dt",
         metavar="SECONDS",
-        help="RK4 step of the stance phase, in (0, 0.01].",
+        help=help_of(sim.Scenario, "dt"),
         rich_help_panel=SCENARIO_PANEL,
     ),
 ]
@@ -99,7 +107,7 @@ StepHeight = Annotated[
     typer.Option(
         "--step-height",
         metavar="METRES",
-        help="Ground level after --step-time (negative is a step down).",
+        help=help_of(sim.Scenario, "step_height"),
         rich_help_panel=SCENARIO_PANEL,
     ),
 ]
@@ -108,7 +116,7 @@ StepTime = Annotated[
     typer.Option(
         "--step-time",
         metavar="SECONDS",
-        help="Flights with an apex at or after this time see --step-height.",
+        help=help_of(sim.Scenario, "step_time"),
         rich_help_panel=SCENARIO_PANEL,
     ),
 ]
@@ -116,7 +124,7 @@ Shortcut = Annotated[
     bool,
     typer.Option(
         "--shortcut/--no-shortcut",
-        help="Skip ahead on periodic gaits (exact, SPEC §6).",
+        help=help_of(sim.Scenario, "shortcut"),
         rich_help_panel=SCENARIO_PANEL,
     ),
 ]

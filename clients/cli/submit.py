@@ -12,11 +12,16 @@ import typer
 
 import sim
 from clients.cli import options
-from clients.cli.evolve import CriterionOption, GenerationsOption, PopulationOption, SeedOption
+from clients.cli.evolve import (
+    DEFAULTS,
+    CriterionOption,
+    GenerationsOption,
+    PopulationOption,
+    SeedOption,
+)
 from clients.cli.remote import TokenOption, UrlOption, connect
 from clients.cli.watch import PollOption, follow
 from clients.client import DEFAULT_URL, WAIT_SECONDS
-from worker.fitness import Criterion
 
 JOB_PANEL = "Job"
 
@@ -28,10 +33,10 @@ def axis_in(axis: sim.Axis) -> dict[str, Any]:
 
 def submit(
     mode: options.Mode,
-    criterion: CriterionOption = Criterion.SUCCESS_RATE,
+    criterion: CriterionOption = DEFAULTS.criterion,
     generations: GenerationsOption = None,
-    population: PopulationOption = 50,
-    seed: SeedOption = 0,
+    population: PopulationOption = DEFAULTS.population,
+    seed: SeedOption = DEFAULTS.seed,
     angles: options.Angles = options.DEFAULT_GRID.angles,
     stiffness: options.Stiffness = options.DEFAULT_GRID.stiffness,
     t_max: options.TMax = options.DEFAULT_SCENARIO.t_max,
@@ -64,7 +69,7 @@ def submit(
     body: dict[str, Any] = {
         "mode": mode,
         "criterion": criterion,
-        "generations": 100 if generations is None else generations,
+        "generations": DEFAULTS.generations if generations is None else generations,
         "population": population,
         "seed": seed,
         "priority": priority,
