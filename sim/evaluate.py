@@ -127,9 +127,8 @@ def evaluate(
     body: Body | None = None,
     rules: Rules | None = None,
 ) -> Evaluation:
-    """Evaluate genomes (shape (n, 10) or (10,)) over the grid; ``None`` is the baseline.
-
-    The baseline is the non-adapting model: adaptation switched off (``adapt="none"``).
+    """Evaluate genomes (shape (n, 10) or (10,)) over the grid; ``None`` is the non-adapting
+    model: adaptation switched off (``adapt="none"``).
     """
     grid = grid or Grid()
     if genomes is None:

@@ -27,8 +27,11 @@ REAL_GENES = (3, 4, 8, 9)
 AMOUNT_MIN, AMOUNT_MAX = 0.01, 0.99
 ANGLE, STIFFNESS = 0, 5  # offset of each parameter's five genes
 
-#: A genome that is valid but is only ever used with adaptation switched off.
+#: The genome of the non-adapting model (SPEC §4): valid, but only ever used with adaptation
+#: switched off (``adapt="none"``); the command line calls the model ``baseline``.
 BASELINE = np.array([0, 0, 0, 0.01, 0.01, 0, 0, 0, 0.01, 0.01], dtype=float)
+#: How the non-adapting model is written where a rule set's rendering would be.
+NON_ADAPTING = "non-adapting (fixed angle and stiffness)"
 
 
 class GenomeError(ValueError):

@@ -91,7 +91,7 @@ def trace(
 ) -> Trajectory:
     """Run one lane from start = (angle in deg, stiffness in N/m) and keep its trajectory.
 
-    ``genome`` None is the non-adapting baseline. ``flight_samples`` points per flight half,
+    ``genome`` None is the non-adapting model. ``flight_samples`` points per flight half,
     fewer when the flights would have more than ``path_points`` in all; at most
     ``path_points`` stance points. The lane runs without the SPEC §6 shortcut (a
     skipped stride has no path to draw); its discrete results equal :func:`sim.evaluate`'s, the

@@ -61,7 +61,7 @@ def best_record(settings: EvolutionSettings, state: GAState) -> dict[str, Any]:
         "rendering": gn.render(best.genome),
         "success_rate": best.success_rate,
         "mean_recovery": best.mean_recovery,
-        "recovery_unit": "episodes" if settings.mode == "offline" else "seconds",
+        "recovery_unit": settings.mode.recovery_unit,
         "generation": best.generation,
         "generations_evaluated": state.generation,
         "settings": settings.to_dict(),

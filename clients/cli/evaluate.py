@@ -1,4 +1,4 @@
-"""``slipevo evaluate``: one or more rule sets (or the baseline) over the start grid."""
+"""``slipevo evaluate``: one or more rule sets (or the non-adapting model) over the start grid."""
 
 import json
 import time
@@ -67,7 +67,7 @@ def evaluate(
 def print_header(console: Console, record: dict[str, object]) -> None:
     """Two lines: the rule set, then mode, success rate and mean recovery."""
     if record["genome"] is None:
-        console.print(Text("baseline", style="bold") + Text(" — the non-adapting model"))
+        console.print(Text(str(record["rendering"]), style="bold"))
     else:
         console.print(Text(str(record["rendering"]), style="bold"), soft_wrap=True)
     line = Text(f"{record['mode']}  ·  success ")

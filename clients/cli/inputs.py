@@ -1,6 +1,6 @@
 """Genomes from the command line: ``--genome G`` and ``--genomes-file F``.
 
-``None`` stands for the non-adapting baseline (``--genome baseline``), as in :func:`sim.evaluate`.
+``None`` stands for the non-adapting model (``--genome baseline``), as in :func:`sim.evaluate`.
 Every bad input raises ``typer.BadParameter`` naming the option and, in a file, the genome.
 """
 

@@ -1,8 +1,8 @@
 """Per-genome figures of an :class:`sim.Evaluation`, as JSON-ready dicts.
 
-One record per genome: the genome (``None`` for the baseline), its rendering, the mode, the
-fitness figures of SPEC §4 and every grid and scenario setting, so that a record alone says how
-to reproduce it.
+One record per genome: the genome (``None`` for the non-adapting model), its rendering, the
+mode, the fitness figures of SPEC §4 and every grid and scenario setting, so that a record alone
+says how to reproduce it.
 """
 
 from dataclasses import asdict
@@ -12,29 +12,22 @@ import numpy as np
 
 import sim
 
-BASELINE_RENDERING = "baseline"
-
-
-def is_baseline(evaluation: sim.Evaluation) -> bool:
+def is_non_adapting(evaluation: sim.Evaluation) -> bool:
     """Whether the evaluation is of the non-adapting model (adaptation switched off)."""
     return evaluation.problem.adapt is sim.Adapt.NONE
 
 
-def recovery_unit(mode: sim.Mode | str) -> str:
-    """The unit of recovery: failed episodes offline, seconds online (SPEC §4)."""
-    return "episodes" if sim.Mode(mode) is sim.Mode.OFFLINE else "s"
-
-
 def rendering(evaluation: sim.Evaluation, index: int) -> str:
-    """Readable form of genome ``index`` (``baseline`` for the non-adapting model)."""
-    if is_baseline(evaluation):
-        return BASELINE_RENDERING
+    """Readable form of genome ``index`` (:data:`sim.genome.NON_ADAPTING` for the non-adapting
+    model)."""
+    if is_non_adapting(evaluation):
+        return sim.genome.NON_ADAPTING
     return sim.genome.render(evaluation.genomes[index])
 
 
 def records(evaluation: sim.Evaluation) -> list[dict[str, Any]]:
     """One JSON-ready record per genome of ``evaluation``, in order."""
-    baseline = is_baseline(evaluation)
+    non_adapting = is_non_adapting(evaluation)
     problem = evaluation.problem
     starts = evaluation.grid.size
     successes = evaluation.success.reshape(len(evaluation.genomes), -1).sum(axis=1)
@@ -42,13 +35,13 @@ def records(evaluation: sim.Evaluation) -> list[dict[str, Any]]:
     for i, genes in enumerate(evaluation.genomes):
         result.append(
             {
-                "genome": None if baseline else [float(g) for g in genes],
+                "genome": None if non_adapting else [float(g) for g in genes],
                 "rendering": rendering(evaluation, i),
                 "mode": str(problem.mode),
                 "adapt": str(problem.adapt),
                 "success_rate": float(evaluation.success_rate[i]),
                 "mean_recovery": float(evaluation.mean_recovery[i]),
-                "recovery_unit": recovery_unit(problem.mode),
+                "recovery_unit": sim.Mode(problem.mode).recovery_unit,
                 "successes": int(successes[i]),
                 "starts": int(starts),
                 "grid": _plain(asdict(evaluation.grid)),

@@ -204,7 +204,7 @@ def ga_run(
 ) -> dict[str, Any]:
     """One GA run: its best record, per-generation stats and wall time (s)."""
     settings = config.settings(mode, criterion, seed)
-    unit = "episodes" if mode == sim.Mode.OFFLINE else "seconds"
+    unit = sim.Mode(mode).recovery_unit
     start = time.perf_counter()
 
     def report(state: Any) -> None:

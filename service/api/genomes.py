@@ -32,14 +32,10 @@ def best_genomes(
             rendering=sim.genome.render(np.asarray(g.genome)),
             success_rate=g.success_rate,
             mean_recovery=g.mean_recovery,
-            recovery_unit=recovery_unit(g.mode),
+            recovery_unit=sim.Mode(g.mode).recovery_unit,
             generation=g.generation,
         )
         for g in found
     ]
     return GenomesPublic(data=data, count=len(data))
 
-
-def recovery_unit(mode: str) -> str:
-    """The unit of mean recovery in ``mode`` (as ``worker.run.best_record``)."""
-    return "episodes" if mode == sim.Mode.OFFLINE else "seconds"

@@ -47,7 +47,7 @@ def test_json_equals_an_independent_evaluation(runner: CliRunner, mode: str) -> 
     assert record["mean_recovery"] == float(ev.mean_recovery[0])
     assert record["successes"] == int(ev.success.sum())
     assert record["starts"] == 25
-    assert record["recovery_unit"] == ("episodes" if mode == "offline" else "s")
+    assert record["recovery_unit"] == ("episodes" if mode == "offline" else "seconds")
     assert record["grid"] == {
         "angles": {"min": 60.0, "max": 80.0, "count": 5},
         "stiffness": {"min": 10_000.0, "max": 40_000.0, "count": 5},
@@ -71,7 +71,7 @@ def test_json_scenario_options_reach_the_model(runner: CliRunner) -> None:
     scenario = sim.Scenario(t_max=10, dt=0.002, step_height=-0.1, step_time=5, shortcut=False)
     ev = sim.evaluate(None, "online", grid=SMALL_GRID, scenario=scenario)
     assert record["genome"] is None
-    assert record["rendering"] == "baseline"
+    assert record["rendering"] == sim.genome.NON_ADAPTING
     assert record["adapt"] == "none"
     assert record["scenario"] == {
         "t_max": 10.0,
@@ -92,7 +92,7 @@ def test_baseline_on_the_default_grid_matches_spec(runner: CliRunner, mode: str)
     assert code == 0, err
     assert "2.81%" in out
     assert "45 of 1,600 starts" in out
-    unit = "episodes" if mode == "offline" else "s"
+    unit = "episodes" if mode == "offline" else "seconds"
     assert f"97.19 {unit}" in out
     rows = [line for line in out.splitlines() if ROW.match(line)]
     assert len(rows) == 40
