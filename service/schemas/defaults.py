@@ -18,10 +18,10 @@ class FieldPublic(BaseModel):
 
     description: str | None
     default: Any = None
-    gt: float | None = None
-    ge: float | None = None
-    lt: float | None = None
-    le: float | None = None
+    gt: int | float | None = None
+    ge: int | float | None = None
+    lt: int | float | None = None
+    le: int | float | None = None
 
 
 class DefaultsPublic(BaseModel):
@@ -59,4 +59,5 @@ def _fields(model: type[BaseModel], values: dict[str, Any], prefix: str) -> Any:
         }
         if bounds or isinstance(values[name], int | float):
             default = values[name]
-            yield f"{prefix}{name}", FieldPublic(description=info.description, default=default, **bounds)
+            public = FieldPublic(description=info.description, default=default, **bounds)
+            yield f"{prefix}{name}", public

@@ -1,0 +1,149 @@
+"""Each setting is declared once (:mod:`sim.settings`): the API's request models, its
+``GET /v1/defaults``, the command-line options and the dashboard's form all derive from it."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+from typing import Annotated, Any
+
+import pytest
+from annotated_types import Interval
+from fastapi.testclient import TestClient
+from pydantic import ValidationError
+from typer.testing import CliRunner
+
+import sim
+from clients.cli import options
+from clients.cli.main import app as cli
+from service.schemas.analyses import AnalysisCreate
+from service.schemas.jobs import GridIn, JobCreate, ScenarioIn
+from service.schemas.settings import request_model
+from sim.settings import Setting, check, describe, settings_of
+from worker.settings import EvolutionSettings
+
+ROOT = Path(__file__).resolve().parents[2]
+GRID_AXES = ("angles", "stiffness")
+
+
+def _declared() -> dict[str, tuple[Any, Setting]]:
+    """Every number field of JobCreate → (its default, its setting as a request sees it)."""
+    out: dict[str, tuple[Any, Setting]] = {}
+    for name in ("generations", "population", "seed"):
+        out[name] = (getattr(EvolutionSettings(), name), settings_of(EvolutionSettings)[name][1])
+    for name, (_, setting) in settings_of(sim.Scenario).items():
+        if name != "shortcut":
+            out[f"scenario.{name}"] = (getattr(sim.Scenario(), name), setting)
+    for axis in GRID_AXES:
+        parent = settings_of(sim.Grid)[axis][1]
+        for name, (_, setting) in settings_of(sim.Axis).items():
+            if setting.inherit:
+                setting = dataclasses.replace(setting, unit=parent.unit, limits=parent.limits)
+            out[f"grid.{axis}.{name}"] = (getattr(getattr(sim.Grid(), axis), name), setting)
+    return out
+
+
+def test_defaults_are_the_settings_own_with_every_fields_bounds(sqlite_client: TestClient) -> None:
+    answer = sqlite_client.get("/v1/defaults")
+    assert answer.status_code == 200
+    body = answer.json()
+    assert JobCreate.model_validate(body["job"]).to_settings() == EvolutionSettings()
+    assert body["job"]["generations"] == EvolutionSettings().generations == 100
+    declared = _declared()
+    assert set(body["fields"]) == set(declared) | {"priority"}  # the queue's own setting
+    for path, (default, setting) in declared.items():
+        field = body["fields"][path]
+        bounds = setting.request
+        assert field["default"] == default, path
+        expected = {"gt": bounds.gt, "ge": bounds.ge, "lt": bounds.lt, "le": bounds.le}
+        assert {k: field[k] for k in expected} == expected, path
+        assert describe(setting, bounds) == field["description"], path
+
+
+def test_the_openapi_schema_states_the_declared_bounds(sqlite_client: TestClient) -> None:
+    schemas = sqlite_client.get("/openapi.json").json()["components"]["schemas"]
+    dt = schemas["ScenarioIn"]["properties"]["dt"]
+    assert (dt["minimum"], dt["maximum"], dt["default"]) == (1e-5, 0.01, sim.Scenario().dt)
+    angle_max = schemas["AngleAxisIn"]["properties"]["max"]
+    assert (angle_max["exclusiveMinimum"], angle_max["maximum"]) == (0, 90)
+    population = schemas["JobCreate"]["properties"]["population"]
+    assert (population["minimum"], population["maximum"], population["default"]) == (4, 500, 50)
+    assert "generations" in schemas["JobCreate"]["required"]
+    assert "shortcut" not in schemas["ScenarioIn"]["properties"]
+
+
+def test_a_bound_declared_in_one_place_reaches_the_request_model_and_the_cli_help() -> None:
+    """A dataclass with one setting: its request model and its option's help follow it."""
+
+    @dataclasses.dataclass(frozen=True)
+    class Toy:
+        depth: Annotated[
+            float, Setting("m", "how deep", ge=0, limits=Interval(le=3))
+        ] = 1.0
+
+        def __post_init__(self) -> None:
+            check(self)
+
+    model = request_model(Toy, "ToyIn")
+    assert model.model_validate({"depth": 3}).value() == Toy(3.0)
+    assert model.model_validate({}).value() == Toy()
+    for refused in (-1, 3.5):
+        with pytest.raises(ValidationError):
+            model.model_validate({"depth": refused})
+    assert model.model_json_schema()["properties"]["depth"]["maximum"] == 3
+    assert options.help_of(Toy, "depth") == "How deep; m, >= 0."
+    assert Toy(5.0).depth == 5.0  # the model's own bound is the lower one only
+
+
+def test_the_cli_options_take_their_help_and_defaults_from_the_settings() -> None:
+    result = CliRunner().invoke(cli, ["evolve", "--help"], env={"COLUMNS": "300"})
+    assert result.exit_code == 0
+    text = " ".join(result.output.split())
+    for cls, name in ((sim.Scenario, "dt"), (sim.Scenario, "t_max"), (EvolutionSettings, "seed")):
+        assert options.help_of(cls, name) in text, name
+    assert "default: 100" in text  # generations: EvolutionSettings'
+    assert "default: 50" in text  # population
+    assert "x>=4" in text  # population's bound, as typer shows it
+
+
+def test_scenario_and_grid_requests_build_the_dataclasses() -> None:
+    assert ScenarioIn().to_scenario() == sim.Scenario()
+    assert GridIn().to_grid() == sim.Grid()
+    with pytest.raises(ValidationError, match="max must exceed min"):
+        GridIn.model_validate({"angles": {"min": 80, "max": 60}})
+
+
+def test_the_docs_state_the_declared_limits() -> None:
+    """README.md and docs/MODEL.md name the request limits; they are the declared ones."""
+    root = ROOT
+    scenario, ga = settings_of(sim.Scenario), settings_of(EvolutionSettings)
+    dt = scenario["dt"][1].request
+    most_time = scenario["t_max"][1].request.le
+    assert scenario["step_time"][1].request.le == most_time
+    population = ga["population"][1].request
+    generations = ga["generations"][1].request
+    axis = settings_of(sim.Axis)["count"][1].request
+    phrases = [
+        f"`dt` from {dt.ge:g} s to {dt.le:g} s",
+        f"up to {most_time:,.0f} s",
+        f"{axis.le} values per grid axis",
+        f"population {population.ge} to {population.le}",
+        f"{generations.le:,} generations",
+    ]
+    for doc in ("README.md", "docs/MODEL.md"):
+        text = " ".join((root / doc).read_text().split())
+        for phrase in phrases:
+            assert phrase in text, (doc, phrase)
+
+
+def test_a_requests_json_form_is_the_previous_releases() -> None:
+    """The idempotency fingerprint hashes a request's ``model_dump_json()``: the derived models
+    dump a request exactly as the hand-written ones of the previous release did (the fixture's
+    strings), so that a key used before an upgrade still replays its job after it."""
+    fixture = ROOT / "tests" / "worker" / "fixtures" / "main_checkpoint.json"
+    requests = json.loads(fixture.read_text())["requests"]
+    job, job_json = requests["job"]
+    analysis, analysis_json = requests["analysis"]
+    assert JobCreate.model_validate(job).model_dump_json() == job_json
+    assert AnalysisCreate.model_validate(analysis).model_dump_json() == analysis_json
