@@ -3,10 +3,10 @@
 Every constant is SPEC.md's default; every one may be overridden. All are frozen dataclasses so
 that they can be hashed, compared and shipped to Ray workers as they are.
 
-Each field is the one declaration of its setting: type, default, and (a :class:`sim.settings.Setting`)
-unit, meaning, the model's bounds (checked here) and a request's limits (the service's API and
-``slipevo analyze``; see :mod:`sim.settings`). Units: metres, seconds, kilograms, newtons per
-metre, degrees for angles.
+Each field is the one declaration of its setting: type, default and, in a
+:class:`sim.settings.Setting`, unit, meaning, the model's bounds (checked here) and a request's
+limits (the service's API and ``slipevo analyze``; see :mod:`sim.settings`). Units: metres,
+seconds, kilograms, newtons per metre, degrees for angles.
 """
 
 from __future__ import annotations

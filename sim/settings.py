@@ -21,7 +21,6 @@ JSON round trip) is derived from these declarations.
 from __future__ import annotations
 
 import dataclasses
-import functools
 import math
 import typing
 from collections.abc import Iterator
@@ -111,9 +110,17 @@ def describe(setting: Setting, interval: Interval | None = None, unit: str | Non
     return f"{setting.doc}; {tail}" if tail else setting.doc
 
 
-@functools.cache
+_DECLARED: dict[type, dict[str, tuple[Any, Setting]]] = {}
+
+
 def settings_of(cls: type) -> dict[str, tuple[Any, Setting]]:
     """Field name → (type, :class:`Setting`) of the dataclass ``cls``, in field order."""
+    if cls not in _DECLARED:
+        _DECLARED[cls] = _declared(cls)
+    return _DECLARED[cls]
+
+
+def _declared(cls: type) -> dict[str, tuple[Any, Setting]]:
     hints = typing.get_type_hints(cls, include_extras=True)
     found = {}
     for f in dataclasses.fields(cls):
@@ -142,7 +149,7 @@ def check(obj: object) -> None:
             raise ValueError(f"{name}.{field_name} must be {bounds}{unit}, got {value!r}")
 
 
-def within(value: float, interval: Interval) -> bool:
+def within(value: Any, interval: Interval) -> bool:
     """Whether ``value`` lies in ``interval``."""
     return (
         (interval.gt is None or value > interval.gt)
@@ -150,4 +157,3 @@ def within(value: float, interval: Interval) -> bool:
         and (interval.lt is None or value < interval.lt)
         and (interval.le is None or value <= interval.le)
     )
-

@@ -30,12 +30,11 @@ from dataclasses import asdict, dataclass, field, replace
 from enum import StrEnum
 from typing import Any
 
-from sim.settings import CONFIG, interval_text, settings_of, within
-
 import numpy as np
 
 import sim
 from sim import genome as gn
+from sim.settings import CONFIG, interval_text, settings_of, within
 from worker.runners import LaneRunner
 from worker.settings import from_json_dict, to_json_dict
 
@@ -271,7 +270,12 @@ def _trace(
     genome: np.ndarray | None, start: tuple[float, float], spec: AnalysisSpec
 ) -> dict[str, Any]:
     run = sim.trace(
-        genome, start, spec.mode, scenario=spec.scenario, adapt=spec.adapt, body=spec.body,
+        genome,
+        start,
+        spec.mode,
+        scenario=spec.scenario,
+        adapt=spec.adapt,
+        body=spec.body,
         rules=spec.rules,
     )
     apex = _thin(len(run.apex_t), MAX_APEX_POINTS)

@@ -8,7 +8,6 @@ reads the same declarations.
 
 from __future__ import annotations
 
-import functools
 from dataclasses import dataclass, field
 from typing import Annotated, Any, TypeVar
 
@@ -83,9 +82,13 @@ class EvolutionSettings:
         return from_json_dict(cls, data)
 
 
-@functools.cache
+_ADAPTERS: dict[type, TypeAdapter[Any]] = {}
+
+
 def _adapter(cls: type[T]) -> TypeAdapter[T]:
-    return TypeAdapter(cls)
+    if cls not in _ADAPTERS:
+        _ADAPTERS[cls] = TypeAdapter(cls)
+    return _ADAPTERS[cls]
 
 
 def to_json_dict(value: object) -> dict[str, Any]:

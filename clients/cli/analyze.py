@@ -15,10 +15,9 @@ from pathlib import Path
 from typing import Annotated, Any
 
 import typer
-
-import sim
 from pydantic import ValidationError
 
+import sim
 from clients.cli import options
 from clients.cli.inputs import GenomeOption, parse_genome
 from clients.cli.remote import TokenOption, UrlOption, connect
@@ -68,7 +67,9 @@ AnglesOption = Annotated[
         parser=options.parse_axis,
         metavar="MIN:MAX:COUNT",
         help=options.help_of(
-            sim.Grid, "angles", tail=f" [{options.axis_text(options.DEFAULT_GRID.angles)}, or the job's]"
+            sim.Grid,
+            "angles",
+            tail=f" [{options.axis_text(options.DEFAULT_GRID.angles)}, or the job's]",
         ),
         rich_help_panel=options.GRID_PANEL,
     ),

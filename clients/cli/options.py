@@ -38,6 +38,7 @@ def help_of(cls: type, name: str, bounds: Interval | None = None, tail: str = ""
     text = describe(settings_of(cls)[name][1], bounds)
     return f"{text[:1].upper()}{text[1:]}{tail}."
 
+
 GRID_PANEL = "Start grid (SPEC §2)"
 SCENARIO_PANEL = "Scenario (SPEC §1)"
 

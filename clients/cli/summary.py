@@ -12,6 +12,7 @@ import numpy as np
 
 import sim
 
+
 def is_non_adapting(evaluation: sim.Evaluation) -> bool:
     """Whether the evaluation is of the non-adapting model (adaptation switched off)."""
     return evaluation.problem.adapt is sim.Adapt.NONE

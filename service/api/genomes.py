@@ -38,4 +38,3 @@ def best_genomes(
         for g in found
     ]
     return GenomesPublic(data=data, count=len(data))
-

@@ -64,6 +64,7 @@ class AnalysisCreate(BaseModel):
     )
     priority: Priority = 0
     name: Name = None
+
     @model_validator(mode="after")
     def _one_rule_set(self) -> Self:
         given = [self.genome is not None, self.job_id is not None, self.non_adapting]

@@ -24,6 +24,7 @@ from service.schemas.common import Int, Line
 from service.schemas.settings import SettingsIn, request_model
 from sim.settings import settings_of
 from worker.budget import Budget
+from worker.fitness import Criterion
 from worker.settings import EvolutionSettings
 
 MAX_PRIORITY = 1000

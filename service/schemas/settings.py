@@ -91,7 +91,7 @@ def request_field(setting: Setting, default: Any = ...) -> Any:
     """A pydantic ``Field`` of one setting: its default, description and request bounds."""
     bounds: Interval = setting.request
     given = {"gt": bounds.gt, "ge": bounds.ge, "lt": bounds.lt, "le": bounds.le}
-    limits = {name: value for name, value in given.items() if value is not None}
+    limits: dict[str, Any] = {name: v for name, v in given.items() if v is not None}
     if default is not ...:
         limits["default"] = default
     return Field(description=describe(setting, bounds), **limits)

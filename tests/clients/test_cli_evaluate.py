@@ -272,7 +272,7 @@ def test_console_script_runs() -> None:
     args = [str(script), "evaluate", "--mode", "online", "--genome", "baseline", *SMALL]
     proc = subprocess.run(args, capture_output=True, text=True, timeout=120, cwd=ROOT)
     assert proc.returncode == 0, proc.stderr
-    assert "baseline" in proc.stdout
+    assert sim.genome.NON_ADAPTING in proc.stdout
     assert "of 25 starts" in proc.stdout
     assert len([line for line in proc.stdout.splitlines() if ROW.match(line)]) == 5
     bad = subprocess.run([*args[:-6], "--dt", "0"], capture_output=True, text=True, timeout=120)

@@ -33,8 +33,10 @@ TRAJECTORY = {**BASE, "kind": "trajectory"}
 #: name → (request, accepted by both?)
 INPUTS: dict[str, tuple[dict[str, Any], bool]] = {
     "a map": ({**BASE, "kind": "stability_map"}, True),
-    "the non-adapting model": ({**SWEEP, "genome": None, "non_adapting": True,
-                                "step_heights": [-0.5]}, True),  # fmt: skip
+    "the non-adapting model": (
+        {**SWEEP, "genome": None, "non_adapting": True, "step_heights": [-0.5]},
+        True,
+    ),
     "a sweep at ±100 m": ({**SWEEP, "step_heights": [-100, 100]}, True),
     "a step beyond 100 m": ({**SWEEP, "step_heights": [0, 100.5]}, False),
     "a step below -100 m": ({**SWEEP, "step_heights": [-101]}, False),
@@ -46,12 +48,18 @@ INPUTS: dict[str, tuple[dict[str, Any], bool]] = {
     "starts for a map": ({**BASE, "kind": "stability_map", "starts": [[70, 2e4]]}, False),
     "dt below 1e-5 s": ({**BASE, "kind": "ablation", "scenario": {"dt": 1e-6}}, False),
     "t_max beyond 1000 s": ({**BASE, "kind": "ablation", "scenario": {"t_max": 1001}}, False),
-    "an axis of 201": ({**BASE, "kind": "ablation",
-                        "grid": {"angles": {"count": 201}}}, False),  # fmt: skip
-    "a reversed axis": ({**BASE, "kind": "ablation",
-                         "grid": {"angles": {"min": 80, "max": 60}}}, False),  # fmt: skip
-    "a gene out of range": ({**BASE, "kind": "ablation", "genome": [*GENOME[:3], 1.5,
-                                                                    *GENOME[4:]]}, False),  # fmt: skip
+    "an axis of 201": (
+        {**BASE, "kind": "ablation", "grid": {"angles": {"count": 201}}},
+        False,
+    ),
+    "a reversed axis": (
+        {**BASE, "kind": "ablation", "grid": {"angles": {"min": 80, "max": 60}}},
+        False,
+    ),
+    "a gene out of range": (
+        {**BASE, "kind": "ablation", "genome": [*GENOME[:3], 1.5, *GENOME[4:]]},
+        False,
+    ),
     "no mode": ({"kind": "ablation", "genome": GENOME}, False),
     "an unknown field": ({**BASE, "kind": "ablation", "colour": "red"}, False),
 }
@@ -65,9 +73,7 @@ def client(tmp_path_factory: pytest.TempPathFactory) -> Iterator[TestClient]:
 
 
 @pytest.mark.parametrize("name", list(INPUTS))
-def test_the_service_and_analyze_here_accept_the_same_inputs(
-    client: TestClient, name: str
-) -> None:
+def test_the_service_and_analyze_here_accept_the_same_inputs(client: TestClient, name: str) -> None:
     request, accepted = INPUTS[name]
     request = {k: v for k, v in request.items() if v is not None}
     answer = client.post("/v1/analyses", json=request)
@@ -110,6 +116,10 @@ def test_an_analysis_of_a_job_runs_under_the_jobs_own_settings(sqlite_client: Te
     assert answer.status_code == 201, answer.text
     spec = AnalysisSpec.from_dict(answer.json()["spec"])
     assert (spec.adapt, spec.body, spec.rules) == (settings.adapt, settings.body, settings.rules)
-    assert (spec.mode, spec.grid, spec.scenario) == (settings.mode, settings.grid, settings.scenario)
+    assert (spec.mode, spec.grid, spec.scenario) == (
+        settings.mode,
+        settings.grid,
+        settings.scenario,
+    )
     best = best_map_spec(settings, np.array(spec.genome))
     assert best == spec

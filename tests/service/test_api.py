@@ -79,6 +79,7 @@ def test_openapi_lists_every_endpoint(client: TestClient) -> None:
         "/v1/analyses/{analysis_id}/cancel",
         "/v1/analyses/{analysis_id}/plot.{fmt}",
         "/v1/genomes",
+        "/v1/defaults",
         "/healthz",
     }
     status_enum = client.get("/openapi.json").json()["components"]["schemas"]["JobStatus"]

@@ -78,9 +78,7 @@ def test_a_bound_declared_in_one_place_reaches_the_request_model_and_the_cli_hel
 
     @dataclasses.dataclass(frozen=True)
     class Toy:
-        depth: Annotated[
-            float, Setting("m", "how deep", ge=0, limits=Interval(le=3))
-        ] = 1.0
+        depth: Annotated[float, Setting("m", "how deep", ge=0, limits=Interval(le=3))] = 1.0
 
         def __post_init__(self) -> None:
             check(self)
@@ -125,7 +123,7 @@ def test_the_docs_state_the_declared_limits() -> None:
     generations = ga["generations"][1].request
     axis = settings_of(sim.Axis)["count"][1].request
     phrases = [
-        f"`dt` from {dt.ge:g} s to {dt.le:g} s",
+        f"`dt` from {dt.ge:g} s to {dt.le:g} s".replace("e-0", "e-"),  # 1e-05: 1e-5
         f"up to {most_time:,.0f} s",
         f"{axis.le} values per grid axis",
         f"population {population.ge} to {population.le}",

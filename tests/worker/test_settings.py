@@ -44,7 +44,7 @@ def test_the_model_bounds_are_checked_with_the_field_its_unit_and_the_value() ->
         sim.Rules(max_episodes=0)
     with pytest.raises(ValueError, match=r"^EvolutionSettings\.population must be >= 4, got 3$"):
         EvolutionSettings(population=3)
-    with pytest.raises(ValueError, match="Scenario.step_height must be finite"):
+    with pytest.raises(ValueError, match=r"Scenario\.step_height must be finite"):
         sim.Scenario(step_height=float("nan"))
     with pytest.raises(ValueError, match="max must exceed min"):
         sim.Axis(5, 1, 3)
