@@ -27,21 +27,15 @@ from pydantic import BaseModel, ConfigDict, Field, TypeAdapter
 
 import sim
 from sim.genome import N_GENES
+from sim.params import RecoveryUnit
 from worker.fitness import Fitness
 
-#: The unit of a recovery: seconds (online) or failed episodes before a stable one (offline).
-RecoveryUnit = Literal["seconds", "episodes"]
 #: A per-start map of flags, A × K.
 BoolMap = list[list[bool]]
 #: A per-start map of numbers, A × K.
 FloatMap = list[list[float]]
 #: Ten genes (SPEC §3).
 Genes = Annotated[list[float], Field(min_length=N_GENES, max_length=N_GENES)]
-
-
-def recovery_unit(mode: sim.Mode | str) -> RecoveryUnit:
-    """``episodes`` offline, ``seconds`` online."""
-    return "episodes" if sim.Mode(mode) == sim.Mode.OFFLINE else "seconds"
 
 
 class AnalysisKind(StrEnum):

@@ -14,7 +14,7 @@ from enum import StrEnum
 
 from sim import genome as gn
 from worker.evaluators import CachingEvaluator, Evaluator, LocalEvaluator, RayEvaluator
-from worker.results import BestRuleSet, recovery_unit
+from worker.results import BestRuleSet
 from worker.runners import LaneRunner, LocalRunner, RayRunner
 from worker.settings import EvolutionSettings
 from worker.state import GAState
@@ -61,7 +61,7 @@ def best_record(settings: EvolutionSettings, state: GAState) -> BestRuleSet:
         rendering=gn.render(best.genome),
         success_rate=best.success_rate,
         mean_recovery=best.mean_recovery,
-        recovery_unit=recovery_unit(settings.mode),
+        recovery_unit=settings.mode.recovery_unit,
         generation=best.generation,
         generations_evaluated=state.generation,
         settings=settings.to_dict(),

@@ -50,7 +50,7 @@ from worker.analyses import AnalysisKind, AnalysisResult, AnalysisSpec, run_anal
 from worker.fitness import Criterion
 from worker.ga import evolve
 from worker.operators import rank
-from worker.results import StabilityMapResult, recovery_unit
+from worker.results import StabilityMapResult
 from worker.run import Workers, best_record, evaluator_for, runner_for
 from worker.runners import LaneRunner
 from worker.settings import EvolutionSettings
@@ -227,7 +227,7 @@ def ga_run(
     """One GA run: the fields of its :class:`GARun` but the figure (its best record,
     per-generation stats and wall time, s), and its fitness figure (PNG)."""
     settings = config.settings(mode, criterion, seed)
-    unit = recovery_unit(mode)
+    unit = sim.Mode(mode).recovery_unit
     start = time.perf_counter()
 
     def report(state: Any) -> None:
