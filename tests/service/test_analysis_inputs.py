@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 import typer
 from fastapi.testclient import TestClient
+from subprocesses import upgraded
 
 import sim
 from clients.cli.analyze import local_spec
@@ -68,7 +69,8 @@ INPUTS: dict[str, tuple[dict[str, Any], bool]] = {
 @pytest.fixture(scope="module")
 def client(tmp_path_factory: pytest.TempPathFactory) -> Iterator[TestClient]:
     database = tmp_path_factory.mktemp("inputs") / "api.db"
-    with TestClient(create_app(ServiceSettings(database_url=f"sqlite:///{database}"))) as c:
+    settings = ServiceSettings(database_url=upgraded(f"sqlite:///{database}"))
+    with TestClient(create_app(settings)) as c:
         yield c
 
 

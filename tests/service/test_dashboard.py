@@ -114,7 +114,7 @@ def test_the_form_takes_its_defaults_and_bounds_from_the_api(tmp_path: Path) -> 
     assert " selected" not in html
     script = (STATIC / "app.js").read_text()
     assert 'api("/v1/defaults")' in script and "control.defaultValue" in script
-    database_url = f"sqlite:///{tmp_path / 'slipevo.db'}"
+    database_url = upgraded(f"sqlite:///{tmp_path / 'slipevo.db'}")
     with TestClient(create_app(ServiceSettings(database_url=database_url))) as client:
         defaults = client.get("/v1/defaults").json()
     job = defaults["job"]
