@@ -117,7 +117,7 @@ def njit(*args: Any, **options: Any) -> Any:
     def wrap(function: Callable[..., Any]) -> Any:
         dispatcher = numba.njit(**{**_OPTIONS, **options})(function)
         if CACHE_DIR is not None:
-            dispatcher._cache = _Cache(function)
+            dispatcher._cache = _Cache(function)  # type: ignore[no-untyped-call]
         return dispatcher
 
     return wrap(args[0]) if args and callable(args[0]) else wrap

@@ -196,7 +196,7 @@ class RayRunner:
 
         if self.cpus_per_task is not None:
             return self.cpus_per_task
-        nodes = ray.nodes()
+        nodes = ray.nodes()  # type: ignore[no-untyped-call]
         sizes = [node["Resources"].get("CPU", 0) for node in nodes if node["Alive"]]
         return max(1, int(min((size for size in sizes if size >= 1), default=1)))
 
@@ -266,6 +266,6 @@ def _run_remote_chunk(
 
     problem, grid, run_chunk = settings
     context = ray.get_runtime_context()
-    assigned = context.get_assigned_resources()
+    assigned = context.get_assigned_resources()  # type: ignore[no-untyped-call]
     sim.set_threads(max(1, int(assigned.get("CPU", 1))))
     return context.get_node_id(), run_chunk(genomes, problem, grid, chunk, chunks)

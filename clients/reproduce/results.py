@@ -13,13 +13,13 @@ from typing import Any
 from pydantic import Field
 
 import sim
+from sim.params import RecoveryUnit
 from worker.fitness import Criterion
 from worker.results import (
     AblationResult,
     BestRuleSet,
     GenerationStats,
     GridValues,
-    RecoveryUnit,
     Result,
     StabilityMapResult,
     StepSweepResult,

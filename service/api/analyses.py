@@ -19,12 +19,13 @@ from service.api.jobs import (
     enqueue,
     queued_fields,
 )
-from service.api.plots import IMAGE, PlotFormat, plot_response
+from service.api.plots import IMAGE, plot_response
 from service.api.polling import (
     ETAG_HEADERS,
     NOT_MODIFIED,
     IfNoneMatchHeader,
     Rendered,
+    Renderings,
     WaitQuery,
     record_response,
 )
@@ -33,7 +34,7 @@ from service.schemas.analyses import AnalysesPublic, AnalysisCreate, AnalysisPub
 from service.schemas.common import responses
 from service.store import JobNotFoundError, Store
 from worker.analyses import NON_ADAPTING, AnalysisKind, AnalysisSpec
-from worker.plots import analysis_plot
+from worker.plots import PlotFormat, analysis_plot
 from worker.results import analysis_result
 from worker.settings import EvolutionSettings
 
@@ -118,7 +119,7 @@ async def analysis_plot_image(
     if_none_match: IfNoneMatchHeader = None,
 ) -> Response:
     """The analysis's figure as PNG or SVG (404 until it has succeeded); drawn once."""
-    renderings = request.app.state.renderings
+    renderings: Renderings = request.app.state.renderings
     kinds: list[JobKind] = []
 
     def current() -> Rendered:

@@ -23,6 +23,7 @@ from service.api.polling import (
     NOT_MODIFIED,
     IfNoneMatchHeader,
     Rendered,
+    Renderings,
     conditional,
     in_threadpool,
 )
@@ -80,7 +81,7 @@ async def job_plot(
     if_none_match: IfNoneMatchHeader = None,
 ) -> Response:
     """A figure of the job as PNG or SVG."""
-    renderings = request.app.state.renderings
+    renderings: Renderings = request.app.state.renderings
 
     def current() -> Rendered:
         version = store.job_version(job_id)

@@ -152,7 +152,7 @@ class StoreBase:
 
     def _now(self, tx: Session) -> datetime:
         """The database's clock (plus the shift), read in ``tx``."""
-        now = tx.scalar(select(DatabaseNow()))
+        now: datetime | None = tx.scalar(select(DatabaseNow()))
         assert now is not None
         return now + self._shift()
 

@@ -19,6 +19,7 @@ from typing import Any
 
 from matplotlib.figure import Figure
 
+from sim.params import RecoveryUnit
 from worker.fitness import Criterion
 from worker.plots.common import (
     BASELINE_EDGE_COLOR,
@@ -36,7 +37,7 @@ from worker.plots.common import (
 from worker.plots.curves import fitness_figure, step_sweep_figure
 from worker.plots.maps import ablation_figure, stability_map_figure
 from worker.plots.trajectories import trajectory_figure
-from worker.results import AnalysisKind, AnalysisResult, GenerationStats, RecoveryUnit
+from worker.results import AnalysisKind, AnalysisResult, GenerationStats
 
 __all__ = [
     "BASELINE_EDGE_COLOR",

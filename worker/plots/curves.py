@@ -18,6 +18,7 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
+from sim.params import RecoveryUnit
 from worker.fitness import Criterion
 from worker.plots.common import (
     BASELINE_COLOR,
@@ -27,7 +28,7 @@ from worker.plots.common import (
     recovery_label,
     suptitle,
 )
-from worker.results import GenerationStats, RecoveryUnit, StepSweepResult
+from worker.results import GenerationStats, StepSweepResult
 
 _CRITERIA = tuple(str(c) for c in Criterion)
 
