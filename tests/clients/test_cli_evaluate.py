@@ -15,7 +15,8 @@ from clients.cli.main import app
 
 ROOT = Path(__file__).resolve().parents[2]
 SMALL = ["--angles", "60:80:5", "--stiffness", "10000:40000:5", "--t-max", "10"]
-SMALL_GRID = sim.Grid(angles=sim.Axis(60, 80, 5), stiffness=sim.Axis(10_000, 40_000, 5))
+#: 5 × 5 starts: a stability map the terminal can show whole.
+CLI_GRID = sim.Grid(angles=sim.Axis(60, 80, 5), stiffness=sim.Axis(10_000, 40_000, 5))
 GENOME = "1,0,1,0.5,0.3,1,0,1,0.5,0.5"
 OTHER = [0, 1, 0, 0.2, 0.8, 1, 1, 0, 0.4, 0.6]
 ROW = re.compile(r"^\s*\d+\.\d°\s")
@@ -39,7 +40,7 @@ def test_json_equals_an_independent_evaluation(runner: CliRunner, mode: str) -> 
     (line,) = out.splitlines()
     record = json.loads(line)
     scenario = sim.Scenario(t_max=10)
-    ev = sim.evaluate(sim.genome.parse(GENOME), mode, grid=SMALL_GRID, scenario=scenario)
+    ev = sim.evaluate(sim.genome.parse(GENOME), mode, grid=CLI_GRID, scenario=scenario)
     assert record["genome"] == [1, 0, 1, 0.5, 0.3, 1, 0, 1, 0.5, 0.5]
     assert record["rendering"] == sim.genome.render(sim.genome.parse(GENOME))
     assert record["mode"] == mode
@@ -69,7 +70,7 @@ def test_json_scenario_options_reach_the_model(runner: CliRunner) -> None:
     assert code == 0, err
     record = json.loads(out)
     scenario = sim.Scenario(t_max=10, dt=0.002, step_height=-0.1, step_time=5, shortcut=False)
-    ev = sim.evaluate(None, "online", grid=SMALL_GRID, scenario=scenario)
+    ev = sim.evaluate(None, "online", grid=CLI_GRID, scenario=scenario)
     assert record["genome"] is None
     assert record["rendering"] == sim.genome.NON_ADAPTING
     assert record["adapt"] == "none"
@@ -152,9 +153,7 @@ def test_genomes_file_gives_a_line_per_genome(runner: CliRunner, tmp_path: Path)
     assert code == 0, err
     records = [json.loads(line) for line in out.splitlines()]
     assert len(records) == 2
-    ev = sim.evaluate(
-        np.array(genomes), "offline", grid=SMALL_GRID, scenario=sim.Scenario(t_max=10)
-    )
+    ev = sim.evaluate(np.array(genomes), "offline", grid=CLI_GRID, scenario=sim.Scenario(t_max=10))
     assert [r["genome"] for r in records] == genomes
     assert [r["success_rate"] for r in records] == ev.success_rate.tolist()
     assert [r["mean_recovery"] for r in records] == ev.mean_recovery.tolist()

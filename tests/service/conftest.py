@@ -11,6 +11,7 @@ from typing import Any
 import pytest
 from fastapi.testclient import TestClient
 from service_helpers import Clock, FakeEvaluator, database_url_for
+from small import small_settings as small
 from subprocesses import upgraded
 
 import sim
@@ -20,8 +21,6 @@ from service.queue import RetryStrategy
 from service.settings import ServiceSettings
 from service.store import Store
 from worker.settings import EvolutionSettings
-
-SMALL_GRID = sim.Grid(angles=sim.Axis(60.0, 80.0, 4), stiffness=sim.Axis(10_000.0, 40_000.0, 4))
 
 
 @pytest.fixture(params=["sqlite", "postgresql"])
@@ -59,20 +58,11 @@ def store(make_store: Callable[..., Store]) -> Store:
 
 @pytest.fixture
 def small_settings() -> Callable[..., EvolutionSettings]:
-    """A factory of quick settings: 4 × 4 grid, t_max 5 s, 6 genomes, 3 generations."""
+    """A factory of the shared quick settings (tests/helpers/small.py) with 6 genomes and the
+    default rules, and overrides."""
 
     def make(**overrides: Any) -> EvolutionSettings:
-        values: dict[str, Any] = {
-            "mode": "online",
-            "criterion": "success_rate",
-            "generations": 3,
-            "population": 6,
-            "seed": 7,
-            "grid": SMALL_GRID,
-            "scenario": sim.Scenario(t_max=5.0),
-        }
-        values.update(overrides)
-        return EvolutionSettings(**values)
+        return small(**{"population": 6, "rules": sim.Rules(), **overrides})
 
     return make
 

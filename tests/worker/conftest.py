@@ -3,45 +3,26 @@
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any
 
 import numpy as np
 import pytest
+from small import SMALL_GRID
+from small import small_settings as small
 
 import sim
 from worker.settings import EvolutionSettings
 
-#: 4 × 4 starts around the region where rule sets differ most (both modes discriminate here).
-SMALL_GRID = sim.Grid(
-    angles=sim.Axis(60.0, 80.0, 4), stiffness=sim.Axis(10_000.0, 40_000.0, 4)
-)  # fmt: skip
-
 
 @pytest.fixture
 def small_grid() -> sim.Grid:
-    """SMALL_GRID: 16 starts."""
+    """SMALL_GRID (tests/helpers/small.py): 16 starts."""
     return SMALL_GRID
 
 
 @pytest.fixture
 def small_settings() -> Callable[..., EvolutionSettings]:
-    """A factory of quick settings: SMALL_GRID, t_max 5 s, 10 genomes, 3 generations, online."""
-
-    def make(**overrides: Any) -> EvolutionSettings:
-        values: dict[str, Any] = {
-            "mode": "online",
-            "criterion": "success_rate",
-            "generations": 3,
-            "population": 10,
-            "seed": 7,
-            "grid": SMALL_GRID,
-            "scenario": sim.Scenario(t_max=5.0),
-            "rules": sim.Rules(max_episodes=10),
-        }
-        values.update(overrides)
-        return EvolutionSettings(**values)
-
-    return make
+    """A factory of the shared quick settings (tests/helpers/small.py) with overrides."""
+    return small
 
 
 @pytest.fixture

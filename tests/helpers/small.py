@@ -1,0 +1,29 @@
+"""The small problem the tests share: a 4 × 4 grid and quick evolution settings."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import sim
+from worker.settings import EvolutionSettings
+
+#: 4 × 4 starts around the region where rule sets differ most (both modes discriminate here).
+SMALL_GRID = sim.Grid(angles=sim.Axis(60.0, 80.0, 4), stiffness=sim.Axis(10_000.0, 40_000.0, 4))
+
+#: Quick evolution settings: SMALL_GRID, t_max 5 s, at most 10 offline episodes, 10 genomes,
+#: 3 generations, online, seed 7.
+SMALL_SETTINGS: dict[str, Any] = {
+    "mode": "online",
+    "criterion": "success_rate",
+    "generations": 3,
+    "population": 10,
+    "seed": 7,
+    "grid": SMALL_GRID,
+    "scenario": sim.Scenario(t_max=5.0),
+    "rules": sim.Rules(max_episodes=10),
+}
+
+
+def small_settings(**overrides: Any) -> EvolutionSettings:
+    """:data:`SMALL_SETTINGS` with ``overrides``."""
+    return EvolutionSettings(**{**SMALL_SETTINGS, **overrides})
