@@ -7,6 +7,8 @@ from datetime import datetime
 from enum import StrEnum
 from typing import Any, NamedTuple
 
+from worker.results import GenerationStats
+
 
 class JobStatus(StrEnum):
     """A job's place in the queue: ``queued → running → succeeded | failed | cancelled``."""
@@ -131,19 +133,11 @@ class Claim:
     claimed_at: datetime
 
 
-@dataclass(frozen=True)
-class Generation:
-    """One evaluated generation of a job: statistics and its best genome."""
+class Generation(GenerationStats):
+    """One recorded generation of a job: its statistics and best genome
+    (:class:`worker.results.GenerationStats`), the attempt that recorded it and when."""
 
-    generation: int
     attempt: int
-    best_genome: list[float]
-    best_success_rate: float
-    best_mean_recovery: float
-    mean_success_rate: float
-    median_success_rate: float
-    mean_mean_recovery: float
-    median_mean_recovery: float
     created_at: datetime
 
 

@@ -137,7 +137,8 @@ class RayRunner:
     ) -> None:
         import ray
 
-        if (cpus_per_task or 1) < 1 or chunks_per_task < 1 or max_retries < 0 or resubmits < 0:
+        too_few_cpus = cpus_per_task is not None and cpus_per_task < 1
+        if too_few_cpus or chunks_per_task < 1 or max_retries < 0 or resubmits < 0:
             raise ValueError(
                 "cpus_per_task and chunks_per_task must be >= 1, max_retries and resubmits >= 0"
             )

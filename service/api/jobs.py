@@ -311,4 +311,4 @@ def queued_fields(job: Job) -> dict[str, Any]:
 
 
 def generation_public(generation: Generation) -> GenerationPublic:
-    return GenerationPublic(**vars(generation))
+    return GenerationPublic(**dict(generation))

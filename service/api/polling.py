@@ -133,6 +133,7 @@ class SharedReads:
 
     def __init__(self) -> None:
         self._next: dict[Hashable, asyncio.Future[object]] = {}
+        self._running: set[asyncio.Task[None]] = set()  # referenced until done (asyncio's rule)
 
     async def read(self, key: Hashable, query: Callable[[], object]) -> object:
         """The result of ``query()`` run in the thread pool by a read that starts after now
@@ -143,7 +144,8 @@ class SharedReads:
             future = loop.create_future()
             self._next[key] = future
             task = asyncio.ensure_future(self._run(key, future, query))
-            future.add_done_callback(lambda _: task)  # keeps the task referenced until done
+            self._running.add(task)
+            task.add_done_callback(self._running.discard)
         return await asyncio.shield(future)
 
     async def _run(

@@ -3,6 +3,7 @@ from the request models (and so from the settings' one declaration, :mod:`sim.se
 
 from __future__ import annotations
 
+import functools
 from typing import Any
 
 import annotated_types
@@ -36,8 +37,9 @@ class DefaultsPublic(BaseModel):
     )
 
 
+@functools.cache
 def job_defaults() -> DefaultsPublic:
-    """The defaults and bounds of a job request."""
+    """The defaults and bounds of a job request (derived from the declarations once)."""
     settings = EvolutionSettings()
     required = {"mode": settings.mode, "criterion": settings.criterion}
     job = JobCreate.model_validate({**required, "generations": settings.generations})

@@ -19,13 +19,13 @@ from typing import TYPE_CHECKING, Annotated, Any
 from pydantic import BaseModel, Field
 
 import sim
-from service.records import AttemptOutcome, JobStatus
+from service.records import AttemptOutcome, Generation, JobStatus
 from service.schemas.common import Int, Line
 from service.schemas.settings import SettingsIn, request_model
 from sim.settings import settings_of
 from worker.budget import Budget
 from worker.fitness import Criterion
-from worker.results import BestRuleSet, GenerationStats
+from worker.results import BestRuleSet
 from worker.settings import EvolutionSettings
 
 MAX_PRIORITY = 1000
@@ -179,12 +179,9 @@ class JobsPublic(BaseModel):
     limit: int
 
 
-class GenerationPublic(GenerationStats):
+class GenerationPublic(Generation):
     """One recorded generation: its statistics (:class:`worker.results.GenerationStats`), the
-    attempt that recorded it and when."""
-
-    attempt: int
-    created_at: datetime
+    attempt that recorded it and when (the store's record as it is)."""
 
 
 class GenerationsPublic(BaseModel):

@@ -12,7 +12,7 @@ import enum
 from typing import Any, ClassVar, Self
 
 from annotated_types import Interval
-from pydantic import BaseModel, Field, StrictBool, create_model, model_validator
+from pydantic import BaseModel, Field, PrivateAttr, StrictBool, create_model, model_validator
 
 from service.schemas.common import STRICT, Float, Int
 from sim.settings import Setting, describe, settings_of
@@ -24,6 +24,7 @@ class SettingsIn(BaseModel):
 
     model_config = STRICT
     settings_class: ClassVar[type]
+    _value: Any = PrivateAttr(default=None)  # the dataclass, built once by the validator
 
     def settings_values(self) -> dict[str, Any]:
         """The fields of the dataclass: nested request models as their dataclasses."""
@@ -36,8 +37,11 @@ class SettingsIn(BaseModel):
         return values
 
     def value(self) -> Any:
-        """The settings dataclass of this request (``ValueError`` if the model refuses it)."""
-        return self.settings_class(**self.settings_values())
+        """The settings dataclass of this request (``ValueError`` if the model refuses it),
+        built once."""
+        if self._value is None:
+            self._value = self.settings_class(**self.settings_values())
+        return self._value
 
     @model_validator(mode="after")
     def _model_accepts(self) -> Self:

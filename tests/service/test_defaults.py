@@ -145,3 +145,25 @@ def test_a_requests_json_form_is_the_previous_releases() -> None:
     analysis, analysis_json = requests["analysis"]
     assert JobCreate.model_validate(job).model_dump_json() == job_json
     assert AnalysisCreate.model_validate(analysis).model_dump_json() == analysis_json
+
+
+def test_a_request_model_builds_its_settings_once(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Validating a job request builds each settings dataclass once; converting it afterwards
+    (``to_settings``) reuses what validation built."""
+    built: list[str] = []
+    for cls in (sim.Axis, sim.Scenario, EvolutionSettings):
+        original = cls.__post_init__
+
+        def counted(self: object, original: Any = original) -> None:
+            built.append(type(self).__name__)
+            original(self)
+
+        monkeypatch.setattr(cls, "__post_init__", counted)
+    job = JobCreate.model_validate(
+        {"mode": "online", "criterion": "success_rate", "generations": 1}
+    )
+    once = ["Axis", "Axis", "EvolutionSettings", "Scenario"]
+    assert sorted(built) == once
+    settings = job.to_settings()
+    assert sorted(built) == once
+    assert settings.grid is job.grid.to_grid()

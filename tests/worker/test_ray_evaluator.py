@@ -206,3 +206,12 @@ def test_an_analysis_on_ray_equals_the_local_one(cluster: None, small_grid: sim.
     remote = run_analysis(spec, runner)
     assert len(runner.last_node_ids) == 6 * 4  # 3 heights × (rule, baseline) × 4 chunks
     assert remote == run_analysis(spec, LocalRunner())
+
+
+@pytest.mark.parametrize(
+    "options",
+    [{"cpus_per_task": 0}, {"cpus_per_task": -1}, {"chunks_per_task": 0}, {"max_retries": -1}],
+)
+def test_bad_runner_options_are_refused(cluster: None, options: dict[str, int]) -> None:
+    with pytest.raises(ValueError, match="must be >= "):
+        RayRunner(**options)
