@@ -21,8 +21,22 @@ from sim.settings import CONFIG, Interval, Setting, check
 
 #: The longest time a request may simulate, s (10 × SPEC's 100 s).
 MAX_TIME = 1000.0
-#: The largest leg stiffness a request may start from, N/m.
+#: The largest leg stiffness a request may start from (and a fixed stiffness step), N/m.
 MAX_STIFFNESS = 1e7
+#: A request's body mass, kg, and leg length, m: from a toy's to far beyond any hopper's. A
+#: lighter body makes k/m too large for the RK4 step (non-finite states), a shorter leg likewise.
+MIN_MASS, MAX_MASS = 0.1, 1e4
+MIN_LEG, MAX_LENGTH = 0.01, 100.0
+#: A request's largest gravity, m/s²; start height, m; start speed, m/s.
+MAX_GRAVITY = 100.0
+MAX_SPEED = 100.0
+#: A request's largest fixed angle step, deg: α lives in (0°, 90°), a larger step always falls.
+MAX_ANGLE_STEP = 90.0
+#: A request's largest gains (10 × SPEC's U_α = 100°, U_k = 100,000 N/m).
+MAX_GAIN_ANGLE = 1_000.0
+MAX_GAIN_STIFFNESS = 1e6
+#: A request's most offline episodes per start (10 × SPEC's 100).
+MAX_EPISODES = 1000
 
 
 #: The unit of a recovery: SPEC §4's recovery time online, failed episodes offline.
@@ -64,13 +78,25 @@ class Body:
 
     __pydantic_config__ = CONFIG
 
-    mass: Annotated[float, Setting("kg", "body mass", gt=0)] = 80.0
-    leg_length: Annotated[float, Setting("m", "rest length l0 of the leg", gt=0)] = 1.0
-    gravity: Annotated[float, Setting("m/s²", "gravitational acceleration", gt=0)] = 9.81
-    start_height: Annotated[float, Setting("m", "start apex above the ground", gt=0)] = 1.0
+    mass: Annotated[
+        float, Setting("kg", "body mass", gt=0, limits=Interval(ge=MIN_MASS, le=MAX_MASS))
+    ] = 80.0
+    leg_length: Annotated[
+        float,
+        Setting("m", "rest length l0 of the leg", gt=0,
+                limits=Interval(ge=MIN_LEG, le=MAX_LENGTH)),
+    ] = 1.0  # fmt: skip
+    gravity: Annotated[
+        float, Setting("m/s²", "gravitational acceleration", gt=0, limits=Interval(le=MAX_GRAVITY))
+    ] = 9.81
+    start_height: Annotated[
+        float, Setting("m", "start apex above the ground", gt=0, limits=Interval(le=MAX_LENGTH))
+    ] = 1.0
     start_speed: Annotated[
-        float, Setting("m/s", "horizontal start speed (vertical: 0 at the apex)", gt=0)
-    ] = 5.0
+        float,
+        Setting("m/s", "horizontal start speed (vertical: 0 at the apex)", gt=0,
+                limits=Interval(le=MAX_SPEED)),
+    ] = 5.0  # fmt: skip
 
     def __post_init__(self) -> None:
         check(self)
@@ -82,14 +108,29 @@ class Rules:
 
     __pydantic_config__ = CONFIG
 
-    fixed_step_angle: Annotated[float, Setting("deg", "fixed step F_α")] = 5.0
-    fixed_step_stiffness: Annotated[float, Setting("N/m", "fixed step F_k")] = 5_000.0
-    gain_angle: Annotated[float, Setting("deg", "gain U_α")] = 100.0
-    gain_stiffness: Annotated[float, Setting("N/m", "gain U_k")] = 100_000.0
+    # a step or gain of 0 would switch a rule off (adapt does that), a negative one turn it round
+    fixed_step_angle: Annotated[
+        float, Setting("deg", "fixed step F_α", gt=0, limits=Interval(le=MAX_ANGLE_STEP))
+    ] = 5.0
+    fixed_step_stiffness: Annotated[
+        float, Setting("N/m", "fixed step F_k", gt=0, limits=Interval(le=MAX_STIFFNESS))
+    ] = 5_000.0
+    gain_angle: Annotated[
+        float, Setting("deg", "gain U_α", gt=0, limits=Interval(le=MAX_GAIN_ANGLE))
+    ] = 100.0
+    gain_stiffness: Annotated[
+        float, Setting("N/m", "gain U_k", gt=0, limits=Interval(le=MAX_GAIN_STIFFNESS))
+    ] = 100_000.0
+    # a fall in kinetic energy has |r| <= 1: a threshold of 1 or more would ignore every fall
     threshold: Annotated[
-        float, Setting("", "online: parameters change only when |r| exceeds it", ge=0)
-    ] = 0.01
-    max_episodes: Annotated[int, Setting("", "offline: episodes per start", ge=1)] = 100
+        float,
+        Setting("", "online: parameters change only when |r| exceeds it", ge=0,
+                limits=Interval(lt=1)),
+    ] = 0.01  # fmt: skip
+    max_episodes: Annotated[
+        int,
+        Setting("", "offline: episodes per start", ge=1, limits=Interval(le=MAX_EPISODES)),
+    ] = 100
 
     def __post_init__(self) -> None:
         check(self)

@@ -8,10 +8,9 @@ A submitted job's work budget (:mod:`worker.budget`) must be within ``SLIPEVO_MA
 from __future__ import annotations
 
 import csv
-import hashlib
 import io
 from enum import StrEnum
-from typing import Annotated, Any, Protocol
+from typing import Annotated, Any
 
 from fastapi import APIRouter, Header, HTTPException, Query, Request, Response, status
 
@@ -26,7 +25,9 @@ from service.api.polling import (
     record_response,
 )
 from service.records import Generation, Job, JobKind, JobStatus
+from service.schemas.analyses import AnalysisCreate
 from service.schemas.common import KEY_PATTERN, MAX_OFFSET, Responses, responses
+from service.schemas.fingerprint import fingerprint
 from service.schemas.jobs import (
     AttemptPublic,
     BestPublic,
@@ -112,17 +113,10 @@ def create_job(
     return job_public(job)
 
 
-class _Queued(Protocol):
-    priority: int
-    name: str | None
-
-    def model_dump_json(self) -> str: ...
-
-
 def enqueue(
     store: Store,
     settings: EvolutionSettings | AnalysisSpec,
-    request_in: _Queued,
+    request_in: JobCreate | AnalysisCreate,
     idempotency_key: str | None,
     response: Response,
     max_lane_steps: float,
@@ -131,13 +125,12 @@ def enqueue(
     ``Idempotent-Replayed: true``); a different request with a used key is a 422, and so is a
     job whose work budget exceeds ``max_lane_steps``."""
     check_budget(settings, max_lane_steps)
-    fingerprint = hashlib.sha256(request_in.model_dump_json().encode()).hexdigest()
     job, created = store.create_job(
         settings,
         priority=request_in.priority,
         name=request_in.name,
         idempotency_key=idempotency_key,
-        fingerprint=fingerprint,
+        fingerprint=fingerprint(request_in),
     )
     if not created:
         response.headers["Idempotent-Replayed"] = "true"

@@ -1,8 +1,10 @@
 """Schemas of the analyses resource: ``AnalysisCreate``, ``AnalysisPublic``, ``AnalysesPublic``.
 
 An analysis studies one rule set: ``genome`` (ten numbers), ``job_id`` (that job's best rule
-set; mode, grid and scenario default to the job's, adapt, body and rules are the job's) or
-``non_adapting`` (the non-adapting model) — exactly one of the three.
+set; mode, grid, scenario, adapt, body and rules default to the job's) or ``non_adapting`` (the
+non-adapting model) — exactly one of the three. ``adapt``, ``body`` and ``rules`` came after
+the first release: a request without them keeps its idempotency fingerprint
+(:mod:`service.schemas.fingerprint`).
 
 :meth:`AnalysisCreate.to_spec` is the one conversion of a request into an
 :class:`worker.analyses.AnalysisSpec`: the service's ``POST /v1/analyses`` and
@@ -11,13 +13,22 @@ set; mode, grid and scenario default to the job's, adapt, body and rules are the
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Annotated, Any, Literal, Self
+from typing import TYPE_CHECKING, Annotated, Any, ClassVar, Literal, Self
 
 from pydantic import BaseModel, BeforeValidator, Field, StrictBool, model_validator
 
 import sim
 from service.schemas.common import STRICT, Float, Line, json_number
-from service.schemas.jobs import MAX_NAME, GridIn, Name, Priority, QueuedPublic, ScenarioIn
+from service.schemas.jobs import (
+    MAX_NAME,
+    BodyIn,
+    GridIn,
+    Name,
+    Priority,
+    QueuedPublic,
+    RulesIn,
+    ScenarioIn,
+)
 from service.schemas.settings import request_field
 from sim import genome as gn
 from sim.settings import settings_of
@@ -41,6 +52,8 @@ class AnalysisCreate(BaseModel):
     """A request to analyse one rule set (see :mod:`worker.analyses` for the kinds)."""
 
     model_config = STRICT
+    #: Left out of the idempotency fingerprint at their defaults (:mod:`.fingerprint`).
+    added_fields: ClassVar[tuple[str, ...]] = ("adapt", "body", "rules")
 
     kind: AnalysisKind
     genome: Genome | None = Field(default=None, description="the rule set's ten genes (SPEC §3)")
@@ -63,6 +76,13 @@ class AnalysisCreate(BaseModel):
         max_length=MAX_STARTS,
         description="trajectory: starts as [angle in degrees, stiffness in N/m]",
     )
+    adapt: sim.Adapt | None = Field(
+        default=None,
+        description=f"which parameters the rules change; default: the job's, else "
+        f"{sim.Adapt.BOTH.value!r} (non_adapting: none)",
+    )
+    body: BodyIn | None = Field(default=None, description="default: the job's, else SPEC's")
+    rules: RulesIn | None = Field(default=None, description="default: the job's, else SPEC's")
     priority: Priority = 0
     name: Name = None
 
@@ -85,8 +105,8 @@ class AnalysisCreate(BaseModel):
         self, job: EvolutionSettings | None = None, best: tuple[float, ...] | None = None
     ) -> AnalysisSpec:
         """The spec of this request; with ``job_id``, ``job`` is that job's settings and ``best``
-        its best genome (mode, grid and scenario default to the job's; adapt, body and rules are
-        the job's). ``ValueError`` for a combination the fields' bounds let through."""
+        its best genome (mode, grid, scenario, adapt, body and rules default to the job's).
+        ``ValueError`` for a combination the fields' bounds let through."""
         genome = self.genome if job is None else best
         base = job or EvolutionSettings(mode=self.mode or sim.Mode.ONLINE)
         return AnalysisSpec(
@@ -97,9 +117,9 @@ class AnalysisCreate(BaseModel):
             scenario=base.scenario if self.scenario is None else self.scenario.to_scenario(),
             step_heights=tuple(self.step_heights or ()),
             starts=tuple(self.starts or ()),
-            adapt=base.adapt,
-            body=base.body,
-            rules=base.rules,
+            adapt=base.adapt if self.adapt is None else self.adapt,
+            body=base.body if self.body is None else self.body.to_body(),
+            rules=base.rules if self.rules is None else self.rules.to_rules(),
         )
 
 

@@ -2,19 +2,24 @@
 an analysis shares), ``JobPublic``, ``JobsPublic``,
 ``GenerationPublic``, ``GenerationsPublic`` and ``BestPublic``.
 
-``JobCreate``, ``GridIn`` and ``ScenarioIn`` are derived from the settings dataclasses
-(:class:`worker.settings.EvolutionSettings`, :class:`sim.Grid`, :class:`sim.Scenario`), whose
+``JobCreate``, ``GridIn``, ``ScenarioIn``, ``BodyIn`` and ``RulesIn`` are derived from the
+settings dataclasses (:class:`worker.settings.EvolutionSettings`, :class:`sim.Grid`,
+:class:`sim.Scenario`, :class:`sim.Body`, :class:`sim.Rules`), whose
 fields declare each setting's default, unit, bounds and a request's limits; the limits keep a
 request within the model's meaning, in SPEC's terms: dt from 1e-5 s (SPEC's 1 ms agrees with
 0.1 ms; smaller steps only add rounding and cost) to 0.01 s; t_max and step_time up to 1,000 s
 (10 × SPEC's 100 s); up to 200 values per grid axis (5 × SPEC's 40); population 4 to 500
-(10 × SPEC's 50); 1 to 1,000 generations (10 × SPEC's 100). Within them, the work budget
-(:mod:`worker.budget`) bounds what one request may cost."""
+(10 × SPEC's 50); 1 to 1,000 generations (10 × SPEC's 100); the body, the rules' scales and
+the online threshold positive (:mod:`sim.params` states each one's range). Within them, the
+work budget (:mod:`worker.budget`) bounds what one request may cost.
+
+``adapt``, ``body`` and ``rules`` came after the first release: a request that leaves them at
+their defaults keeps its idempotency fingerprint (:mod:`service.schemas.fingerprint`)."""
 
 from __future__ import annotations
 
 from datetime import datetime
-from typing import TYPE_CHECKING, Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any, ClassVar
 
 from pydantic import BaseModel, Field
 
@@ -40,6 +45,9 @@ Name = Annotated[Line | None, Field(max_length=MAX_NAME)]
 class JobCreateBase(SettingsIn):
     """A request to evolve rule sets (SPEC §5)."""
 
+    #: Left out of the idempotency fingerprint at their defaults (:mod:`.fingerprint`).
+    added_fields: ClassVar[tuple[str, ...]] = ("adapt", "body", "rules")
+
     if TYPE_CHECKING:  # fields of JobCreate that are not settings
         priority: int
         name: str | None
@@ -61,6 +69,18 @@ class ScenarioInBase(SettingsIn):
         return scenario
 
 
+class BodyInBase(SettingsIn):
+    def to_body(self) -> sim.Body:
+        body: sim.Body = self.value()
+        return body
+
+
+class RulesInBase(SettingsIn):
+    def to_rules(self) -> sim.Rules:
+        rules: sim.Rules = self.value()
+        return rules
+
+
 def _axis_model(name: str, field: str, doc: str) -> type[SettingsIn]:
     setting = settings_of(sim.Grid)[field][1]
     default = getattr(sim.Grid(), field)
@@ -72,6 +92,10 @@ if TYPE_CHECKING:
     class GridIn(GridInBase): ...
 
     class ScenarioIn(ScenarioInBase): ...
+
+    class BodyIn(BodyInBase): ...
+
+    class RulesIn(RulesInBase): ...
 
     class JobCreate(JobCreateBase): ...
 
@@ -94,17 +118,28 @@ else:
         base=ScenarioInBase,
         exclude=("shortcut",),
     )
+    BodyIn = request_model(
+        sim.Body,
+        "BodyIn",
+        doc="The hopper and its start apex (SPEC §1); SPEC's values by default.",
+        base=BodyInBase,
+    )
+    RulesIn = request_model(
+        sim.Rules,
+        "RulesIn",
+        doc="The rule update's scales and the online threshold (SPEC §3, §4); SPEC's by default.",
+        base=RulesInBase,
+    )
     JobCreate = request_model(
         EvolutionSettings,
         "JobCreate",
         doc="A request to evolve rule sets (SPEC §5).",
         base=JobCreateBase,
-        exclude=("adapt", "body", "rules"),
         required=("mode", "criterion", "generations"),
-        nested={"grid": GridIn, "scenario": ScenarioIn},
+        nested={"grid": GridIn, "scenario": ScenarioIn, "body": BodyIn, "rules": RulesIn},
         extra={"priority": (Priority, 0), "name": (Name, None)},
         order=("mode", "criterion", "generations", "population", "seed", "priority", "name",
-               "grid", "scenario"),
+               "grid", "scenario", "adapt", "body", "rules"),
     )  # fmt: skip
 
 

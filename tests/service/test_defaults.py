@@ -18,6 +18,7 @@ import sim
 from clients.cli import options
 from clients.cli.main import app as cli
 from service.schemas.analyses import AnalysisCreate
+from service.schemas.fingerprint import request_json
 from service.schemas.jobs import GridIn, JobCreate, ScenarioIn
 from service.schemas.settings import request_model
 from sim.settings import Setting, check, describe, settings_of
@@ -35,6 +36,9 @@ def _declared() -> dict[str, tuple[Any, Setting]]:
     for name, (_, setting) in settings_of(sim.Scenario).items():
         if name != "shortcut":
             out[f"scenario.{name}"] = (getattr(sim.Scenario(), name), setting)
+    for prefix, cls in (("body", sim.Body), ("rules", sim.Rules)):
+        for name, (_, setting) in settings_of(cls).items():
+            out[f"{prefix}.{name}"] = (getattr(cls(), name), setting)
     for axis in GRID_AXES:
         parent = settings_of(sim.Grid)[axis][1]
         for name, (_, setting) in settings_of(sim.Axis).items():
@@ -136,15 +140,28 @@ def test_the_docs_state_the_declared_limits() -> None:
 
 
 def test_a_requests_json_form_is_the_previous_releases() -> None:
-    """The idempotency fingerprint hashes a request's ``model_dump_json()``: the derived models
-    dump a request exactly as the hand-written ones of the previous release did (the fixture's
-    strings), so that a key used before an upgrade still replays its job after it."""
+    """The idempotency fingerprint hashes a request's JSON form (``request_json``): the derived
+    models dump a request exactly as the hand-written ones of the previous release did (the
+    fixture's strings), also now that they accept adapt, body and rules, so that a key used
+    before an upgrade still replays its job after it; a request that sets one of those is
+    another request."""
     fixture = ROOT / "tests" / "worker" / "fixtures" / "main_checkpoint.json"
     requests = json.loads(fixture.read_text())["requests"]
     job, job_json = requests["job"]
     analysis, analysis_json = requests["analysis"]
-    assert JobCreate.model_validate(job).model_dump_json() == job_json
-    assert AnalysisCreate.model_validate(analysis).model_dump_json() == analysis_json
+    assert request_json(JobCreate.model_validate(job)) == job_json
+    assert request_json(AnalysisCreate.model_validate(analysis)) == analysis_json
+    # a job's adapt, body and rules default to SPEC's: stating SPEC's is the same request
+    defaults = {"adapt": "both", "body": {"mass": 80}, "rules": {"max_episodes": 100}}
+    assert request_json(JobCreate.model_validate({**job, **defaults})) == job_json
+    changed = (("adapt", "angle"), ("body", {"mass": 70}), ("rules", {"threshold": 0.5}))
+    for model, request, text in (
+        (JobCreate, job, job_json),
+        (AnalysisCreate, analysis, analysis_json),
+    ):
+        for name, value in changed:
+            other = request_json(model.model_validate({**request, name: value}))
+            assert other != text and f'"{name}":' in other, name
 
 
 def test_a_request_model_builds_its_settings_once(monkeypatch: pytest.MonkeyPatch) -> None:
