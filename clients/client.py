@@ -146,7 +146,10 @@ class SlipevoClient:
         **fields: Any,
     ) -> JobPublic:
         """Queue a job (a :class:`JobCreate`, a mapping of its fields, or keyword fields: mode,
-        criterion, generations, population, seed, priority, name, grid, scenario).
+        criterion, generations, population, seed, priority, name, grid, scenario, adapt, body,
+        rules). A nested field may be given as its JSON form or as its settings dataclass
+        (``body=sim.Body(mass=70)``, ``adapt=sim.Adapt.ANGLE``); a field not given takes the
+        service's default (SPEC's).
 
         With ``idempotency_key`` the request is retried on connection errors and a repeat
         returns the job it created first. The server validates the fields (422 otherwise).
@@ -234,7 +237,9 @@ class SlipevoClient:
         **fields: Any,
     ) -> AnalysisPublic:
         """Queue an analysis (an :class:`AnalysisCreate`, a mapping or keyword fields: kind,
-        genome | job_id | non_adapting, mode, grid, scenario, step_heights, starts, ...)."""
+        genome | job_id | non_adapting, mode, grid, scenario, adapt, body, rules, step_heights,
+        starts, ...); grid, scenario, adapt, body and rules default to the job's with
+        ``job_id``, else to SPEC's, and may be given as settings dataclasses too."""
         response = self._create("/v1/analyses", analysis, idempotency_key, fields)
         return _parse(AnalysisPublic, response)
 
