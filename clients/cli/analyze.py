@@ -4,8 +4,11 @@ KIND is stability_map, step_sweep, ablation or trajectory (see ``worker.analyses
 set is ``--genome`` (ten genes, or 'baseline' for the non-adapting model) or ``--job ID`` (that
 job's best rule set, on the service). Runs here (``--workers local`` or ``ray``) unless
 ``--submit`` (or ``--job``) sends it to the service, which queues it like a job; ``--wait``
-then waits for its result. The result is written as JSON (``-o FILE``, else stdout), its figure
-with ``--plot FILE.png`` (or .svg).
+then waits for its result. Mode, grid, scenario, ``--adapt``, the body and rules options and
+``--settings FILE`` (:mod:`clients.cli.model`) default to the job's with ``--job``, else to
+SPEC's; a body or rules given replaces the job's whole (its fields not given are SPEC's). The
+result is written as JSON (``-o FILE``, else stdout), its figure with ``--plot FILE.png`` (or
+.svg).
 """
 
 from __future__ import annotations
@@ -20,8 +23,9 @@ from pydantic import ValidationError
 import sim
 from clients.cli import options
 from clients.cli.inputs import GenomeOption, parse_genome
+from clients.cli.model import NO_MODEL_OPTIONS, ModelOptions, command_line
+from clients.cli.model import model_options as with_model_options
 from clients.cli.remote import TokenOption, UrlOption, connect
-from clients.cli.submit import axis_in
 from clients.client import DEFAULT_URL
 from service.schemas.analyses import AnalysisCreate
 from worker.analyses import AnalysisKind, AnalysisResult, AnalysisSpec, run_analysis
@@ -127,7 +131,9 @@ PlotOption = Annotated[
 ]
 
 
+@with_model_options()
 def analyze(
+    ctx: typer.Context,
     kind: KindArgument,
     mode: ModeOption = None,
     genome: GenomeOption = None,
@@ -146,14 +152,16 @@ def analyze(
     plot: PlotOption = None,
     url: UrlOption = DEFAULT_URL,
     token: TokenOption = None,
+    model: ModelOptions = NO_MODEL_OPTIONS,
 ) -> None:
     """Analyse a rule set: stability map, step sweep, ablation or trajectories."""
     if (genome is None) == (job is None):
         raise typer.BadParameter("give exactly one of --genome and --job", param_hint="'--genome'")
     if plot is not None and plot.suffix.lower() not in (".png", ".svg"):
         raise typer.BadParameter("must end in .png or .svg", param_hint="'--plot'")
-    request = _request(kind, mode, genome, job, angles, stiffness,
-                       (t_max, step_height, step_time), step_heights, start)  # fmt: skip
+    given = command_line(ctx, angles=angles, stiffness=stiffness, t_max=t_max,
+                         step_height=step_height, step_time=step_time)  # fmt: skip
+    request = _request(kind, mode, genome, job, model.merged(given), step_heights, start)
     if job is not None or submit:
         result = _on_service(request, wait or out is not None or plot is not None, url, token)
     else:
@@ -165,23 +173,17 @@ def analyze(
 
 def _request(
     kind: AnalysisKind, mode: sim.Mode | None, genome: str | None, job: str | None,
-    angles: sim.Axis | None, stiffness: sim.Axis | None, scenario: tuple[float | None, ...],
-    step_heights: str | None, start: list[str] | None,
+    settings: dict[str, Any], step_heights: str | None, start: list[str] | None,
 ) -> dict[str, Any]:  # fmt: skip
-    """The ``POST /v1/analyses`` body of the options (only the options given)."""
-    body: dict[str, Any] = {"kind": kind, "mode": mode}
+    """The ``POST /v1/analyses`` body of the options (only the options given) and the model's
+    ``settings`` (:meth:`ModelOptions.merged`)."""
+    body: dict[str, Any] = {**settings, "kind": kind, "mode": mode}
     if job is not None:
         body["job_id"] = job
     else:
         genes = parse_genome(genome or "")
         body.update(genome=None if genes is None else genes.tolist(), non_adapting=genes is None)
         body["mode"] = mode or sim.Mode.ONLINE
-    if angles is not None or stiffness is not None:
-        grid = sim.Grid(angles or sim.Grid().angles, stiffness or sim.Grid().stiffness)
-        body["grid"] = {"angles": axis_in(grid.angles), "stiffness": axis_in(grid.stiffness)}
-    given = dict(zip(("t_max", "step_height", "step_time"), scenario, strict=True))
-    if any(v is not None for v in given.values()):
-        body["scenario"] = {name: v for name, v in given.items() if v is not None}
     if step_heights is not None:
         body["step_heights"] = parse_heights(step_heights)
     if start:

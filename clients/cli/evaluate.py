@@ -11,9 +11,13 @@ from rich.text import Text
 import sim
 from clients.cli import options, render, summary
 from clients.cli.inputs import GenomeOption, GenomesFileOption, genomes_from_options
+from clients.cli.model import NO_MODEL_OPTIONS, ModelOptions, build_settings, command_line
+from clients.cli.model import model_options as with_model_options
 
 
+@with_model_options()
 def evaluate(
+    ctx: typer.Context,
     mode: options.Mode,
     genome: GenomeOption = None,
     genomes_file: GenomesFileOption = None,
@@ -25,23 +29,38 @@ def evaluate(
     step_time: options.StepTime = options.DEFAULT_SCENARIO.step_time,
     shortcut: options.Shortcut = options.DEFAULT_SCENARIO.shortcut,
     json_lines: options.Json = False,
+    model: ModelOptions = NO_MODEL_OPTIONS,
 ) -> None:
     """Evaluate rule sets over the start grid: success rate, mean recovery, stability map.
 
     Give one genome with --genome (or 'baseline', the non-adapting model) or several in a
-    JSON file with --genomes-file. Without --json each genome gets a header and a map of the
-    grid: a row per start angle, a column per start stiffness, successful starts shaded by
-    their recovery, failed starts grey.
+    JSON file with --genomes-file; the model's settings with the options below or in a file
+    (--settings). Without --json each genome gets a header and a map of the grid: a row per
+    start angle, a column per start stiffness, successful starts shaded by their recovery,
+    failed starts grey.
     """
     genomes = genomes_from_options(genome, genomes_file)
-    grid = options.make_grid(angles, stiffness)
-    scenario = options.make_scenario(t_max, dt, step_height, step_time, shortcut)
+    options.make_scenario(t_max, dt, step_height, step_time, shortcut)  # names a bad option
+    given = command_line(
+        ctx, angles=angles, stiffness=stiffness, t_max=t_max, dt=dt, step_height=step_height,
+        step_time=step_time, shortcut=shortcut,
+    )  # fmt: skip
+    settings = build_settings({**model.merged(given), "mode": mode.value})
+    grid = settings.grid
     console = Console(highlight=False)
     status = Console(stderr=True)
     waiting = status.status(f"evaluating {grid.size:,} starts …") if status.is_terminal else None
     start = time.perf_counter()
     with waiting or nullcontext():
-        evaluation = sim.evaluate(genomes, mode, grid=grid, scenario=scenario)
+        evaluation = sim.evaluate(
+            genomes,
+            mode,
+            grid=grid,
+            scenario=settings.scenario,
+            adapt=settings.adapt,
+            body=settings.body,
+            rules=settings.rules,
+        )
     elapsed = time.perf_counter() - start
     records = summary.records(evaluation)
     if json_lines:

@@ -2,7 +2,9 @@
 
 Every generation can be checkpointed (``--checkpoint``); ``--resume`` continues a checkpoint
 with the settings stored in it (only ``--generations`` may change, to extend the run). The same
-seed and settings give the same result whatever ``--workers`` is and after any resume.
+seed and settings give the same result whatever ``--workers`` is and after any resume. The
+model's settings are options too (``--adapt``, the body and rules options, ``--settings FILE``:
+see :mod:`clients.cli.model`).
 """
 
 from __future__ import annotations
@@ -15,6 +17,15 @@ import typer
 from rich.console import Console
 
 from clients.cli import options
+from clients.cli.model import (
+    GA_KEYS,
+    MODEL_KEYS,
+    NO_MODEL_OPTIONS,
+    ModelOptions,
+    build_settings,
+    command_line,
+)
+from clients.cli.model import model_options as with_model_options
 from clients.cli.progress import GenerationProgress, figures_text
 from sim.settings import Interval, settings_of
 from worker.fitness import Criterion
@@ -96,7 +107,9 @@ ResumeOption = Annotated[
 ]
 
 
+@with_model_options(MODEL_KEYS + GA_KEYS)
 def evolve(
+    ctx: typer.Context,
     mode: options.Mode,
     criterion: CriterionOption = DEFAULTS.criterion,
     generations: GenerationsOption = None,
@@ -114,24 +127,29 @@ def evolve(
     out: OutOption = None,
     checkpoint: CheckpointOption = None,
     resume: ResumeOption = None,
+    model: ModelOptions = NO_MODEL_OPTIONS,
 ) -> None:
     """Evolve rule sets with the genetic algorithm and report the best one."""
     state: GAState | None = None
     if resume is not None:
+        if model.any:
+            raise typer.BadParameter(
+                "continues the checkpoint's own settings (only --generations may change)",
+                param_hint="'--resume'",
+            )
         settings, state = _load(resume)
         if generations is not None:
             settings = _replace_generations(settings, generations)
         checkpoint = checkpoint or resume
     else:
-        settings = EvolutionSettings(
-            mode=mode,
-            criterion=criterion,
+        options.make_scenario(t_max, dt, step_height, step_time, shortcut)  # names a bad option
+        given = command_line(
+            ctx, criterion=criterion, population=population, seed=seed,
             generations=DEFAULTS.generations if generations is None else generations,
-            population=population,
-            seed=seed,
-            grid=options.make_grid(angles, stiffness),
-            scenario=options.make_scenario(t_max, dt, step_height, step_time, shortcut),
-        )
+            angles=angles, stiffness=stiffness, t_max=t_max, dt=dt, step_height=step_height,
+            step_time=step_time, shortcut=shortcut,
+        )  # fmt: skip
+        settings = build_settings({**model.merged(given), "mode": mode.value})
     report = _Report(settings)
 
     def on_generation(new: GAState) -> None:

@@ -1,4 +1,5 @@
-"""``slipevo submit``: queue a job on the service, with the job options of ``slipevo evolve``.
+"""``slipevo submit``: queue a job on the service, with the job options of ``slipevo evolve``
+(``--adapt``, the body and rules options and ``--settings FILE`` too; the service checks them).
 
 Prints the new job's id on stdout; ``--wait`` then follows the job as ``slipevo watch`` does
 (and exits 1 if it failed or was cancelled).
@@ -19,6 +20,14 @@ from clients.cli.evolve import (
     PopulationOption,
     SeedOption,
 )
+from clients.cli.model import (
+    GA_KEYS,
+    MODEL_KEYS,
+    NO_MODEL_OPTIONS,
+    ModelOptions,
+    command_line,
+)
+from clients.cli.model import model_options as with_model_options
 from clients.cli.remote import TokenOption, UrlOption, connect
 from clients.cli.watch import PollOption, follow
 from clients.client import DEFAULT_URL, WAIT_SECONDS
@@ -31,7 +40,9 @@ def axis_in(axis: sim.Axis) -> dict[str, Any]:
     return {"min": axis.min, "max": axis.max, "count": axis.count}
 
 
+@with_model_options(MODEL_KEYS + GA_KEYS)
 def submit(
+    ctx: typer.Context,
     mode: options.Mode,
     criterion: CriterionOption = DEFAULTS.criterion,
     generations: GenerationsOption = None,
@@ -63,25 +74,18 @@ def submit(
     poll: PollOption = WAIT_SECONDS,
     url: UrlOption = DEFAULT_URL,
     token: TokenOption = None,
+    model: ModelOptions = NO_MODEL_OPTIONS,
 ) -> None:
     """Queue a job that evolves rule sets on the service; print its id."""
-    scenario = options.make_scenario(t_max, dt, step_height, step_time, shortcut=True)
-    body: dict[str, Any] = {
-        "mode": mode,
-        "criterion": criterion,
-        "generations": DEFAULTS.generations if generations is None else generations,
-        "population": population,
-        "seed": seed,
-        "priority": priority,
-        "name": name,
-        "grid": {"angles": axis_in(angles), "stiffness": axis_in(stiffness)},
-        "scenario": {
-            "t_max": scenario.t_max,
-            "dt": scenario.dt,
-            "step_height": scenario.step_height,
-            "step_time": scenario.step_time,
-        },
-    }
+    options.make_scenario(t_max, dt, step_height, step_time, shortcut=True)  # names a bad one
+    given = command_line(
+        ctx, criterion=criterion, population=population, seed=seed,
+        generations=DEFAULTS.generations if generations is None else generations,
+        angles=angles, stiffness=stiffness, t_max=t_max, dt=dt, step_height=step_height,
+        step_time=step_time,
+    )  # fmt: skip
+    settings = model.merged(given)
+    body: dict[str, Any] = {"mode": mode, **settings, "priority": priority, "name": name}
     with connect(url, token) as client:
         job = client.submit(body, idempotency_key=idempotency_key)
         typer.echo(job.id)
