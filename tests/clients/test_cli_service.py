@@ -117,6 +117,25 @@ def test_cancel(service_url: str, job_id: str) -> None:
     assert "409" in one_error_line(again)
 
 
+def test_submit_takes_the_model_settings(service_url: str, tmp_path: Path) -> None:
+    """``--settings FILE``, ``--adapt`` and the body and rules options reach the job's settings;
+    the options given (here also ``--t-max``) override the file."""
+    path = tmp_path / "settings.json"
+    given = {"adapt": "stiffness", "body": {"mass": 60}, "rules": {"gain_angle": 80},
+             "scenario": {"t_max": 4}}  # fmt: skip
+    path.write_text(json.dumps(given))
+    args = ["submit", *TINY_OPTIONS, "--generations", "1", "--settings", str(path),
+            "--adapt", "angle", "--threshold", "0.02", "--idempotency-key", "model-1"]  # fmt: skip
+    result = slipevo(*args, url=service_url)
+    assert result.returncode == 0, result.stderr
+    job_id = result.stdout.strip()
+    settings = httpx.get(f"{service_url}/v1/jobs/{job_id}").json()["settings"]
+    assert settings["adapt"] == "angle" and settings["scenario"]["t_max"] == 10
+    assert settings["body"]["mass"] == 60 and settings["body"]["leg_length"] == 1
+    assert (settings["rules"]["gain_angle"], settings["rules"]["threshold"]) == (80, 0.02)
+    assert slipevo(*args, url=service_url).stdout.strip() == job_id  # the same request
+
+
 def test_unknown_id_is_one_line_exit_1(service_url: str) -> None:
     for command in ("status", "watch", "best", "cancel"):
         result = slipevo(command, "nope", url=service_url)
@@ -131,6 +150,8 @@ def test_unknown_id_is_one_line_exit_1(service_url: str) -> None:
         (["submit", "--mode", "online", "--population", "2"], "'--population'"),
         (["submit", "--mode", "online", "--angles", "1:2"], "'--angles'"),
         (["submit", "--mode", "online", "--t-max", "5000"], "scenario.t_max"),
+        (["submit", "--mode", "online", "--gain-angle", "5000"], "rules.gain_angle"),
+        (["submit", "--mode", "online", "--mass", "0"], "'--mass'"),
         (["best", "x", "--format", "xml"], "'--format'"),
         (["genomes", "--top", "0"], "'--top'"),
         (["status"], "ID"),

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
 import time
 from pathlib import Path
@@ -12,6 +13,7 @@ import httpx
 import pytest
 from live_service import TINY_JOB, free_port
 
+import sim
 from clients.client import SlipevoClient, SlipevoError
 from service.api.jobs import CSV_COLUMNS
 from service.records import JobStatus
@@ -123,6 +125,23 @@ def test_submit_a_job_create_and_idempotency(api: SlipevoClient) -> None:
         api.submit(job_in.model_copy(update={"seed": 9}), idempotency_key="k-1")
     assert conflict.value.status == 422 and "k-1" in conflict.value.message
     assert api.wait(first.id, poll=0.1, timeout=120).status == JobStatus.SUCCEEDED
+
+
+def test_submit_passes_adapt_body_and_rules(api: SlipevoClient) -> None:
+    """As JSON or as the settings dataclasses; a request without them is the one before."""
+    tiny = {**TINY_JOB, "generations": 1, "population": 4}
+    job = api.submit(tiny, adapt=sim.Adapt.ANGLE, body=sim.Body(mass=70),
+                     rules={"threshold": 0.02}, idempotency_key="model-2")  # fmt: skip
+    assert job.settings["adapt"] == "angle"
+    assert job.settings["body"] == dataclasses.asdict(sim.Body(mass=70))
+    assert job.settings["rules"] == dataclasses.asdict(sim.Rules(threshold=0.02))
+    with pytest.raises(SlipevoError) as conflict:
+        api.submit(tiny, idempotency_key="model-2")
+    assert conflict.value.status == 422
+    with pytest.raises(SlipevoError) as refused:
+        api.submit(tiny, body={"mass": -70})
+    assert refused.value.status == 422 and "body.mass" in refused.value.message
+    assert api.wait(job.id, poll=0.1, timeout=120).status == JobStatus.SUCCEEDED
 
 
 def test_cancel_and_409(api: SlipevoClient) -> None:
