@@ -325,7 +325,29 @@
     };
     const name = form.elements.namedItem("name").value.trim();
     if (name) request.name = name;
+    request.adapt = form.elements.namedItem("adapt").value;
+    for (const input of $("model-inputs").querySelectorAll("input[data-loc]")) {
+      const [part, key] = input.dataset.loc.split(".");
+      (request[part] ||= {})[key] = numberField(input.name);
+    }
     return request;
+  }
+
+  /** One number input per body and rules setting that GET /v1/defaults lists (by its dotted
+   *  path, e.g. body.mass): the page names none of them; their defaults, bounds and
+   *  descriptions are filled in with the others'. */
+  function addModelInputs(fields) {
+    const box = $("model-inputs");
+    if (box.childElementCount > 0) return;
+    for (const loc of Object.keys(fields)) {
+      const [part, key] = loc.split(".");
+      if (part !== "body" && part !== "rules") continue;
+      const id = `f-${loc.replace(/[._]/g, "-")}`;
+      const input = el("input", { id, name: loc, "data-loc": loc, type: "number", step: "any" });
+      const text = `${part === "body" ? "Body" : "Rules"}: ${key.replace(/_/g, " ")}`;
+      const label = el("label", { for: id }, text);
+      box.append(el("div", { class: "field" }, label, input));
+    }
   }
 
   /** The form's defaults and bounds come from the service (GET /v1/defaults), once. */
@@ -338,6 +360,7 @@
     } catch {
       return; // asked again on the next visit of the list (e.g. once the token is given)
     }
+    addModelInputs(formDefaults.fields);
     for (const control of form.querySelectorAll("input[data-loc], select[data-loc]")) {
       const loc = control.dataset.loc;
       const value = loc
@@ -528,6 +551,17 @@
     renderSettings(job);
   }
 
+  function bodyText(b) {
+    const start = `start ${b.start_height} m at ${b.start_speed} m/s`;
+    return `${b.mass} kg, leg ${b.leg_length} m, g ${b.gravity} m/s², ${start}`;
+  }
+
+  function rulesText(r) {
+    const fixed = `fixed ${r.fixed_step_angle}° / ${r.fixed_step_stiffness} N/m`;
+    const gain = `gain ${r.gain_angle}° / ${r.gain_stiffness} N/m`;
+    return `${fixed}, ${gain}, threshold ${r.threshold}, ${r.max_episodes} episodes`;
+  }
+
   function renderSettings(job) {
     const s = job.settings || {};
     const grid = s.grid || {};
@@ -548,6 +582,8 @@
         scenario.step_height ? `${scenario.step_height} m at ${scenario.step_time} s` : "none",
       ],
       ["Adapts", s.adapt ?? "—"],
+      ["Body", s.body ? bodyText(s.body) : "—"],
+      ["Rules", s.rules ? rulesText(s.rules) : "—"],
       ["Attempts", (job.attempts || []).length],
     ];
     const key = JSON.stringify(items);

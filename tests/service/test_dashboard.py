@@ -5,12 +5,15 @@
   (``GET /v1/defaults``);
 - in a real headless Chromium (Debian's, driven by playwright) on a real ``slipevo serve`` and
   ``slipevo worker``: the page asks for the token, shows the empty job list, reports a 422 next
-  to the form, submits a tiny job, follows it to ``succeeded`` in the list and shows its best
-  rule set, fitness curve and stability map (loaded with the token: fetch → blob → object URL).
+  to the form, submits a tiny job (with a body and an adapt of its own: the form's body and
+  rules inputs are those ``GET /v1/defaults`` lists), follows it to ``succeeded`` in the list
+  and shows its best rule set, fitness curve and stability map (loaded with the token: fetch →
+  blob → object URL).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import re
 import shutil
@@ -24,9 +27,11 @@ from fastapi.testclient import TestClient
 from pydantic import SecretStr
 from subprocesses import Processes, free_port, upgraded, wait_for
 
+import sim
 from service.app import create_app
 from service.schemas.jobs import JobCreate
 from service.settings import ServiceSettings
+from sim.settings import settings_of
 from worker.settings import EvolutionSettings
 
 STATIC = Path(__file__).resolve().parents[2] / "service" / "static"
@@ -217,12 +222,25 @@ def test_a_job_from_the_form_to_its_results(tmp_path: Path, processes: Processes
             )
             expect(page.locator("#f-population + .field-error")).to_be_visible()
 
+            # The model's settings: one input per body and rules setting of GET /v1/defaults.
+            mass = page.get_by_label("Body: mass", exact=True)
+            expect(mass).to_have_value(f"{sim.Body().mass:g}")
+            expect(mass).to_have_attribute(
+                "min", f"{settings_of(sim.Body)['mass'][1].request.ge:g}"
+            )
+            expect(page.get_by_label("Rules: max episodes", exact=True)).to_have_value(
+                str(sim.Rules().max_episodes)
+            )
+            page.get_by_label("Adapt", exact=True).select_option("angle")
+            mass.fill("70")
+
             # The tiny job: submitted, then its page.
             page.get_by_label("Population", exact=True).fill("6")
             page.get_by_role("button", name="Submit job").click()
             expect(page).to_have_url(re.compile(r"#/jobs/[^/]+$"))
             job_id = page.url.rsplit("/", 1)[1]
             expect(page.locator("#job-title")).to_have_text("dashboard test")
+            expect(page.locator("#job-settings")).to_contain_text("70 kg, leg 1 m")
 
             # In the list, live, until it succeeded.
             page.get_by_role("link", name="All jobs").click()
@@ -233,6 +251,9 @@ def test_a_job_from_the_form_to_its_results(tmp_path: Path, processes: Processes
             expect(row.locator(".badge")).to_have_text(finished, timeout=90_000)
             job = api.get(f"/v1/jobs/{job_id}").json()
             assert job["status"] == "succeeded", (job, processes.output())
+            assert job["settings"]["adapt"] == "angle"
+            assert job["settings"]["body"] == dataclasses.asdict(sim.Body(mass=70))
+            assert job["settings"]["rules"] == dataclasses.asdict(sim.Rules())
             expect(row.locator(".badge")).to_have_text("succeeded")
             expect(row.get_by_role("progressbar")).to_have_attribute("aria-valuenow", "2")
             expect(row.get_by_role("progressbar")).to_contain_text("2 / 2")
