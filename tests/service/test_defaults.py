@@ -133,6 +133,17 @@ def test_the_docs_state_the_declared_limits() -> None:
         f"population {population.ge} to {population.le}",
         f"{generations.le:,} generations",
     ]
+    body, rules = settings_of(sim.Body), settings_of(sim.Rules)
+    mass, leg = body["mass"][1].request, body["leg_length"][1].request
+    episodes = rules["max_episodes"][1].request
+    phrases += [
+        f"mass from {mass.ge:g} kg to {mass.le:,.0f} kg",
+        f"leg length from {leg.ge:g} m to {leg.le:g} m",
+        f"F_α up to {rules['fixed_step_angle'][1].request.le:g}°",
+        f"U_α up to {rules['gain_angle'][1].request.le:,.0f}°",
+        f"threshold from 0 to below {rules['threshold'][1].request.lt:g}",
+        f"to {episodes.le:,} offline episodes",
+    ]
     for doc in ("README.md", "docs/MODEL.md"):
         text = " ".join((root / doc).read_text().split())
         for phrase in phrases:
