@@ -19,6 +19,7 @@ from service.jobworker import JobWorker
 from service.records import AttemptOutcome
 from service.settings import ServiceSettings
 from service.store import Store
+from sim.settings import settings_of
 from worker.evaluators import Evaluator
 from worker.fitness import Fitness
 from worker.ga import evolve
@@ -220,3 +221,23 @@ def test_a_meaningless_setting_is_a_422_naming_the_field(
         assert tuple(error["loc"]) == ("body", *path), (route, error)
         assert reason in error["msg"], (route, error)
     assert sqlite_client.get("/v1/jobs").json()["count"] == 0
+
+
+def test_the_openapi_schema_states_the_body_and_rules_bounds(sqlite_client: TestClient) -> None:
+    """JobCreate and AnalysisCreate carry BodyIn and RulesIn, with each setting's unit and the
+    bounds a request accepts (the declarations', :mod:`sim.params`)."""
+    schemas = sqlite_client.get("/openapi.json").json()["components"]["schemas"]
+    for cls, name in ((sim.Body, "BodyIn"), (sim.Rules, "RulesIn")):
+        properties = schemas[name]["properties"]
+        assert set(properties) == set(settings_of(cls))
+        for field, (_, setting) in settings_of(cls).items():
+            bounds, shown = setting.request, properties[field]
+            assert shown.get("minimum") == bounds.ge and shown.get("maximum") == bounds.le, field
+            assert shown.get("exclusiveMinimum") == bounds.gt, field
+            assert shown.get("exclusiveMaximum") == bounds.lt, field
+            assert shown["default"] == getattr(cls(), field), field
+            assert setting.unit in shown["description"], field
+    assert schemas["BodyIn"]["properties"]["mass"]["description"].endswith("kg, in [0.1, 10000]")
+    for request in ("JobCreate", "AnalysisCreate"):
+        properties = schemas[request]["properties"]
+        assert "body" in properties and "rules" in properties and "adapt" in properties, request
