@@ -1,4 +1,5 @@
-"""The job worker: claims queued jobs and runs them — evolutions with :func:`worker.ga.evolve`,
+"""The job worker: claims queued jobs and runs each with the run of its kind (:data:`RUNS`, by
+the kinds of :data:`service.records.JOB_KINDS`) — evolutions with :func:`worker.ga.evolve`,
 analyses with :func:`worker.analyses.run_analysis`.
 
 For each claimed evolution the worker
@@ -41,7 +42,7 @@ from types import TracebackType
 import numpy as np
 
 from service import identity
-from service.records import Claim, JobStatus
+from service.records import ANALYSIS_KINDS, EVOLUTION, Claim, JobStatus
 from service.settings import ServiceSettings
 from service.store import LeaseLostError, Store, utcnow
 from worker.analyses import AnalysisKind, AnalysisResult, AnalysisSpec, run_analysis
@@ -209,8 +210,7 @@ class JobWorker:
         lease, interval = self.settings.lease_seconds, self.settings.heartbeat_interval
         try:
             with _Heartbeat(self.store, claim, lease, interval) as beat:
-                run = self._analyse if job.kind.analysis else self._evolve
-                result = run(claim, beat)
+                result = RUNS[job.kind](self, claim, beat)
             if beat.lost.is_set():
                 raise LeaseLostError(f"job {job.id}: the heartbeat lost the lease")
             return self.store.finish(claim, result.model_dump(mode="json")).status
@@ -264,6 +264,13 @@ class JobWorker:
             return
         if cancel or self._stopping():
             raise _StopRequestedError(cancelled=cancel)
+
+
+#: The run of each job kind: (worker, claim, heartbeat) -> the result the job stores.
+RUNS: dict[str, Callable[[JobWorker, Claim, _Heartbeat], AnalysisResult]] = {
+    EVOLUTION: JobWorker._evolve,
+    **dict.fromkeys(ANALYSIS_KINDS, JobWorker._analyse),
+}
 
 
 def best_map_spec(settings: EvolutionSettings, genome: np.ndarray) -> AnalysisSpec:

@@ -1,13 +1,29 @@
 """The tables (SQLAlchemy 2, typed). Only :mod:`service.store` and the migrations use them.
 
-- ``jobs``: one row per submitted job (an evolution or an analysis, ``kind``); ``seq`` is the
-  submission order, ``id`` the public id; ``result`` what a succeeded job computed; analyses
-  store an empty ``criterion``;
-- ``attempts``: every claim of a job by a worker and how it ended;
-- ``generations``: one row per evaluated generation (statistics and its best genome);
-- ``checkpoints``: the latest GA state of each job (``GAState.to_json``, exact floats);
-- ``genomes``: every distinct rule set a job evaluated, with its figures;
+The queue is generic: ``jobs`` knows only what a queue needs, and each job kind keeps its own
+data in a table of its own (one row per job, keyed by the job's id), written and read by that
+kind's handler in :mod:`service.store.kinds`.
+
+- ``jobs``: one row per submitted job. The queue's fields: ``seq`` (the submission order, the
+  tie-break of claiming) and ``id`` (the public id); ``kind`` (the key of the job's handler:
+  ``evolution`` or an analysis kind), ``payload`` (what the job runs, as its kind's settings
+  dict), ``name``, ``status``, ``priority``; ``attempts`` (claims so far), ``worker_id`` and
+  ``lease_expires_at`` (the current claim's owner and the end of its lease), ``not_before``
+  (no claim before then: retry waits), ``cancel_requested``, ``error`` (the last failure) and
+  the ``created_at``/``started_at``/``finished_at``/``updated_at`` times;
+- ``evolutions``: an evolution job's mode and criterion, its generations (total and done), its
+  best rule set so far (genome, figures, generation) and ``result``, the stability map of its
+  final best rule set;
+- ``analyses``: an analysis job's mode and ``result`` (its kind is the job's);
+- ``attempts``: every claim of a job by a worker and how it ended (the generations it started
+  and ended at: an analysis is one step, 0 to 1);
+- ``generations``: one row per evaluated generation of an evolution (statistics and its best
+  genome);
+- ``checkpoints``: the latest GA state of each evolution (``GAState.to_json``, exact floats);
+- ``genomes``: every distinct rule set an evolution evaluated, with its figures;
 - ``idempotency_keys``: ``Idempotency-Key`` header → the job it created.
+
+Every table but ``jobs`` references ``jobs.id`` (``ON DELETE CASCADE``).
 """
 
 from __future__ import annotations
@@ -32,7 +48,7 @@ from sqlalchemy import (
 from sqlalchemy.engine import Dialect
 from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column
 
-from service.records import AttemptOutcome, JobKind, JobStatus
+from service.records import EVOLUTION, AttemptOutcome, JobStatus
 
 
 class UTCDateTime(TypeDecorator[datetime]):
@@ -73,26 +89,17 @@ class Base(DeclarativeBase):
 
 
 class JobRow(Base):
+    """A job in the queue (see the module)."""
+
     __tablename__ = "jobs"
 
     seq: Mapped[int] = mapped_column(Integer, primary_key=True, autoincrement=True)
     id: Mapped[str] = mapped_column(String(32), unique=True)
+    kind: Mapped[str] = mapped_column(String(16), default=EVOLUTION, server_default=EVOLUTION)
+    payload: Mapped[dict[str, Any]] = mapped_column(JSON)
     name: Mapped[str | None] = mapped_column(String(200))
     status: Mapped[JobStatus] = mapped_column(_enum(JobStatus, "job_status"))
-    kind: Mapped[JobKind] = mapped_column(
-        _enum(JobKind, "job_kind"), default=JobKind.EVOLUTION, server_default="evolution"
-    )
     priority: Mapped[int] = mapped_column(Integer, default=0)
-    mode: Mapped[str] = mapped_column(String(16))
-    criterion: Mapped[str] = mapped_column(String(16))
-    settings: Mapped[dict[str, Any]] = mapped_column(JSON)
-    generations_total: Mapped[int] = mapped_column(Integer)
-    generations_done: Mapped[int] = mapped_column(Integer, default=0)
-    best_genome: Mapped[list[float] | None] = mapped_column(JSON)
-    best_success_rate: Mapped[float | None] = mapped_column(Float)
-    best_mean_recovery: Mapped[float | None] = mapped_column(Float)
-    best_generation: Mapped[int | None] = mapped_column(Integer)
-    result: Mapped[dict[str, Any] | None] = mapped_column(JSON)
     attempts: Mapped[int] = mapped_column(Integer, default=0)
     worker_id: Mapped[str | None] = mapped_column(String(200))
     lease_expires_at: Mapped[datetime | None] = mapped_column(UTCDateTime())
@@ -106,9 +113,37 @@ class JobRow(Base):
 
     __table_args__ = (
         Index("ix_jobs_queue", "status", "priority", "seq"),
-        Index("ix_jobs_mode", "mode"),
         Index("ix_jobs_kind", "kind", "seq"),
     )
+
+
+class EvolutionRow(Base):
+    """An evolution job's own data (see the module)."""
+
+    __tablename__ = "evolutions"
+
+    job_id: Mapped[str] = mapped_column(ForeignKey("jobs.id", ondelete="CASCADE"), primary_key=True)
+    mode: Mapped[str] = mapped_column(String(16))
+    criterion: Mapped[str] = mapped_column(String(16))
+    generations_total: Mapped[int] = mapped_column(Integer)
+    generations_done: Mapped[int] = mapped_column(Integer, default=0)
+    best_genome: Mapped[list[float] | None] = mapped_column(JSON)
+    best_success_rate: Mapped[float | None] = mapped_column(Float)
+    best_mean_recovery: Mapped[float | None] = mapped_column(Float)
+    best_generation: Mapped[int | None] = mapped_column(Integer)
+    result: Mapped[dict[str, Any] | None] = mapped_column(JSON)
+
+    __table_args__ = (Index("ix_evolutions_mode", "mode"),)
+
+
+class AnalysisRow(Base):
+    """An analysis job's own data (see the module)."""
+
+    __tablename__ = "analyses"
+
+    job_id: Mapped[str] = mapped_column(ForeignKey("jobs.id", ondelete="CASCADE"), primary_key=True)
+    mode: Mapped[str] = mapped_column(String(16))
+    result: Mapped[dict[str, Any] | None] = mapped_column(JSON)
 
 
 class AttemptRow(Base):

@@ -7,7 +7,7 @@ from datetime import datetime
 from enum import StrEnum
 from typing import Any, NamedTuple
 
-from worker.results import GenerationStats
+from worker.results import AnalysisKind, GenerationStats
 
 
 class JobStatus(StrEnum):
@@ -25,19 +25,18 @@ class JobStatus(StrEnum):
         return self in (JobStatus.SUCCEEDED, JobStatus.FAILED, JobStatus.CANCELLED)
 
 
-class JobKind(StrEnum):
-    """What a job runs: an evolution (SPEC §5) or one of the analyses of ``worker.analyses``."""
+#: The kind of an evolution job (SPEC §5).
+EVOLUTION = "evolution"
+#: The kinds of the analysis jobs: those of :class:`worker.analyses.AnalysisKind`.
+ANALYSIS_KINDS: tuple[str, ...] = tuple(kind.value for kind in AnalysisKind)
+#: Every job kind (a job's ``kind``): the keys of the store's kind tables
+#: (:mod:`service.store.kinds`) and of the job worker's runs (:mod:`service.jobworker`).
+JOB_KINDS: tuple[str, ...] = (EVOLUTION, *ANALYSIS_KINDS)
 
-    EVOLUTION = "evolution"
-    STABILITY_MAP = "stability_map"
-    STEP_SWEEP = "step_sweep"
-    ABLATION = "ablation"
-    TRAJECTORY = "trajectory"
 
-    @property
-    def analysis(self) -> bool:
-        """True for the four analysis kinds."""
-        return self != JobKind.EVOLUTION
+def is_analysis(kind: str) -> bool:
+    """Whether jobs of ``kind`` are analyses."""
+    return kind in ANALYSIS_KINDS
 
 
 class AttemptOutcome(StrEnum):
@@ -80,46 +79,84 @@ class BestSoFar:
 
 
 @dataclass(frozen=True)
-class Job:
-    """A job as stored: its request, its settings and progress.
+class Detail:
+    """What a job's kind keeps in its own table, in the terms every kind shares.
 
-    settings: ``EvolutionSettings.to_dict()`` for an evolution, ``AnalysisSpec.to_dict()`` for
-    an analysis (criterion None). result: what the finished job computed (an analysis's result;
-    for an evolution, the stability map of its best rule set), None until it succeeded.
+    mode: the model's mode. criterion: an evolution's (None for an analysis). generations_total
+    and generations_done: an evolution's generations (an analysis is one step: 1, and 1 done
+    once it succeeded). best: an evolution's best rule set so far. result: what the finished
+    job computed (an analysis's result; for an evolution, the stability map of its best rule
+    set), None until it succeeded.
+    """
+
+    mode: str
+    criterion: str | None
+    generations_total: int
+    generations_done: int
+    best: BestSoFar | None = None
+    result: dict[str, Any] | None = None
+
+
+@dataclass(frozen=True)
+class Job:
+    """A job as stored: the queue's fields (its ``jobs`` row and attempts) and what its kind's
+    own table says (:class:`Detail`).
+
+    kind: one of :data:`JOB_KINDS`. settings: the job's payload, ``EvolutionSettings.to_dict()``
+    for an evolution, ``AnalysisSpec.to_dict()`` for an analysis.
     """
 
     id: str
+    kind: str
     name: str | None
     status: JobStatus
     priority: int
-    mode: str
-    criterion: str | None
     settings: dict[str, Any]
-    generations_total: int
-    generations_done: int
-    best: BestSoFar | None
     cancel_requested: bool
     error: str | None
     created_at: datetime
     started_at: datetime | None
     finished_at: datetime | None
     updated_at: datetime
-    attempts: tuple[Attempt, ...] = ()
-    kind: JobKind = JobKind.EVOLUTION
-    result: dict[str, Any] | None = None
+    attempts: tuple[Attempt, ...]
+    detail: Detail
+
+    @property
+    def mode(self) -> str:
+        return self.detail.mode
+
+    @property
+    def criterion(self) -> str | None:
+        return self.detail.criterion
+
+    @property
+    def generations_total(self) -> int:
+        return self.detail.generations_total
+
+    @property
+    def generations_done(self) -> int:
+        return self.detail.generations_done
+
+    @property
+    def best(self) -> BestSoFar | None:
+        return self.detail.best
+
+    @property
+    def result(self) -> dict[str, Any] | None:
+        return self.detail.result
 
 
 class JobVersion(NamedTuple):
     """What changes whenever a job's public record does: every write of the store changes its
-    status, its attempt count, its generations done or its cancel request, and ``updated_at``
-    (a heartbeat only this). ``kind`` never changes."""
+    status, its attempt count, its generations done (an evolution's; 0 for an analysis) or its
+    cancel request, and ``updated_at`` (a heartbeat only this). ``kind`` never changes."""
 
     updated_at: datetime
     status: JobStatus
     attempts: int
     generations_done: int
     cancel_requested: bool
-    kind: JobKind
+    kind: str
 
 
 @dataclass(frozen=True)

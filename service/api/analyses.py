@@ -29,7 +29,7 @@ from service.api.polling import (
     WaitQuery,
     record_response,
 )
-from service.records import Job, JobKind, JobStatus
+from service.records import ANALYSIS_KINDS, EVOLUTION, Job, JobStatus, is_analysis
 from service.schemas.analyses import AnalysesPublic, AnalysisCreate, AnalysisPublic, AnalysisSummary
 from service.schemas.common import responses
 from service.store import JobNotFoundError, Store
@@ -39,8 +39,6 @@ from worker.results import analysis_result
 from worker.settings import EvolutionSettings
 
 router = APIRouter(prefix="/analyses", tags=["analyses"])
-
-ANALYSIS_KINDS = tuple(kind for kind in JobKind if kind.analysis)
 
 
 @router.post(
@@ -74,7 +72,7 @@ def list_analyses(
     limit: LimitQuery = 50,
 ) -> AnalysesPublic:
     """Analyses without their results, newest first, filtered by status and kind."""
-    kinds = ANALYSIS_KINDS if kind is None else (JobKind(kind),)
+    kinds = ANALYSIS_KINDS if kind is None else (kind.value,)
     jobs, count = store.list_jobs(status=status, kinds=kinds, offset=offset, limit=limit)
     data = [analysis_summary(job) for job in jobs]
     return AnalysesPublic(data=data, count=count, offset=offset, limit=limit)
@@ -120,11 +118,11 @@ async def analysis_plot_image(
 ) -> Response:
     """The analysis's figure as PNG or SVG (404 until it has succeeded); drawn once."""
     renderings: Renderings = request.app.state.renderings
-    kinds: list[JobKind] = []
+    kinds: list[str] = []
 
     def current() -> Rendered:
         version = store.job_version(analysis_id)
-        if not version.kind.analysis:
+        if not is_analysis(version.kind):
             raise JobNotFoundError(analysis_id)
         kinds.append(version.kind)
         if version.status != JobStatus.SUCCEEDED:
@@ -163,7 +161,7 @@ def _evolution(store: Store, job_id: str) -> Job:
         job = store.get_job(job_id)
     except JobNotFoundError:
         job = None
-    if job is None or job.kind != JobKind.EVOLUTION:
+    if job is None or job.kind != EVOLUTION:
         reason = f"no evolution job has the id {job_id}"
     elif job.best is None:
         reason = f"job {job_id} has not evaluated a generation yet"
@@ -174,7 +172,7 @@ def _evolution(store: Store, job_id: str) -> Job:
 
 def analysis_of(job: Job) -> Job:
     """``job`` if it is an analysis; 404 otherwise (evolutions live under /v1/jobs)."""
-    if not job.kind.analysis:
+    if not is_analysis(job.kind):
         raise JobNotFoundError(job.id)
     return job
 

@@ -25,7 +25,7 @@ from service.api.polling import (
     WaitQuery,
     record_response,
 )
-from service.records import Generation, Job, JobKind, JobStatus
+from service.records import EVOLUTION, Generation, Job, JobStatus, is_analysis
 from service.schemas.common import KEY_PATTERN, MAX_OFFSET, Responses, responses
 from service.schemas.jobs import (
     AttemptPublic,
@@ -169,7 +169,7 @@ def list_jobs(
 ) -> JobsPublic:
     """Jobs, newest first, filtered by status and mode, one page at a time."""
     jobs, count = store.list_jobs(
-        status=status, mode=mode, kinds=(JobKind.EVOLUTION,), offset=offset, limit=limit
+        status=status, mode=mode, kinds=(EVOLUTION,), offset=offset, limit=limit
     )
     return JobsPublic(data=[job_public(j) for j in jobs], count=count, offset=offset, limit=limit)
 
@@ -257,7 +257,7 @@ def best_csv(best: BestPublic) -> str:
 
 def evolution(job: Job) -> Job:
     """``job`` if it is an evolution; 404 otherwise (analyses live under /v1/analyses)."""
-    if job.kind != JobKind.EVOLUTION:
+    if job.kind != EVOLUTION:
         raise JobNotFoundError(job.id)
     return job
 
@@ -290,7 +290,7 @@ def job_public(job: Job) -> JobPublic:
 
 def budget_public(job: Job) -> BudgetPublic:
     """The work budget of a stored evolution or analysis."""
-    kind = AnalysisSpec if job.kind.analysis else EvolutionSettings
+    kind = AnalysisSpec if is_analysis(job.kind) else EvolutionSettings
     return BudgetPublic.of(budget_of(kind.from_dict(job.settings)))
 
 

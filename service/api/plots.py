@@ -27,7 +27,7 @@ from service.api.polling import (
     conditional,
     in_threadpool,
 )
-from service.records import JobKind, JobStatus
+from service.records import EVOLUTION, JobStatus
 from service.schemas.common import Responses, responses
 from service.store import JobNotFoundError
 from worker.plots import PlotFormat, analysis_plot, fitness_plot
@@ -85,7 +85,7 @@ async def job_plot(
 
     def current() -> Rendered:
         version = store.job_version(job_id)
-        if version.kind != JobKind.EVOLUTION:
+        if version.kind != EVOLUTION:
             raise JobNotFoundError(job_id)
         if name == JobPlot.FITNESS:
             if version.generations_done == 0:

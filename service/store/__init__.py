@@ -1,9 +1,12 @@
 """The store: every query of the service (the only package that knows SQL).
 
-Parts: :mod:`~service.store.jobs` (submit, read, list, cancel), :mod:`~service.store.leases`
-(claim, heartbeat, record a generation, end an attempt, requeue expired leases),
-:mod:`~service.store.results` (checkpoints, generations, genomes), on
-:mod:`~service.store.base` (errors, sessions) and :mod:`~service.store.convert` (rows → records).
+The queue is generic: :mod:`~service.store.jobs` (submit, read, list, cancel) and
+:mod:`~service.store.leases` (claim, heartbeat, end an attempt, requeue expired leases) know
+only the ``jobs`` table and reach a job kind's own table through its handler, registered in
+:mod:`~service.store.kinds` by :mod:`~service.store.evolutions` (also: record a generation) and
+:mod:`~service.store.analyses`. :mod:`~service.store.results` reads what evolutions recorded
+(checkpoints, generations, genomes). All on :mod:`~service.store.base` (errors, sessions) and
+:mod:`~service.store.convert` (rows → records).
 
 Every method is one transaction. Writes on SQLite begin with ``BEGIN IMMEDIATE`` (see
 :mod:`service.db`), so concurrent writers queue on the busy timeout instead of failing.
@@ -24,6 +27,7 @@ from __future__ import annotations
 
 from service import db
 from service.queue import RetryStrategy
+from service.store import analyses as analyses  # registers the analysis kinds
 from service.store.base import (
     IdempotencyConflictError,
     IllegalTransitionError,
@@ -34,6 +38,7 @@ from service.store.base import (
     is_job_id,
     utcnow,
 )
+from service.store.evolutions import EvolutionsMixin
 from service.store.jobs import JobsMixin
 from service.store.leases import LeasesMixin
 from service.store.results import ResultsMixin
@@ -51,7 +56,7 @@ __all__ = [
 ]
 
 
-class Store(JobsMixin, LeasesMixin, ResultsMixin):
+class Store(JobsMixin, LeasesMixin, EvolutionsMixin, ResultsMixin):
     """Jobs, their attempts, generations, checkpoints and genomes in one database."""
 
     @classmethod

@@ -10,7 +10,7 @@ from datetime import UTC, datetime, timedelta
 from typing import Any
 from uuid import uuid4
 
-from sqlalchemy import Engine, Executable, Row, select
+from sqlalchemy import Engine, Executable, Row, select, update
 from sqlalchemy.exc import DBAPIError
 from sqlalchemy.ext.compiler import compiles
 from sqlalchemy.orm import Session, sessionmaker
@@ -20,8 +20,9 @@ from sqlalchemy.sql.functions import FunctionElement
 from service import db
 from service.models import AttemptRow, JobRow, UTCDateTime
 from service.queue import RetryStrategy, can_move
-from service.records import Job, JobStatus
+from service.records import Claim, Job, JobStatus
 from service.store.convert import job_of
+from service.store.kinds import by_table, table_for
 
 
 class StoreError(Exception):
@@ -87,6 +88,21 @@ def moving(source: JobStatus, target: JobStatus) -> Any:
     if not can_move(source, target):
         raise IllegalTransitionError(f"{source} cannot become {target}")
     return JobRow.status == source
+
+
+def fenced(claim: Claim) -> Any:
+    """An UPDATE of the claim's job that matches only while the claim is current."""
+    return update(JobRow).where(
+        JobRow.id == claim.job.id,
+        JobRow.status == JobStatus.RUNNING,
+        JobRow.attempts == claim.attempt,
+        JobRow.worker_id == claim.worker_id,
+    )
+
+
+def rowcount(result: Any) -> int:
+    """The rows an UPDATE matched."""
+    return int(result.rowcount)
 
 
 #: A job's id: 32 lowercase hexadecimal digits (``uuid4().hex``).
@@ -173,7 +189,20 @@ class StoreBase:
         row = tx.scalar(query.execution_options(populate_existing=True))
         if row is None:
             raise JobNotFoundError(job_id)
-        return job_of(row, self._attempts(tx, [job_id]).get(job_id, []))
+        return self._jobs(tx, [row])[0]
+
+    def _jobs(self, tx: Session, rows: list[JobRow]) -> list[Job]:
+        """The records of the jobs ``rows``: their attempts and their kinds' details (a query
+        per table, not per job)."""
+        attempts = self._attempts(tx, [row.id for row in rows])
+        details = {}
+        for table, job_ids in by_table((row.id, row.kind) for row in rows).items():
+            details.update(table.details(tx, job_ids))
+        return [job_of(row, attempts.get(row.id, []), details[row.id]) for row in rows]
+
+    def _progress(self, tx: Session, row: JobRow) -> int:
+        """How far the job got, by its kind (what an attempt starts and ends at)."""
+        return table_for(row.kind).progress(tx, row.id)
 
     def _attempts(self, tx: Session, job_ids: list[str]) -> dict[str, list[AttemptRow]]:
         rows = tx.scalars(

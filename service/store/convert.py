@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 from service.models import AttemptRow, GenerationRow, GenomeRow, JobRow
-from service.records import Attempt, BestSoFar, Generation, GenomeResult, Job
+from service.records import Attempt, Detail, Generation, GenomeResult, Job
 
 
 def attempt_of(row: AttemptRow) -> Attempt:
@@ -21,28 +21,15 @@ def attempt_of(row: AttemptRow) -> Attempt:
     )
 
 
-def job_of(row: JobRow, attempts: Sequence[AttemptRow]) -> Job:
-    best = None
-    if row.best_genome is not None:
-        assert row.best_success_rate is not None and row.best_mean_recovery is not None
-        assert row.best_generation is not None
-        best = BestSoFar(
-            genome=list(row.best_genome),
-            success_rate=row.best_success_rate,
-            mean_recovery=row.best_mean_recovery,
-            generation=row.best_generation,
-        )
+def job_of(row: JobRow, attempts: Sequence[AttemptRow], detail: Detail) -> Job:
+    """The record of the queue's row ``row``, its attempts and its kind's ``detail``."""
     return Job(
         id=row.id,
+        kind=row.kind,
         name=row.name,
         status=row.status,
         priority=row.priority,
-        mode=row.mode,
-        criterion=row.criterion or None,
-        settings=dict(row.settings),
-        generations_total=row.generations_total,
-        generations_done=row.generations_done,
-        best=best,
+        settings=dict(row.payload),
         cancel_requested=row.cancel_requested,
         error=row.error,
         created_at=row.created_at,
@@ -50,8 +37,7 @@ def job_of(row: JobRow, attempts: Sequence[AttemptRow]) -> Job:
         finished_at=row.finished_at,
         updated_at=row.updated_at,
         attempts=tuple(attempt_of(a) for a in attempts),
-        kind=row.kind,
-        result=None if row.result is None else dict(row.result),
+        detail=detail,
     )
 
 

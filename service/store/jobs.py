@@ -5,11 +5,11 @@ from __future__ import annotations
 from collections.abc import Collection
 from datetime import datetime
 
-from sqlalchemy import ColumnElement, bindparam, func, select
+from sqlalchemy import ColumnElement, bindparam, func, or_, select
 from sqlalchemy.exc import IntegrityError
 
-from service.models import IdempotencyKeyRow, JobRow
-from service.records import Job, JobKind, JobStatus, JobVersion
+from service.models import EvolutionRow, IdempotencyKeyRow, JobRow
+from service.records import Job, JobStatus, JobVersion
 from service.store.base import (
     IdempotencyConflictError,
     JobFinishedError,
@@ -20,19 +20,22 @@ from service.store.base import (
     move,
     new_job_id,
 )
-from service.store.convert import job_of
-from worker.analyses import AnalysisSpec
-from worker.settings import EvolutionSettings
+from service.store.kinds import REGISTRY, Payload, kind_of, table_for
 
-#: The columns of a :class:`JobVersion`, by job id.
-_VERSION = select(
-    JobRow.updated_at,
-    JobRow.status,
-    JobRow.attempts,
-    JobRow.generations_done,
-    JobRow.cancel_requested,
-    JobRow.kind,
-).where(JobRow.id == bindparam("job_id"))
+#: The columns of a :class:`JobVersion`, by job id: one query (an evolution's generations done
+#: by a join on its primary key; none for the other kinds).
+_VERSION = (
+    select(
+        JobRow.updated_at,
+        JobRow.status,
+        JobRow.attempts,
+        func.coalesce(EvolutionRow.generations_done, 0),
+        JobRow.cancel_requested,
+        JobRow.kind,
+    )
+    .outerjoin(EvolutionRow, EvolutionRow.job_id == JobRow.id)
+    .where(JobRow.id == bindparam("job_id"))
+)
 
 
 class JobsMixin(StoreBase):
@@ -40,15 +43,17 @@ class JobsMixin(StoreBase):
 
     def create_job(
         self,
-        settings: EvolutionSettings | AnalysisSpec,
+        payload: Payload,
         *,
         priority: int = 0,
         name: str | None = None,
         idempotency_key: str | None = None,
         fingerprint: str = "",
     ) -> tuple[Job, bool]:
-        """Queue an evolution (``EvolutionSettings``) or an analysis (``AnalysisSpec``); returns
+        """Queue a job of the kind whose handler accepts ``payload`` (an ``EvolutionSettings``:
+        an evolution, an ``AnalysisSpec``: an analysis, see :mod:`service.store.kinds`); returns
         the job and whether it is new (False: the job the idempotency key created earlier)."""
+        kind = kind_of(payload)
         for _ in range(3):
             try:
                 with self._writing() as tx:
@@ -58,10 +63,11 @@ class JobsMixin(StoreBase):
                             if earlier.fingerprint != fingerprint:
                                 raise IdempotencyConflictError(idempotency_key)
                             return self._job(tx, earlier.job_id), False
-                    row = self._new_job_row(settings, priority, name, self._now(tx))
+                    row = _new_job_row(kind, payload, priority, name, self._now(tx))
                     tx.add(row)
+                    tx.flush()
+                    table_for(kind).create(tx, row.id, payload)
                     if idempotency_key is not None:
-                        tx.flush()
                         tx.add(
                             IdempotencyKeyRow(
                                 key=idempotency_key,
@@ -71,40 +77,10 @@ class JobsMixin(StoreBase):
                             )
                         )
                     tx.flush()
-                    return job_of(row, []), True
+                    return self._jobs(tx, [row])[0], True
             except IntegrityError:
                 continue  # another request took the key first: read its job
         raise StoreError(f"could not create a job for idempotency key {idempotency_key!r}")
-
-    def _new_job_row(
-        self,
-        settings: EvolutionSettings | AnalysisSpec,
-        priority: int,
-        name: str | None,
-        now: datetime,
-    ) -> JobRow:
-        if isinstance(settings, AnalysisSpec):  # one step, no generations, no criterion
-            kind, criterion, total = JobKind(settings.kind), "", 1
-        else:
-            kind, criterion = JobKind.EVOLUTION, str(settings.criterion)
-            total = settings.generations
-        return JobRow(
-            id=new_job_id(),
-            name=name,
-            kind=kind,
-            status=JobStatus.QUEUED,
-            priority=priority,
-            mode=str(settings.mode),
-            criterion=criterion,
-            settings=settings.to_dict(),
-            generations_total=total,
-            generations_done=0,
-            attempts=0,
-            not_before=now,
-            cancel_requested=False,
-            created_at=now,
-            updated_at=now,
-        )
 
     def get_job(self, job_id: str) -> Job:
         """The job with its attempts, or :class:`JobNotFoundError`."""
@@ -125,7 +101,7 @@ class JobsMixin(StoreBase):
         *,
         status: JobStatus | None = None,
         mode: str | None = None,
-        kinds: Collection[JobKind] | None = None,
+        kinds: Collection[str] | None = None,
         offset: int = 0,
         limit: int = 50,
     ) -> tuple[list[Job], int]:
@@ -136,7 +112,8 @@ class JobsMixin(StoreBase):
         if status is not None:
             where.append(JobRow.status == status)
         if mode is not None:
-            where.append(JobRow.mode == mode)
+            tables = {REGISTRY[k].row: REGISTRY[k] for k in (REGISTRY if kinds is None else kinds)}
+            where.append(or_(*(table.with_mode(mode) for table in tables.values())))
         with self._reading() as tx:
             count = tx.scalar(select(func.count()).select_from(JobRow).where(*where)) or 0
             rows = list(
@@ -148,8 +125,7 @@ class JobsMixin(StoreBase):
                     .limit(limit)
                 )
             )
-            attempts = self._attempts(tx, [row.id for row in rows])
-            return [job_of(row, attempts.get(row.id, [])) for row in rows], count
+            return self._jobs(tx, rows), count
 
     def request_cancel(self, job_id: str) -> Job:
         """Cancel a queued job now, a running one between two generations.
@@ -170,3 +146,21 @@ class JobsMixin(StoreBase):
                 row.finished_at = now
             tx.flush()
             return self._job(tx, job_id)
+
+
+def _new_job_row(
+    kind: str, payload: Payload, priority: int, name: str | None, now: datetime
+) -> JobRow:
+    return JobRow(
+        id=new_job_id(),
+        kind=kind,
+        payload=payload.to_dict(),
+        name=name,
+        status=JobStatus.QUEUED,
+        priority=priority,
+        attempts=0,
+        not_before=now,
+        cancel_requested=False,
+        created_at=now,
+        updated_at=now,
+    )

@@ -1,5 +1,7 @@
-"""The queue in SQL: atomic claiming, fenced heartbeats and generation records, the end of an
-attempt and the requeueing of expired leases (the retry rules are :mod:`service.queue`'s)."""
+"""The queue in SQL: atomic claiming, fenced heartbeats, the end of an attempt and the
+requeueing of expired leases (the retry rules are :mod:`service.queue`'s). Of a job's kind it
+knows only its handler (:mod:`service.store.kinds`): how far the job got, and where a result
+goes."""
 
 from __future__ import annotations
 
@@ -8,16 +10,13 @@ from datetime import datetime, timedelta
 from typing import Any
 
 from sqlalchemy import ColumnElement, func, select, update
-from sqlalchemy.dialects.postgresql import insert as pg_insert
-from sqlalchemy.dialects.sqlite import insert as sqlite_insert
 from sqlalchemy.orm import Session
 
-from service.models import AttemptRow, CheckpointRow, GenerationRow, GenomeRow, JobRow
+from service.models import AttemptRow, JobRow
 from service.queue import failure_streak
 from service.records import AttemptOutcome, Claim, Job, JobStatus
-from service.store.base import LeaseLostError, StoreBase, move, moving
-from worker.settings import EvolutionSettings
-from worker.state import GAState
+from service.store.base import LeaseLostError, StoreBase, fenced, move, moving, rowcount
+from service.store.kinds import table_for
 
 
 class LeasesMixin(StoreBase):
@@ -52,7 +51,7 @@ class LeasesMixin(StoreBase):
                     )
                     .execution_options(synchronize_session=False)
                 )
-                if _rowcount(taken) != 1:
+                if rowcount(taken) != 1:
                     continue  # taken by another worker between the select and the update
                 tx.add(
                     AttemptRow(
@@ -61,7 +60,7 @@ class LeasesMixin(StoreBase):
                         worker_id=worker_id,
                         outcome=AttemptOutcome.RUNNING,
                         started_at=now,
-                        start_generation=row.generations_done,
+                        start_generation=self._progress(tx, row),
                     )
                 )
                 tx.flush()
@@ -73,79 +72,11 @@ class LeasesMixin(StoreBase):
         with self._writing() as tx:
             now = self._now(tx)
             result = tx.execute(
-                _fenced(claim)
+                fenced(claim)
                 .values(lease_expires_at=now + timedelta(seconds=lease_seconds), updated_at=now)
                 .execution_options(synchronize_session=False)
             )
-            return _rowcount(result) == 1
-
-    def record_generation(
-        self, claim: Claim, settings: EvolutionSettings, state: GAState, lease_seconds: float
-    ) -> bool:
-        """Store the generation ``state`` just evaluated — its statistics, checkpoint and
-        genomes — in one transaction, and extend the lease. Returns whether cancellation was
-        requested. Raises :class:`LeaseLostError` when the claim is not current or the state does
-        not follow the job's last recorded generation.
-        """
-        if state.best is None or state.fitness is None or state.evaluated is None:
-            raise ValueError("the state has no evaluated generation")
-        stats, best = state.history[-1], state.best
-        with self._writing() as tx:
-            now = self._now(tx)
-            moved = tx.execute(
-                _fenced(claim)
-                .where(JobRow.generations_done == state.generation - 1)
-                .values(
-                    generations_done=state.generation,
-                    best_genome=best.genome.tolist(),
-                    best_success_rate=best.success_rate,
-                    best_mean_recovery=best.mean_recovery,
-                    best_generation=best.generation,
-                    lease_expires_at=now + timedelta(seconds=lease_seconds),
-                    updated_at=now,
-                )
-                .execution_options(synchronize_session=False)
-            )
-            if _rowcount(moved) != 1:
-                raise LeaseLostError(f"job {claim.job.id}: attempt {claim.attempt} cannot record")
-            tx.add(
-                GenerationRow(
-                    job_id=claim.job.id, attempt=claim.attempt, created_at=now, **stats.to_dict()
-                )
-            )
-            tx.merge(
-                CheckpointRow(
-                    job_id=claim.job.id,
-                    generation=state.generation,
-                    state=state.to_json(),
-                    created_at=now,
-                )
-            )
-            self._add_genomes(tx, claim.job.id, state, stats.generation)
-            cancel = tx.scalar(select(JobRow.cancel_requested).where(JobRow.id == claim.job.id))
-            return bool(cancel)
-
-    def _add_genomes(self, tx: Session, job_id: str, state: GAState, generation: int) -> None:
-        assert state.evaluated is not None and state.fitness is not None
-        rows: dict[str, dict[str, Any]] = {}
-        for genome, success, recovery in zip(
-            state.evaluated, state.fitness.success_rate, state.fitness.mean_recovery, strict=True
-        ):
-            key = (genome + 0.0).tobytes().hex()
-            rows.setdefault(
-                key,
-                {
-                    "job_id": job_id,
-                    "key": key,
-                    "genome": genome.tolist(),
-                    "success_rate": float(success),
-                    "mean_recovery": float(recovery),
-                    "generation": generation,
-                },
-            )
-        insert = pg_insert if self.engine.dialect.name == "postgresql" else sqlite_insert
-        statement = insert(GenomeRow).values(list(rows.values()))
-        tx.execute(statement.on_conflict_do_nothing(index_elements=["job_id", "key"]))
+            return rowcount(result) == 1
 
     def finish(self, claim: Claim, result: dict[str, Any] | None = None) -> Job:
         """The claim's run is complete: the job succeeded, with ``result`` (JSON-ready)."""
@@ -187,10 +118,8 @@ class LeasesMixin(StoreBase):
             )
             if row is None:
                 raise LeaseLostError(f"job {claim.job.id}: attempt {claim.attempt} is not current")
-            if result is not None:
-                row.result = result
-            if status == JobStatus.SUCCEEDED and row.kind.analysis:
-                row.generations_done = row.generations_total  # an analysis is one step
+            if status == JobStatus.SUCCEEDED and result is not None:
+                table_for(row.kind).succeed(tx, row.id, result)
             self._close_attempt(tx, row, outcome, now, error)
             self._settle(tx, row, status, now, error)
             return self._job(tx, row.id)
@@ -206,7 +135,7 @@ class LeasesMixin(StoreBase):
         attempt = tx.get(AttemptRow, (row.id, row.attempts))
         assert attempt is not None
         attempt.outcome, attempt.ended_at = outcome, now
-        attempt.end_generation, attempt.error = row.generations_done, error
+        attempt.end_generation, attempt.error = self._progress(tx, row), error
         tx.flush()
 
     def _settle(
@@ -293,17 +222,3 @@ class LeasesMixin(StoreBase):
                 self._settle(tx, row, JobStatus.FAILED, now, error)
             tx.flush()
             return [self._job(tx, row.id) for row in rows]
-
-
-def _fenced(claim: Claim) -> Any:
-    """An UPDATE of the claim's job that matches only while the claim is current."""
-    return update(JobRow).where(
-        JobRow.id == claim.job.id,
-        JobRow.status == JobStatus.RUNNING,
-        JobRow.attempts == claim.attempt,
-        JobRow.worker_id == claim.worker_id,
-    )
-
-
-def _rowcount(result: Any) -> int:
-    return int(result.rowcount)

@@ -1,10 +1,10 @@
-"""Results: checkpoints, generation records and the best genomes across jobs."""
+"""Results of evolutions: checkpoints, generation records and the best genomes across jobs."""
 
 from __future__ import annotations
 
 from sqlalchemy import select
 
-from service.models import CheckpointRow, GenerationRow, GenomeRow, JobRow
+from service.models import CheckpointRow, EvolutionRow, GenerationRow, GenomeRow, JobRow
 from service.records import Generation, GenomeResult
 from service.store.base import JobNotFoundError, StoreBase, is_job_id
 from service.store.convert import generation_of, genome_of
@@ -47,9 +47,11 @@ class ResultsMixin(StoreBase):
             if Criterion(criterion) == Criterion.SUCCESS_RATE
             else (recovery.asc(), success.desc())
         )
-        query = select(GenomeRow, JobRow.mode).join(JobRow, JobRow.id == GenomeRow.job_id)
+        query = select(GenomeRow, EvolutionRow.mode).join(
+            EvolutionRow, EvolutionRow.job_id == GenomeRow.job_id
+        )
         if mode is not None:
-            query = query.where(JobRow.mode == mode)
+            query = query.where(EvolutionRow.mode == mode)
         query = query.order_by(*order, GenomeRow.pk).limit(limit)
         with self._reading() as tx:
             return [genome_of(row, row_mode) for row, row_mode in tx.execute(query)]
