@@ -15,12 +15,13 @@ from typing import Any
 from service import db
 
 
-def upgraded(url: str) -> str:
+def upgraded(url: str, revision: str = "head") -> str:
     """``url``, its database upgraded to this slipevo's schema (what ``slipevo db upgrade``
-    does, run in this process): the service and its workers refuse any other."""
+    does, run in this process): the service and its workers refuse any other. ``revision``:
+    to an older one instead (a database as an earlier release wrote it)."""
     engine = db.make_engine(url)
     try:
-        db.upgrade(engine)
+        db.upgrade(engine, revision)
     finally:
         engine.dispose()
     return url

@@ -1,0 +1,155 @@
+"""The upgrade to the generic queue (revision 0004_generic_queue) keeps every job.
+
+A database written by the release at revision 0002 (``fixtures/release_0002.json``: its rows
+as that release's store and API wrote them, and its API answers; see ``make_release_0002.py``)
+is upgraded; then every answer about its jobs is the one that release gave, byte for byte, and
+its queued job, and the running one whose worker is gone, are claimed and run to success by the
+job worker. A downgrade brings every row back as it was. On SQLite and PostgreSQL."""
+
+from __future__ import annotations
+
+import json
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+from alembic import command
+from fastapi.testclient import TestClient
+from sqlalchemy import DateTime, Engine, MetaData, Table, func, select, text
+from subprocesses import upgraded
+
+from service import db
+from service.app import create_app
+from service.jobworker import JobWorker
+from service.records import JobStatus
+from service.settings import ServiceSettings
+from service.store import Store
+
+FIXTURE = Path(__file__).parent / "fixtures" / "release_0002.json"
+RELEASE: dict[str, Any] = json.loads(FIXTURE.read_text())
+#: Parents first (every other table references jobs).
+TABLES = ("jobs", "attempts", "generations", "checkpoints", "genomes", "idempotency_keys")
+
+
+def _typed(table: Table, row: dict[str, Any]) -> dict[str, Any]:
+    """A dumped row with its datetimes back (UTC, as the release stored them)."""
+    out = dict(row)
+    for column in table.columns:
+        if isinstance(column.type, DateTime) and out[column.name] is not None:
+            out[column.name] = datetime.fromisoformat(out[column.name]).replace(tzinfo=UTC)
+    return out
+
+
+def write_release(url: str) -> None:
+    """A database at the release's revision holding the release's rows, inserted as they are."""
+    upgraded(url, RELEASE["revision"])
+    engine = db.make_engine(url)
+    metadata = MetaData()
+    metadata.reflect(engine)
+    with db.writer(engine).begin() as connection:
+        for name in TABLES:
+            table = metadata.tables[name]
+            connection.execute(table.insert(), [_typed(table, r) for r in RELEASE["rows"][name]])
+        if engine.dialect.name == "postgresql":  # the serial keys continue after the rows
+            for table, key in (("jobs", "seq"), ("genomes", "pk")):
+                serial = f"pg_get_serial_sequence('{table}', '{key}')"
+                last = f"(SELECT max({key}) FROM {table})"
+                connection.execute(text(f"SELECT setval({serial}, {last})"))
+    engine.dispose()
+
+
+def counts(url: str) -> dict[str, int]:
+    engine = db.make_engine(url)
+    metadata = MetaData()
+    metadata.reflect(engine)
+    with engine.connect() as connection:
+        found = {
+            name: connection.scalar(select(func.count()).select_from(metadata.tables[name])) or 0
+            for name in TABLES
+        }
+    engine.dispose()
+    return found
+
+
+def test_the_release_fixture_has_every_kind_of_job() -> None:
+    jobs = RELEASE["rows"]["jobs"]
+    states = {(job["kind"], job["status"]) for job in jobs}
+    assert {("evolution", s) for s in JobStatus} <= states
+    kinds = ("stability_map", "step_sweep", "ablation", "trajectory")
+    assert {(kind, "succeeded") for kind in kinds} <= states
+    assert all(RELEASE["rows"][name] for name in TABLES)
+
+
+def test_upgrade_keeps_every_answer_and_the_queued_job_runs(database_url: str) -> None:
+    write_release(database_url)
+    before = counts(database_url)
+    assert before == {name: len(RELEASE["rows"][name]) for name in TABLES}
+    upgraded(database_url)
+    assert counts(database_url) == before  # nothing cascaded away
+    with TestClient(create_app(ServiceSettings(database_url=database_url))) as client:
+        for path, expected in RELEASE["answers"].items():
+            response = client.get(path)
+            kind = response.headers.get("content-type", "").split(";")[0]
+            answer = {"status": response.status_code, "type": kind, "body": response.text}
+            assert answer == expected, path
+        store: Store = client.app.state.store  # type: ignore[attr-defined]
+        JobWorker(store, ServiceSettings(), workers="local").run(until_idle=True)
+        ids = RELEASE["ids"]
+        for name in ("queued", "running"):
+            job = client.get(f"/v1/jobs/{ids[name]}").json()
+            assert job["status"] == "succeeded", (name, job)
+            assert (
+                job["progress"]["generation"] == job["progress"]["total"] == 2 + (name == "running")
+            )
+            generations = client.get(f"/v1/jobs/{ids[name]}/generations").json()
+            assert [g["generation"] for g in generations["data"]] == list(
+                range(job["progress"]["total"])
+            )
+            assert client.get(f"/v1/jobs/{ids[name]}/plots/stability_map.png").status_code == 200
+        resumed = client.get(f"/v1/jobs/{ids['running']}").json()
+        assert [a["outcome"] for a in resumed["attempts"]] == [
+            "failed",
+            "lease_expired",
+            "succeeded",
+        ]
+        assert resumed["attempts"][-1]["start_generation"] == 1  # from its checkpoint
+        again = client.post("/v1/analyses", json={"kind": "stability_map", "job_id": ids["queued"]})
+        assert again.status_code == 201
+
+
+def test_downgrade_brings_the_rows_back(database_url: str) -> None:
+    write_release(database_url)
+    upgraded(database_url)
+    engine = db.make_engine(database_url)
+    config = db.alembic_config()
+    with db.writer(engine).connect() as connection, connection.begin():
+        config.attributes["connection"] = connection
+        command.downgrade(config, RELEASE["revision"])
+    assert db.current_revision(engine) == RELEASE["revision"]
+    assert rows(engine) == RELEASE["rows"]
+    engine.dispose()
+
+
+def rows(engine: Engine) -> dict[str, list[dict[str, Any]]]:
+    """Every row of the release's tables, as the fixture has them (datetimes: UTC, ISO)."""
+    metadata = MetaData()
+    metadata.reflect(engine)
+    found = {}
+    with engine.connect() as connection:
+        for name in TABLES:
+            table = metadata.tables[name]
+            query = select(table).order_by(*table.primary_key.columns)
+            found[name] = [
+                {k: _plain(v) for k, v in r._mapping.items()} for r in connection.execute(query)
+            ]
+    return found
+
+
+def _plain(value: Any) -> Any:
+    if isinstance(value, datetime):
+        return (
+            value.astimezone(UTC).replace(tzinfo=None).isoformat()
+            if value.tzinfo
+            else value.isoformat()
+        )
+    return value
