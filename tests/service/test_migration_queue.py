@@ -51,9 +51,9 @@ def write_release(url: str) -> None:
             table = metadata.tables[name]
             connection.execute(table.insert(), [_typed(table, r) for r in RELEASE["rows"][name]])
         if engine.dialect.name == "postgresql":  # the serial keys continue after the rows
-            for table, key in (("jobs", "seq"), ("genomes", "pk")):
-                serial = f"pg_get_serial_sequence('{table}', '{key}')"
-                last = f"(SELECT max({key}) FROM {table})"
+            for name, key in (("jobs", "seq"), ("genomes", "pk")):
+                serial = f"pg_get_serial_sequence('{name}', '{key}')"
+                last = f"(SELECT max({key}) FROM {name})"
                 connection.execute(text(f"SELECT setval({serial}, {last})"))
     engine.dispose()
 

@@ -19,6 +19,7 @@ store, so that a new kind needs no migration of the queue.
 """
 
 from collections.abc import Sequence
+from typing import Any
 
 import sqlalchemy as sa
 from alembic import op
@@ -90,13 +91,18 @@ def downgrade() -> None:
     postgresql = op.get_bind().dialect.name == "postgresql"
     op.execute("ALTER TABLE jobs RENAME COLUMN payload TO settings")
     required = {"mode": "''", "criterion": "''", "generations_total": "0", "generations_done": "0"}
-    types = {"mode": sa.String(16), "criterion": sa.String(16), "best_genome": sa.JSON(),
-             "best_success_rate": sa.Float(), "best_mean_recovery": sa.Float(),
-             "result": sa.JSON()}  # fmt: skip
+    types: dict[str, sa.types.TypeEngine[Any]] = {
+        "mode": sa.String(16),
+        "criterion": sa.String(16),
+        "best_genome": sa.JSON(),
+        "best_success_rate": sa.Float(),
+        "best_mean_recovery": sa.Float(),
+        "result": sa.JSON(),
+    }
     for column in EVOLUTION:
         default = required.get(column)
         server_default = None if default is None else sa.text(default)
-        kind = types.get(column, sa.Integer())
+        kind: sa.types.TypeEngine[Any] = types.get(column, sa.Integer())
         op.add_column(
             "jobs",
             sa.Column(column, kind, nullable=default is None, server_default=server_default),
