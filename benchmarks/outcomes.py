@@ -69,7 +69,7 @@ def recovery_class(mode: str, success: np.ndarray, recovery: np.ndarray) -> np.n
 def run_config(config: Config, lanes: slice = slice(None)) -> dict[str, np.ndarray]:
     """The fields of :data:`FIELDS` for lanes ``lanes`` of one configuration."""
     genomes = population(config.mode)
-    g_idx, alpha0, k0 = sim.lanes(genomes, sim.Grid())
+    g_idx, alpha0, k0, _ = sim.lanes(genomes, sim.Grid(), (0.0,))
     problem = sim.make_problem(config.mode, scenario=config.scenario())
     out = sim.evaluate_lanes(genomes, g_idx[lanes], alpha0[lanes], k0[lanes], problem)
     return {

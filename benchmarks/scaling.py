@@ -30,7 +30,7 @@ RUNAWAY = np.array([5633, 5634, 5635])
 def timed(mode: str, lanes: np.ndarray | slice) -> tuple[float, int]:
     """(wall s, lane-hops) of lanes ``lanes`` of the benchmark population."""
     genomes = population(mode)
-    g_idx, alpha0, k0 = sim.lanes(genomes, sim.Grid())
+    g_idx, alpha0, k0, _ = sim.lanes(genomes, sim.Grid(), (0.0,))
     problem = sim.make_problem(mode)
     start = time.perf_counter()
     out = sim.evaluate_lanes(genomes, g_idx[lanes], alpha0[lanes], k0[lanes], problem)

@@ -4,7 +4,8 @@ Imports nothing from the other slipevo packages. Public API:
 
 - :func:`evaluate` — rule sets × start grid → :class:`Evaluation` (per start and per rule set)
 - :func:`evaluate_lanes` — explicit lanes → :class:`Outcome`; :func:`lanes`, :func:`lane_range`
-  the genome-major lanes of a grid (all, or a range of them); :data:`LANES_PER_CALL`
+  the genome × terrain × start lanes of a grid and terrains as a :class:`Lanes` table (all, or a
+  range of them), :func:`lane_count`; :data:`LANES_PER_CALL`
 - :func:`trace` — one lane's trajectory (apex events, α and k over time, body path)
 - threads: :func:`threads`, :func:`set_threads` (all cores by default, see :mod:`sim.jit`)
 - settings: :class:`Grid`, :class:`Axis`, :class:`Scenario`, :class:`Body`, :class:`Rules`,
@@ -17,9 +18,11 @@ from sim import genome
 from sim.evaluate import (
     LANES_PER_CALL,
     Evaluation,
+    Lanes,
     assemble,
     evaluate,
     evaluate_lanes,
+    lane_count,
     lane_range,
     lanes,
     make_problem,
@@ -36,6 +39,7 @@ __all__ = [
     "Body",
     "Evaluation",
     "Grid",
+    "Lanes",
     "Mode",
     "Outcome",
     "Problem",
@@ -46,6 +50,7 @@ __all__ = [
     "evaluate",
     "evaluate_lanes",
     "genome",
+    "lane_count",
     "lane_range",
     "lanes",
     "make_problem",

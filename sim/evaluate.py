@@ -4,15 +4,20 @@
     >>> ev = evaluate(genomes, mode="online", grid=Grid(), scenario=Scenario())
     >>> ev.success_rate, ev.mean_recovery          # shape (n_genomes,) each
 
-Lanes are rule set × start. Lane ``g·S + s`` is genome g at start s (angle-major over the grid),
-the order that :func:`lanes` gives and :func:`evaluate_lanes` takes, so that a caller may split
-the lanes into chunks (:func:`lane_range`) and put the outcomes together in order. A kernel call
-holds at most :data:`LANES_PER_CALL` lanes; more are run in several calls.
+Lanes are rule set × terrain × start: over the T terrains of the scenario (``scenario.terrains``:
+its terrain set, or its one step height) and the S starts of the grid, lane ``(g·T + t)·S + s``
+is genome g on terrain t from start s (angle-major over the grid). :func:`lanes` gives them in
+that order as a :class:`Lanes` table and :func:`evaluate_lanes` takes them, so that a caller may
+split the lanes into chunks (:func:`lane_range`) and put the outcomes together in order. A
+kernel call holds at most :data:`LANES_PER_CALL` lanes; more are run in several calls. With one
+terrain (T = 1) lane ``g·S + s`` is genome g from start s, as without terrain sets.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -24,14 +29,34 @@ from sim.params import Adapt, Body, Grid, Mode, Rules, Scenario
 LANES_PER_CALL = 1 << 16
 
 
+class Lanes(NamedTuple):
+    """A lane table, each column shape (m,): lane i runs genome ``genome_index[i]`` from
+    (alpha0[i] deg, k0[i] N/m) on the terrain whose ground is at step_height[i] m from the
+    scenario's ``step_time`` on."""
+
+    genome_index: np.ndarray
+    alpha0: np.ndarray
+    k0: np.ndarray
+    step_height: np.ndarray
+
+    def part(self, which: slice) -> Lanes:
+        """The lanes ``which`` of this table."""
+        return Lanes(*(column[which] for column in self))
+
+
 @dataclass(frozen=True)
 class Evaluation:
-    """Results of n genomes over a grid of A angles × K stiffnesses.
+    """Results of n genomes over a grid of A angles × K stiffnesses, on T terrains.
 
-    Per start, shape (n, A, K): success (bool); recovery (offline: failed episodes before the
-    first surviving one, max_episodes on failure; online: s of the last parameter change, t_max
-    on a fall); alpha (deg), k (N/m): final parameters; distance (m): x where the last run fell,
-    or at t_max; episodes (offline episodes run). hops: stance phases integrated, in all.
+    Per start, shape (n, A, K) on one terrain (a scenario without a terrain set) and
+    (n, T, A, K) over a terrain set (``problem.scenario.step_heights``, in its order): success
+    (bool); recovery (offline: failed episodes before the first surviving one, max_episodes on
+    failure; online: s of the last parameter change, t_max on a fall); alpha (deg), k (N/m):
+    final parameters; distance (m): x where the last run fell, or at t_max; episodes (offline
+    episodes run). hops: stance phases integrated, in all.
+
+    ``success_rate`` and ``mean_recovery`` (n,) are over all of a genome's terrain × start
+    lanes; ``terrain_success_rate`` and ``terrain_mean_recovery`` (n, T) per terrain.
     """
 
     genomes: np.ndarray
@@ -46,15 +71,35 @@ class Evaluation:
     hops: int
 
     @property
+    def terrains(self) -> tuple[float, ...]:
+        """The step heights (m) of the terrain axis, T values."""
+        return self.problem.scenario.terrains
+
+    @property
     def success_rate(self) -> np.ndarray:
-        """Percentage of starts that succeed, per genome, shape (n,)."""
+        """Percentage of the terrain × start lanes that succeed, per genome, shape (n,)."""
         rate: np.ndarray = 100.0 * self.success.reshape(len(self.genomes), -1).mean(axis=1)
         return rate
 
     @property
     def mean_recovery(self) -> np.ndarray:
-        """Recovery averaged over all starts (failures at the cap), per genome, shape (n,)."""
+        """Recovery averaged over all terrain × start lanes (failures at the cap), per genome,
+        shape (n,)."""
         recovery: np.ndarray = self.recovery.reshape(len(self.genomes), -1).mean(axis=1)
+        return recovery
+
+    @property
+    def terrain_success_rate(self) -> np.ndarray:
+        """Percentage of the starts that succeed, per genome and terrain, shape (n, T)."""
+        shape = (len(self.genomes), len(self.terrains), -1)
+        rate: np.ndarray = 100.0 * self.success.reshape(shape).mean(axis=2)
+        return rate
+
+    @property
+    def terrain_mean_recovery(self) -> np.ndarray:
+        """Recovery averaged over the starts, per genome and terrain, shape (n, T)."""
+        shape = (len(self.genomes), len(self.terrains), -1)
+        recovery: np.ndarray = self.recovery.reshape(shape).mean(axis=2)
         return recovery
 
 
@@ -76,41 +121,57 @@ def make_problem(
     )
 
 
-def lanes(genomes: np.ndarray, grid: Grid) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Per-lane (genome index, start angle, start stiffness), each shape (n·S,), genome-major."""
-    return lane_range(len(genomes), grid, range(len(genomes) * grid.size))
+def lane_count(n_genomes: int, grid: Grid, terrains: Sequence[float]) -> int:
+    """How many lanes n genomes have over ``terrains`` × the grid's starts: n·T·S."""
+    return n_genomes * len(terrains) * grid.size
 
 
-def lane_range(
-    n_genomes: int, grid: Grid, which: range
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(genome index, start angle, start stiffness) of lanes ``which`` (e.g. ``range(c, n, C)``)
-    of the n_genomes·S genome-major lanes, each shape (len(which),), without the others."""
+def lanes(genomes: np.ndarray, grid: Grid, terrains: Sequence[float]) -> Lanes:
+    """All n·T·S lanes of ``genomes`` over ``terrains`` (step heights, m; e.g. a scenario's
+    ``terrains``) × the grid's starts, genome × terrain × start order."""
+    return lane_range(len(genomes), grid, terrains, range(lane_count(len(genomes), grid, terrains)))
+
+
+def lane_range(n_genomes: int, grid: Grid, terrains: Sequence[float], which: range) -> Lanes:
+    """The lanes ``which`` (e.g. ``range(c, n, C)``) of the n_genomes·T·S lanes over
+    ``terrains`` × the grid's starts (genome × terrain × start order), each column shape
+    (len(which),), without the others."""
+    total = lane_count(n_genomes, grid, terrains)
     index = np.arange(which.start, which.stop, which.step, dtype=np.int64)
-    if index.size and not 0 <= index.min() <= index.max() < n_genomes * grid.size:
-        raise ValueError(f"lanes {which} outside 0..{n_genomes * grid.size}")
+    if index.size and not 0 <= index.min() <= index.max() < total:
+        raise ValueError(f"lanes {which} outside 0..{total}")
     alpha, k = grid.starts()
+    heights = np.array(terrains, dtype=np.float64)
     start = index % grid.size
-    return index // grid.size, alpha[start], k[start]
+    row = index // grid.size  # genome · T + terrain
+    return Lanes(row // len(heights), alpha[start], k[start], heights[row % len(heights)])
 
 
 def evaluate_lanes(
     genomes: np.ndarray, genome_index: np.ndarray, alpha0: np.ndarray, k0: np.ndarray,
-    problem: Problem, *, threads: int | None = None,
+    problem: Problem, *, step_height: np.ndarray | None = None, threads: int | None = None,
 ) -> Outcome:  # fmt: skip
-    """Run explicit lanes: genome ``genomes[genome_index[i]]`` from (alpha0[i], k0[i]), in
-    kernel calls of at most :data:`LANES_PER_CALL` lanes on ``threads`` threads (None: those
-    in force, all cores by default; see :mod:`sim.jit`).
+    """Run explicit lanes: genome ``genomes[genome_index[i]]`` from (alpha0[i], k0[i]) on the
+    terrain step_height[i] (m; None: every lane on the scenario's one step height, a terrain
+    set must give them), in kernel calls of at most :data:`LANES_PER_CALL` lanes on
+    ``threads`` threads (None: those in force, all cores by default; see :mod:`sim.jit`).
 
     Each lane's outcome depends only on its own inputs, so any split of the lanes into chunks
     and any number of threads give bit-identical results.
     """
     genes = gn.validate(genomes)
+    if step_height is None:
+        if problem.scenario.is_terrain_set:
+            raise ValueError("lanes of a terrain set need their step_height")
+        step_height = np.full(len(genome_index), problem.scenario.step_height)
+    table = Lanes(genome_index, alpha0, k0, step_height)
     parts = []
     for i in range(0, max(1, len(genome_index)), LANES_PER_CALL):
-        lanes = slice(i, i + LANES_PER_CALL)
+        part = table.part(slice(i, i + LANES_PER_CALL))
         parts.append(
-            run_lanes(genes, genome_index[lanes], alpha0[lanes], k0[lanes], problem, threads)
+            run_lanes(
+                genes, part.genome_index, part.alpha0, part.k0, part.step_height, problem, threads
+            )
         )
     if len(parts) == 1:
         return parts[0]
@@ -129,22 +190,27 @@ def evaluate(
     body: Body | None = None,
     rules: Rules | None = None,
 ) -> Evaluation:
-    """Evaluate genomes (shape (n, 10) or (10,)) over the grid; ``None`` is the non-adapting
-    model: adaptation switched off (``adapt="none"``).
+    """Evaluate genomes (shape (n, 10) or (10,)) over the grid, on each of the scenario's
+    terrains, in one set of kernel calls; ``None`` is the non-adapting model: adaptation
+    switched off (``adapt="none"``).
     """
     grid = grid or Grid()
     if genomes is None:
         genomes, adapt = gn.BASELINE, Adapt.NONE
     genes = gn.validate(genomes)
     problem = make_problem(mode, scenario=scenario, adapt=adapt, body=body, rules=rules)
-    g_idx, alpha0, k0 = lanes(genes, grid)
-    out = evaluate_lanes(genes, g_idx, alpha0, k0, problem)
+    table = lanes(genes, grid, problem.scenario.terrains)
+    out = evaluate_lanes(
+        genes, table.genome_index, table.alpha0, table.k0, problem, step_height=table.step_height
+    )
     return assemble(genes, grid, problem, out)
 
 
 def assemble(genes: np.ndarray, grid: Grid, problem: Problem, out: Outcome) -> Evaluation:
-    """Shape a genome-major :class:`Outcome` of n·S lanes into an :class:`Evaluation`."""
-    shape = (len(genes), *grid.shape)
+    """Shape the :class:`Outcome` of all n·T·S lanes (genome × terrain × start order, the
+    terrains of ``problem.scenario``) into an :class:`Evaluation`."""
+    sc = problem.scenario
+    shape = (len(genes), *((len(sc.terrains),) if sc.is_terrain_set else ()), *grid.shape)
     return Evaluation(
         genomes=genes,
         grid=grid,

@@ -1,4 +1,5 @@
-"""The SLIP kernel: every lane (rule set × start) integrated on its own, compiled, on all cores.
+"""The SLIP kernel: every lane (rule set × terrain × start) integrated on its own, compiled, on
+all cores.
 
 SPEC §1 (model), §3 (rules), §4 (learners) and §6 (shortcut). Each lane runs from its start to
 its own end, so a set of lanes costs the sum of their own work and nothing more.
@@ -42,7 +43,8 @@ PATH_COLUMNS = 4  # a recorded stance point: t, x, y, episode
 
 @dataclass(frozen=True)
 class Problem:
-    """What the kernel needs besides the lanes: the model, the learner and the scenario."""
+    """What the kernel needs besides the lanes: the model, the learner and the scenario (whose
+    terrains the lanes carry: each lane has its own step height)."""
 
     mode: Mode
     adapt: Adapt = Adapt.BOTH
@@ -90,7 +92,7 @@ def pack_problem(problem: Problem) -> np.ndarray:
     P = np.zeros(ln.PROBLEM_SIZE)
     P[ln.MASS], P[ln.L0], P[ln.GRAVITY] = b.mass, b.leg_length, b.gravity
     P[ln.DT], P[ln.T_MAX] = sc.dt, sc.t_max
-    P[ln.STEP_HEIGHT], P[ln.STEP_TIME] = sc.step_height, sc.step_time
+    P[ln.STEP_TIME] = sc.step_time
     P[ln.THRESHOLD], P[ln.MAX_EPISODES] = r.threshold, r.max_episodes
     P[ln.SHORTCUT] = sc.shortcut
     P[ln.ONLINE] = problem.mode == Mode.ONLINE
@@ -194,8 +196,8 @@ def _record_path(path: np.ndarray, counts: np.ndarray, t: float, x: float, y: fl
 @njit
 def run_stream(
     queue: np.ndarray, genome_index: np.ndarray, alpha0: np.ndarray, k0: np.ndarray,
-    table: np.ndarray, P: np.ndarray, out: np.ndarray, rec: np.ndarray, path: np.ndarray,
-    counts: np.ndarray,
+    step_height: np.ndarray, table: np.ndarray, P: np.ndarray, out: np.ndarray, rec: np.ndarray,
+    path: np.ndarray, counts: np.ndarray,
 ) -> None:  # fmt: skip
     """Run lanes of the call, ``SLOTS`` at a time, taking each next one from the shared lane
     counter ``queue`` (int64 (1,), :func:`jit.take_next`) until none is left; write their rows
@@ -209,8 +211,8 @@ def run_stream(
     busy = np.zeros(SLOTS, np.bool_)
     active = 0
     for s in range(SLOTS):
-        busy[s] = _fill(s, queue, genome_index, alpha0, k0, lanes, table, P, S, out, rec,
-                        counts)  # fmt: skip
+        busy[s] = _fill(s, queue, genome_index, alpha0, k0, step_height, lanes, table, P, S,
+                        out, rec, counts)  # fmt: skip
         active += busy[s]
     T0 = ln.START_OF_STEP
     while active > 0:
@@ -236,8 +238,8 @@ def run_stream(
             lane = lanes[s]
             if S[ln.SR2, s] >= l0sq or S[ln.SY, s] <= 0.0 or S[ln.STEPS, s] >= S[ln.DEADLINE, s]:
                 if not _stance_event(s, S, lane, table, P, out, rec, counts):
-                    busy[s] = _fill(s, queue, genome_index, alpha0, k0, lanes, table, P, S,
-                                    out, rec, counts)  # fmt: skip
+                    busy[s] = _fill(s, queue, genome_index, alpha0, k0, step_height, lanes,
+                                    table, P, S, out, rec, counts)  # fmt: skip
                     active -= not busy[s]
             elif recording:
                 _record_path(
@@ -249,8 +251,8 @@ def run_stream(
 @njit
 def _fill(
     slot: int, queue: np.ndarray, genome_index: np.ndarray, alpha0: np.ndarray,
-    k0: np.ndarray, lanes: np.ndarray, table: np.ndarray, P: np.ndarray, S: np.ndarray,
-    out: np.ndarray, rec: np.ndarray, counts: np.ndarray,
+    k0: np.ndarray, step_height: np.ndarray, lanes: np.ndarray, table: np.ndarray,
+    P: np.ndarray, S: np.ndarray, out: np.ndarray, rec: np.ndarray, counts: np.ndarray,
 ) -> bool:  # fmt: skip
     """Start lanes taken from ``queue`` in ``slot`` until one is in stance (True) or none is
     left (False, the slot parked)."""
@@ -261,7 +263,7 @@ def _fill(
             break
         lane[:] = 0.0
         lane[ln.LANE], lane[ln.GENOME] = i, genome_index[i]
-        lane[ln.ALPHA], lane[ln.K] = alpha0[i], k0[i]
+        lane[ln.ALPHA], lane[ln.K], lane[ln.STEP_HEIGHT] = alpha0[i], k0[i], step_height[i]
         if ln.advance(ln.START, 0.0, 0.0, 0.0, 0.0, 0.0, lane, table, P, S, slot, out, rec,
                       counts):  # fmt: skip
             return True
@@ -272,13 +274,13 @@ def _fill(
 @njit(parallel=True)
 def run_parallel(
     streams: int, genome_index: np.ndarray, alpha0: np.ndarray, k0: np.ndarray,
-    table: np.ndarray, P: np.ndarray, out: np.ndarray,
+    step_height: np.ndarray, table: np.ndarray, P: np.ndarray, out: np.ndarray,
 ) -> None:  # fmt: skip
     """All lanes of a call over ``streams`` threads, each taking the next lane not yet taken
     (so a thread that drew cheap lanes takes more: the threads finish together)."""
     queue = np.zeros(1, np.int64)
     for _ in numba.prange(streams):
-        run_stream(queue, genome_index, alpha0, k0, table, P, out,
+        run_stream(queue, genome_index, alpha0, k0, step_height, table, P, out,
                    np.empty((0, EVENT_COLUMNS)), np.empty((0, PATH_COLUMNS)),
                    np.zeros(4, np.int64))  # fmt: skip
 
@@ -286,23 +288,27 @@ def run_parallel(
 # ------------------------------------------------------------------------------- entry points
 def run_lanes(
     genes: np.ndarray, genome_index: np.ndarray, alpha0: np.ndarray, k0: np.ndarray,
-    problem: Problem, threads: int | None = None,
+    step_height: np.ndarray, problem: Problem, threads: int | None = None,
 ) -> Outcome:  # fmt: skip
     """Run every lane to its end: lane i is rule set ``genes[genome_index[i]]`` from
-    (alpha0[i] deg, k0[i] N/m). genes: (n, 10) validated; the others shape (m,).
+    (alpha0[i] deg, k0[i] N/m) on the terrain of step_height[i] m (at the scenario's
+    step_time). genes: (n, 10) validated; the others shape (m,).
 
     threads: how many threads (None: those in force, :func:`sim.jit.threads`).
     """
     index = np.ascontiguousarray(genome_index, dtype=np.int64)
     a0 = np.ascontiguousarray(alpha0, dtype=np.float64)
     k = np.ascontiguousarray(k0, dtype=np.float64)
+    heights = np.ascontiguousarray(step_height, dtype=np.float64)
+    if not index.size == a0.size == k.size == heights.size:
+        raise ValueError("genome_index, alpha0, k0 and step_height must have the same length")
     table = rule_table(genes, problem.rules, problem.adapt)
     out = np.zeros((index.size, ln.OUT_FIELDS))
     with jit.LAUNCH_LOCK:
         previous = jit.threads()
         count = jit.set_threads(previous if threads is None else threads)
         try:
-            run_parallel(max(1, min(count, index.size)), index, a0, k, table,
+            run_parallel(max(1, min(count, index.size)), index, a0, k, heights, table,
                          pack_problem(problem), out)  # fmt: skip
         finally:
             jit.set_threads(previous)
@@ -312,7 +318,8 @@ def run_lanes(
 def record_lane(
     genes: np.ndarray, alpha0: float, k0: float, problem: Problem, events: int, points: int
 ) -> tuple[Outcome, np.ndarray, np.ndarray, int]:
-    """Run one lane (rule set ``genes`` (1, 10)) and record it: (its outcome, its events (m, 8)
+    """Run one lane (rule set ``genes`` (1, 10), on the scenario's one terrain: a terrain set is
+    refused) and record it: (its outcome, its events (m, 8)
     — kind, t, x, y, vx, α, k, episode —, at most ``points`` evenly spaced stance points (p, 4)
     — t, x, y, episode — and the number of events that happened).
 
@@ -323,8 +330,16 @@ def record_lane(
     path = np.zeros((max(2, points), PATH_COLUMNS))
     counts = np.array([0, 0, 1, 0], dtype=np.int64)
     out = np.zeros((1, ln.OUT_FIELDS))
+    (height,) = _one_terrain(problem.scenario)
     run_stream(np.zeros(1, np.int64), np.zeros(1, np.int64), np.array([float(alpha0)]),
-               np.array([float(k0)]), rule_table(genes, problem.rules, problem.adapt),
-               pack_problem(problem), out, rec, path, counts)  # fmt: skip
+               np.array([float(k0)]), np.array([height]),
+               rule_table(genes, problem.rules, problem.adapt), pack_problem(problem), out, rec,
+               path, counts)  # fmt: skip
     happened = int(counts[0])
     return Outcome.from_rows(out), rec[: min(happened, events)], path[: counts[1]], happened
+
+
+def _one_terrain(scenario: Scenario) -> tuple[float]:
+    if scenario.is_terrain_set:
+        raise ValueError("one lane runs on one terrain: give step_height, not step_heights")
+    return (scenario.step_height,)

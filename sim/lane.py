@@ -1,10 +1,10 @@
 """One lane's events: flights, apexes, the learners and the ends of runs (SPEC §1, §3, §4, §6).
 
-Scalar functions compiled by Numba. A lane is one rule set from one start; its bookkeeping is a
-row of floats (the fields below, counts stored exactly as floats), its stance state a column of
-the slot arrays of :mod:`sim.kernel`. :func:`advance` takes a lane from an event to its next
-stance (it writes the touchdown state and returns True) or to its end (it writes the outcome
-and returns False):
+Scalar functions compiled by Numba. A lane is one rule set from one start on one terrain (its
+step height); its bookkeeping is a row of floats (the fields below, counts stored exactly as
+floats), its stance state a column of the slot arrays of :mod:`sim.kernel`. :func:`advance`
+takes a lane from an event to its next stance (it writes the touchdown state and returns True)
+or to its end (it writes the outcome and returns False):
 
 | event     | what happens                                                                     |
 |-----------|----------------------------------------------------------------------------------|
@@ -35,11 +35,11 @@ EVENT_NAMES = ("apex", "touchdown", "liftoff", "fall", "survive")
 
 PERIODIC_TOL = 1e-9  # SPEC §6: |Δy| (m) and |Δvx| (m/s) between consecutive apexes
 
-# ---- the problem, one float array (sim.kernel.pack_problem)
-MASS, L0, GRAVITY, DT, T_MAX, STEP_HEIGHT, STEP_TIME = 0, 1, 2, 3, 4, 5, 6
-THRESHOLD, MAX_EPISODES, SHORTCUT, ONLINE, ADAPTS = 7, 8, 9, 10, 11
-START_HEIGHT, START_SPEED, KE0, GAIN_ANGLE, GAIN_STIFFNESS = 12, 13, 14, 15, 16
-PROBLEM_SIZE = 17
+# ---- the problem, one float array (sim.kernel.pack_problem); the step height is the lane's
+MASS, L0, GRAVITY, DT, T_MAX, STEP_TIME = 0, 1, 2, 3, 4, 5
+THRESHOLD, MAX_EPISODES, SHORTCUT, ONLINE, ADAPTS = 6, 7, 8, 9, 10
+START_HEIGHT, START_SPEED, KE0, GAIN_ANGLE, GAIN_STIFFNESS = 11, 12, 13, 14, 15
+PROBLEM_SIZE = 16
 
 # ---- a lane's bookkeeping, one row of floats
 LANE = 0  # index of the lane in the call's arrays
@@ -50,7 +50,8 @@ KE_PREV, LAST_CHANGE = 7, 8  # J, s: online, the previous apex's energy and the 
 FAILURES, D_PREV = 9, 10  # offline: failed episodes so far, distance of the last one (D_0 = 0)
 PREV_T, PREV_X, PREV_Y, PREV_VX, PREV_GROUND, HAS_PREV = 11, 12, 13, 14, 15, 16  # last apex
 HOPS = 17  # stance phases integrated
-LANE_FIELDS = 18
+STEP_HEIGHT = 18  # m: the lane's terrain, the ground level seen by apexes at t >= step_time
+LANE_FIELDS = 19
 
 # ---- a lane's outcome, one row of floats (sim.kernel.Outcome)
 OUT_SUCCESS, OUT_RECOVERY, OUT_ALPHA, OUT_K, OUT_DISTANCE, OUT_EPISODES, OUT_HOPS = range(7)
@@ -134,7 +135,7 @@ def skip_periodic(
         return t, x
     period = t - lane[PREV_T]
     length = x - lane[PREV_X]
-    before_step = t < P[STEP_TIME] and P[STEP_HEIGHT] != 0.0
+    before_step = t < P[STEP_TIME] and lane[STEP_HEIGHT] != 0.0
     limit = P[STEP_TIME] if before_step else P[T_MAX]
     strides = max(np.ceil((limit - t) / period) - 1.0, 0.0)
     return t + strides * period, x + strides * length
@@ -190,7 +191,7 @@ def advance(
                 t, x, y, vx = 0.0, 0.0, P[START_HEIGHT], P[START_SPEED]
                 lane[HAS_PREV] = 0.0
                 lane[KE_PREV] = P[KE0]
-            ground = P[STEP_HEIGHT] if t >= P[STEP_TIME] else 0.0
+            ground = lane[STEP_HEIGHT] if t >= P[STEP_TIME] else 0.0
             changed = False
             if online and not start:
                 ke = 0.5 * mass * vx * vx

@@ -11,6 +11,7 @@ seconds, kilograms, newtons per metre, degrees for angles.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from enum import StrEnum
 from typing import Annotated, Literal
@@ -23,6 +24,13 @@ from sim.settings import CONFIG, Interval, Setting, check
 MAX_TIME = 1000.0
 #: The largest leg stiffness a request may start from, N/m.
 MAX_STIFFNESS = 1e7
+
+
+#: A request's bounds on a step height, m (one definition for ``step_height`` and every value of
+#: ``step_heights``).
+STEP_LIMITS = Interval(ge=-100, le=100)
+#: How many terrains a terrain set may hold (``Scenario.step_heights``).
+MAX_TERRAINS = 16
 
 
 #: The unit of a recovery: SPEC §4's recovery time online, failed episodes offline.
@@ -101,6 +109,11 @@ class Scenario:
 
     The ground is at 0 until ``step_time``; every flight whose apex is at t >= ``step_time`` sees
     the ground at ``step_height`` (negative is a step down).
+
+    A terrain set: ``step_heights`` (1–16 heights, m, each within a request's bounds on
+    ``step_height``) evaluates every rule set on each of these terrains, all stepping at
+    ``step_time``, instead of the one of ``step_height`` (which must then be left at 0: the two
+    are exclusive). :attr:`terrains` is the tuple of heights the scenario evaluates either way.
     """
 
     __pydantic_config__ = CONFIG
@@ -118,7 +131,7 @@ class Scenario:
     step_height: Annotated[
         float,
         Setting("m", "ground level from step_time on (negative: a step down)",
-                limits=Interval(ge=-100, le=100)),
+                limits=STEP_LIMITS),
     ] = 0.0  # fmt: skip
     step_time: Annotated[
         float,
@@ -126,9 +139,37 @@ class Scenario:
                 limits=Interval(le=MAX_TIME)),
     ] = 50.0  # fmt: skip
     shortcut: Annotated[bool, Setting("", "skip ahead on periodic gaits (SPEC §6, exact)")] = True
+    step_heights: Annotated[
+        tuple[float, ...] | None,
+        Setting("m", "a terrain set: evaluate on each of these step heights at step_time "
+                "(exclusive with step_height)", limits=STEP_LIMITS,
+                count=Interval(ge=1, le=MAX_TERRAINS), omit_default=True),
+    ] = None  # fmt: skip
 
     def __post_init__(self) -> None:
+        if self.step_heights is not None:
+            object.__setattr__(self, "step_heights", tuple(float(h) for h in self.step_heights))
         check(self)
+        if self.step_heights is not None and self.step_height != 0.0:
+            raise ValueError(
+                "Scenario.step_height and Scenario.step_heights are exclusive: give a terrain "
+                f"set or one step height, got step_height {self.step_height!r} and "
+                f"step_heights {list(self.step_heights)!r}"
+            )
+
+    @property
+    def terrains(self) -> tuple[float, ...]:
+        """The step heights (m) this scenario evaluates: ``step_heights``, or ``(step_height,)``."""
+        return self.step_heights if self.step_heights is not None else (self.step_height,)
+
+    @property
+    def is_terrain_set(self) -> bool:
+        """Whether the scenario is a terrain set (``step_heights`` given)."""
+        return self.step_heights is not None
+
+    def on_terrain(self, step_height: float) -> Scenario:
+        """This scenario on the single terrain ``step_height`` (m), without a terrain set."""
+        return dataclasses.replace(self, step_height=step_height, step_heights=None)
 
     def ground_at(self, t_apex: np.ndarray) -> np.ndarray:
         """Ground level (m) seen by flights whose apex is at ``t_apex`` (s); same shape."""

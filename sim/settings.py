@@ -12,7 +12,12 @@ bounds::
   the most a request may ask of the model; :attr:`Setting.request` is the interval a request
   accepts (the tighter of the two on each side);
 - ``inherit`` marks a field whose unit and limits are those of the field holding its dataclass
-  (an :class:`sim.params.Axis`'s ``min`` and ``max`` take the unit and limits of the grid axis).
+  (an :class:`sim.params.Axis`'s ``min`` and ``max`` take the unit and limits of the grid axis);
+- a setting of several numbers (``tuple[float, ...]``, or ``None``): the bounds apply to each
+  value and ``count`` bounds how many there are;
+- ``omit_default`` marks a setting added after documents were written: the JSON form leaves it
+  out while it is at its default (:func:`omit_defaults`), so that an older document re-dumps as
+  it was, and reading one without it takes the default.
 
 Everything else (the API's request models, ``GET /v1/defaults``, the command-line help and the
 JSON round trip) is derived from these declarations.
@@ -41,6 +46,7 @@ __all__ = [
     "check",
     "describe",
     "interval_text",
+    "omit_defaults",
     "settings_of",
     "tighter",
     "within",
@@ -59,6 +65,8 @@ class Setting(annotated_types.GroupedMetadata):
     le: float | None = None
     limits: Interval | None = None
     inherit: bool = False
+    count: Interval | None = None
+    omit_default: bool = False
 
     @property
     def bounds(self) -> Interval:
@@ -135,18 +143,54 @@ def _declared(cls: type) -> dict[str, tuple[Any, Setting]]:
 
 def check(obj: object) -> None:
     """Raise ``ValueError("Cls.name must be …, got …")`` unless every number setting of the
-    dataclass instance ``obj`` is finite and within its bounds."""
+    dataclass instance ``obj`` is finite and within its bounds (each value of a setting of
+    several numbers, and their count within ``count``)."""
     name = type(obj).__name__
     for field_name, (kind, setting) in settings_of(type(obj)).items():
         value = getattr(obj, field_name)
-        if kind not in (int, float) or isinstance(value, bool):
+        label = f"{name}.{field_name}"
+        if isinstance(value, tuple) and setting.count is not None:
+            if not within(len(value), setting.count):
+                raise ValueError(
+                    f"{label} must hold {interval_text(setting.count)} values, got {len(value)}"
+                )
+            for item in value:
+                _check_number(f"{label} values", item, setting)
+        elif kind in (int, float) and not isinstance(value, bool):
+            _check_number(label, value, setting)
+
+
+def _check_number(label: str, value: Any, setting: Setting) -> None:
+    if not math.isfinite(value):
+        raise ValueError(f"{label} must be finite, got {value!r}")
+    if not within(value, setting.bounds):
+        unit = f" {setting.unit}" if setting.unit else ""
+        raise ValueError(f"{label} must be {interval_text(setting.bounds)}{unit}, got {value!r}")
+
+
+def omit_defaults(value: object, data: dict[str, Any]) -> dict[str, Any]:
+    """``data``, the JSON form of the settings dataclass ``value``, without the ``omit_default``
+    settings that are at their default (in nested settings dataclasses too)."""
+    if not dataclasses.is_dataclass(value) or isinstance(value, type):
+        return data
+    declared = settings_of(type(value))
+    out = dict(data)
+    for f in dataclasses.fields(value):
+        if f.name not in out:
             continue
-        if not math.isfinite(value):
-            raise ValueError(f"{name}.{field_name} must be finite, got {value!r}")
-        if not within(value, setting.bounds):
-            unit = f" {setting.unit}" if setting.unit else ""
-            bounds = interval_text(setting.bounds)
-            raise ValueError(f"{name}.{field_name} must be {bounds}{unit}, got {value!r}")
+        item = getattr(value, f.name)
+        setting = declared.get(f.name, (None, None))[1]
+        if setting is not None and setting.omit_default and item == _field_default(f):
+            del out[f.name]
+        elif isinstance(out[f.name], dict):
+            out[f.name] = omit_defaults(item, out[f.name])
+    return out
+
+
+def _field_default(f: dataclasses.Field[Any]) -> Any:
+    if f.default_factory is not dataclasses.MISSING:
+        return f.default_factory()
+    return f.default
 
 
 def within(value: Any, interval: Interval) -> bool:

@@ -1,11 +1,11 @@
 """The work budget of an evolution or an analysis: an upper bound of its cost, from its settings.
 
-A *lane* is one run of one rule set from one start of the grid (offline: up to
+A *lane* is one run of one rule set from one start of the grid on one terrain (offline: up to
 ``max_episodes`` episodes, each restarting from the start state). A *lane-step* is one RK4 step
 of ``dt`` seconds of one lane: flights are solved exactly, so a run of ``t_max`` seconds takes
 at most ``ceil(t_max / dt)`` of them. The budget of a job is
 
-- ``lanes``: every lane it runs — population × grid starts per generation, times the
+- ``lanes``: every lane it runs — population × terrains × grid starts per generation, times the
   generations, plus the final stability map of an evolution (the best rule set and the
   non-adapting model); an analysis's batches (see :func:`analysis_budget`);
 - ``steps_per_lane``: ``ceil(t_max / dt)``, times ``max_episodes`` offline;
@@ -78,8 +78,9 @@ def _map_batches(grid: sim.Grid, adapting: bool) -> list[int]:
 
 
 def evolution_budget(settings: EvolutionSettings) -> Budget:
-    """An evolution: every generation's population over the grid, then the final map."""
-    generation = settings.population * settings.grid.size
+    """An evolution: every generation's population over its terrains × the grid, then the
+    final map (on one terrain)."""
+    generation = sim.lane_count(settings.population, settings.grid, settings.scenario.terrains)
     batches = [generation] * settings.generations + _map_batches(settings.grid, True)
     return _budget(batches, settings.problem())
 

@@ -1,7 +1,8 @@
 """Evaluators: the one seam between the genetic algorithm and the simulation.
 
 An :class:`Evaluator` turns genomes of shape (n, 10) into a :class:`Fitness` (two arrays of
-shape (n,)). Every evaluator gives bit-identical fitness for the same genomes, because every
+shape (n,): the figures over all of a genome's terrain × start lanes; and the same per terrain,
+(n, T)). Every evaluator gives bit-identical fitness for the same genomes, because every
 lane's outcome depends only on its own inputs (``sim.evaluate_lanes``) and the fitness is
 computed from the concatenated outcome by ``sim.assemble`` in the same way everywhere.
 
@@ -37,11 +38,19 @@ class Evaluator(Protocol):
 def fitness_of(
     genomes: np.ndarray, grid: sim.Grid, problem: sim.Problem, outcome: sim.Outcome
 ) -> Fitness:
-    """Per-genome fitness from the genome-major outcome of all n·S lanes."""
+    """Per-genome fitness (over all lanes and per terrain) from the outcome of all n·T·S lanes
+    (genome × terrain × start order)."""
     if len(genomes) == 0:
-        return Fitness(np.empty(0), np.empty(0))
-    evaluation = sim.assemble(genomes, grid, problem, outcome)
-    return Fitness(evaluation.success_rate, evaluation.mean_recovery)
+        return _empty(problem)
+    ev = sim.assemble(genomes, grid, problem, outcome)
+    return Fitness(
+        ev.success_rate, ev.mean_recovery, ev.terrain_success_rate, ev.terrain_mean_recovery
+    )
+
+
+def _empty(problem: sim.Problem) -> Fitness:
+    terrains = len(problem.scenario.terrains)
+    return Fitness(np.empty(0), np.empty(0), np.empty((0, terrains)), np.empty((0, terrains)))
 
 
 class LocalEvaluator:
@@ -54,7 +63,7 @@ class LocalEvaluator:
     def evaluate(self, genomes: np.ndarray) -> Fitness:
         genes = gn.validate(genomes) if len(genomes) else np.empty((0, gn.N_GENES))
         if len(genes) == 0:
-            return Fitness(np.empty(0), np.empty(0))
+            return _empty(self.problem)
         outcome = evaluate_chunk(genes, self.problem, self.grid, 0, 1)
         return fitness_of(genes, self.grid, self.problem, outcome)
 
@@ -71,7 +80,7 @@ class CachingEvaluator:
         self.inner = inner
         self.hits = 0
         self.misses = 0
-        self._cache: dict[bytes, tuple[float, float]] = {}
+        self._cache: dict[bytes, np.ndarray] = {}  # [success, recovery, per terrain ...]
 
     def __len__(self) -> int:
         return len(self._cache)
@@ -85,12 +94,18 @@ class CachingEvaluator:
                 missing[key] = i
         if missing:
             fresh = self.inner.evaluate(genes[list(missing.values())])
+            rows = np.column_stack((fresh.success_rate, fresh.mean_recovery, *fresh.per_terrain()))
             for j, key in enumerate(missing):
-                self._cache[key] = (float(fresh.success_rate[j]), float(fresh.mean_recovery[j]))
+                self._cache[key] = rows[j]
         self.misses += len(missing)
         self.hits += len(keys) - len(missing)
-        values = np.array([self._cache[key] for key in keys], dtype=float).reshape(-1, 2)
-        return Fitness(values[:, 0], values[:, 1])
+        if not keys:
+            return self.inner.evaluate(genes)
+        values = np.array([self._cache[key] for key in keys], dtype=float)
+        terrains = (values.shape[1] - 2) // 2
+        return Fitness(
+            values[:, 0], values[:, 1], values[:, 2 : 2 + terrains], values[:, 2 + terrains :]
+        )
 
 
 class RayEvaluator(RayRunner):
@@ -110,6 +125,6 @@ class RayEvaluator(RayRunner):
         genes = gn.validate(genomes) if len(genomes) else np.empty((0, gn.N_GENES))
         if len(genes) == 0:
             self.last_node_ids = ()
-            return Fitness(np.empty(0), np.empty(0))
+            return _empty(self.problem)
         (outcome,) = self.run([(genes, self.problem, self.grid)])
         return fitness_of(genes, self.grid, self.problem, outcome)

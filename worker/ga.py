@@ -9,6 +9,12 @@ extended: G generations, then more, equal one longer run). The best-so-far is th
 of everything evaluated, under the run's criterion, the earliest one on a full tie (since the
 elites survive unchanged, it is also the best of the last evaluated generation).
 
+Terrain sets. A scenario with ``step_heights`` evaluates every genome on each terrain (one
+evaluator call, all terrain × start lanes); the evaluator's figures are the means over all of
+a genome's lanes, and ``settings.aggregate`` folds the per-terrain figures into the two the
+criterion ranks (:meth:`worker.fitness.Fitness.aggregated`: ``mean`` keeps the lane means,
+``min`` takes the worst terrain's). Every record keeps the per-terrain figures of its genome.
+
 Randomness. ``numpy.random.default_rng(seed)`` (PCG64) seeds the run; its bit state is saved in
 every :class:`GAState` after breeding, so a resumed run draws exactly the same numbers. Fitness
 is deterministic, so neither the number of workers nor a cache changes anything.
@@ -126,15 +132,21 @@ def step(state: GAState, settings: EvolutionSettings, evaluator: Evaluator) -> G
     """One generation: evaluate ``state.population``, record it, breed the next population."""
     _check_compatible(state, settings)
     genomes = state.population
-    fitness = evaluator.evaluate(np.array(genomes))
-    if len(fitness) != len(genomes):
-        raise ValueError(f"the evaluator returned {len(fitness)} fitness values for {len(genomes)}")
+    terrains = settings.scenario.terrains
+    evaluated = evaluator.evaluate(np.array(genomes))
+    if len(evaluated) != len(genomes) or evaluated.terrain_count != len(terrains):
+        raise ValueError(
+            f"the evaluator returned {len(evaluated)} fitness values on {evaluated.terrain_count}"
+            f" terrains for {len(genomes)} genomes on {len(terrains)}"
+        )
+    fitness = evaluated.aggregated(settings.aggregate, settings.criterion)
     order = rank(fitness.success_rate, fitness.mean_recovery, criterion=settings.criterion)
     top = int(order[0])
-    stats = GenerationStats.of(state.generation, genomes, fitness, top)
+    stats = GenerationStats.of(state.generation, genomes, fitness, top, terrains)
     candidate = Best(
-        genomes[top], fitness.success_rate[top], fitness.mean_recovery[top], state.generation
-    )
+        genomes[top], fitness.success_rate[top], fitness.mean_recovery[top], state.generation,
+        tuple(stats.terrains or ()),
+    )  # fmt: skip
     best = candidate if state.best is None else _better(state.best, candidate, settings.criterion)
     rng = state.rng()
     bred = next_generation(rng, genomes, fitness, criterion=settings.criterion)

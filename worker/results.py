@@ -10,6 +10,8 @@ with :data:`ANALYSIS_RESULT` and documents them in its OpenAPI schema.
   :class:`TrajectoryResult`; the kinds are described in :mod:`worker.analyses`).
 - :class:`GenerationStats`: the figures of one evaluated generation (a run's ``history``).
 - :class:`BestRuleSet`: the best rule set of a run.
+- :class:`TerrainFigures`: a rule set's figures on one terrain of a run's terrain set (the
+  ``terrains`` of the two above: one entry per step height, one for a single-terrain run).
 
 Units: angles in degrees, stiffness in N/m, lengths in metres, times in seconds, success rates in
 percent of the starts, recoveries in the result's ``recovery_unit`` (``seconds`` online,
@@ -23,11 +25,19 @@ from enum import StrEnum
 from typing import Annotated, Any, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, TypeAdapter
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    SerializerFunctionWrapHandler,
+    TypeAdapter,
+    field_serializer,
+)
 
 import sim
 from sim.genome import N_GENES
 from sim.params import RecoveryUnit
+from sim.settings import omit_defaults
 from worker.fitness import Fitness
 
 #: A per-start map of flags, A × K.
@@ -72,6 +82,11 @@ class AnalysisResultBase(Result):
     recovery_cap: float = Field(description="the recovery of a failed start: t_max or episodes")
     grid: GridValues
     scenario: sim.Scenario
+
+    @field_serializer("scenario", mode="wrap")
+    def _scenario(self, value: sim.Scenario, handler: SerializerFunctionWrapHandler) -> Any:
+        # the settings' own JSON form: no step_heights unless a terrain set (as before them)
+        return omit_defaults(value, handler(value))
 
 
 class StabilityMapResult(AnalysisResultBase):
@@ -162,12 +177,49 @@ def analysis_result(data: Any) -> AnalysisResult:
     return ANALYSIS_RESULT.validate_python(data)
 
 
+class TerrainFigures(Result):
+    """A rule set's figures on one terrain: the ground at ``step_height`` from the scenario's
+    step_time on."""
+
+    step_height: float = Field(description="m, negative = down")
+    success_rate: float = Field(description="% of the starts on this terrain")
+    mean_recovery: float = Field(description="over the starts on this terrain")
+
+
+#: Per-terrain figures, one per terrain in the scenario's order.
+Terrains = list[TerrainFigures]
+
+
+def terrain_figures(
+    step_heights: tuple[float, ...], success_rate: np.ndarray, mean_recovery: np.ndarray
+) -> Terrains:
+    """One :class:`TerrainFigures` per step height (m) from figures of shape (T,)."""
+    if not len(step_heights) == len(success_rate) == len(mean_recovery):
+        raise ValueError(
+            f"{len(step_heights)} terrains but {len(success_rate)} per-terrain figures"
+        )
+    return [
+        TerrainFigures(step_height=h, success_rate=float(s), mean_recovery=float(r))
+        for h, s, r in zip(step_heights, success_rate, mean_recovery, strict=True)
+    ]
+
+
+def single_terrain(scenario: sim.Scenario, success_rate: float, mean_recovery: float) -> Terrains:
+    """The per-terrain figures of a single-terrain run from its two figures (what a record from
+    before terrain sets, without per-terrain figures, reads as: its one terrain's figures are
+    the run's). A terrain set's records always carry their own."""
+    if scenario.is_terrain_set:
+        raise ValueError("a terrain set's per-terrain figures cannot be derived")
+    return terrain_figures(scenario.terrains, np.array([success_rate]), np.array([mean_recovery]))
+
+
 class GenerationStats(Result):
     """Summary of one evaluated generation.
 
     best_*: the generation's best genome under the run's criterion and its two figures;
     mean_* and median_*: over the generation's genomes. Success rates in percent, recoveries in
-    episodes (offline) or seconds (online).
+    episodes (offline) or seconds (online). terrains: the best genome's figures per terrain
+    (None in a record from before terrain sets: a single terrain, see :func:`single_terrain`).
     """
 
     generation: int = Field(description="0 for the first generation")
@@ -178,12 +230,27 @@ class GenerationStats(Result):
     median_success_rate: float
     mean_mean_recovery: float
     median_mean_recovery: float
+    terrains: Terrains | None = Field(
+        default=None, description="the best's figures per step height of the terrain set"
+    )
 
     @classmethod
     def of(
-        cls, generation: int, genomes: np.ndarray, fitness: Fitness, best: int
+        cls,
+        generation: int,
+        genomes: np.ndarray,
+        fitness: Fitness,
+        best: int,
+        step_heights: tuple[float, ...] | None = None,
     ) -> GenerationStats:
-        """The summary of ``genomes`` (n, 10) with ``fitness``; ``best`` is the best's index."""
+        """The summary of ``genomes`` (n, 10) with ``fitness``; ``best`` is the best's index;
+        ``step_heights``: the scenario's terrains (m), None to record no per-terrain figures."""
+        per_success, per_recovery = fitness.per_terrain()
+        terrains = (
+            None
+            if step_heights is None
+            else terrain_figures(step_heights, per_success[best], per_recovery[best])
+        )
         return cls(
             generation=generation,
             best_genome=np.asarray(genomes[best], dtype=np.float64).tolist(),
@@ -193,11 +260,24 @@ class GenerationStats(Result):
             median_success_rate=float(np.median(fitness.success_rate)),
             mean_mean_recovery=float(np.mean(fitness.mean_recovery)),
             median_mean_recovery=float(np.median(fitness.mean_recovery)),
+            terrains=terrains,
         )
 
+    def with_terrains(self, scenario: sim.Scenario) -> GenerationStats:
+        """This record with its per-terrain figures: its own, or (a record from before terrain
+        sets) its single terrain's (:func:`single_terrain`)."""
+        if self.terrains is not None:
+            return self
+        terrains = single_terrain(scenario, self.best_success_rate, self.best_mean_recovery)
+        return self.model_copy(update={"terrains": terrains})
+
     def to_dict(self) -> dict[str, Any]:
-        """The JSON-ready form."""
-        return self.model_dump(mode="json")
+        """The JSON-ready form (without ``terrains`` when there are none, as before terrain
+        sets)."""
+        data = self.model_dump(mode="json")
+        if data["terrains"] is None:
+            del data["terrains"]
+        return data
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> GenerationStats:
@@ -216,3 +296,9 @@ class BestRuleSet(Result):
     generation: int = Field(description="the generation that first evaluated it")
     generations_evaluated: int
     settings: dict[str, Any] = Field(description="the run's settings")
+    terrains: Terrains = Field(
+        default_factory=list,
+        description="its figures per step height of the run's terrain set (one entry for a "
+        "single terrain; none in a record from before terrain sets); success_rate and "
+        "mean_recovery are their aggregate",
+    )

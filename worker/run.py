@@ -14,7 +14,7 @@ from enum import StrEnum
 
 from sim import genome as gn
 from worker.evaluators import CachingEvaluator, Evaluator, LocalEvaluator, RayEvaluator
-from worker.results import BestRuleSet
+from worker.results import BestRuleSet, single_terrain
 from worker.runners import LaneRunner, LocalRunner, RayRunner
 from worker.settings import EvolutionSettings
 from worker.state import GAState
@@ -52,7 +52,7 @@ def runner_for(workers: Workers | str, *, ray_cpus: int | None = None) -> Iterat
 
 
 def best_record(settings: EvolutionSettings, state: GAState) -> BestRuleSet:
-    """The best rule set of a run: genes, rendering, figures, settings."""
+    """The best rule set of a run: genes, rendering, figures (also per terrain), settings."""
     if state.best is None:
         raise ValueError("the run has not evaluated any generation yet")
     best = state.best
@@ -65,4 +65,7 @@ def best_record(settings: EvolutionSettings, state: GAState) -> BestRuleSet:
         generation=best.generation,
         generations_evaluated=state.generation,
         settings=settings.to_dict(),
+        terrains=list(best.terrains)
+        if best.terrains is not None
+        else single_terrain(settings.scenario, best.success_rate, best.mean_recovery),
     )

@@ -1,7 +1,8 @@
 """Lane runners: run batches of lanes (genomes × a start grid, one problem each) here or on Ray.
 
-A *batch* is ``(genomes, problem, grid)``: the genome-major lanes ``sim.lanes(genomes, grid)``
-of one :class:`sim.Problem`. A runner turns a list of batches into one :class:`sim.Outcome` per
+A *batch* is ``(genomes, problem, grid)``: the lanes ``sim.lanes(genomes, grid, terrains)``
+(genome × terrain × start, over the terrains of the problem's scenario) of one
+:class:`sim.Problem`. A runner turns a list of batches into one :class:`sim.Outcome` per
 batch, in order. Every lane's outcome depends only on its own inputs, so every runner gives
 bit-identical outcomes, however it splits the lanes.
 
@@ -32,7 +33,7 @@ import sim
 #: (genomes (n, 10), problem, grid).
 Batch = tuple[np.ndarray, sim.Problem, sim.Grid]
 
-#: Runs chunk ``chunk`` of ``chunks`` of ``sim.lanes(genomes, grid)`` — the lanes
+#: Runs chunk ``chunk`` of ``chunks`` of the lanes of a batch (:func:`batch_lanes`) — the lanes
 #: ``chunk::chunks`` — : (genomes, problem, grid, chunk, chunks) -> those lanes' outcome.
 ChunkRunner = Callable[[np.ndarray, sim.Problem, sim.Grid, int, int], sim.Outcome]
 
@@ -57,16 +58,26 @@ def evaluate_chunk(
     chunks: int,
     threads: int | None = None,
 ) -> sim.Outcome:
-    """The outcome of lanes ``chunk::chunks`` of the genome-major lanes of ``genomes`` (n, 10),
-    on ``threads`` threads (None: those in force, all cores by default).
+    """The outcome of lanes ``chunk::chunks`` of the genome × terrain × start lanes of
+    ``genomes`` (n, 10) over the terrains of ``problem.scenario`` and the grid, on ``threads``
+    threads (None: those in force, all cores by default).
 
-    Strided chunks mix every genome and every region of the grid, so chunks cost about the same
-    however unequal the genomes are (the elites, children and mutants of a generation are far
-    more expensive than its random newcomers, and they come first).
+    Strided chunks mix every genome, terrain and region of the grid, so chunks cost about the
+    same however unequal the genomes are (the elites, children and mutants of a generation are
+    far more expensive than its random newcomers, and they come first).
     """
-    lanes = range(chunk, len(genomes) * grid.size, chunks)
-    genome_index, alpha0, k0 = sim.lane_range(len(genomes), grid, lanes)
-    return sim.evaluate_lanes(genomes, genome_index, alpha0, k0, problem, threads=threads)
+    terrains = problem.scenario.terrains
+    lanes = range(chunk, batch_lanes(len(genomes), problem, grid), chunks)
+    table = sim.lane_range(len(genomes), grid, terrains, lanes)
+    return sim.evaluate_lanes(
+        genomes, table.genome_index, table.alpha0, table.k0, problem,
+        step_height=table.step_height, threads=threads,
+    )  # fmt: skip
+
+
+def batch_lanes(n_genomes: int, problem: sim.Problem, grid: sim.Grid) -> int:
+    """How many lanes a batch of n genomes has: n × the scenario's terrains × the grid."""
+    return sim.lane_count(n_genomes, grid, problem.scenario.terrains)
 
 
 def chunk_count(lanes: int, chunks: int) -> int:
@@ -209,7 +220,9 @@ class RayRunner:
         plan: list[tuple[Any, Any, int, int]] = []  # (genomes ref, settings ref, chunk, chunks)
         shape: list[int] = []  # chunks per batch
         for genomes, problem, grid in batches:
-            chunks = chunk_count(len(genomes) * grid.size, slots * self.chunks_per_task)
+            chunks = chunk_count(
+                batch_lanes(len(genomes), problem, grid), slots * self.chunks_per_task
+            )
             genomes_ref, settings_ref = ray.put(genomes), self._settings_ref(problem, grid)
             plan += [(genomes_ref, settings_ref, chunk, chunks) for chunk in range(chunks)]
             shape.append(chunks)

@@ -14,8 +14,8 @@ from typing import Annotated, Any, TypeVar
 from pydantic import TypeAdapter
 
 import sim
-from sim.settings import CONFIG, Interval, Setting, check
-from worker.fitness import Criterion
+from sim.settings import CONFIG, Interval, Setting, check, omit_defaults
+from worker.fitness import Aggregate, Criterion
 
 MIN_POPULATION = 4  # the smallest population for which every part of a generation is non-empty
 
@@ -30,7 +30,9 @@ class EvolutionSettings:
     generations: the number of populations evaluated (generation 0 is the random initial
     population, so the last one is ``generations - 1``); population: genomes per generation;
     seed: seeds ``numpy.random.default_rng`` (PCG64), the run's only source of randomness;
-    grid, scenario, adapt, body, rules: passed to the simulation (SPEC §1–§4).
+    grid, scenario, adapt, body, rules: passed to the simulation (SPEC §1–§4); aggregate: how
+    the figures of a terrain set's terrains fold into the criterion (:class:`Aggregate`; one
+    terrain: either gives its figures).
     """
 
     __pydantic_config__ = CONFIG
@@ -59,11 +61,17 @@ class EvolutionSettings:
     rules: Annotated[sim.Rules, Setting("", "the rule update's scales (SPEC §3, §4)")] = field(
         default_factory=sim.Rules
     )
+    aggregate: Annotated[
+        Aggregate,
+        Setting("", "how a terrain set's per-terrain figures fold into the criterion: mean over "
+                "all terrain × start lanes, or the worst terrain's", omit_default=True),
+    ] = Aggregate.MEAN  # fmt: skip
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "mode", sim.Mode(self.mode))
         object.__setattr__(self, "criterion", Criterion(self.criterion))
         object.__setattr__(self, "adapt", sim.Adapt(self.adapt))
+        object.__setattr__(self, "aggregate", Aggregate(self.aggregate))
         check(self)
 
     def problem(self) -> sim.Problem:
@@ -92,9 +100,10 @@ def _adapter(cls: type[T]) -> TypeAdapter[T]:
 
 
 def to_json_dict(value: object) -> dict[str, Any]:
-    """A settings dataclass as a JSON-ready dict (enums as strings, tuples as lists)."""
+    """A settings dataclass as a JSON-ready dict (enums as strings, tuples as lists; the
+    ``omit_default`` settings left out at their defaults, :func:`sim.settings.omit_defaults`)."""
     data: dict[str, Any] = _adapter(type(value)).dump_python(value, mode="json")
-    return data
+    return omit_defaults(value, data)
 
 
 def from_json_dict(cls: type[T], data: dict[str, Any]) -> T:

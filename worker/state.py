@@ -11,18 +11,28 @@ JSON document (``GAState.to_json``; every float is written with Python's shortes
       "generation": 3,                        # populations evaluated so far
       "population": [[10 floats], ...],       # generation 3, not evaluated yet
       "evaluated": [[10 floats], ...] | null, # generation 2, the last one evaluated
-      "fitness": {"success_rate": [...], "mean_recovery": [...]} | null,   # of "evaluated"
+      "fitness": {"success_rate": [...], "mean_recovery": [...],          # of "evaluated"
+                  "terrain_success_rate": [[T floats], ...],              # terrain sets only
+                  "terrain_mean_recovery": [[T floats], ...]} | null,
       "best": {"genome": [10 floats], "success_rate": 12.5, "mean_recovery": 87.0,
-               "generation": 1} | null,       # best of everything evaluated so far
+               "generation": 1,
+               "terrains": [{"step_height": -0.5, "success_rate": ...,
+                             "mean_recovery": ...}, ...]} | null,  # best of all evaluated
       "history": [{"generation": 0, "best_genome": [...], "best_success_rate": ...,
                    "best_mean_recovery": ..., "mean_success_rate": ...,
                    "median_success_rate": ..., "mean_mean_recovery": ...,
-                   "median_mean_recovery": ...}, ...],                    # one per generation
+                   "median_mean_recovery": ..., "terrains": [...]}, ...], # one per generation
       "rng": {"bit_generator": "PCG64", "state": "0x…", "inc": "0x…",
               "has_uint32": 0, "uinteger": 0} # the generator after breeding "population"
     }
 
 The 128-bit PCG64 words are hex strings so that JSON readers with 53-bit numbers keep them.
+
+Per-terrain figures (``terrains``: one entry per step height of the scenario's ``terrains``, one
+for a single terrain) are written by every run since terrain sets; a document from before has
+none (its run had one terrain, whose figures are the run's: :func:`worker.results.single_terrain`)
+and re-dumps as it was. The fitness's per-terrain arrays are written only for a terrain set
+(for one terrain they are the fitness itself).
 """
 
 from __future__ import annotations
@@ -40,7 +50,7 @@ import numpy as np
 
 from worker.fitness import Fitness
 from worker.operators import N_GENES
-from worker.results import GenerationStats
+from worker.results import GenerationStats, TerrainFigures
 from worker.settings import EvolutionSettings
 
 FORMAT = "slipevo.ga-state/1"
@@ -49,17 +59,21 @@ CHECKPOINT_FORMAT = "slipevo.ga-checkpoint/1"
 
 @dataclass(frozen=True)
 class Best:
-    """A genome, shape (10,), its fitness figures and the generation that first evaluated it."""
+    """A genome, shape (10,), its fitness figures and the generation that first evaluated it;
+    terrains: its figures per terrain (None in a state from before terrain sets)."""
 
     genome: np.ndarray
     success_rate: float
     mean_recovery: float
     generation: int
+    terrains: tuple[TerrainFigures, ...] | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "genome", _frozen(self.genome, (N_GENES,)))
         object.__setattr__(self, "success_rate", float(self.success_rate))
         object.__setattr__(self, "mean_recovery", float(self.mean_recovery))
+        if self.terrains is not None:
+            object.__setattr__(self, "terrains", tuple(self.terrains))
 
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, Best):
@@ -68,25 +82,33 @@ class Best:
             self.success_rate,
             self.mean_recovery,
             self.generation,
-        ) == (other.success_rate, other.mean_recovery, other.generation)
+            self.terrains,
+        ) == (other.success_rate, other.mean_recovery, other.generation, other.terrains)
 
     __hash__ = None  # type: ignore[assignment]
 
     def to_dict(self) -> dict[str, Any]:
-        return {
+        data: dict[str, Any] = {
             "genome": self.genome.tolist(),
             "success_rate": self.success_rate,
             "mean_recovery": self.mean_recovery,
             "generation": self.generation,
         }
+        if self.terrains is not None:
+            data["terrains"] = [t.model_dump(mode="json") for t in self.terrains]
+        return data
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> Best:
+        terrains = data.get("terrains")
         return cls(
             genome=np.array(data["genome"], dtype=float),
             success_rate=data["success_rate"],
             mean_recovery=data["mean_recovery"],
             generation=int(data["generation"]),
+            terrains=None
+            if terrains is None
+            else tuple(TerrainFigures.model_validate(t) for t in terrains),
         )
 
 
@@ -147,12 +169,7 @@ class GAState:
             "generation": self.generation,
             "population": self.population.tolist(),
             "evaluated": None if self.evaluated is None else self.evaluated.tolist(),
-            "fitness": None
-            if fitness is None
-            else {
-                "success_rate": fitness.success_rate.tolist(),
-                "mean_recovery": fitness.mean_recovery.tolist(),
-            },
+            "fitness": None if fitness is None else _fitness_to_json(fitness),
             "best": None if self.best is None else self.best.to_dict(),
             "history": [h.to_dict() for h in self.history],
             "rng": _rng_to_json(self.rng_state),
@@ -168,12 +185,7 @@ class GAState:
             generation=int(data["generation"]),
             population=np.array(data["population"], dtype=float),
             evaluated=None if data["evaluated"] is None else np.array(data["evaluated"], float),
-            fitness=None
-            if fitness is None
-            else Fitness(
-                np.array(fitness["success_rate"], dtype=float),
-                np.array(fitness["mean_recovery"], dtype=float),
-            ),
+            fitness=None if fitness is None else _fitness_from_json(fitness),
             best=None if data["best"] is None else Best.from_dict(data["best"]),
             history=tuple(GenerationStats.from_dict(h) for h in data["history"]),
             rng_state=_rng_from_json(data["rng"]),
@@ -214,6 +226,28 @@ def load_checkpoint(path: str | os.PathLike[str]) -> tuple[EvolutionSettings, GA
     if document.get("format") != CHECKPOINT_FORMAT:
         raise ValueError(f"{path}: not a {CHECKPOINT_FORMAT} file")
     return EvolutionSettings.from_dict(document["settings"]), GAState.from_dict(document["state"])
+
+
+def _fitness_to_json(fitness: Fitness) -> dict[str, Any]:
+    data: dict[str, Any] = {
+        "success_rate": fitness.success_rate.tolist(),
+        "mean_recovery": fitness.mean_recovery.tolist(),
+    }
+    if fitness.terrain_count > 1:
+        success, recovery = fitness.per_terrain()
+        data["terrain_success_rate"] = success.tolist()
+        data["terrain_mean_recovery"] = recovery.tolist()
+    return data
+
+
+def _fitness_from_json(data: dict[str, Any]) -> Fitness:
+    per_terrain = "terrain_success_rate" in data
+    return Fitness(
+        np.array(data["success_rate"], dtype=float),
+        np.array(data["mean_recovery"], dtype=float),
+        np.array(data["terrain_success_rate"], dtype=float) if per_terrain else None,
+        np.array(data["terrain_mean_recovery"], dtype=float) if per_terrain else None,
+    )
 
 
 def _rng_to_json(state: Mapping[str, Any]) -> dict[str, Any]:

@@ -17,7 +17,7 @@ from rich.console import Console
 from clients.cli import options
 from clients.cli.progress import GenerationProgress, figures_text
 from sim.settings import Interval, settings_of
-from worker.fitness import Criterion
+from worker.fitness import Aggregate, Criterion
 from worker.ga import evolve as run_ga
 from worker.results import BestRuleSet
 from worker.run import Workers, best_record, evaluator_for
@@ -36,6 +36,15 @@ CriterionOption = Annotated[
         "--criterion",
         case_sensitive=False,
         help="success_rate (ties: lower mean recovery) or recovery_time (ties: higher success).",
+        rich_help_panel=GA_PANEL,
+    ),
+]
+AggregateOption = Annotated[
+    Aggregate,
+    typer.Option(
+        "--aggregate",
+        case_sensitive=False,
+        help=options.help_of(EvolutionSettings, "aggregate", tail=" (with --step-heights)"),
         rich_help_panel=GA_PANEL,
     ),
 ]
@@ -107,8 +116,10 @@ def evolve(
     t_max: options.TMax = options.DEFAULT_SCENARIO.t_max,
     dt: options.Dt = options.DEFAULT_SCENARIO.dt,
     step_height: options.StepHeight = options.DEFAULT_SCENARIO.step_height,
+    step_heights: options.StepHeights = None,
     step_time: options.StepTime = options.DEFAULT_SCENARIO.step_time,
     shortcut: options.Shortcut = options.DEFAULT_SCENARIO.shortcut,
+    aggregate: AggregateOption = DEFAULTS.aggregate,
     workers: WorkersOption = Workers.LOCAL,
     ray_cpus: RayCpusOption = None,
     out: OutOption = None,
@@ -130,7 +141,10 @@ def evolve(
             population=population,
             seed=seed,
             grid=options.make_grid(angles, stiffness),
-            scenario=options.make_scenario(t_max, dt, step_height, step_time, shortcut),
+            scenario=options.make_scenario(
+                t_max, dt, step_height, step_time, shortcut, step_heights
+            ),
+            aggregate=aggregate,
         )
     report = _Report(settings)
 
@@ -192,6 +206,12 @@ class _Report:
             f"success {record.success_rate:.2f}%  mean recovery {record.mean_recovery:.2f} "
             f"{record.recovery_unit}  (generation {record.generation})"
         )
+        if self.settings.scenario.is_terrain_set:
+            for terrain in record.terrains:
+                out.print(
+                    f"  step {terrain.step_height:g} m: success {terrain.success_rate:.2f}%  "
+                    f"mean recovery {terrain.mean_recovery:.2f} {record.recovery_unit}"
+                )
 
 
 def register(app: typer.Typer) -> None:

@@ -24,9 +24,10 @@ import math
 from typing import Annotated
 
 import typer
+from typer._click.globals import get_current_context
 
 import sim
-from sim.settings import Interval, describe, settings_of
+from sim.settings import Interval, describe, interval_text, settings_of, within
 
 DEFAULT_GRID = sim.Grid()
 DEFAULT_SCENARIO = sim.Scenario()
@@ -121,6 +122,32 @@ StepTime = Annotated[
         rich_help_panel=SCENARIO_PANEL,
     ),
 ]
+
+
+def parse_heights(text: str) -> tuple[float, ...]:
+    """``0,-0.5,-1`` → step heights in metres."""
+    try:
+        return tuple(float(h) for h in text.split(","))
+    except ValueError:
+        raise typer.BadParameter(f"expected comma-separated metres, got {text!r}") from None
+
+
+_TERRAIN_SET = settings_of(sim.Scenario)["step_heights"][1]
+StepHeights = Annotated[
+    str | None,
+    typer.Option(
+        "--step-heights",
+        metavar="H1,H2,…",
+        help=help_of(
+            sim.Scenario,
+            "step_heights",
+            _TERRAIN_SET.request,
+            tail=f"; {interval_text(_TERRAIN_SET.count or Interval())} values "
+            "(write --step-heights=-1,0 when the first is negative)",
+        ),
+        rich_help_panel=SCENARIO_PANEL,
+    ),
+]
 Shortcut = Annotated[
     bool,
     typer.Option(
@@ -146,23 +173,40 @@ SCENARIO_OPTIONS = {
     "dt": "--dt",
     "step_height": "--step-height",
     "step_time": "--step-time",
+    "step_heights": "--step-heights",
 }
 
 
 def make_scenario(
-    t_max: float, dt: float, step_height: float, step_time: float, shortcut: bool
-) -> sim.Scenario:
-    """The scenario of the scenario options, or ``typer.BadParameter`` naming the bad one."""
+    t_max: float, dt: float, step_height: float, step_time: float, shortcut: bool,
+    step_heights: str | None = None,
+) -> sim.Scenario:  # fmt: skip
+    """The scenario of the scenario options, or ``typer.BadParameter`` naming the bad one
+    (``--step-height`` and ``--step-heights`` together: both)."""
     values = {"t_max": t_max, "dt": dt, "step_height": step_height, "step_time": step_time}
     for name, value in values.items():
         if not math.isfinite(value):
             raise typer.BadParameter(
                 f"must be a finite number, got {value}", param_hint=f"'{SCENARIO_OPTIONS[name]}'"
             )
+    heights = None if step_heights is None else parse_heights(step_heights)
+    limits = _TERRAIN_SET.request
+    if heights is not None and not all(math.isfinite(h) and within(h, limits) for h in heights):
+        raise typer.BadParameter(
+            f"each must be {interval_text(limits)} m, got {step_heights}",
+            param_hint="'--step-heights'",
+        )
+    if heights is not None and step_height_given():
+        raise typer.BadParameter(
+            "give --step-height or --step-heights, not both",
+            param_hint="'--step-height', '--step-heights'",
+        )
     try:
-        return sim.Scenario(**values, shortcut=shortcut)
+        return sim.Scenario(**values, shortcut=shortcut, step_heights=heights)
     except ValueError as exc:
         message = str(exc)
+        if message.startswith("Scenario.step_height and Scenario.step_heights"):
+            raise typer.BadParameter(message) from None
         for name, option in SCENARIO_OPTIONS.items():
             prefix = f"Scenario.{name} "
             if message.startswith(prefix):
@@ -170,3 +214,12 @@ def make_scenario(
                     message.removeprefix(prefix), param_hint=f"'{option}'"
                 ) from None
         raise typer.BadParameter(message) from None
+
+
+def step_height_given() -> bool:
+    """Whether the command line of the running command gave ``--step-height`` itself."""
+    context = get_current_context(silent=True)
+    if context is None:
+        return False
+    source = context.get_parameter_source("step_height")
+    return source is not None and source.name == "COMMANDLINE"

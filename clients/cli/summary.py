@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 
 import sim
+from worker.settings import to_json_dict
 
 
 def is_non_adapting(evaluation: sim.Evaluation) -> bool:
@@ -46,7 +47,7 @@ def records(evaluation: sim.Evaluation) -> list[dict[str, Any]]:
                 "successes": int(successes[i]),
                 "starts": int(starts),
                 "grid": _plain(asdict(evaluation.grid)),
-                "scenario": _plain(asdict(problem.scenario)),
+                "scenario": to_json_dict(problem.scenario),
             }
         )
     return result

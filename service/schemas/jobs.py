@@ -16,7 +16,7 @@ from __future__ import annotations
 from datetime import datetime
 from typing import TYPE_CHECKING, Annotated, Any
 
-from pydantic import BaseModel, Field
+from pydantic import BaseModel, Field, model_validator
 
 import sim
 from service.records import AttemptOutcome, Generation, JobStatus
@@ -59,6 +59,21 @@ class ScenarioInBase(SettingsIn):
     def to_scenario(self) -> sim.Scenario:
         scenario: sim.Scenario = self.value()
         return scenario
+
+    @model_validator(mode="before")
+    @classmethod
+    def _one_terrain_field(cls, data: Any) -> Any:
+        """``step_height`` and ``step_heights`` are exclusive, even when step_height is 0."""
+        if (
+            isinstance(data, dict)
+            and data.get("step_heights") is not None
+            and "step_height" in data
+        ):
+            raise ValueError(
+                "step_height and step_heights are exclusive: give one step height or a "
+                "terrain set (step_heights), not both"
+            )
+        return data
 
 
 def _axis_model(name: str, field: str, doc: str) -> type[SettingsIn]:
@@ -104,7 +119,7 @@ else:
         nested={"grid": GridIn, "scenario": ScenarioIn},
         extra={"priority": (Priority, 0), "name": (Name, None)},
         order=("mode", "criterion", "generations", "population", "seed", "priority", "name",
-               "grid", "scenario"),
+               "grid", "scenario", "aggregate"),
     )  # fmt: skip
 
 

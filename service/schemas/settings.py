@@ -9,13 +9,13 @@ from __future__ import annotations
 
 import dataclasses
 import enum
-from typing import Any, ClassVar, Self
+from typing import Annotated, Any, ClassVar, Self
 
 from annotated_types import Interval
 from pydantic import BaseModel, Field, PrivateAttr, StrictBool, create_model, model_validator
 
 from service.schemas.common import STRICT, Float, Int
-from sim.settings import Setting, describe, settings_of
+from sim.settings import Setting, describe, interval_text, settings_of
 
 
 class SettingsIn(BaseModel):
@@ -82,6 +82,9 @@ def request_model(
         if setting.inherit and parent is not None:
             own = dataclasses.replace(setting, unit=parent.unit, limits=parent.limits)
         default = _default(cls, field_name, defaults, field_name in required)
+        if own.count is not None:
+            fields[field_name] = (list_annotation(own), request_field(own, default, each=True))
+            continue
         fields[field_name] = (_annotation(kind), request_field(own, default))
     fields.update(extra or {})
     if order:
@@ -91,14 +94,32 @@ def request_model(
     return model
 
 
-def request_field(setting: Setting, default: Any = ...) -> Any:
-    """A pydantic ``Field`` of one setting: its default, description and request bounds."""
+def request_field(setting: Setting, default: Any = ..., *, each: bool = False) -> Any:
+    """A pydantic ``Field`` of one setting: its default, description and request bounds
+    (``each``: a setting of several numbers, whose bounds :func:`list_annotation` puts on each
+    value; the description names them and the count)."""
     bounds: Interval = setting.request
     given = {"gt": bounds.gt, "ge": bounds.ge, "lt": bounds.lt, "le": bounds.le}
     limits: dict[str, Any] = {name: v for name, v in given.items() if v is not None}
+    if each:
+        count = interval_text(setting.count or Interval())
+        text = f"{describe(setting, Interval())}; {count} values, each {interval_text(bounds)}"
+        return Field(description=text, **({} if default is ... else {"default": default}))
     if default is not ...:
         limits["default"] = default
     return Field(description=describe(setting, bounds), **limits)
+
+
+def list_annotation(setting: Setting) -> Any:
+    """The request type of a setting of several numbers: a list of ``count`` numbers, each
+    within the setting's request bounds, or null."""
+    bounds: Interval = setting.request
+    count: Interval = setting.count or Interval()
+    sides: dict[str, Any] = {"gt": bounds.gt, "ge": bounds.ge, "lt": bounds.lt, "le": bounds.le}
+    item = Annotated[Float, Field(**{k: v for k, v in sides.items() if v is not None})]
+    length: dict[str, Any] = {"min_length": count.ge, "max_length": count.le}
+    sized = Field(**{k: v for k, v in length.items() if v is not None})
+    return Annotated[list[item], sized] | None
 
 
 def _default(cls: type, name: str, defaults: object | None, required: bool) -> Any:

@@ -42,7 +42,7 @@ def test_chunked_lanes_equal_one_call() -> None:
     """Splitting the lanes into uneven chunks (as the Ray evaluator does) changes no bit."""
     genomes = _genomes()
     problem = sim.make_problem("online", scenario=sim.Scenario(t_max=30.0))
-    g_idx, alpha0, k0 = sim.lanes(genomes, GRID)
+    g_idx, alpha0, k0, _ = sim.lanes(genomes, GRID, (0.0,))
     whole = sim.evaluate_lanes(genomes, g_idx, alpha0, k0, problem)
     cuts = [0, 7, 50, 51, 120, g_idx.size]
     parts = [
@@ -57,7 +57,7 @@ def test_chunked_lanes_equal_one_call() -> None:
 def _outcome_bytes(threads: int | None) -> list[bytes]:
     genomes = _genomes()
     problem = sim.make_problem("offline", scenario=sim.Scenario(t_max=30.0))
-    g_idx, alpha0, k0 = sim.lanes(genomes, GRID)
+    g_idx, alpha0, k0, _ = sim.lanes(genomes, GRID, (0.0,))
     out = sim.evaluate_lanes(genomes, g_idx, alpha0, k0, problem, threads=threads)
     return [getattr(out, f).tobytes() for f in ("success", "recovery", "alpha", "k", "distance")]
 

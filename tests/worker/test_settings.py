@@ -87,11 +87,14 @@ def test_settings_round_trip_through_json() -> None:
         rules=sim.Rules(max_episodes=20, threshold=0.02),
     )
     data = json.loads(json.dumps(settings.to_dict()))
-    assert data == dataclasses.asdict(settings) | {
+    expected = dataclasses.asdict(settings) | {
         "mode": "offline",
         "criterion": "recovery_time",
         "adapt": "angle",
     }
+    # settings added later are left out at their defaults (so older documents re-dump as they were)
+    del expected["aggregate"], expected["scenario"]["step_heights"]
+    assert data == expected
     assert EvolutionSettings.from_dict(data) == settings
     with pytest.raises(ValueError, match="shortcutt"):
         EvolutionSettings.from_dict({**data, "scenario": {"shortcutt": True}})
