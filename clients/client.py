@@ -146,7 +146,8 @@ class SlipevoClient:
         **fields: Any,
     ) -> JobPublic:
         """Queue a job (a :class:`JobCreate`, a mapping of its fields, or keyword fields: mode,
-        criterion, generations, population, seed, priority, name, grid, scenario).
+        criterion, generations, population, seed, aggregate, priority, name, grid, scenario;
+        ``scenario.step_heights`` for a terrain set).
 
         With ``idempotency_key`` the request is retried on connection errors and a repeat
         returns the job it created first. The server validates the fields (422 otherwise).

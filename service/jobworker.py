@@ -12,7 +12,8 @@ For each claimed evolution the worker
   :attr:`JobWorker.stop` is set, e.g. by SIGTERM (the job goes back to the queue);
 - gives up silently when its claim was lost (another worker owns the job now);
 - once the last generation is recorded, computes the stability map of the best rule set
-  (the ``stability_map`` analysis on the job's grid and scenario), stored as the job's result.
+  (the ``stability_map`` analysis on the job's grid and scenario, a terrain set's first
+  terrain), stored as the job's result.
 
 An analysis is one step: run, then its result is stored as the job finishes (a cancellation
 requested meanwhile takes effect only if the analysis fails and would be retried).
@@ -44,7 +45,13 @@ from service import identity
 from service.records import Claim, JobStatus
 from service.settings import ServiceSettings
 from service.store import LeaseLostError, Store, utcnow
-from worker.analyses import AnalysisKind, AnalysisResult, AnalysisSpec, run_analysis
+from worker.analyses import (
+    AnalysisKind,
+    AnalysisResult,
+    AnalysisSpec,
+    analysed_scenario,
+    run_analysis,
+)
 from worker.evaluators import Evaluator
 from worker.ga import evolve
 from worker.run import Workers, evaluator_for, runner_for
@@ -267,14 +274,14 @@ class JobWorker:
 
 
 def best_map_spec(settings: EvolutionSettings, genome: np.ndarray) -> AnalysisSpec:
-    """The stability map of ``genome`` under an evolution's own settings (mode, grid, scenario,
-    adapt, body and rules)."""
+    """The stability map of ``genome`` under an evolution's own settings (mode, grid, scenario
+    — a terrain set's first terrain —, adapt, body and rules)."""
     return AnalysisSpec(
         kind=AnalysisKind.STABILITY_MAP,
         mode=settings.mode,
         genome=tuple(float(g) for g in genome),
         grid=settings.grid,
-        scenario=settings.scenario,
+        scenario=analysed_scenario(settings.scenario),
         adapt=settings.adapt,
         body=settings.body,
         rules=settings.rules,

@@ -4,9 +4,11 @@
   submission order, ``id`` the public id; ``result`` what a succeeded job computed; analyses
   store an empty ``criterion``;
 - ``attempts``: every claim of a job by a worker and how it ended;
-- ``generations``: one row per evaluated generation (statistics and its best genome);
+- ``generations``: one row per evaluated generation (statistics and its best genome, with its
+  figures per terrain, ``terrains``: NULL in rows from before terrain sets);
 - ``checkpoints``: the latest GA state of each job (``GAState.to_json``, exact floats);
-- ``genomes``: every distinct rule set a job evaluated, with its figures;
+- ``genomes``: every distinct rule set a job evaluated, with its figures (``terrains`` as in
+  ``generations``);
 - ``idempotency_keys``: ``Idempotency-Key`` header → the job it created.
 """
 
@@ -138,6 +140,7 @@ class GenerationRow(Base):
     median_success_rate: Mapped[float] = mapped_column(Float)
     mean_mean_recovery: Mapped[float] = mapped_column(Float)
     median_mean_recovery: Mapped[float] = mapped_column(Float)
+    terrains: Mapped[list[dict[str, float]] | None] = mapped_column(JSON)  # None: before 0003
     created_at: Mapped[datetime] = mapped_column(UTCDateTime())
 
 
@@ -160,6 +163,7 @@ class GenomeRow(Base):
     success_rate: Mapped[float] = mapped_column(Float)
     mean_recovery: Mapped[float] = mapped_column(Float)
     generation: Mapped[int] = mapped_column(Integer)  # the first generation that evaluated it
+    terrains: Mapped[list[dict[str, float]] | None] = mapped_column(JSON)  # None: before 0003
 
     __table_args__ = (
         UniqueConstraint("job_id", "key", name="uq_genomes_job_key"),

@@ -7,7 +7,7 @@ from datetime import datetime
 from enum import StrEnum
 from typing import Any, NamedTuple
 
-from worker.results import GenerationStats
+from worker.results import GenerationStats, TerrainFigures
 
 
 class JobStatus(StrEnum):
@@ -143,7 +143,8 @@ class Generation(GenerationStats):
 
 @dataclass(frozen=True)
 class GenomeResult:
-    """A rule set evaluated by a job, with its figures."""
+    """A rule set evaluated by a job, with its figures: over the job's terrains (their
+    aggregate) and per terrain (one entry for a single-terrain job)."""
 
     job_id: str
     mode: str
@@ -151,3 +152,4 @@ class GenomeResult:
     success_rate: float
     mean_recovery: float
     generation: int
+    terrains: tuple[TerrainFigures, ...] = ()

@@ -68,7 +68,9 @@ class AnalysisSpec:
     of a ``trajectory``. grid: the start grid of the map-like kinds (for ``trajectory``, the
     grid of the non-adapting map its paths are drawn over). adapt, body, rules: the model the
     rule set runs in, as in :class:`worker.settings.EvolutionSettings` (an evolution's own for
-    the map of its best rule set); the non-adapting model's adapt is always ``none``.
+    the map of its best rule set); the non-adapting model's adapt is always ``none``. The
+    scenario has one terrain (an evolution over a terrain set is analysed on its first terrain,
+    :func:`analysed_scenario`).
     """
 
     __pydantic_config__ = CONFIG
@@ -101,6 +103,11 @@ class AnalysisSpec:
         self._check_options()
 
     def _check_options(self) -> None:
+        if self.scenario.is_terrain_set:
+            raise ValueError(
+                "an analysis runs on one terrain: give scenario.step_height, not "
+                "scenario.step_heights (a step sweep takes its heights in step_heights)"
+            )
         if self.kind == AnalysisKind.STEP_SWEEP:
             if not 1 <= len(self.step_heights) <= MAX_STEP_HEIGHTS:
                 raise ValueError(f"step_sweep needs 1 to {MAX_STEP_HEIGHTS} step heights")
@@ -142,6 +149,12 @@ class AnalysisSpec:
         """The inverse of :meth:`to_dict`; missing keys take their defaults (a spec stored
         before adapt, body and rules were part of it: the defaults it ran with)."""
         return from_json_dict(cls, data)
+
+
+def analysed_scenario(scenario: sim.Scenario) -> sim.Scenario:
+    """The scenario an evolution's rule set is analysed in by default: its own, or for a terrain
+    set its first terrain."""
+    return scenario.on_terrain(scenario.terrains[0])
 
 
 _SINGULAR = {"angles": "angle"}

@@ -14,6 +14,7 @@ import sim
 from clients.cli import options
 from clients.cli.evolve import (
     DEFAULTS,
+    AggregateOption,
     CriterionOption,
     GenerationsOption,
     PopulationOption,
@@ -42,7 +43,9 @@ def submit(
     t_max: options.TMax = options.DEFAULT_SCENARIO.t_max,
     dt: options.Dt = options.DEFAULT_SCENARIO.dt,
     step_height: options.StepHeight = options.DEFAULT_SCENARIO.step_height,
+    step_heights: options.StepHeights = None,
     step_time: options.StepTime = options.DEFAULT_SCENARIO.step_time,
+    aggregate: AggregateOption = DEFAULTS.aggregate,
     priority: Annotated[
         int, typer.Option("--priority", help="Higher runs first.", rich_help_panel=JOB_PANEL)
     ] = 0,
@@ -65,20 +68,26 @@ def submit(
     token: TokenOption = None,
 ) -> None:
     """Queue a job that evolves rule sets on the service; print its id."""
-    scenario = options.make_scenario(t_max, dt, step_height, step_time, shortcut=True)
+    scenario = options.make_scenario(t_max, dt, step_height, step_time, True, step_heights)
+    terrain: dict[str, Any] = (
+        {"step_heights": list(scenario.step_heights)}
+        if scenario.step_heights is not None
+        else {"step_height": scenario.step_height}
+    )
     body: dict[str, Any] = {
         "mode": mode,
         "criterion": criterion,
         "generations": DEFAULTS.generations if generations is None else generations,
         "population": population,
         "seed": seed,
+        "aggregate": aggregate,
         "priority": priority,
         "name": name,
         "grid": {"angles": axis_in(angles), "stiffness": axis_in(stiffness)},
         "scenario": {
             "t_max": scenario.t_max,
             "dt": scenario.dt,
-            "step_height": scenario.step_height,
+            **terrain,
             "step_time": scenario.step_time,
         },
     }

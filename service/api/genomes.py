@@ -34,6 +34,7 @@ def best_genomes(
             mean_recovery=g.mean_recovery,
             recovery_unit=sim.Mode(g.mode).recovery_unit,
             generation=g.generation,
+            terrains=list(g.terrains),
         )
         for g in found
     ]

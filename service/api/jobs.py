@@ -72,7 +72,13 @@ CSV_COLUMNS = (
     "mode",
     "criterion",
     "seed",
+    "aggregate",
+    "terrain_step_heights",
+    "terrain_success_rates",
+    "terrain_mean_recoveries",
 )
+#: Separates the per-terrain values of one CSV cell (the terrain set's order).
+CSV_LIST_SEPARATOR = ";"
 
 
 class BestFormat(StrEnum):
@@ -204,7 +210,8 @@ def cancel_job(job_id: str, store: StoreDep) -> JobPublic:
 
 @router.get("/{job_id}/generations", response_model=GenerationsPublic, responses=responses(404))
 def job_generations(job_id: str, store: StoreDep) -> GenerationsPublic:
-    """Every recorded generation: best, mean and median figures and the best genome."""
+    """Every recorded generation: best, mean and median figures and the best genome, with its
+    figures per terrain."""
     evolution(store.get_job(job_id))
     data = [generation_public(g) for g in store.generations(job_id)]
     return GenerationsPublic(job_id=job_id, data=data, count=len(data))
@@ -232,11 +239,17 @@ def job_best(
 
 
 def best_csv(best: BestPublic) -> str:
-    """One header line and one row of :data:`CSV_COLUMNS`; floats in round-trip form."""
+    """One header line and one row of :data:`CSV_COLUMNS`; floats in round-trip form; the
+    per-terrain figures as three cells of :data:`CSV_LIST_SEPARATOR`-separated values, one per
+    terrain."""
     out = io.StringIO()
     writer = csv.writer(out, lineterminator="\n")
     writer.writerow(CSV_COLUMNS)
-    settings = best.settings
+    settings = EvolutionSettings.from_dict(best.settings)
+
+    def cell(values: list[float]) -> str:
+        return CSV_LIST_SEPARATOR.join(repr(float(v)) for v in values)
+
     writer.writerow(
         [
             best.job_id,
@@ -247,9 +260,13 @@ def best_csv(best: BestPublic) -> str:
             best.recovery_unit,
             best.generation,
             best.generations_evaluated,
-            settings["mode"],
-            settings["criterion"],
-            settings["seed"],
+            settings.mode,
+            settings.criterion,
+            settings.seed,
+            settings.aggregate,
+            cell([t.step_height for t in best.terrains]),
+            cell([t.success_rate for t in best.terrains]),
+            cell([t.mean_recovery for t in best.terrains]),
         ]
     )
     return out.getvalue()

@@ -21,7 +21,13 @@ from service.schemas.jobs import MAX_NAME, GridIn, Name, Priority, QueuedPublic,
 from service.schemas.settings import request_field
 from sim import genome as gn
 from sim.settings import settings_of
-from worker.analyses import MAX_STARTS, MAX_STEP_HEIGHTS, AnalysisKind, AnalysisSpec
+from worker.analyses import (
+    MAX_STARTS,
+    MAX_STEP_HEIGHTS,
+    AnalysisKind,
+    AnalysisSpec,
+    analysed_scenario,
+)
 from worker.results import AnalysisResult
 from worker.settings import EvolutionSettings
 
@@ -85,8 +91,9 @@ class AnalysisCreate(BaseModel):
         self, job: EvolutionSettings | None = None, best: tuple[float, ...] | None = None
     ) -> AnalysisSpec:
         """The spec of this request; with ``job_id``, ``job`` is that job's settings and ``best``
-        its best genome (mode, grid and scenario default to the job's; adapt, body and rules are
-        the job's). ``ValueError`` for a combination the fields' bounds let through."""
+        its best genome (mode, grid and scenario default to the job's — a terrain set's first
+        terrain —; adapt, body and rules are the job's). ``ValueError`` for a combination the
+        fields' bounds let through."""
         genome = self.genome if job is None else best
         base = job or EvolutionSettings(mode=self.mode or sim.Mode.ONLINE)
         return AnalysisSpec(
@@ -94,7 +101,9 @@ class AnalysisCreate(BaseModel):
             mode=self.mode or base.mode,
             genome=None if genome is None else tuple(genome),
             grid=base.grid if self.grid is None else self.grid.to_grid(),
-            scenario=base.scenario if self.scenario is None else self.scenario.to_scenario(),
+            scenario=analysed_scenario(base.scenario)
+            if self.scenario is None
+            else self.scenario.to_scenario(),
             step_heights=tuple(self.step_heights or ()),
             starts=tuple(self.starts or ()),
             adapt=base.adapt,

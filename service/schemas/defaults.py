@@ -11,11 +11,14 @@ from pydantic import BaseModel, Field
 
 from service.schemas.jobs import JobCreate
 from service.schemas.settings import SettingsIn
+from sim.settings import Setting, settings_of
 from worker.settings import EvolutionSettings
 
 
 class FieldPublic(BaseModel):
-    """One request field: its meaning and unit, default and bounds (null: unbounded)."""
+    """One request field: its meaning and unit, default and bounds (null: unbounded); for a
+    list of numbers (e.g. ``scenario.step_heights``) the bounds of each value and how many
+    values it takes."""
 
     description: str | None
     default: Any = None
@@ -23,6 +26,8 @@ class FieldPublic(BaseModel):
     ge: int | float | None = None
     lt: int | float | None = None
     le: int | float | None = None
+    min_count: int | None = None
+    max_count: int | None = None
 
 
 class DefaultsPublic(BaseModel):
@@ -33,7 +38,8 @@ class DefaultsPublic(BaseModel):
         "the evolution settings)"
     )
     fields: dict[str, FieldPublic] = Field(
-        description="every number field of JobCreate by its dotted path, e.g. grid.angles.min"
+        description="every number (or list of numbers) field of JobCreate by its dotted path, "
+        "e.g. grid.angles.min"
     )
 
 
@@ -48,10 +54,16 @@ def job_defaults() -> DefaultsPublic:
 
 
 def _fields(model: type[BaseModel], values: dict[str, Any], prefix: str) -> Any:
+    declared = settings_of(model.settings_class) if issubclass(model, SettingsIn) else {}
     for name, info in model.model_fields.items():
         annotation = info.annotation
         if isinstance(annotation, type) and issubclass(annotation, SettingsIn):
             yield from _fields(annotation, values[name], f"{prefix}{name}.")
+            continue
+        setting = declared.get(name, (None, None))[1]
+        value = values.get(name, info.default)  # a setting left out at its default
+        if setting is not None and setting.count is not None:
+            yield f"{prefix}{name}", _list_field(setting, info.description, value)
             continue
         bounds = {
             key: getattr(item, key)
@@ -59,7 +71,14 @@ def _fields(model: type[BaseModel], values: dict[str, Any], prefix: str) -> Any:
             for key in ("gt", "ge", "lt", "le")
             if isinstance(item, annotated_types.BaseMetadata) and hasattr(item, key)
         }
-        if bounds or isinstance(values[name], int | float):
-            default = values[name]
-            public = FieldPublic(description=info.description, default=default, **bounds)
+        if bounds or isinstance(value, int | float):
+            public = FieldPublic(description=info.description, default=value, **bounds)
             yield f"{prefix}{name}", public
+
+
+def _list_field(setting: Setting, description: str | None, default: Any) -> FieldPublic:
+    """A list-of-numbers setting: the request bounds of each value and the count."""
+    bounds, count = setting.request, setting.count or annotated_types.Interval()
+    sides: dict[str, Any] = {"gt": bounds.gt, "ge": bounds.ge, "lt": bounds.lt, "le": bounds.le}
+    counts: dict[str, Any] = {"min_count": count.ge, "max_count": count.le}
+    return FieldPublic(description=description, default=default, **sides, **counts)

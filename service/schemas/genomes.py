@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
-from pydantic import BaseModel
+from pydantic import BaseModel, Field
 
 import sim
+from worker.results import TerrainFigures
 
 
 class GenomePublic(BaseModel):
@@ -16,6 +17,10 @@ class GenomePublic(BaseModel):
     mean_recovery: float
     recovery_unit: str
     generation: int
+    terrains: list[TerrainFigures] = Field(
+        description="per step height of the job's terrain set (one entry for a single "
+        "terrain); success_rate and mean_recovery are their aggregate"
+    )
 
 
 class GenomesPublic(BaseModel):

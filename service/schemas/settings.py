@@ -97,17 +97,23 @@ def request_model(
 def request_field(setting: Setting, default: Any = ..., *, each: bool = False) -> Any:
     """A pydantic ``Field`` of one setting: its default, description and request bounds
     (``each``: a setting of several numbers, whose bounds :func:`list_annotation` puts on each
-    value; the description names them and the count)."""
+    value; the description names them and the count). An ``omit_default`` setting is left out
+    of the request's dump at its default, so that a request's JSON form (its idempotency
+    fingerprint) is the one it had before the setting existed."""
     bounds: Interval = setting.request
     given = {"gt": bounds.gt, "ge": bounds.ge, "lt": bounds.lt, "le": bounds.le}
     limits: dict[str, Any] = {name: v for name, v in given.items() if v is not None}
+    if setting.omit_default and default is not ...:
+        limits["exclude_if"] = lambda value: value == default
     if each:
         count = interval_text(setting.count or Interval())
         text = f"{describe(setting, Interval())}; {count} values, each {interval_text(bounds)}"
-        return Field(description=text, **({} if default is ... else {"default": default}))
+        limits = {k: v for k, v in limits.items() if k == "exclude_if"}
+    else:
+        text = describe(setting, bounds)
     if default is not ...:
         limits["default"] = default
-    return Field(description=describe(setting, bounds), **limits)
+    return Field(description=text, **limits)
 
 
 def list_annotation(setting: Setting) -> Any:

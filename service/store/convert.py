@@ -3,9 +3,12 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 from service.models import AttemptRow, GenerationRow, GenomeRow, JobRow
 from service.records import Attempt, BestSoFar, Generation, GenomeResult, Job
+from worker.results import TerrainFigures, single_terrain
+from worker.settings import EvolutionSettings
 
 
 def attempt_of(row: AttemptRow) -> Attempt:
@@ -55,7 +58,19 @@ def job_of(row: JobRow, attempts: Sequence[AttemptRow]) -> Job:
     )
 
 
-def generation_of(row: GenerationRow) -> Generation:
+def terrains_of(
+    stored: list[dict[str, float]] | None, settings: dict[str, Any], success: float, recovery: float
+) -> list[TerrainFigures]:
+    """A row's per-terrain figures: as stored, or for a row from before terrain sets (NULL) the
+    one terrain of its job's scenario with the row's figures (``single_terrain``)."""
+    if stored is not None:
+        return [TerrainFigures.model_validate(t) for t in stored]
+    scenario = EvolutionSettings.from_dict(settings).scenario
+    return single_terrain(scenario, success, recovery)
+
+
+def generation_of(row: GenerationRow, settings: dict[str, Any]) -> Generation:
+    """The record of a generation row of the job whose settings are ``settings``."""
     return Generation(
         generation=row.generation,
         attempt=row.attempt,
@@ -66,11 +81,14 @@ def generation_of(row: GenerationRow) -> Generation:
         median_success_rate=row.median_success_rate,
         mean_mean_recovery=row.mean_mean_recovery,
         median_mean_recovery=row.median_mean_recovery,
+        terrains=terrains_of(row.terrains, settings, row.best_success_rate, row.best_mean_recovery),
         created_at=row.created_at,
     )
 
 
-def genome_of(row: GenomeRow, mode: str) -> GenomeResult:
+def genome_of(row: GenomeRow, mode: str, settings: dict[str, Any]) -> GenomeResult:
+    """The record of a genome row of a job of ``mode`` whose settings are ``settings``."""
+    terrains = terrains_of(row.terrains, settings, row.success_rate, row.mean_recovery)
     return GenomeResult(
         job_id=row.job_id,
         mode=mode,
@@ -78,4 +96,5 @@ def genome_of(row: GenomeRow, mode: str) -> GenomeResult:
         success_rate=row.success_rate,
         mean_recovery=row.mean_recovery,
         generation=row.generation,
+        terrains=tuple(terrains),
     )

@@ -16,6 +16,7 @@ from service.models import AttemptRow, CheckpointRow, GenerationRow, GenomeRow, 
 from service.queue import failure_streak
 from service.records import AttemptOutcome, Claim, Job, JobStatus
 from service.store.base import LeaseLostError, StoreBase, move, moving
+from worker.results import terrain_figures
 from worker.settings import EvolutionSettings
 from worker.state import GAState
 
@@ -121,17 +122,25 @@ class LeasesMixin(StoreBase):
                     created_at=now,
                 )
             )
-            self._add_genomes(tx, claim.job.id, state, stats.generation)
+            terrains = EvolutionSettings.from_dict(claim.job.settings).scenario.terrains
+            self._add_genomes(tx, claim.job.id, state, stats.generation, terrains)
             cancel = tx.scalar(select(JobRow.cancel_requested).where(JobRow.id == claim.job.id))
             return bool(cancel)
 
-    def _add_genomes(self, tx: Session, job_id: str, state: GAState, generation: int) -> None:
+    def _add_genomes(
+        self, tx: Session, job_id: str, state: GAState, generation: int, terrains: tuple[float, ...]
+    ) -> None:
+        """The generation's distinct genomes not yet stored, with their figures over and per
+        terrain (``terrains``: the job's step heights, m)."""
         assert state.evaluated is not None and state.fitness is not None
+        fitness = state.fitness
         rows: dict[str, dict[str, Any]] = {}
-        for genome, success, recovery in zip(
-            state.evaluated, state.fitness.success_rate, state.fitness.mean_recovery, strict=True
+        for i, (genome, success, recovery) in enumerate(
+            zip(state.evaluated, fitness.success_rate, fitness.mean_recovery, strict=True)
         ):
             key = (genome + 0.0).tobytes().hex()
+            per_success, per_recovery = fitness.per_terrain()
+            figures = terrain_figures(terrains, per_success[i], per_recovery[i])
             rows.setdefault(
                 key,
                 {
@@ -141,6 +150,7 @@ class LeasesMixin(StoreBase):
                     "success_rate": float(success),
                     "mean_recovery": float(recovery),
                     "generation": generation,
+                    "terrains": [t.model_dump(mode="json") for t in figures],
                 },
             )
         insert = pg_insert if self.engine.dialect.name == "postgresql" else sqlite_insert

@@ -28,28 +28,34 @@ class ResultsMixin(StoreBase):
         if not is_job_id(job_id):
             raise JobNotFoundError(job_id)
         with self._reading() as tx:
-            if tx.scalar(select(JobRow.seq).where(JobRow.id == job_id)) is None:
+            settings = tx.scalar(select(JobRow.settings).where(JobRow.id == job_id))
+            if settings is None:
                 raise JobNotFoundError(job_id)
             rows = tx.scalars(
                 select(GenerationRow)
                 .where(GenerationRow.job_id == job_id)
                 .order_by(GenerationRow.generation)
             )
-            return [generation_of(row) for row in rows]
+            return [generation_of(row, settings) for row in rows]
 
     def best_genomes(
         self, *, mode: str | None = None, criterion: Criterion | str, limit: int = 10
     ) -> list[GenomeResult]:
-        """The best rule sets evaluated by any job (of ``mode``), best first by ``criterion``."""
+        """The best rule sets evaluated by any job (of ``mode``), best first by ``criterion``
+        (by the figures each job ranked them by: a terrain set's aggregate)."""
         success, recovery = GenomeRow.success_rate, GenomeRow.mean_recovery
         order = (
             (success.desc(), recovery.asc())
             if Criterion(criterion) == Criterion.SUCCESS_RATE
             else (recovery.asc(), success.desc())
         )
-        query = select(GenomeRow, JobRow.mode).join(JobRow, JobRow.id == GenomeRow.job_id)
+        query = select(GenomeRow, JobRow.mode, JobRow.settings).join(
+            JobRow, JobRow.id == GenomeRow.job_id
+        )
         if mode is not None:
             query = query.where(JobRow.mode == mode)
         query = query.order_by(*order, GenomeRow.pk).limit(limit)
         with self._reading() as tx:
-            return [genome_of(row, row_mode) for row, row_mode in tx.execute(query)]
+            return [
+                genome_of(row, row_mode, settings) for row, row_mode, settings in tx.execute(query)
+            ]

@@ -58,6 +58,9 @@ def test_defaults_are_the_settings_own_with_every_fields_bounds(sqlite_client: T
         assert field["default"] == default, path
         expected = {"gt": bounds.gt, "ge": bounds.ge, "lt": bounds.lt, "le": bounds.le}
         assert {k: field[k] for k in expected} == expected, path
+        if setting.count is not None:  # a list of numbers: the bounds are each value's
+            assert (field["min_count"], field["max_count"]) == (setting.count.ge, setting.count.le)
+            continue
         assert describe(setting, bounds) == field["description"], path
 
 
