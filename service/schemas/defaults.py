@@ -7,7 +7,7 @@ import functools
 from typing import Any
 
 import annotated_types
-from pydantic import BaseModel, Field
+from pydantic import BaseModel, Field, TypeAdapter
 
 from service.schemas.jobs import JobCreate
 from service.schemas.settings import SettingsIn
@@ -34,8 +34,8 @@ class DefaultsPublic(BaseModel):
     """What a form needs to propose a job request."""
 
     job: dict[str, Any] = Field(
-        description="a JobCreate body of the defaults (mode, criterion and generations: those of "
-        "the evolution settings)"
+        description="a JobCreate body of the defaults, every field given (mode, criterion and "
+        "generations: those of the evolution settings)"
     )
     fields: dict[str, FieldPublic] = Field(
         description="every number (or list of numbers) field of JobCreate by its dotted path, "
@@ -49,8 +49,22 @@ def job_defaults() -> DefaultsPublic:
     settings = EvolutionSettings()
     required = {"mode": settings.mode, "criterion": settings.criterion}
     job = JobCreate.model_validate({**required, "generations": settings.generations})
-    body = job.model_dump(mode="json")
+    body = _every_field(type(job), job.model_dump(mode="json"))
     return DefaultsPublic(job=body, fields=dict(_fields(type(job), body, "")))
+
+
+def _every_field(model: type[BaseModel], body: dict[str, Any]) -> dict[str, Any]:
+    """``body`` with the fields a request's dump leaves out at their defaults (settings added
+    later, :func:`service.schemas.settings.request_field`) put back: a form shows them all."""
+    out = dict(body)
+    for name, info in model.model_fields.items():
+        annotation = info.annotation
+        if isinstance(annotation, type) and issubclass(annotation, SettingsIn):
+            out[name] = _every_field(annotation, out[name])
+        elif name not in out:
+            adapter: TypeAdapter[Any] = TypeAdapter(annotation)  # type: ignore[arg-type]
+            out[name] = adapter.dump_python(info.default, mode="json")
+    return out
 
 
 def _fields(model: type[BaseModel], values: dict[str, Any], prefix: str) -> Any:
@@ -61,7 +75,7 @@ def _fields(model: type[BaseModel], values: dict[str, Any], prefix: str) -> Any:
             yield from _fields(annotation, values[name], f"{prefix}{name}.")
             continue
         setting = declared.get(name, (None, None))[1]
-        value = values.get(name, info.default)  # a setting left out at its default
+        value = values[name]
         if setting is not None and setting.count is not None:
             yield f"{prefix}{name}", _list_field(setting, info.description, value)
             continue

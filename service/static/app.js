@@ -321,11 +321,25 @@
           count: numberField("stiffness.count"),
         },
       },
-      scenario: { t_max: numberField("t_max") },
+      scenario: { t_max: numberField("t_max"), step_time: numberField("step_time") },
+      aggregate: form.elements.namedItem("aggregate").value,
     };
+    const heights = stepHeights();
+    if (heights) request.scenario.step_heights = heights;
     const name = form.elements.namedItem("name").value.trim();
     if (name) request.name = name;
     return request;
+  }
+
+  /** The terrain set of the form: comma-separated metres (null when empty; a value that is not
+   * a number is sent as it is, for the service to name it). */
+  function stepHeights() {
+    const text = form.elements.namedItem("step_heights").value.trim();
+    if (text === "") return null;
+    return text.split(",").map((part) => {
+      const value = Number(part.trim());
+      return part.trim() !== "" && Number.isFinite(value) ? value : part.trim();
+    });
   }
 
   /** The form's defaults and bounds come from the service (GET /v1/defaults), once. */
@@ -543,10 +557,7 @@
       ["Start angles", axis(grid.angles, "°")],
       ["Start stiffnesses", axis(grid.stiffness, " N/m")],
       ["Time limit", scenario.t_max !== undefined ? `${scenario.t_max} s (step ${scenario.dt} s)` : "—"],
-      [
-        "Terrain step",
-        scenario.step_height ? `${scenario.step_height} m at ${scenario.step_time} s` : "none",
-      ],
+      ["Terrain", terrainText(scenario, s.aggregate)],
       ["Adapts", s.adapt ?? "—"],
       ["Attempts", (job.attempts || []).length],
     ];
@@ -556,6 +567,47 @@
     list.dataset.key = key;
     list.replaceChildren(
       ...items.flatMap(([term, value]) => [el("dt", {}, term), el("dd", {}, value ?? "—")]),
+    );
+  }
+
+  function terrainText(scenario, aggregate) {
+    if (Array.isArray(scenario.step_heights)) {
+      const heights = scenario.step_heights.join(", ");
+      return `terrain set: steps of ${heights} m at ${scenario.step_time} s (${aggregate || "mean"} over the terrains)`;
+    }
+    return scenario.step_height ? `${scenario.step_height} m at ${scenario.step_time} s` : "flat";
+  }
+
+  /** The best rule set's figures per terrain (GET …/best's terrains). */
+  function terrainTable(terrains, unit) {
+    const body = el("tbody");
+    for (const terrain of terrains) {
+      body.append(
+        el(
+          "tr",
+          {},
+          el("th", { scope: "row" }, `${terrain.step_height} m`),
+          el("td", {}, percent(terrain.success_rate)),
+          el("td", {}, recovery(terrain.mean_recovery, unit)),
+        ),
+      );
+    }
+    return el(
+      "table",
+      { class: "rules", id: "best-terrains" },
+      el("caption", {}, "Per terrain (step height at the step time)"),
+      el(
+        "thead",
+        {},
+        el(
+          "tr",
+          {},
+          el("th", { scope: "col" }, "Step"),
+          el("th", { scope: "col" }, "Success rate"),
+          el("th", { scope: "col" }, "Mean recovery"),
+        ),
+      ),
+      body,
     );
   }
 
@@ -633,10 +685,12 @@
       el("dt", {}, "Found in generation"),
       el("dd", {}, `${best.generation} (${best.generations_evaluated} evaluated, ${final})`),
     );
+    const terrains = Array.isArray(best.terrains) && best.terrains.length ? [terrainTable(best.terrains, unit)] : [];
     $("best-content").replaceChildren(
       el("p", { class: "rendering mono", id: "best-rendering" }, best.rendering),
       table,
       figures,
+      ...terrains,
       el("p", { class: "muted mono small" }, `genome: ${genes.map((g) => String(g)).join(", ")}`),
     );
     $("best-csv").href = `${jobPath(best.job_id)}/best?format=csv`;

@@ -33,6 +33,7 @@ JOB_NUMBERS = [
     '"scenario": {{"dt": {}}}',
     '"scenario": {{"step_height": {}}}',
     '"scenario": {{"step_time": {}}}',
+    '"scenario": {{"step_heights": [0, {}]}}',
 ]
 ANALYSIS_NUMBERS = [
     '"mode": "online", "starts": [[{}, 20000]]',

@@ -58,6 +58,8 @@ TINY_FORM = {
     "Seed": "3",
     "Name (optional)": "dashboard test",
     "Time limit t_max (s)": "10",
+    "Step time (s)": "4",
+    "Terrain set: step heights (m) (optional, comma-separated)": "0, -0.5",
 }
 TINY_GRID = {
     "#f-angles-min": "60",
@@ -248,6 +250,15 @@ def test_a_job_from_the_form_to_its_results(tmp_path: Path, processes: Processes
             expect(table).to_contain_text("Angle of attack")
             expect(table).to_contain_text("Leg stiffness")
             expect(page.locator("#best-success")).to_have_text(f"{best['success_rate']:.2f} %")
+            # A terrain set: the figures per terrain, as /best has them.
+            assert [t["step_height"] for t in best["terrains"]] == [0.0, -0.5]
+            terrains = page.locator("#best-terrains")
+            expect(terrains.get_by_role("row")).to_have_count(3)
+            for i, terrain in enumerate(best["terrains"]):
+                row = terrains.get_by_role("row").nth(i + 1)
+                expect(row.locator("th")).to_have_text(f"{terrain['step_height']:g} m")
+                expect(row.locator("td").first).to_have_text(f"{terrain['success_rate']:.2f} %")
+            expect(page.locator("#job-settings")).to_contain_text("terrain set: steps of 0, -0.5 m")
             expect(page.get_by_role("button", name="Download JSON")).to_be_visible()
             expect(page.get_by_role("link", name="Download CSV")).to_have_attribute(
                 "href", f"/v1/jobs/{job_id}/best?format=csv"
