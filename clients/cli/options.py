@@ -129,7 +129,9 @@ def parse_heights(text: str) -> tuple[float, ...]:
     try:
         return tuple(float(h) for h in text.split(","))
     except ValueError:
-        raise typer.BadParameter(f"expected comma-separated metres, got {text!r}") from None
+        raise typer.BadParameter(
+            f"expected comma-separated metres, got {text!r}", param_hint="'--step-heights'"
+        ) from None
 
 
 _TERRAIN_SET = settings_of(sim.Scenario)["step_heights"][1]

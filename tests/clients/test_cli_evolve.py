@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import subprocess
 import sys
@@ -86,6 +87,12 @@ def test_resume_in_a_new_process_equals_one_run(tmp_path: Path) -> None:
         (["--workers", "gpu"], "--workers"),
         (["--generations", "0"], "--generations"),
         (["--dt", "-1"], "--dt"),
+        (["--step-heights", "0,x"], "--step-heights"),
+        (["--step-heights=0,100.5"], "--step-heights"),
+        (["--step-heights", ",".join(["0"] * 17)], "must hold in [1, 16] values"),
+        (["--step-height", "-1", "--step-heights", "0,-1"], "'--step-height', '--step-heights'"),
+        (["--step-height", "0", "--step-heights", "0,-1"], "'--step-height', '--step-heights'"),
+        (["--aggregate", "max"], "--aggregate"),
     ],
 )
 def test_bad_options_exit_2_with_one_line(args: list[str], message: str) -> None:
@@ -111,3 +118,26 @@ def test_ray_workers_give_the_local_result(tmp_path: Path) -> None:
                                       "--out", str(ray)])  # fmt: skip
     assert result.exit_code == 0, result.output
     assert json.loads(local.read_text()) == json.loads(ray.read_text())
+
+
+@pytest.mark.parametrize("aggregate", ["mean", "min"])
+def test_a_terrain_set_run_reports_each_terrain(tmp_path: Path, aggregate: str) -> None:
+    out = tmp_path / "best.json"
+    terrains = ["--step-heights=-0.5,0,0.1", "--step-time", "4", "--aggregate", aggregate]
+    result = CliRunner().invoke(app, [*RUN, "--generations", "2", *terrains, "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    best = json.loads(out.read_text())
+    scenario = sim.Scenario(t_max=10.0, step_time=4.0, step_heights=(-0.5, 0.0, 0.1))
+    settings = dataclasses.replace(_settings(2), scenario=scenario, aggregate=aggregate)
+    assert EvolutionSettings.from_dict(best["settings"]) == settings
+    final = evolve(settings, LocalEvaluator(settings.problem(), settings.grid))
+    assert final.best is not None and best["genome"] == final.best.genome.tolist()
+    for terrain, height in zip(best["terrains"], scenario.step_heights, strict=True):
+        ev = sim.evaluate(np.array(best["genome"]), "online", grid=settings.grid,
+                          scenario=scenario.on_terrain(height))  # fmt: skip
+        assert (terrain["step_height"], terrain["success_rate"], terrain["mean_recovery"]) == (
+            height,
+            float(ev.success_rate[0]),
+            float(ev.mean_recovery[0]),
+        )
+        assert f"step {height:g} m: success {terrain['success_rate']:.2f}%" in result.output

@@ -117,6 +117,17 @@ def test_cancel(service_url: str, job_id: str) -> None:
     assert "409" in one_error_line(again)
 
 
+def test_submit_takes_a_terrain_set(service_url: str) -> None:
+    result = slipevo(
+        "submit", *TINY_OPTIONS, "--step-heights=-0.5,0", "--aggregate", "min", url=service_url
+    )
+    assert result.returncode == 0, result.stderr
+    job = httpx.get(f"{service_url}/v1/jobs/{result.stdout.strip()}").json()
+    assert job["settings"]["scenario"]["step_heights"] == [-0.5, 0.0]
+    assert job["settings"]["aggregate"] == "min"
+    assert "step_height" in job["settings"]["scenario"]  # the settings' own default, 0
+
+
 def test_unknown_id_is_one_line_exit_1(service_url: str) -> None:
     for command in ("status", "watch", "best", "cancel"):
         result = slipevo(command, "nope", url=service_url)
@@ -131,6 +142,11 @@ def test_unknown_id_is_one_line_exit_1(service_url: str) -> None:
         (["submit", "--mode", "online", "--population", "2"], "'--population'"),
         (["submit", "--mode", "online", "--angles", "1:2"], "'--angles'"),
         (["submit", "--mode", "online", "--t-max", "5000"], "scenario.t_max"),
+        (
+            ["submit", "--mode", "online", "--step-height", "0", "--step-heights", "0,-1"],
+            "'--step-height', '--step-heights'",
+        ),
+        (["submit", "--mode", "online", "--aggregate", "max"], "'--aggregate'"),
         (["best", "x", "--format", "xml"], "'--format'"),
         (["genomes", "--top", "0"], "'--top'"),
         (["status"], "ID"),
