@@ -34,6 +34,16 @@ def test_steps_round_up_and_follow_the_scenario() -> None:
     assert offline.steps_per_lane == 7 * 100_000
 
 
+def test_a_terrain_set_counts_every_terrain_of_every_generation() -> None:
+    """4 terrains: each genome runs 4 × 20 lanes a generation; the final map stays on one."""
+    scenario = sim.Scenario(t_max=1.0, dt=0.003, step_heights=(0, -0.5, -1, -2.5))
+    budget = budget_of(
+        EvolutionSettings(generations=3, population=6, grid=SMALL, scenario=scenario)
+    )
+    assert budget.lanes == 3 * 6 * 4 * 20 + 2 * 20
+    assert budget.lanes_per_call == 6 * 4 * 20
+
+
 def test_a_large_generation_is_held_in_bounded_calls() -> None:
     huge = sim.Grid(sim.Axis(20, 90, 200), sim.Axis(2000, 80_000, 200))
     budget = budget_of(EvolutionSettings(population=500, grid=huge, generations=1))
