@@ -330,16 +330,16 @@ def record_lane(
     path = np.zeros((max(2, points), PATH_COLUMNS))
     counts = np.array([0, 0, 1, 0], dtype=np.int64)
     out = np.zeros((1, ln.OUT_FIELDS))
-    (height,) = _one_terrain(problem.scenario)
     run_stream(np.zeros(1, np.int64), np.zeros(1, np.int64), np.array([float(alpha0)]),
-               np.array([float(k0)]), np.array([height]),
+               np.array([float(k0)]), np.array([_one_terrain(problem.scenario)]),
                rule_table(genes, problem.rules, problem.adapt), pack_problem(problem), out, rec,
                path, counts)  # fmt: skip
     happened = int(counts[0])
     return Outcome.from_rows(out), rec[: min(happened, events)], path[: counts[1]], happened
 
 
-def _one_terrain(scenario: Scenario) -> tuple[float]:
+def _one_terrain(scenario: Scenario) -> float:
+    """The step height (m) of a scenario without a terrain set."""
     if scenario.is_terrain_set:
         raise ValueError("one lane runs on one terrain: give step_height, not step_heights")
-    return (scenario.step_height,)
+    return scenario.step_height
