@@ -263,14 +263,6 @@ class GenerationStats(Result):
             terrains=terrains,
         )
 
-    def with_terrains(self, scenario: sim.Scenario) -> GenerationStats:
-        """This record with its per-terrain figures: its own, or (a record from before terrain
-        sets) its single terrain's (:func:`single_terrain`)."""
-        if self.terrains is not None:
-            return self
-        terrains = single_terrain(scenario, self.best_success_rate, self.best_mean_recovery)
-        return self.model_copy(update={"terrains": terrains})
-
     def to_dict(self) -> dict[str, Any]:
         """The JSON-ready form (without ``terrains`` when there are none, as before terrain
         sets)."""

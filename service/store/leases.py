@@ -134,12 +134,12 @@ class LeasesMixin(StoreBase):
         terrain (``terrains``: the job's step heights, m)."""
         assert state.evaluated is not None and state.fitness is not None
         fitness = state.fitness
+        per_success, per_recovery = fitness.per_terrain()
         rows: dict[str, dict[str, Any]] = {}
         for i, (genome, success, recovery) in enumerate(
             zip(state.evaluated, fitness.success_rate, fitness.mean_recovery, strict=True)
         ):
             key = (genome + 0.0).tobytes().hex()
-            per_success, per_recovery = fitness.per_terrain()
             figures = terrain_figures(terrains, per_success[i], per_recovery[i])
             rows.setdefault(
                 key,
