@@ -480,6 +480,7 @@
     $("job-status").replaceChildren();
     $("job-progress").replaceChildren();
     $("job-settings").replaceChildren();
+    delete $("job-settings").dataset.key; // rendered afresh for this visit
     $("job-cancel").hidden = true;
     $("job-cancel-note").hidden = true;
     setMessage($("job-error"), "");
