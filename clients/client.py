@@ -146,10 +146,10 @@ class SlipevoClient:
         **fields: Any,
     ) -> JobPublic:
         """Queue a job (a :class:`JobCreate`, a mapping of its fields, or keyword fields: mode,
-        criterion, generations, population, seed, priority, name, grid, scenario, adapt, body,
-        rules). A nested field may be given as its JSON form or as its settings dataclass
-        (``body=sim.Body(mass=70)``, ``adapt=sim.Adapt.ANGLE``); a field not given takes the
-        service's default (SPEC's).
+        criterion, generations, population, seed, aggregate, priority, name, grid, scenario,
+        adapt, body, rules; ``scenario.step_heights`` for a terrain set). A nested field may be
+        given as its JSON form or as its settings dataclass (``body=sim.Body(mass=70)``,
+        ``adapt=sim.Adapt.ANGLE``); a field not given takes the service's default (SPEC's).
 
         With ``idempotency_key`` the request is retried on connection errors and a repeat
         returns the job it created first. The server validates the fields (422 otherwise).

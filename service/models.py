@@ -18,9 +18,10 @@ kind's handler in :mod:`service.store.kinds`.
 - ``attempts``: every claim of a job by a worker and how it ended (the generations it started
   and ended at: an analysis is one step, 0 to 1);
 - ``generations``: one row per evaluated generation of an evolution (statistics and its best
-  genome);
+  genome, with its figures per terrain, ``terrains``: NULL in rows from before terrain sets);
 - ``checkpoints``: the latest GA state of each evolution (``GAState.to_json``, exact floats);
-- ``genomes``: every distinct rule set an evolution evaluated, with its figures;
+- ``genomes``: every distinct rule set an evolution evaluated, with its figures (``terrains`` as
+  in ``generations``);
 - ``idempotency_keys``: ``Idempotency-Key`` header → the job it created.
 
 Every table but ``jobs`` references ``jobs.id`` (``ON DELETE CASCADE``).
@@ -173,6 +174,7 @@ class GenerationRow(Base):
     median_success_rate: Mapped[float] = mapped_column(Float)
     mean_mean_recovery: Mapped[float] = mapped_column(Float)
     median_mean_recovery: Mapped[float] = mapped_column(Float)
+    terrains: Mapped[list[dict[str, float]] | None] = mapped_column(JSON)  # None: before 0003
     created_at: Mapped[datetime] = mapped_column(UTCDateTime())
 
 
@@ -195,6 +197,7 @@ class GenomeRow(Base):
     success_rate: Mapped[float] = mapped_column(Float)
     mean_recovery: Mapped[float] = mapped_column(Float)
     generation: Mapped[int] = mapped_column(Integer)  # the first generation that evaluated it
+    terrains: Mapped[list[dict[str, float]] | None] = mapped_column(JSON)  # None: before 0003
 
     __table_args__ = (
         UniqueConstraint("job_id", "key", name="uq_genomes_job_key"),

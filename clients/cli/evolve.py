@@ -28,7 +28,7 @@ from clients.cli.model import (
 from clients.cli.model import model_options as with_model_options
 from clients.cli.progress import GenerationProgress, figures_text
 from sim.settings import Interval, settings_of
-from worker.fitness import Criterion
+from worker.fitness import Aggregate, Criterion
 from worker.ga import evolve as run_ga
 from worker.results import BestRuleSet
 from worker.run import Workers, best_record, evaluator_for
@@ -47,6 +47,15 @@ CriterionOption = Annotated[
         "--criterion",
         case_sensitive=False,
         help="success_rate (ties: lower mean recovery) or recovery_time (ties: higher success).",
+        rich_help_panel=GA_PANEL,
+    ),
+]
+AggregateOption = Annotated[
+    Aggregate,
+    typer.Option(
+        "--aggregate",
+        case_sensitive=False,
+        help=options.help_of(EvolutionSettings, "aggregate", tail=" (with --step-heights)"),
         rich_help_panel=GA_PANEL,
     ),
 ]
@@ -120,8 +129,10 @@ def evolve(
     t_max: options.TMax = options.DEFAULT_SCENARIO.t_max,
     dt: options.Dt = options.DEFAULT_SCENARIO.dt,
     step_height: options.StepHeight = options.DEFAULT_SCENARIO.step_height,
+    step_heights: options.StepHeights = None,
     step_time: options.StepTime = options.DEFAULT_SCENARIO.step_time,
     shortcut: options.Shortcut = options.DEFAULT_SCENARIO.shortcut,
+    aggregate: AggregateOption = DEFAULTS.aggregate,
     workers: WorkersOption = Workers.LOCAL,
     ray_cpus: RayCpusOption = None,
     out: OutOption = None,
@@ -142,12 +153,13 @@ def evolve(
             settings = _replace_generations(settings, generations)
         checkpoint = checkpoint or resume
     else:
-        options.make_scenario(t_max, dt, step_height, step_time, shortcut)  # names a bad option
+        scenario = options.make_scenario(t_max, dt, step_height, step_time, shortcut, step_heights)
         given = command_line(
             ctx, criterion=criterion, population=population, seed=seed,
             generations=DEFAULTS.generations if generations is None else generations,
             angles=angles, stiffness=stiffness, t_max=t_max, dt=dt, step_height=step_height,
-            step_time=step_time, shortcut=shortcut,
+            step_heights=options.heights_of(scenario), step_time=step_time, shortcut=shortcut,
+            aggregate=aggregate,
         )  # fmt: skip
         settings = build_settings({**model.merged(given), "mode": mode.value})
     report = _Report(settings)
@@ -210,6 +222,12 @@ class _Report:
             f"success {record.success_rate:.2f}%  mean recovery {record.mean_recovery:.2f} "
             f"{record.recovery_unit}  (generation {record.generation})"
         )
+        if self.settings.scenario.is_terrain_set:
+            for terrain in record.terrains:
+                out.print(
+                    f"  step {terrain.step_height:g} m: success {terrain.success_rate:.2f}%  "
+                    f"mean recovery {terrain.mean_recovery:.2f} {record.recovery_unit}"
+                )
 
 
 def register(app: typer.Typer) -> None:

@@ -37,7 +37,7 @@ from worker.settings import EvolutionSettings, from_json_dict
 MODEL_PANEL = "Model (SPEC §1, §3, §4)"
 #: What every command's settings file may hold; evolve and submit take the GA's too.
 MODEL_KEYS = ("grid", "scenario", "adapt", "body", "rules")
-GA_KEYS = ("criterion", "generations", "population", "seed")
+GA_KEYS = ("criterion", "generations", "population", "seed", "aggregate")
 #: The parts of the model the options set, with their dataclasses.
 PARTS: dict[str, type] = {"body": sim.Body, "rules": sim.Rules}
 SETTINGS_HINT = "'--settings'"
@@ -67,6 +67,7 @@ class ModelOptions:
         for path, (value, explicit) in (options or {}).items():
             if explicit or not _has(data, path):
                 _put(data, path, value)
+        _one_terrain(data, (options or {}).get(("scenario", "step_height")), self.file)
         if self.adapt is not None:
             data["adapt"] = self.adapt.value
         for part, values in self.given.items():
@@ -75,13 +76,27 @@ class ModelOptions:
         return data
 
 
+def _one_terrain(
+    data: dict[str, Any], step_height: tuple[Any, bool] | None, file: dict[str, Any]
+) -> None:
+    """Leave out a ``scenario.step_height`` that only its option's default put beside a terrain
+    set (``step_heights``, from the file or the command line): the two are exclusive, and the
+    default says nothing."""
+    scenario = data.get("scenario", {})
+    given = step_height is not None and step_height[1]
+    from_file = _has(file, ("scenario", "step_height"))
+    if scenario.get("step_heights") is not None and not given and not from_file:
+        scenario.pop("step_height", None)
+
+
 #: A command's grid, scenario and GA option → its path in the settings' JSON form.
 OPTION_PATHS: dict[str, tuple[str, ...]] = {
     **{name: (name,) for name in GA_KEYS},
     "angles": ("grid", "angles"),
     "stiffness": ("grid", "stiffness"),
     **{
-        name: ("scenario", name) for name in ("t_max", "dt", "step_height", "step_time", "shortcut")
+        name: ("scenario", name)
+        for name in ("t_max", "dt", "step_height", "step_heights", "step_time", "shortcut")
     },
 }
 

@@ -15,6 +15,7 @@ import sim
 from clients.cli import options
 from clients.cli.evolve import (
     DEFAULTS,
+    AggregateOption,
     CriterionOption,
     GenerationsOption,
     PopulationOption,
@@ -53,7 +54,9 @@ def submit(
     t_max: options.TMax = options.DEFAULT_SCENARIO.t_max,
     dt: options.Dt = options.DEFAULT_SCENARIO.dt,
     step_height: options.StepHeight = options.DEFAULT_SCENARIO.step_height,
+    step_heights: options.StepHeights = None,
     step_time: options.StepTime = options.DEFAULT_SCENARIO.step_time,
+    aggregate: AggregateOption = DEFAULTS.aggregate,
     priority: Annotated[
         int, typer.Option("--priority", help="Higher runs first.", rich_help_panel=JOB_PANEL)
     ] = 0,
@@ -77,12 +80,12 @@ def submit(
     model: ModelOptions = NO_MODEL_OPTIONS,
 ) -> None:
     """Queue a job that evolves rule sets on the service; print its id."""
-    options.make_scenario(t_max, dt, step_height, step_time, shortcut=True)  # names a bad one
+    scenario = options.make_scenario(t_max, dt, step_height, step_time, True, step_heights)
     given = command_line(
         ctx, criterion=criterion, population=population, seed=seed,
         generations=DEFAULTS.generations if generations is None else generations,
         angles=angles, stiffness=stiffness, t_max=t_max, dt=dt, step_height=step_height,
-        step_time=step_time,
+        step_heights=options.heights_of(scenario), step_time=step_time, aggregate=aggregate,
     )  # fmt: skip
     settings = model.merged(given)
     body: dict[str, Any] = {"mode": mode, **settings, "priority": priority, "name": name}

@@ -21,7 +21,7 @@ from __future__ import annotations
 from datetime import datetime
 from typing import TYPE_CHECKING, Annotated, Any, ClassVar
 
-from pydantic import BaseModel, Field
+from pydantic import BaseModel, Field, model_validator
 
 import sim
 from service.records import AttemptOutcome, Generation, JobStatus
@@ -67,6 +67,21 @@ class ScenarioInBase(SettingsIn):
     def to_scenario(self) -> sim.Scenario:
         scenario: sim.Scenario = self.value()
         return scenario
+
+    @model_validator(mode="before")
+    @classmethod
+    def _one_terrain_field(cls, data: Any) -> Any:
+        """``step_height`` and ``step_heights`` are exclusive, even when step_height is 0."""
+        if (
+            isinstance(data, dict)
+            and data.get("step_heights") is not None
+            and "step_height" in data
+        ):
+            raise ValueError(
+                "step_height and step_heights are exclusive: give one step height or a "
+                "terrain set (step_heights), not both"
+            )
+        return data
 
 
 class BodyInBase(SettingsIn):
@@ -139,7 +154,7 @@ else:
         nested={"grid": GridIn, "scenario": ScenarioIn, "body": BodyIn, "rules": RulesIn},
         extra={"priority": (Priority, 0), "name": (Name, None)},
         order=("mode", "criterion", "generations", "population", "seed", "priority", "name",
-               "grid", "scenario", "adapt", "body", "rules"),
+               "grid", "scenario", "aggregate", "adapt", "body", "rules"),
     )  # fmt: skip
 
 

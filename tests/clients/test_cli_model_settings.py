@@ -169,3 +169,26 @@ def test_the_options_are_derived_from_the_declarations() -> None:
     # the help of one of them, as the declaration states it
     assert options.help_of(sim.Body, "mass") in text
     assert "--adapt" in text and "--settings" in text
+
+
+def test_a_terrain_set_from_the_file_or_the_options(tmp_path: Path) -> None:
+    """A terrain set (``scenario.step_heights``, ``aggregate``) may come from the file or from
+    ``--step-heights``; the ``--step-height`` option left at its default does not make it two
+    terrain fields, but a step height the file gives beside ``--step-heights`` is refused."""
+    rough = {**FILE, "population": 4, "scenario": {"t_max": 3, "step_heights": [0, -1]}}
+    for args, data in (
+        ([], {**rough, "aggregate": "min"}),
+        (["--step-heights=0,-1", "--aggregate", "min"], {**FILE, "population": 4}),
+    ):
+        out = tmp_path / "best.json"
+        path = _file(tmp_path, data)
+        ran = _run("evolve", "--mode", "online", "--settings", str(path), "--generations", "1",
+                   *args, "--out", str(out))  # fmt: skip
+        assert ran.exit_code == 0, ran.output
+        best = json.loads(out.read_text())
+        assert best["settings"]["scenario"]["step_heights"] == [0.0, -1.0]
+        assert best["settings"]["aggregate"] == "min"
+        assert [t["step_height"] for t in best["terrains"]] == [0.0, -1.0]
+    both = _file(tmp_path, {**FILE, "scenario": {"step_height": -0.5}})
+    refused = _run("evolve", "--mode", "online", "--settings", str(both), "--step-heights=0,-1")
+    assert refused.exit_code == 2, refused.output

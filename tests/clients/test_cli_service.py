@@ -136,6 +136,17 @@ def test_submit_takes_the_model_settings(service_url: str, tmp_path: Path) -> No
     assert slipevo(*args, url=service_url).stdout.strip() == job_id  # the same request
 
 
+def test_submit_takes_a_terrain_set(service_url: str) -> None:
+    result = slipevo(
+        "submit", *TINY_OPTIONS, "--step-heights=-0.5,0", "--aggregate", "min", url=service_url
+    )
+    assert result.returncode == 0, result.stderr
+    job = httpx.get(f"{service_url}/v1/jobs/{result.stdout.strip()}").json()
+    assert job["settings"]["scenario"]["step_heights"] == [-0.5, 0.0]
+    assert job["settings"]["aggregate"] == "min"
+    assert "step_height" in job["settings"]["scenario"]  # the settings' own default, 0
+
+
 def test_unknown_id_is_one_line_exit_1(service_url: str) -> None:
     for command in ("status", "watch", "best", "cancel"):
         result = slipevo(command, "nope", url=service_url)
@@ -152,6 +163,11 @@ def test_unknown_id_is_one_line_exit_1(service_url: str) -> None:
         (["submit", "--mode", "online", "--t-max", "5000"], "scenario.t_max"),
         (["submit", "--mode", "online", "--gain-angle", "5000"], "rules.gain_angle"),
         (["submit", "--mode", "online", "--mass", "0"], "'--mass'"),
+        (
+            ["submit", "--mode", "online", "--step-height", "0", "--step-heights", "0,-1"],
+            "'--step-height', '--step-heights'",
+        ),
+        (["submit", "--mode", "online", "--aggregate", "max"], "'--aggregate'"),
         (["best", "x", "--format", "xml"], "'--format'"),
         (["genomes", "--top", "0"], "'--top'"),
         (["status"], "ID"),

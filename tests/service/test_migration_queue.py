@@ -2,12 +2,16 @@
 
 A database written by the release at revision 0002 (``fixtures/release_0002.json``: its rows
 as that release's store and API wrote them, and its API answers; see ``make_release_0002.py``)
-is upgraded; then every answer about its jobs is the one that release gave, byte for byte, and
+is upgraded; then every answer about its jobs is the one that release gave, byte for byte (but
+for the figures per terrain that revision 0003_terrains added: one terrain, the record's own
+figures, for every job of the release), and
 its queued job, and the running one whose worker is gone, are claimed and run to success by the
 job worker. A downgrade brings every row back as it was. On SQLite and PostgreSQL."""
 
 from __future__ import annotations
 
+import csv
+import io
 import json
 from datetime import UTC, datetime
 from pathlib import Path
@@ -38,6 +42,49 @@ def _typed(table: Table, row: dict[str, Any]) -> dict[str, Any]:
         if isinstance(column.type, DateTime) and out[column.name] is not None:
             out[column.name] = datetime.fromisoformat(out[column.name]).replace(tzinfo=UTC)
     return out
+
+
+#: The columns the best's CSV gained since the release (terrain sets, revision 0003_terrains).
+TERRAIN_COLUMNS = (
+    "aggregate",
+    "terrain_step_heights",
+    "terrain_success_rates",
+    "terrain_mean_recoveries",
+)
+
+
+def as_released(body: str, kind: str) -> str:
+    """An answer less what was added to it since the release — the figures per terrain, which
+    for a job of the release (one terrain, flat ground in the fixture) must be one terrain with
+    the record's own figures — in a canonical form (JSON re-dumped, CSV re-joined)."""
+    if kind == "text/csv":
+        rows = list(csv.DictReader(io.StringIO(body)))
+        for row in rows:
+            if "aggregate" in row:
+                assert row["aggregate"] == "mean" and row["terrain_step_heights"] == "0.0"
+                assert float(row["terrain_success_rates"]) == float(row["success_rate"])
+                assert float(row["terrain_mean_recoveries"]) == float(row["mean_recovery"])
+        return json.dumps([{k: v for k, v in r.items() if k not in TERRAIN_COLUMNS} for r in rows])
+    data = json.loads(body)
+    _drop_terrains(data)
+    return json.dumps(data, sort_keys=True)
+
+
+def _drop_terrains(data: Any) -> None:
+    """Remove every ``terrains`` list of ``data`` after checking it is the record's one terrain."""
+    if isinstance(data, list):
+        for item in data:
+            _drop_terrains(item)
+    elif isinstance(data, dict):
+        terrains = data.pop("terrains", None)
+        if terrains is not None:
+            success = data.get("success_rate", data.get("best_success_rate"))
+            recovery = data.get("mean_recovery", data.get("best_mean_recovery"))
+            assert terrains == [
+                {"step_height": 0.0, "success_rate": success, "mean_recovery": recovery}
+            ]
+        for value in data.values():
+            _drop_terrains(value)
 
 
 def write_release(url: str) -> None:
@@ -91,6 +138,9 @@ def test_upgrade_keeps_every_answer_and_the_queued_job_runs(database_url: str) -
             response = client.get(path)
             kind = response.headers.get("content-type", "").split(";")[0]
             answer = {"status": response.status_code, "type": kind, "body": response.text}
+            if answer != expected:  # only by what was added since: the figures per terrain
+                answer["body"] = as_released(response.text, kind)
+                expected = {**expected, "body": as_released(expected["body"], kind)}
             assert answer == expected, path
         store: Store = client.app.state.store  # type: ignore[attr-defined]
         JobWorker(store, ServiceSettings(), workers="local").run(until_idle=True)

@@ -25,7 +25,7 @@ import sqlalchemy as sa
 from alembic import op
 
 revision: str = "0004_generic_queue"
-down_revision: str | None = "0002"
+down_revision: str | None = "0003_terrains"
 branch_labels: str | Sequence[str] | None = None
 depends_on: str | Sequence[str] | None = None
 
