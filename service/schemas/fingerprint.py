@@ -4,8 +4,10 @@ A repeated ``Idempotency-Key`` replays its job only when the request's fingerpri
 stored with the key. A field added to a request model after requests were first fingerprinted
 would change the JSON form of every request, even of one that does not use it, and so refuse a
 key used before the upgrade; a model therefore names such fields in its ``added_fields`` class
-variable, and the JSON form leaves each of them out while it holds its default (at any depth:
-nested request models are searched too). A request that sets one keeps it in its fingerprint.
+variable (a request model derived from a settings dataclass adds those whose setting is
+declared ``omit_default``, see :func:`service.schemas.settings.request_model`), and the JSON
+form leaves each of them out while it holds its default (at any depth: nested request models
+are searched too). A request that sets one keeps it in its fingerprint.
 """
 
 from __future__ import annotations

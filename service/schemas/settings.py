@@ -24,6 +24,10 @@ class SettingsIn(BaseModel):
 
     model_config = STRICT
     settings_class: ClassVar[type]
+    #: Fields added after requests were first fingerprinted, left out of the idempotency
+    #: fingerprint at their defaults (:mod:`service.schemas.fingerprint`): a base's own, and
+    #: those whose setting is declared ``omit_default`` (added to the settings later).
+    added_fields: ClassVar[tuple[str, ...]] = ()
     _value: Any = PrivateAttr(default=None)  # the dataclass, built once by the validator
 
     def settings_values(self) -> dict[str, Any]:
@@ -91,24 +95,22 @@ def request_model(
         fields = {name: fields[name] for name in order}
     model = create_model(name, __base__=base, __doc__=doc or cls.__doc__, **fields)
     model.settings_class = cls
+    later = tuple(f for f, (_, setting) in settings_of(cls).items() if setting.omit_default)
+    model.added_fields = (*base.added_fields, *(f for f in later if f in fields))
     return model
 
 
 def request_field(setting: Setting, default: Any = ..., *, each: bool = False) -> Any:
     """A pydantic ``Field`` of one setting: its default, description and request bounds
     (``each``: a setting of several numbers, whose bounds :func:`list_annotation` puts on each
-    value; the description names them and the count). An ``omit_default`` setting is left out
-    of the request's dump at its default, so that a request's JSON form (its idempotency
-    fingerprint) is the one it had before the setting existed."""
+    value; the description names them and the count)."""
     bounds: Interval = setting.request
     given = {"gt": bounds.gt, "ge": bounds.ge, "lt": bounds.lt, "le": bounds.le}
     limits: dict[str, Any] = {name: v for name, v in given.items() if v is not None}
-    if setting.omit_default and default is not ...:
-        limits["exclude_if"] = lambda value: value == default
     if each:
         count = interval_text(setting.count or Interval())
         text = f"{describe(setting, Interval())}; {count} values, each {interval_text(bounds)}"
-        limits = {k: v for k, v in limits.items() if k == "exclude_if"}
+        limits = {}
     else:
         text = describe(setting, bounds)
     if default is not ...:

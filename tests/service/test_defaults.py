@@ -176,6 +176,14 @@ def test_a_requests_json_form_is_the_previous_releases() -> None:
         for name, value in changed:
             other = request_json(model.model_validate({**request, name: value}))
             assert other != text and f'"{name}":' in other, name
+    # so are a terrain set's fields (settings declared omit_default): at their defaults the
+    # same request, given the other request
+    scenario = job.get("scenario", {})
+    same = {**job, "aggregate": "mean", "scenario": {**scenario, "step_heights": None}}
+    assert request_json(JobCreate.model_validate(same)) == job_json
+    rough = {**job, "aggregate": "min", "scenario": {"step_heights": [0, -1]}}
+    other = request_json(JobCreate.model_validate(rough))
+    assert '"aggregate":"min"' in other and '"step_heights":[0.0,-1.0]' in other
 
 
 def test_a_request_model_builds_its_settings_once(monkeypatch: pytest.MonkeyPatch) -> None:
