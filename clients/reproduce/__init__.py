@@ -1,13 +1,14 @@
 """Reproduce the experiments of Walker & Hauser 2019 on slipevo (``slipevo reproduce``).
 
-:func:`reproduce` runs every part below with one :class:`Config`, writes the figures as PNG into
-``OUT/reproduction/``, the raw numbers as ``OUT/reproduction/results.json`` and the report
-``OUT/REPRODUCTION.md`` (paper claim | paper | slipevo | verdict | where), and returns the results.
-
-Modules: :mod:`~clients.reproduce.experiments` (the configuration and the parts: baseline,
-evolution, maps, ablation, trajectories, step, step sweep), :mod:`~clients.reproduce.claims`
-(each of the paper's findings against slipevo's numbers) and :mod:`~clients.reproduce.report`
-(the Markdown).
+:func:`reproduce` runs the protocol (:mod:`~clients.reproduce.protocol`) with one
+:class:`Config`: every GA run checkpointed in the results folder's ``runs/`` (finished runs are
+read back, unfinished ones resumed, :mod:`~clients.reproduce.runs`), each mode's top three rule
+sets (:mod:`~clients.reproduce.evolution`), the analyses of them
+(:mod:`~clients.reproduce.experiments`) and the robustness experiment
+(:mod:`~clients.reproduce.robustness`). It writes the figures as PNG and the raw numbers as
+``results.json`` into the results folder, the report (paper claim | paper | slipevo | verdict |
+where; :mod:`~clients.reproduce.report`, the claims :mod:`~clients.reproduce.claims`) where
+:class:`Output` says, and returns the results.
 """
 
 from __future__ import annotations
@@ -15,31 +16,25 @@ from __future__ import annotations
 import json
 import time
 from datetime import UTC, datetime
-from pathlib import Path
 from typing import Any
 
 from clients.reproduce.claims import claims
-from clients.reproduce.experiments import (
-    FIGURES,
-    REPORT,
-    Config,
-    Log,
-    Timings,
-    full_config,
-    machine,
-    quick_config,
-    run_experiments,
-)
+from clients.reproduce.experiments import Config, Timings, full_config, machine, quick_config
+from clients.reproduce.output import Output, default_output
+from clients.reproduce.protocol import Run, run_experiments
 from clients.reproduce.report import report
 from clients.reproduce.results import ClaimId, Reproduction
+from clients.reproduce.runs import ForeignCheckpointError, Limit, Log, StoppedError
 from worker.run import Workers
 
 __all__ = [
-    "FIGURES",
-    "REPORT",
     "ClaimId",
     "Config",
+    "ForeignCheckpointError",
+    "Output",
     "Reproduction",
+    "StoppedError",
+    "default_output",
     "full_config",
     "quick_config",
     "reproduce",
@@ -48,15 +43,22 @@ __all__ = [
 
 def reproduce(
     config: Config,
-    out_dir: Path,
+    out: Output,
     *,
     workers: Workers | str = Workers.LOCAL,
     command: str = "slipevo reproduce",
+    max_generations: int | None = None,
+    commit: bool = False,
     log: Log = lambda line: None,
 ) -> Reproduction:
-    """Run everything, write the figures, results.json and the report; the results."""
-    folder = Path(out_dir) / FIGURES
-    folder.mkdir(parents=True, exist_ok=True)
+    """Run the protocol, write the figures, results.json and the report; the results.
+
+    max_generations: at most this many GA generations now (None: no limit); when they run out
+    :class:`StoppedError` is raised with every run checkpointed, and nothing else is written.
+    commit: git-commit each run's files as it goes (:class:`~clients.reproduce.runs.RunsFolder`).
+    """
+    out.folder.mkdir(parents=True, exist_ok=True)
+    out.report.parent.mkdir(parents=True, exist_ok=True)
     timings = Timings()
     header: dict[str, Any] = {
         "setting": config.setting,
@@ -67,11 +69,12 @@ def reproduce(
         "command": command,
     }
     start = time.perf_counter()
-    parts = run_experiments(config, Workers(workers), folder, timings, log)
+    run = Run(Workers(workers), out, Limit(max_generations), commit, log)
+    parts = run_experiments(config, run, timings)
     total = {**timings.parts, "total": time.perf_counter() - start}
     results = Reproduction(**header, **parts, timings=total)
     results = results.model_copy(update={"claims": claims(results)})
     document = results.model_dump(mode="json")
-    (folder / "results.json").write_text(json.dumps(document, indent=1) + "\n")
-    (Path(out_dir) / REPORT).write_text(report(results))
+    out.results.write_text(json.dumps(document, indent=1) + "\n")
+    out.report.write_text(report(results))
     return results

@@ -4,8 +4,6 @@ partly, differs or n/a)."""
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 
 from clients.reproduce.experiments import CRITERIA, PAPER_STEP
@@ -16,25 +14,13 @@ from clients.reproduce.results import (
     GARun,
     MapPart,
     Reproduction,
+    SweepPart,
     Verdict,
 )
+from clients.reproduce.robustness_report import robustness_claims
+from clients.reproduce.text import claim, duration, link, percent, verdict
 from worker.fitness import Criterion
 from worker.results import StabilityMapResult, TrajectoryRun
-
-
-def duration(seconds: float) -> str:
-    """'42 s', '7.5 min' or '2.3 h'."""
-    if seconds < 120:
-        return f"{seconds:.0f} s"
-    return f"{seconds / 60:.1f} min" if seconds < 7200 else f"{seconds / 3600:.1f} h"
-
-
-def percent(value: float) -> str:
-    return f"{value:.2f}%"
-
-
-def _verdict(ok: bool, partly: bool = False) -> Verdict:
-    return Verdict.AGREES if ok else (Verdict.PARTLY if partly else Verdict.DIFFERS)
 
 
 def _grid_args(results: Reproduction) -> str:
@@ -45,39 +31,26 @@ def _grid_args(results: Reproduction) -> str:
     return f"--angles {spans[0]} --stiffness {spans[1]} --t-max {config['t_max']:g}"
 
 
-def _link(path: str) -> str:
-    return f"[{Path(path).name}]({path})"
-
-
-def _claim(
-    claim_id: ClaimId, claim: str, paper: str, slipevo: str, verdict: Verdict, where: str
-) -> Claim:
-    """A row of the table (the columns in the table's order)."""
-    return Claim(
-        id=claim_id, claim=claim, paper=paper, slipevo=slipevo, verdict=verdict, where=where
-    )
-
-
 def baseline_claims(results: Reproduction) -> list[Claim]:
     """The non-adapting model's success rate and mean recovery (Fig. 2)."""
     base, args = results.baseline, _grid_args(results)
     rate, recovery, extra = _paper_grid(base)
-    where = f"{_link(base.figure)}; `slipevo evaluate --mode offline --genome baseline {args}`"
+    where = f"{link(base.figure)}; `slipevo evaluate --mode offline --genome baseline {args}`"
     return [
-        _claim(
+        claim(
             ClaimId.BASELINE_SUCCESS_RATE,
             "Non-adapting model: success rate",
             "3% (SPEC: 2.81%, 45/1,600)",
             percent(base.success_rate) + extra,
-            _verdict(abs(rate - 2.81) <= 0.15),
+            verdict(abs(rate - 2.81) <= 0.15),
             where,
         ),
-        _claim(
+        claim(
             ClaimId.BASELINE_MEAN_RECOVERY,
             "Non-adapting model: mean recovery",
             "97 episodes (SPEC: 97.19)",
             f"{base.mean_recovery:.2f} episodes" + (extra and " (above)"),
-            _verdict(abs(recovery - 97.19) <= 0.2),
+            verdict(abs(recovery - 97.19) <= 0.2),
             where,
         ),
     ]
@@ -125,10 +98,10 @@ def _failures_claim(best_map: MapPart) -> Claim:
         f"{int(failed.sum())} failed starts, {on_row} of them on the 90° row "
         f"({int(failed[top_row].size)} starts)" if top_row.any() else "the grid has no 90° row"
     )  # fmt: skip
-    return _claim(
+    return claim(
         ClaimId.OFFLINE_FAILURES,
         "Offline best: the only failed starts are at 90°", "yes (Table 1 text)", text,
-        _verdict(bool(top_row.any()) and on_row == int(failed.sum())), _link(best_map.figure),
+        verdict(bool(top_row.any()) and on_row == int(failed.sum())), link(best_map.figure),
     )  # fmt: skip
 
 
@@ -139,40 +112,61 @@ def offline_claims(results: Reproduction) -> list[Claim]:
         runs = results.runs_of("offline", criterion)
         top = max(r.best.success_rate for r in runs)
         rows.append(
-            _claim(
+            claim(
                 ClaimId.offline_ga(criterion),
                 f"Offline GA, criterion {criterion}: best rule set's success",
                 "~99% (90–100%)",
                 _best_text(runs, "episodes"),
-                _verdict(top >= 90, top >= 70),
-                f"{_link(runs[0].figure)}; {_ga_command(results, runs[0])}",
+                verdict(top >= 90, top >= 70),
+                f"{link(runs[0].figure)}; {_ga_command(results, runs[0])}",
             )
         )
     best = {c: _top(results.runs_of("offline", c)) for c in CRITERIA}
     ours, theirs = best[Criterion.RECOVERY_TIME], best[Criterion.SUCCESS_RATE]
-    rows.append(_claim(
+    rows.append(claim(
         ClaimId.OFFLINE_CRITERIA,
         "Offline: rules evolved for mean recovery beat those evolved for success rate",
         "yes (Table 1)",
         f"recovery_time {percent(ours[0])}, {-ours[1]:.2f} episodes vs success_rate "
         f"{percent(theirs[0])}, {-theirs[1]:.2f} episodes",
-        _verdict(ours >= theirs, ours[1] > theirs[1]), "the two rows above",
+        verdict(ours >= theirs, ours[1] > theirs[1]), "the two rows above",
     ))  # fmt: skip
-    offline = results.maps.offline
-    rows.append(_failures_claim(offline))
-    genome = offline.genome or []
-    increase, fixed_fall = genome[0] == 1, genome[2] == 1
-    rows.append(
-        _claim(
-            ClaimId.OFFLINE_ANGLE_RULE,
-            "Offline best angle rule: α increases with the distance, decreases by a fixed amount",
-            "Increase, fall Fixed",
-            offline.rendering.split(";")[0],
-            _verdict(increase and fixed_fall, increase or fixed_fall),
-            _link(offline.figure),
-        )
-    )
+    rows.append(_failures_claim(results.maps.of("offline")))
+    rows.append(_angle_rule_claim(results, "offline"))
     return rows
+
+
+#: Per mode: the angle rule the paper found (Table 1, 2), as a test of a genome, and its text.
+_ANGLE_RULES = {
+    "offline": (
+        ClaimId.OFFLINE_ANGLE_RULE,
+        "Offline top rule sets' angle rule: α increases with the distance, decreases by a "
+        "fixed amount",
+        "Increase, fall Fixed",
+    ),
+    "online": (
+        ClaimId.ONLINE_ANGLE_RULE,
+        "Online top rule sets' angle rule: α moves against ΔKE, by amounts proportional to it",
+        "Decrease, Unfixed (all three top rule sets)",
+    ),
+}
+
+
+def _angle_rule(mode: str, genome: list[float]) -> tuple[bool, bool]:
+    """(the whole angle rule the paper found, its direction) of ``genome`` in ``mode``."""
+    if mode == "offline":
+        return genome[0] == 1 and genome[2] == 1, genome[0] == 1
+    return genome[0] == 0 and genome[1] == 0 and genome[2] == 0, genome[0] == 0
+
+
+def _angle_rule_claim(results: Reproduction, mode: str) -> Claim:
+    """Whether each of the mode's top rule sets has the paper's angle rule (SPEC §7)."""
+    maps = results.maps.top(mode)
+    found = [_angle_rule(mode, m.genome or []) for m in maps]
+    text = "; ".join(f"#{i}: {m.rendering.split(';')[0]}" for i, m in enumerate(maps, 1))
+    whole, direction = all(f[0] for f in found), found[0][0] or all(f[1] for f in found)
+    claim_id, what, paper = _ANGLE_RULES[mode]
+    return claim(claim_id, what, paper, text, verdict(whole, direction), link(maps[0].figure))
 
 
 def widening(best_map: StabilityMapResult) -> dict[str, int]:
@@ -193,44 +187,42 @@ def widening(best_map: StabilityMapResult) -> dict[str, int]:
 
 def online_claims(results: Reproduction) -> list[Claim]:
     """Fig. 10: a smaller gain than offline, to lower angles; the angle against ΔKE."""
-    online, offline = results.maps.online, results.maps.offline
+    online, offline = results.maps.of("online"), results.maps.of("offline")
     runs = results.runs_of("online")
     rows = [
-        _claim(
+        claim(
             ClaimId.ONLINE_GA,
             "Online GA: best rule set's success (far above non-adapting, below offline)",
             "Fig. 10 (table lost): a far smaller gain than offline",
             _best_text(runs, "s") + f" [offline best {offline.success_rate:.2f}%]",
-            _verdict(offline.success_rate > online.success_rate > online.baseline_success_rate),
-            f"{_link(runs[0].figure)}; {_ga_command(results, runs[0])}",
+            verdict(offline.success_rate > online.success_rate > online.baseline_success_rate),
+            f"{link(runs[0].figure)}; {_ga_command(results, runs[0])}",
         )
     ]
-    side = widening(online)
-    gained = sum(side.values())
-    rows.append(
-        _claim(
-            ClaimId.ONLINE_WIDENING,
-            "Online: the stable region widens to lower angles only",
-            "yes (Fig. 10)",
-            f"{gained} starts gained: {side['left']} left of the J curve, {side['right']} right, "
-            f"{side['inside']} inside (by the nearest stiffness with non-adapting stable starts)",
-            _verdict(gained > 0 and side["right"] == 0, side["left"] > side["right"]),
-            _link(online.figure),
-        )
-    )
-    genome = online.genome or []
-    against, unfixed = genome[0] == 0, genome[1] == 0 and genome[2] == 0
-    rows.append(
-        _claim(
-            ClaimId.ONLINE_ANGLE_RULE,
-            "Online best angle rule: α moves against ΔKE, by amounts proportional to it",
-            "Decrease, Unfixed",
-            online.rendering.split(";")[0],
-            _verdict(against and unfixed, against),
-            _link(online.figure),
-        )
-    )
+    rows.append(_widening_claim(results))
+    rows.append(_angle_rule_claim(results, "online"))
     return rows
+
+
+def _widening_claim(results: Reproduction) -> Claim:
+    """Fig. 10: each top online rule set widens the stable region to lower angles only."""
+    maps = results.maps.top("online")
+    sides = [widening(m) for m in maps]
+    text = "; ".join(
+        f"#{i}: {sum(side.values())} starts gained, {side['left']} left of the J curve, "
+        f"{side['right']} right, {side['inside']} inside"
+        for i, side in enumerate(sides, start=1)
+    )
+    only_left = all(sum(side.values()) > 0 and side["right"] == 0 for side in sides)
+    mostly_left = all(side["left"] > side["right"] for side in sides)
+    return claim(
+        ClaimId.ONLINE_WIDENING,
+        "Online top rule sets: the stable region widens to lower angles only",
+        "yes, all three (Fig. 10)",
+        text + " (by the nearest stiffness with non-adapting stable starts)",
+        verdict(only_left, mostly_left),
+        link(maps[0].figure),
+    )
 
 
 def ablation_claims(results: Reproduction) -> list[Claim]:
@@ -238,26 +230,26 @@ def ablation_claims(results: Reproduction) -> list[Claim]:
     ablation = results.ablation
     v = {str(x.adapt): x for x in ablation.variants}
     rate = {name: x.success_rate for name, x in v.items()}
-    where = _link(ablation.figure)
+    where = link(ablation.figure)
     keeps = rate["angle"] >= 0.8 * rate["both"]
     weaker = rate["stiffness"] <= 0.75 * rate["both"] and rate["stiffness"] < rate["angle"]
     slower = v["angle"].mean_recovery > v["both"].mean_recovery
     text = ", ".join(f"{name} {percent(r)}" for name, r in rate.items())
     return [
-        _claim(
+        claim(
             ClaimId.ABLATION_SUCCESS,
             "Online ablation: α-only keeps the success rate; k-only much less successful",
             "yes (Fig. 12)",
             text,
-            _verdict(keeps and weaker, keeps or weaker),
+            verdict(keeps and weaker, keeps or weaker),
             where,
         ),
-        _claim(
+        claim(
             ClaimId.ABLATION_RECOVERY,
             "Online ablation: α-only recovers more slowly than α and k",
             "yes (Fig. 12, 13)",
             f"α only {v['angle'].mean_recovery:.2f} s vs both {v['both'].mean_recovery:.2f} s",
-            _verdict(slower),
+            verdict(slower),
             where,
         ),
     ]
@@ -273,7 +265,7 @@ def step_claims(results: Reproduction) -> list[Claim]:
     step = results.step
     on, off = step.online.runs[0], step.offline.runs[0]
     episodes = int(max(off.episode, default=0))
-    where = _link(step.figure)
+    where = link(step.figure)
     online = (
         f"survived, recovery {on.recovery:.2f} s" if on.success
         else f"fell at x = {on.distance:.1f} m"
@@ -283,83 +275,104 @@ def step_claims(results: Reproduction) -> list[Claim]:
         else f"failed all {episodes} episodes"
     )  # fmt: skip
     return [
-        _claim(ClaimId.STEP_ONLINE,
+        claim(ClaimId.STEP_ONLINE,
                "Step −2.5 m from (69°, 26 kN/m): online best survives on the first attempt",
-               "yes (Fig. 14)", f"{online} ({_ends(on)})", _verdict(on.success), where),
-        _claim(ClaimId.STEP_OFFLINE,
+               "yes (Fig. 14)", f"{online} ({_ends(on)})", verdict(on.success), where),
+        claim(ClaimId.STEP_OFFLINE,
                "… the offline best fails at the step in every episode", "yes (Fig. 14)",
-               f"{offline} ({_ends(off)})", _verdict(not off.success), where),
+               f"{offline} ({_ends(off)})", verdict(not off.success), where),
     ]  # fmt: skip
 
 
 def sweep_claims(results: Reproduction) -> list[Claim]:
     """Fig. 15–16: non-adapting at 0% by −0.5 m and no step up; the online rule holds."""
-    sweep = results.sweep
+    sweep = results.sweep.best
     heights = sweep.step_heights
     rule = dict(zip(heights, sweep.success_rate, strict=True))
     base = dict(zip(heights, sweep.baseline_success_rate, strict=True))
     up = [h for h in heights if h > 0]
-    where = _link(sweep.figure)
+    where = link(results.sweep.figure)
     rows = []
     if -0.5 in base:
         deeper = base.get(-1.0)
         text = percent(base[-0.5]) + ("" if deeper is None else f"; at −1 m {percent(deeper)}")
-        rows.append(_claim(
+        rows.append(claim(
             ClaimId.SWEEP_BASELINE_DOWN,
             "Non-adapting model at a −0.5 m step", "0% (SPEC §7: 0% by 0.5–1 m)", text,
-            _verdict(base[-0.5] == 0.0, deeper == 0.0), where,
+            verdict(base[-0.5] == 0.0, deeper == 0.0), where,
         ))  # fmt: skip
     if up:
         rows.append(
-            _claim(
+            claim(
                 ClaimId.SWEEP_BASELINE_UP,
                 "Non-adapting model: no step up at all",
                 "0% for every step up",
                 ", ".join(f"+{h:g} m: {percent(base[h])}" for h in up),
-                _verdict(all(base[h] == 0.0 for h in up)),
+                verdict(all(base[h] == 0.0 for h in up)),
                 where,
             )
         )
     if PAPER_STEP in rule and 0.0 in rule:
         flat, down = rule[0.0], rule[PAPER_STEP]
+        others = "".join(
+            f"; #{i}: flat {percent(_at(s, 0.0))}, −2.5 m {percent(_at(s, PAPER_STEP))}"
+            for i, s in enumerate(results.sweep.rule_sets[1:], start=2)
+        )
         rows.append(
-            _claim(
+            claim(
                 ClaimId.SWEEP_ONLINE_DOWN,
                 "Online best keeps its flat-ground success rate down to −2.5 m",
                 "yes (Fig. 16)",
-                f"flat {percent(flat)}, −2.5 m {percent(down)}",
-                _verdict(down >= flat - 1.0, down >= 0.5 * flat),
+                f"#1: flat {percent(flat)}, −2.5 m {percent(down)}{others}",
+                verdict(down >= flat - 1.0, down >= 0.5 * flat),
                 where,
             )
         )
     if up:
         top = max(up)
         rows.append(
-            _claim(
+            claim(
                 ClaimId.SWEEP_ONLINE_UP,
                 f"Online best takes a +{top:g} m step up from some starts",
                 "yes, up to +0.3 m",
                 ", ".join(f"+{h:g} m: {percent(rule[h])}" for h in up),
-                _verdict(rule[top] > 0.0, any(rule[h] > 0 for h in up)),
+                verdict(rule[top] > 0.0, any(rule[h] > 0 for h in up)),
                 where,
             )
         )
     return rows
 
 
+def _at(sweep: SweepPart, height: float) -> float:
+    """The rule set's success rate (%) at ``height`` m."""
+    return sweep.success_rate[sweep.step_heights.index(height)]
+
+
+def run_wall_s(run: GARun) -> float | None:
+    """The run's wall time (s), from the generations this tool timed (None if none)."""
+    if run.wall_s is None or not run.timed_generations:
+        return None
+    return run.wall_s / run.timed_generations * len(run.history)
+
+
 def timing_claims(results: Reproduction) -> list[Claim]:
     """The paper's run times (single-threaded C++, i7-6700, paper scale) against ours."""
     rows = []
+    scale = "paper scale" if results.setting == "full" else f"{results.setting} setting"
     for mode, paper in (("offline", "~48 h"), ("online", "~4 h")):
-        walls = [r.wall_s for r in results.runs_of(mode)]
-        scale = "paper scale" if results.setting == "full" else f"{results.setting} setting"
+        walls = [w for r in results.runs_of(mode) if (w := run_wall_s(r)) is not None]
+        text = (
+            f"{duration(min(walls))}–{duration(max(walls))} ({scale}, {len(walls)} runs timed "
+            f"here, {results.workers}, {results.machine.cores} cores)"
+            if walls
+            else "not timed here: the runs were made by `slipevo evolve` (BENCHMARKS.md times one)"
+        )
         rows.append(
-            _claim(
+            claim(
                 ClaimId.timing(mode),
                 f"Wall time of one {mode} GA run",
                 f"{paper} (paper scale)",
-                f"{duration(min(walls))}–{duration(max(walls))} ({scale}, "
-                f"{results.workers}, {results.machine.cores} cores)",
+                text,
                 Verdict.NOT_APPLICABLE,
                 "header",
             )
@@ -376,6 +389,7 @@ def claims(results: Reproduction) -> list[Claim]:
         ablation_claims,
         step_claims,
         sweep_claims,
+        robustness_claims,
         timing_claims,
     )
-    return [claim for make in makers for claim in make(results)]
+    return [row for make in makers for row in make(results)]

@@ -1,12 +1,18 @@
-"""``REPRODUCTION.md``: the header, the claims table, the disagreements and the figures."""
+"""``REPRODUCTION.md``: the header, the claims table, the disagreements, the GA runs and the top
+rule sets, the robustness experiment and the figures."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
-from clients.reproduce.claims import duration, percent, widening
-from clients.reproduce.experiments import FIGURES
+from clients.reproduce.claims import widening
+from clients.reproduce.evolution import found_by
+from clients.reproduce.output import RESULTS, RUNS
 from clients.reproduce.results import AblationPart, Claim, ClaimId, GARun, MapPart, Reproduction
+from clients.reproduce.robustness_report import robustness_section
+from clients.reproduce.text import duration, percent
 
 
 def _cell(text: str) -> str:
@@ -34,6 +40,9 @@ def header(results: Reproduction) -> str:
         else "**Paper scale** (SPEC defaults)."
     )
     times = ", ".join(f"{name} {duration(secs)}" for name, secs in results.timings.items())
+    folder = Path(results.baseline.figure).parent.as_posix()
+    now = sum(1 for run in results.runs if run.generations_run)
+    generations = sum(run.generations_run for run in results.runs)
     return "\n".join(
         [
             "# Reproduction of Walker & Hauser 2019",
@@ -52,7 +61,11 @@ def header(results: Reproduction) -> str:
             f"{box.python}), load average {box.load_average[0]} at the start; workers "
             f"`{results.workers}`",
             f"- **wall time**: {times}",
-            f"- **raw numbers**: [results.json]({FIGURES}/results.json)",
+            f"- **GA runs**: {len(results.runs)} in [{folder}/{RUNS}/]({folder}/{RUNS}/), "
+            f"{len(results.runs) - now} finished before this invocation, {now} run or resumed "
+            f"now ({generations} generations); a rerun skips finished runs and resumes "
+            "unfinished ones from their checkpoints",
+            f"- **raw numbers**: [{RESULTS}]({folder}/{RESULTS})",
         ]
     )
 
@@ -80,9 +93,40 @@ def report(results: Reproduction) -> str:
         header(results),
         "## The paper's claims against slipevo\n\n" + table(results.claims),
         "## Where slipevo disagrees\n\n" + disagreements(results),
+        "## GA runs and the top rule sets\n\n" + runs_section(results),
+        robustness_section(results),
         "## Figures\n\n" + "\n\n".join(figure_sections(results)),
     ]
-    return "\n\n".join(parts).rstrip() + "\n"
+    return "\n\n".join(part for part in parts if part).rstrip() + "\n"
+
+
+def _run_row(run: GARun) -> str:
+    best = run.best
+    return (
+        f"| `{run.name}` | {run.criterion} | {run.seed} | {percent(best.success_rate)} | "
+        f"{best.mean_recovery:.2f} {best.recovery_unit} | {best.generation} | {best.rendering} |"
+    )
+
+
+def runs_section(results: Reproduction) -> str:
+    """Every run's best rule set (the paper's Table 1 for offline) and each mode's top three
+    (each run's best, distinct genomes, by success rate, ties: lower mean recovery)."""
+    head = "| run | criterion | seed | success | mean recovery | found in generation | rule set |"
+    lines = [head, "|---" * 7 + "|"] + [_run_row(run) for run in results.runs]
+    lines += ["", "Each mode's top three: the most successful distinct best rule sets of its "
+              "flat-ground runs (ties: lower mean recovery), as the paper chose its top rule "
+              "sets.", "",
+              "| mode | # | success | mean recovery | found by | genome |",
+              "|---" * 6 + "|"]  # fmt: skip
+    for mode in ("offline", "online"):
+        for rank, part in enumerate(results.maps.top(mode), start=1):
+            genome = part.genome or []
+            runs = ", ".join(f"`{r.name}`" for r in found_by(results.runs, genome))
+            lines.append(
+                f"| {mode} | {rank} | {percent(part.success_rate)} | {part.mean_recovery:.2f} "
+                f"{part.recovery_unit} | {runs} | `{', '.join(f'{g:g}' for g in genome)}` |"
+            )
+    return "\n".join(lines)
 
 
 def _figure(title: str, path: str, caption: str) -> str:
@@ -113,19 +157,21 @@ def figure_sections(results: Reproduction) -> list[str]:
     for run in results.runs:
         sections.append(
             _figure(
-                f"Fitness per generation: {run.mode}, {run.criterion}, seed {run.seed}",
+                f"Fitness per generation: {run.name}",
                 run.figure,
                 _fitness_caption(results, run),
             )
         )
     for mode in ("offline", "online"):
-        sections.append(
-            _figure(
-                f"Best {mode} rule set's stability map (paper {_MAP_FIGURES[mode]})",
-                maps.of(mode).figure,
-                _map_caption(maps.of(mode), mode),
+        for rank, part in enumerate(maps.top(mode), start=1):
+            sections.append(
+                _figure(
+                    f"{mode.capitalize()} rule set #{rank}'s stability map "
+                    f"(paper {_MAP_FIGURES[mode]})",
+                    part.figure,
+                    _map_caption(part, mode),
+                )
             )
-        )
     sections += _analysis_sections(results)
     return sections
 
@@ -135,14 +181,20 @@ def _fitness_caption(results: Reproduction, run: GARun) -> str:
     return (
         f"Best, mean and median of each generation; optimised: {run.criterion}. The best rule "
         f"set went from {percent(first.best_success_rate)} (generation 0, random) to "
-        f"{percent(last.best_success_rate)} in {len(run.history)} generations "
-        f"({duration(run.wall_s)}). Best: `{run.best.rendering}`."
+        f"{percent(last.best_success_rate)} in {len(run.history)} generations"
+        f"{_wall_text(run)}. Best: `{run.best.rendering}`."
         + (
             ""
             if results.setting == "full"
             else " The paper ran 100 generations of 50; this curve is far shorter."
         )
     )
+
+
+def _wall_text(run: GARun) -> str:
+    if run.wall_s is None or not run.timed_generations:
+        return ""
+    return f" ({duration(run.wall_s)} over the {run.timed_generations} generations timed here)"
 
 
 def _map_caption(result: MapPart, mode: str) -> str:
@@ -227,9 +279,9 @@ def _analysis_sections(results: Reproduction) -> list[str]:
             "Online: " + said(ClaimId.STEP_ONLINE) + " Offline: " + said(ClaimId.STEP_OFFLINE),
         ),
         _figure(
-            "Step sweep of the best online rule set vs non-adapting (paper Fig. 15–16)",
+            "Step sweep of the top online rule sets vs non-adapting (paper Fig. 15–16)",
             sweep.figure,
-            f"Steps at {sweep.step_time:g} s. "
+            f"Steps at {sweep.best.step_time:g} s. "
             + " ".join(said(claim_id) for claim_id in sweep_rows if claim_id in found),
         ),
     ]

@@ -48,6 +48,7 @@ class ClaimId(StrEnum):
     SWEEP_BASELINE_UP = "sweep.baseline_up"
     SWEEP_ONLINE_DOWN = "sweep.online_down"
     SWEEP_ONLINE_UP = "sweep.online_up"
+    ROBUSTNESS = "robustness.terrain"
     TIMING_OFFLINE = "timing.offline"
     TIMING_ONLINE = "timing.online"
 
@@ -127,13 +128,50 @@ class StepPart(Result):
 
 
 class Maps(Result):
-    """The best rule set's map of each mode."""
+    """The maps of each mode's top rule sets (best first,
+    :func:`clients.reproduce.evolution.top_rule_sets`)."""
 
-    offline: MapPart
-    online: MapPart
+    offline: list[MapPart] = Field(min_length=1)
+    online: list[MapPart] = Field(min_length=1)
+
+    def top(self, mode: sim.Mode | str) -> list[MapPart]:
+        """The top rule sets' maps of ``mode``, best first."""
+        return self.offline if sim.Mode(mode) == sim.Mode.OFFLINE else self.online
 
     def of(self, mode: sim.Mode | str) -> MapPart:
-        return self.offline if sim.Mode(mode) == sim.Mode.OFFLINE else self.online
+        """The best rule set's map of ``mode``."""
+        return self.top(mode)[0]
+
+
+class Sweeps(Result):
+    """The step sweep of each top online rule set (best first) and their figure together."""
+
+    rule_sets: list[SweepPart] = Field(min_length=1)
+    figure: str
+
+    @property
+    def best(self) -> SweepPart:
+        return self.rule_sets[0]
+
+
+class Robustness(Result):
+    """Online rules evolved on flat ground against rules evolved on a terrain set.
+
+    terrain: m, the step heights whose fitness the terrain-set runs aggregate (``aggregate``);
+    flat_runs, rough_runs: the names of the finished runs of each kind; missing: why the
+    terrain-set runs are not (all) there, empty when they are; flat, rough: the step sweep of
+    the best rule set of each kind (rough is None without terrain-set runs); figure: both
+    against the non-adapting model.
+    """
+
+    terrain: list[float]
+    aggregate: str
+    flat_runs: list[str]
+    rough_runs: list[str]
+    missing: str = ""
+    flat: SweepPart
+    rough: SweepPart | None = None
+    figure: str
 
 
 class RunGeneration(GenerationStats):
@@ -143,12 +181,22 @@ class RunGeneration(GenerationStats):
 
 
 class GARun(Result):
-    """One GA run: its best rule set, its generations and its wall time (s)."""
+    """One GA run: its name in the runs folder, its best rule set and its generations.
 
+    terrain: m, the step heights of a terrain-set run (None: flat ground); wall_s: the wall time
+    the reproduction recorded over ``timed_generations`` of its generations (None when it was
+    made elsewhere, e.g. by ``slipevo evolve``); generations_run: evaluated by this invocation
+    (0 for a run finished before).
+    """
+
+    name: str
     mode: sim.Mode
     criterion: Criterion
     seed: int
-    wall_s: float
+    terrain: list[float] | None = None
+    wall_s: float | None
+    timed_generations: int = 0
+    generations_run: int = 0
     best: BestRuleSet
     history: list[RunGeneration]
     figure: str
@@ -179,7 +227,8 @@ class Reproduction(Result):
     ablation: AblationPart
     trajectory: TrajectoryPart
     step: StepPart
-    sweep: SweepPart
+    sweep: Sweeps
+    robustness: Robustness | None = None
     timings: dict[str, float] = Field(description="s per part, and the total")
     claims: list[Claim] = Field(default_factory=list)
 
@@ -193,9 +242,11 @@ class Reproduction(Result):
     def runs_of(
         self, mode: sim.Mode | str, criterion: Criterion | str | None = None
     ) -> list[GARun]:
-        """The runs of ``mode`` (and ``criterion``), in order."""
+        """The runs of ``mode`` (and ``criterion``) on flat ground, in order."""
         return [
             run
             for run in self.runs
-            if run.mode == mode and (criterion is None or run.criterion == criterion)
+            if run.mode == mode
+            and run.terrain is None
+            and (criterion is None or run.criterion == criterion)
         ]

@@ -13,10 +13,9 @@ from typer.testing import CliRunner
 import sim
 from clients.cli.main import app
 from clients.reproduce import (
-    FIGURES,
-    REPORT,
     ClaimId,
     Config,
+    Output,
     Reproduction,
     quick_config,
     reproduce,
@@ -31,25 +30,28 @@ TINY = Config(
 )  # fmt: skip
 PNGS = (
     "baseline_map.png",
-    "fitness_offline_success_rate.png",
-    "fitness_offline_recovery_time.png",
-    "fitness_online_success_rate.png",
-    "fitness_online_recovery_time.png",
-    "map_offline_best.png",
-    "map_online_best.png",
+    "fitness_offline_success_rate_s1.png",
+    "fitness_offline_recovery_time_s1.png",
+    "fitness_online_success_rate_s1.png",
+    "fitness_online_recovery_time_s1.png",
+    "map_offline_top1.png",
+    "map_online_top1.png",
     "ablation_online.png",
     "trajectory_online.png",
     "step_2_5_offline.png",
     "step_2_5_online.png",
     "step_2_5_offline_vs_online.png",
     "step_sweep_online.png",
+    "step_sweep_online_top1.png",
+    "robustness_step_sweep.png",
 )
+REPORT = "REPRODUCTION.md"
 
 
 @pytest.fixture(scope="module")
 def run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Reproduction]:
     out = tmp_path_factory.mktemp("reproduce")
-    return out, reproduce(TINY, out, workers="local", command="slipevo reproduce --tiny")
+    return out, reproduce(TINY, Output.at(out), workers="local", command="slipevo reproduce --tiny")
 
 
 def _row(report: str, claim: str) -> str:
@@ -62,17 +64,22 @@ def test_the_report_the_figures_and_results_json_are_written(
 ) -> None:
     out, results = run
     for name in PNGS:
-        assert (out / FIGURES / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name
+        assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name
     written = (out / REPORT).read_text()
     assert "slipevo reproduce --tiny" in written and "**setting**: tiny" in written
-    for name in set(PNGS) - {"step_2_5_offline.png", "step_2_5_online.png"}:  # stacked
-        assert f"]({FIGURES}/{name})" in written, name
-    saved = json.loads((out / FIGURES / "results.json").read_text())
+    singles = {"step_2_5_offline.png", "step_2_5_online.png", "step_sweep_online_top1.png"}
+    for name in set(PNGS) - singles:  # stacked or drawn together
+        assert f"]({name})" in written, name
+    saved = json.loads((out / "results.json").read_text())
     assert saved == results.model_dump(mode="json")
     assert Reproduction.model_validate(saved).model_dump(mode="json") == saved
     assert saved["claims"][0]["id"] == "baseline.success_rate" and len(results.claims) >= 15
     assert {r["verdict"] for r in saved["claims"]} <= {"agrees", "partly", "differs", "n/a"}
-    assert set(results.timings) >= {"baseline", "evolution", "step sweep", "total"}
+    assert set(results.timings) >= {"baseline", "evolution", "step sweep", "robustness", "total"}
+    for run in results.runs:
+        assert (out / "runs" / f"{run.name}.ckpt.json").exists()
+        best = json.loads((out / "runs" / f"{run.name}.best.json").read_text())
+        assert best == run.best.model_dump(mode="json")
     assert make_report(Reproduction.model_validate(saved)) == written
 
 
@@ -114,15 +121,15 @@ def test_the_best_rule_sets_and_their_analyses_match_the_kernel(
     online = [r for r in results.runs if r.mode == "online"]
     best = max(online, key=lambda r: (r.best.success_rate, -r.best.mean_recovery))
     genome = np.array(best.best.genome)
-    assert results.maps.online.genome == best.best.genome
+    assert results.maps.of("online").genome == best.best.genome
     flat = TINY.scenario()
     ev = sim.evaluate(genome, "online", grid=GRID, scenario=flat)
-    assert results.maps.online.success_rate == float(ev.success_rate[0])
+    assert results.maps.of("online").success_rate == float(ev.success_rate[0])
     angle = sim.evaluate(genome, "online", grid=GRID, scenario=flat, adapt="angle")
     variants = {v.adapt: v for v in results.ablation.variants}
     assert variants[sim.Adapt.ANGLE].success_rate == float(angle.success_rate[0])
     down = sim.evaluate(None, "online", grid=GRID, scenario=replace(flat, step_height=-0.5))
-    sweep = results.sweep
+    sweep = results.sweep.best
     assert sweep.step_time == TINY.t_max / 2
     at = sweep.step_heights.index(-0.5)
     assert sweep.baseline_success_rate[at] == float(down.success_rate[0])
@@ -154,13 +161,18 @@ def test_the_settings_of_quick_and_the_command() -> None:
 DOCS = Path(__file__).parents[2] / "docs"
 
 
-def test_the_committed_reproduction_reads_back_and_reports_the_same() -> None:
-    """docs/reproduction/results.json, written before results were typed (claims without ids),
-    parses; its claims and report computed again are the committed ones."""
-    saved = json.loads((DOCS / FIGURES / "results.json").read_text())
-    committed = saved.pop("claims")
+@pytest.mark.parametrize(
+    ("folder", "report"),
+    [("reproduction/quick", "REPRODUCTION_QUICK.md"), ("reproduction/full", "REPRODUCTION.md")],
+)
+def test_the_committed_reproductions_read_back_and_report_the_same(
+    folder: str, report: str
+) -> None:
+    """docs/REPRODUCTION_QUICK.md and docs/REPRODUCTION.md (paper scale) are their results.json's
+    claims and report computed again."""
+    saved = json.loads((DOCS / folder / "results.json").read_text())
     results = Reproduction.model_validate(saved)
-    rows = claims(results)
-    assert [row.model_dump(mode="json", exclude={"id"}) for row in rows] == committed
-    again = results.model_copy(update={"claims": rows})
-    assert make_report(again) == (DOCS / REPORT).read_text()
+    assert [row.model_dump(mode="json") for row in claims(results)] == saved["claims"]
+    assert make_report(results) == (DOCS / report).read_text()
+    for run in results.runs:  # every run's checkpoint is committed with it
+        assert (DOCS / folder / "runs" / f"{run.name}.ckpt.json").exists(), run.name

@@ -34,10 +34,10 @@ from worker.plots.common import (
     new_figure,
     render,
 )
-from worker.plots.curves import fitness_figure, step_sweep_figure
+from worker.plots.curves import fitness_figure, step_sweep_figure, step_sweeps_figure
 from worker.plots.maps import ablation_figure, stability_map_figure
 from worker.plots.trajectories import trajectory_figure
-from worker.results import AnalysisKind, AnalysisResult, GenerationStats
+from worker.results import AnalysisKind, AnalysisResult, GenerationStats, StepSweepResult
 
 __all__ = [
     "BASELINE_EDGE_COLOR",
@@ -58,6 +58,8 @@ __all__ = [
     "render",
     "stability_map_figure",
     "step_sweep_figure",
+    "step_sweeps_figure",
+    "step_sweeps_plot",
     "trajectory_figure",
 ]
 
@@ -92,3 +94,12 @@ def fitness_plot(
         generations, criterion=criterion, title=title, recovery_unit=recovery_unit
     )
     return render(figure, fmt)
+
+
+def step_sweeps_plot(
+    labelled: Sequence[tuple[str, StepSweepResult]],
+    title: str,
+    fmt: PlotFormat | str = PlotFormat.PNG,
+) -> bytes:
+    """:func:`step_sweeps_figure` of ``labelled`` (label, sweep) pairs, rendered."""
+    return render(step_sweeps_figure(labelled, title), fmt)

@@ -3,6 +3,8 @@
 - **Step sweep** (:class:`~worker.results.StepSweepResult`, Fig. 15–16): left, success rate (%)
   against step height (m, negative = down) for the rule set and the non-adapting model; right,
   mean recovery (failed starts counted at the cap) against step height.
+  :func:`step_sweeps_figure` draws several rule sets' sweeps (of the same heights and grid) on
+  one figure, each labelled, with the non-adapting model once.
 - **Fitness** (:func:`fitness_figure`, of :class:`~worker.results.GenerationStats`): per
   generation, top the success rate (%) of the best rule set, the mean and (dashed) the median;
   bottom the same for the mean recovery. The panel of the criterion being optimised is marked
@@ -14,6 +16,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
+from matplotlib import colormaps
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
@@ -59,6 +62,39 @@ def step_sweep_figure(result: StepSweepResult) -> Figure:
     rate_ax.set_title(f"step at t = {result.step_time:g} s", fontsize=9)
     recovery_ax.set_title("failed starts count at the cap", fontsize=9)
     suptitle(figure, "Step sweep", result)
+    return figure
+
+
+def step_sweeps_figure(labelled: Sequence[tuple[str, StepSweepResult]], title: str) -> Figure:
+    """Success rate and mean recovery against step height of several rule sets (``labelled``:
+    (label, sweep) pairs, the sweeps over the same heights) and the non-adapting model."""
+    if not labelled:
+        raise ValueError("no step sweep to draw")
+    figure = new_figure()
+    rate_ax, recovery_ax = figure.subplots(1, 2)
+    first = labelled[0][1]
+    heights = floats(first.step_heights)
+    order = np.argsort(heights)
+    colors = colormaps["tab10"](np.arange(len(labelled)) % 10)
+    for ax, key, label in (
+        (rate_ax, "success_rate", "success rate (%)"),
+        (recovery_ax, "mean_recovery", "mean " + recovery_label(first.recovery_unit)),
+    ):
+        for (name, sweep), color in zip(labelled, colors, strict=True):
+            values = floats(getattr(sweep, key))[order]
+            ax.plot(heights[order], values, "o-", color=color, label=name, markersize=4)
+        baseline = floats(getattr(first, f"baseline_{key}"))[order]
+        ax.plot(heights[order], baseline, "s--", color=BASELINE_COLOR, label="non-adapting")
+        ax.axvline(0.0, color="0.8", linewidth=0.8, zorder=0)
+        ax.set_xlabel("step height (m, negative = down)")
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    rate_ax.set_ylim(-2, 102)
+    recovery_ax.set_ylim(bottom=0)
+    rate_ax.set_title(f"step at t = {first.step_time:g} s", fontsize=9)
+    recovery_ax.set_title("failed starts count at the cap", fontsize=9)
+    figure.suptitle(title, fontsize=11)
     return figure
 
 
