@@ -35,8 +35,9 @@ bench: $(STAMP)
 bench-polling: $(STAMP)  # needs wrk (Debian: apt-get install wrk)
 	$(BIN)/python -m benchmarks.polling $(BENCH_ARGS_POLLING)
 
+# FULL=1: paper scale, resumable from docs/reproduction/full/runs/; REPRODUCE_ARGS: more options.
 reproduce: $(STAMP)
-	$(BIN)/slipevo reproduce $(if $(FULL),--full,)
+	$(BIN)/slipevo reproduce $(if $(FULL),--full,) $(REPRODUCE_ARGS)
 
 clean:
 	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache

@@ -113,13 +113,13 @@ class Config:
 
 
 def quick_config(seeds: int = 1) -> Config:
-    """Reduced settings (about 4 min on 2 cores): 16 × 16 grid over SPEC's ranges, t_max 40 s,
-    population 20, 12 generations, seeds 1 … ``seeds``; no robustness experiment."""
+    """Reduced settings (about 1–2 min on 2 cores): 16 × 16 grid over SPEC's ranges, t_max
+    40 s, population 20, 12 generations, seeds 1 … ``seeds``, and the robustness experiment on
+    :data:`TERRAIN`."""
     grid = sim.Grid(angles=sim.Axis(20.0, 90.0, 16), stiffness=sim.Axis(2_000.0, 80_000.0, 16))
     return Config(
-        "quick", grid=grid, t_max=40.0, population=20, generations=12, seeds=_seeds(seeds),
-        terrain=None,
-    )  # fmt: skip
+        "quick", grid=grid, t_max=40.0, population=20, generations=12, seeds=_seeds(seeds)
+    )
 
 
 def full_config(seeds: int = 3) -> Config:

@@ -60,10 +60,12 @@ def answer(part: Robustness, paper_scale: bool) -> Answer | None:
 
 def _text(numbers: Answer) -> str:
     flat = numbers.flat
-    text = f"evolved on flat ground: flat {percent(flat[0])}, −2.5 m {percent(flat[1])}"
+    text = f"Evolved on flat ground: flat {percent(flat[0])}, −2.5 m {percent(flat[1])}"
     if numbers.rough is not None:
         rough = numbers.rough
-        text += f"; on the terrain set: flat {percent(rough[0])}, −2.5 m {percent(rough[1])}"
+        text += (
+            f"; evolved on the terrain set: flat {percent(rough[0])}, −2.5 m {percent(rough[1])}"
+        )
     goal = numbers.goal
     return text + f" (goal: ≥ {percent(goal[0])} flat and ≥ {percent(goal[1])} at −2.5 m)"
 
@@ -137,10 +139,10 @@ def _answer_text(numbers: Answer) -> str:
     if numbers.rough is None:
         return said + " Without terrain-set runs the question stays open."
     if numbers.met:
-        return "Yes: " + said + " Evolving on steps finds rules that keep their success."
+        return "Yes. " + said + " Evolving on steps finds rules that keep their success."
     if numbers.rough[1] > numbers.flat[1]:
         return (
-            "Not to the goal: " + said + " Evolving on steps makes the rules more robust, "
+            "Not to the goal. " + said + " Evolving on steps makes the rules more robust, "
             "but not as robust as the paper's at the same flat success."
         )
-    return "No: " + said + " Evolving on steps did not make the rules more robust."
+    return "No. " + said + " Evolving on steps did not make the rules more robust."

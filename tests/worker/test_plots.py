@@ -31,6 +31,7 @@ from worker.results import (
     AnalysisResult,
     GenerationStats,
     StabilityMapResult,
+    StepSweepResult,
     TrajectoryResult,
     analysis_result,
 )
@@ -418,3 +419,21 @@ def test_the_package_never_imports_pyplot(module: Path) -> None:
     ]
     assert module.name == "__init__.py" or any(name.startswith("matplotlib") for name in modules)
     assert not [name for name in modules if "pyplot" in name]
+
+
+def test_step_sweeps_draw_each_rule_set_and_the_baseline_once() -> None:
+    sweep = result("step_sweep")
+    assert isinstance(sweep, StepSweepResult)
+    other = sweep.model_copy(update={"success_rate": [r / 2 for r in sweep.success_rate]})
+    figure = plots.step_sweeps_figure([("first", sweep), ("second", other)], "two rule sets")
+    assert png_size(plots.render(figure)) == (900, 600)
+    rate_ax, recovery_ax = figure.axes
+    order = np.argsort(sweep.step_heights)
+    curves = [line for line in rate_ax.get_lines() if not str(line.get_label()).startswith("_")]
+    drawn = {line.get_label(): list(line.get_ydata()) for line in curves}
+    assert set(drawn) == {"first", "second", "non-adapting"}
+    assert drawn["second"] == list(np.array(other.success_rate)[order])
+    assert drawn["non-adapting"] == list(np.array(sweep.baseline_success_rate)[order])
+    assert len([x for x in recovery_ax.get_lines() if x.get_marker() in ("o", "s")]) == 3
+    with pytest.raises(ValueError, match="no step sweep"):
+        plots.step_sweeps_figure([], "none")
