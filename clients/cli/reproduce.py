@@ -122,6 +122,9 @@ def reproduce_command(
     except StoppedError as stop:
         print(f"{stop}; the runs are checkpointed in {out.runs}/: run again to continue")
         raise typer.Exit(STOPPED_EXIT) from None
+    except KeyboardInterrupt:
+        print(f"interrupted; the runs are checkpointed in {out.runs}/: run again to resume")
+        raise typer.Exit(130) from None
     except ForeignCheckpointError as exc:
         print(f"error: {exc}", file=sys.stderr)
         raise typer.Exit(1) from None

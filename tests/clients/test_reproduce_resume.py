@@ -21,7 +21,10 @@ from clients.reproduce import (
     reproduce,
 )
 from clients.reproduce.evolution import top_rule_sets
+from clients.reproduce.experiments import full_config, run_specs
 from clients.reproduce.results import GARun, RunGeneration
+from clients.reproduce.robustness import rough_specs
+from clients.reproduce.runs import RunsFolder, RunStatus
 from worker.results import BestRuleSet
 from worker.state import load_checkpoint, save_checkpoint
 
@@ -140,6 +143,22 @@ def test_commit_commits_each_runs_files(tmp_path: Path, monkeypatch: pytest.Monk
     tracked = set(git("ls-files").split())
     assert tracked >= {f"repro/runs/{n}.{k}.json" for n in NAMES for k in ("ckpt", "best", "time")}
     assert "other.txt" not in git("show", "--name-only", "--format=", "HEAD")  # still staged only
+
+
+DOCS = Path(__file__).parents[2] / "docs"
+
+
+def test_the_committed_paper_scale_runs_are_finished_runs_of_the_full_protocol() -> None:
+    """``make reproduce FULL=1`` in a checkout runs no GA generation for the committed runs."""
+    folder = RunsFolder(DOCS / "reproduction" / "full" / "runs")
+    config = full_config()
+    specs = run_specs(config) + rough_specs(config)[0]
+    assert len(run_specs(config)) == 12
+    for spec in specs:
+        status, _ = folder.status(spec)
+        if spec in run_specs(config):  # the terrain-set runs may not be there yet
+            assert status == RunStatus.FINISHED, spec.name
+        assert status in (RunStatus.FINISHED, RunStatus.MISSING), spec.name
 
 
 # --- the top three ---------------------------------------------------------------------------
