@@ -89,7 +89,7 @@ CommitOption = Annotated[
     typer.Option(
         "--commit",
         help="git-commit each run's files in OUT_DIR/runs/ as it goes (at most every 10 min "
-        "during a run, and when it finishes), so that the work survives the machine.",
+        "during a run, when it finishes or stops), so that the work survives the machine.",
     ),
 ]
 

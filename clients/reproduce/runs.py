@@ -14,7 +14,8 @@ A run whose checkpoint has evaluated every generation is finished and not run ag
 fewer is resumed from its checkpoint (the same results as an uninterrupted run, SPEC §5); a
 missing one is started. A checkpoint made with other settings (but the number of generations,
 which a resume may extend) is refused. With ``commit`` every written file is also committed with
-git (at most every :data:`COMMIT_EVERY_S` s during a run, and when it finishes).
+git (at most every :data:`COMMIT_EVERY_S` s during a run, when it finishes, and when the
+invocation stops half-way through it: a generation limit or Ctrl-C).
 """
 
 from __future__ import annotations
@@ -141,7 +142,13 @@ class RunsFolder:
         self.log(
             f"  {spec.name}: {status}, from generation {0 if state is None else state.generation}"
         )
-        outcome = self._evolve(spec, state, workers, limit, wall_s or 0.0, timed)
+        try:
+            outcome = self._evolve(spec, state, workers, limit, wall_s or 0.0, timed)
+        except (StoppedError, KeyboardInterrupt):  # keep what is done
+            if self.file(spec, "ckpt").exists():
+                done = load_checkpoint(self.file(spec, "ckpt"))[1].generation
+                self._commit(spec, f"to generation {done} (resumable)")
+            raise
         self._write_best(spec, outcome.state)
         self._commit(spec, f"finished ({spec.settings.generations} generations)")
         return outcome

@@ -130,16 +130,21 @@ def test_commit_commits_each_runs_files(tmp_path: Path, monkeypatch: pytest.Monk
     subprocess.run(["git", "init", "--quiet", str(tmp_path)], check=True)
     (tmp_path / "other.txt").write_text("not the reproduction's\n")
     subprocess.run(["git", "-C", str(tmp_path), "add", "other.txt"], check=True)
-    reproduce(TINY, Output.at(tmp_path / "repro"), commit=True)
+    out = Output.at(tmp_path / "repro")
+    with pytest.raises(StoppedError):
+        reproduce(TINY, out, commit=True, max_generations=4)
+    reproduce(TINY, out, commit=True)
 
     def git(*args: str) -> str:
         return subprocess.run(["git", "-C", str(tmp_path), *args], check=True,
                               capture_output=True, text=True).stdout  # fmt: skip
 
-    subjects = git("log", "--format=%s").splitlines()
-    assert sorted(s.split(": ")[1] for s in subjects) == sorted(
-        f"{n} finished (3 generations)" for n in NAMES
-    )
+    subjects = git("log", "--reverse", "--format=%s").splitlines()
+    assert [s.split(": ")[1] for s in subjects] == [
+        f"{NAMES[0]} finished (3 generations)",
+        f"{NAMES[1]} to generation 1 (resumable)",
+        *(f"{n} finished (3 generations)" for n in NAMES[1:]),
+    ]
     tracked = set(git("ls-files").split())
     assert tracked >= {f"repro/runs/{n}.{k}.json" for n in NAMES for k in ("ckpt", "best", "time")}
     assert "other.txt" not in git("show", "--name-only", "--format=", "HEAD")  # still staged only
