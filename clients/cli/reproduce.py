@@ -81,7 +81,8 @@ MaxGenerationsOption = Annotated[
         "--max-generations",
         min=0,
         help="Evaluate at most this many GA generations now, then stop (exit status 75) with "
-        "every run checkpointed; run again to continue.",
+        "every run checkpointed; run again to continue. When it stops during the robustness "
+        "experiment's runs, the report is written without the unfinished ones.",
     ),
 ]
 CommitOption = Annotated[
@@ -130,6 +131,9 @@ def reproduce_command(
         raise typer.Exit(1) from None
     total = results.timings["total"]
     print(f"wrote {out.report} and {out.folder}/ in {total / 60:.1f} min")
+    if results.unfinished:
+        print(f"unfinished (the generation limit): {', '.join(results.unfinished)}; run again")
+        raise typer.Exit(STOPPED_EXIT)
 
 
 def _command(

@@ -1,7 +1,11 @@
 """The reproduction's protocol: the GA runs (each checkpointed in the runs folder, finished
 ones read back), the choice of each mode's top three rule sets, then every analysis of them
 (:mod:`clients.reproduce.experiments`) and the robustness experiment
-(:mod:`clients.reproduce.robustness`)."""
+(:mod:`clients.reproduce.robustness`).
+
+A generation limit that runs out during the protocol's flat-ground runs stops it (nothing is
+written); one that runs out during the robustness experiment's terrain-set runs leaves them
+unfinished, and the report is written with those that are finished (and says so)."""
 
 from __future__ import annotations
 
@@ -23,8 +27,9 @@ from clients.reproduce.experiments import (
     trajectory_part,
 )
 from clients.reproduce.output import Output
+from clients.reproduce.results import GARun
 from clients.reproduce.robustness import robustness_part, rough_specs
-from clients.reproduce.runs import Limit, Log, RunsFolder
+from clients.reproduce.runs import Limit, Log, RunsFolder, RunSpec, StoppedError
 from worker.run import Workers, runner_for
 
 
@@ -40,6 +45,20 @@ class Run:
     log: Log
 
 
+def _terrain_runs(
+    specs: list[RunSpec], folder: RunsFolder, run: Run, log: Log
+) -> tuple[list[GARun], str]:
+    """The robustness experiment's runs up to the generation limit (the report is written
+    without the rest), and what stopped them ('' when none did)."""
+    runs = []
+    for spec in specs:
+        try:
+            runs.extend(evolution_part([spec], folder, run.workers, run.limit, run.out, log))
+        except StoppedError as stop:
+            return runs, f"{stop} with {len(runs)} of {len(specs)} finished: run again to continue"
+    return runs, ""
+
+
 def run_experiments(config: Config, run: Run, timings: Timings) -> dict[str, Any]:
     """Every part of the module's table, timed; the parts by name (the fields of
     :class:`~clients.reproduce.results.Reproduction` from ``baseline`` to ``robustness``)."""
@@ -48,9 +67,11 @@ def run_experiments(config: Config, run: Run, timings: Timings) -> dict[str, Any
     folder = RunsFolder(out.runs, commit=run.commit, log=log)
     rough, missing = rough_specs(config)
     with timings.part("evolution"):
-        parts["runs"] = evolution_part(
-            run_specs(config) + rough, folder, run.workers, run.limit, out, log
-        )
+        parts["runs"] = evolution_part(run_specs(config), folder, run.workers, run.limit, out, log)
+        terrain_runs, stopped = _terrain_runs(rough, folder, run, log)
+    parts["runs"] += terrain_runs
+    parts["unfinished"] = [spec.name for spec in rough[len(terrain_runs) :]]
+    missing = missing or stopped
     top = {str(m): top_rule_sets(parts["runs"], m) for m in MODES}
     best = {mode: runs[0].best.genome for mode, runs in top.items()}
     online = best[str(sim.Mode.ONLINE)]

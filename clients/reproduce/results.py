@@ -229,6 +229,9 @@ class Reproduction(Result):
     step: StepPart
     sweep: Sweeps
     robustness: Robustness | None = None
+    unfinished: list[str] = Field(
+        default_factory=list, description="runs the generation limit left unfinished"
+    )
     timings: dict[str, float] = Field(description="s per part, and the total")
     claims: list[Claim] = Field(default_factory=list)
 

@@ -126,6 +126,7 @@ def robustness_section(results: Reproduction) -> str | None:
         lines.append(
             f"- terrain-set runs (GA fitness: the {part.aggregate} over the set): "
             + _runs_text(results.runs, part.rough_runs)
+            + (f" (**not all there yet**: {part.missing})" if part.missing else "")
         )
     numbers = answer(part, results.setting == "full")
     if numbers is not None:
