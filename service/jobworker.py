@@ -1,4 +1,5 @@
-"""The job worker: claims queued jobs and runs them — evolutions with :func:`worker.ga.evolve`,
+"""The job worker: claims queued jobs and runs each with the run of its kind (:data:`RUNS`, by
+the kinds of :data:`service.records.JOB_KINDS`) — evolutions with :func:`worker.ga.evolve`,
 analyses with :func:`worker.analyses.run_analysis`.
 
 For each claimed evolution the worker
@@ -12,7 +13,8 @@ For each claimed evolution the worker
   :attr:`JobWorker.stop` is set, e.g. by SIGTERM (the job goes back to the queue);
 - gives up silently when its claim was lost (another worker owns the job now);
 - once the last generation is recorded, computes the stability map of the best rule set
-  (the ``stability_map`` analysis on the job's grid and scenario), stored as the job's result.
+  (the ``stability_map`` analysis on the job's grid and scenario, a terrain set's first
+  terrain), stored as the job's result.
 
 An analysis is one step: run, then its result is stored as the job finishes (a cancellation
 requested meanwhile takes effect only if the analysis fails and would be retried).
@@ -41,10 +43,16 @@ from types import TracebackType
 import numpy as np
 
 from service import identity
-from service.records import Claim, JobStatus
+from service.records import ANALYSIS_KINDS, EVOLUTION, Claim, JobStatus
 from service.settings import ServiceSettings
 from service.store import LeaseLostError, Store, utcnow
-from worker.analyses import AnalysisKind, AnalysisResult, AnalysisSpec, run_analysis
+from worker.analyses import (
+    AnalysisKind,
+    AnalysisResult,
+    AnalysisSpec,
+    analysed_scenario,
+    run_analysis,
+)
 from worker.evaluators import Evaluator
 from worker.ga import evolve
 from worker.run import Workers, evaluator_for, runner_for
@@ -209,8 +217,7 @@ class JobWorker:
         lease, interval = self.settings.lease_seconds, self.settings.heartbeat_interval
         try:
             with _Heartbeat(self.store, claim, lease, interval) as beat:
-                run = self._analyse if job.kind.analysis else self._evolve
-                result = run(claim, beat)
+                result = RUNS[job.kind](self, claim, beat)
             if beat.lost.is_set():
                 raise LeaseLostError(f"job {job.id}: the heartbeat lost the lease")
             return self.store.finish(claim, result.model_dump(mode="json")).status
@@ -266,15 +273,22 @@ class JobWorker:
             raise _StopRequestedError(cancelled=cancel)
 
 
+#: The run of each job kind: (worker, claim, heartbeat) -> the result the job stores.
+RUNS: dict[str, Callable[[JobWorker, Claim, _Heartbeat], AnalysisResult]] = {
+    EVOLUTION: JobWorker._evolve,
+    **dict.fromkeys(ANALYSIS_KINDS, JobWorker._analyse),
+}
+
+
 def best_map_spec(settings: EvolutionSettings, genome: np.ndarray) -> AnalysisSpec:
-    """The stability map of ``genome`` under an evolution's own settings (mode, grid, scenario,
-    adapt, body and rules)."""
+    """The stability map of ``genome`` under an evolution's own settings (mode, grid, scenario
+    — a terrain set's first terrain —, adapt, body and rules)."""
     return AnalysisSpec(
         kind=AnalysisKind.STABILITY_MAP,
         mode=settings.mode,
         genome=tuple(float(g) for g in genome),
         grid=settings.grid,
-        scenario=settings.scenario,
+        scenario=analysed_scenario(settings.scenario),
         adapt=settings.adapt,
         body=settings.body,
         rules=settings.rules,

@@ -11,6 +11,7 @@ seconds, kilograms, newtons per metre, degrees for angles.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from enum import StrEnum
 from typing import Annotated, Literal
@@ -21,8 +22,29 @@ from sim.settings import CONFIG, Interval, Setting, check
 
 #: The longest time a request may simulate, s (10 × SPEC's 100 s).
 MAX_TIME = 1000.0
-#: The largest leg stiffness a request may start from, N/m.
+#: The largest leg stiffness a request may start from (and a fixed stiffness step), N/m.
 MAX_STIFFNESS = 1e7
+#: A request's body mass, kg, and leg length, m: from a toy's to far beyond any hopper's. A
+#: lighter body makes k/m too large for the RK4 step (non-finite states), a shorter leg likewise.
+MIN_MASS, MAX_MASS = 0.1, 1e4
+MIN_LEG, MAX_LENGTH = 0.01, 100.0
+#: A request's largest gravity, m/s²; start height, m; start speed, m/s.
+MAX_GRAVITY = 100.0
+MAX_SPEED = 100.0
+#: A request's largest fixed angle step, deg: α lives in (0°, 90°), a larger step always falls.
+MAX_ANGLE_STEP = 90.0
+#: A request's largest gains (10 × SPEC's U_α = 100°, U_k = 100,000 N/m).
+MAX_GAIN_ANGLE = 1_000.0
+MAX_GAIN_STIFFNESS = 1e6
+#: A request's most offline episodes per start (10 × SPEC's 100).
+MAX_EPISODES = 1000
+
+
+#: A request's bounds on a step height, m (one definition for ``step_height`` and every value of
+#: ``step_heights``).
+STEP_LIMITS = Interval(ge=-100, le=100)
+#: How many terrains a terrain set may hold (``Scenario.step_heights``).
+MAX_TERRAINS = 16
 
 
 #: The unit of a recovery: SPEC §4's recovery time online, failed episodes offline.
@@ -64,13 +86,25 @@ class Body:
 
     __pydantic_config__ = CONFIG
 
-    mass: Annotated[float, Setting("kg", "body mass", gt=0)] = 80.0
-    leg_length: Annotated[float, Setting("m", "rest length l0 of the leg", gt=0)] = 1.0
-    gravity: Annotated[float, Setting("m/s²", "gravitational acceleration", gt=0)] = 9.81
-    start_height: Annotated[float, Setting("m", "start apex above the ground", gt=0)] = 1.0
+    mass: Annotated[
+        float, Setting("kg", "body mass", gt=0, limits=Interval(ge=MIN_MASS, le=MAX_MASS))
+    ] = 80.0
+    leg_length: Annotated[
+        float,
+        Setting("m", "rest length l0 of the leg", gt=0,
+                limits=Interval(ge=MIN_LEG, le=MAX_LENGTH)),
+    ] = 1.0  # fmt: skip
+    gravity: Annotated[
+        float, Setting("m/s²", "gravitational acceleration", gt=0, limits=Interval(le=MAX_GRAVITY))
+    ] = 9.81
+    start_height: Annotated[
+        float, Setting("m", "start apex above the ground", gt=0, limits=Interval(le=MAX_LENGTH))
+    ] = 1.0
     start_speed: Annotated[
-        float, Setting("m/s", "horizontal start speed (vertical: 0 at the apex)", gt=0)
-    ] = 5.0
+        float,
+        Setting("m/s", "horizontal start speed (vertical: 0 at the apex)", gt=0,
+                limits=Interval(le=MAX_SPEED)),
+    ] = 5.0  # fmt: skip
 
     def __post_init__(self) -> None:
         check(self)
@@ -82,14 +116,29 @@ class Rules:
 
     __pydantic_config__ = CONFIG
 
-    fixed_step_angle: Annotated[float, Setting("deg", "fixed step F_α")] = 5.0
-    fixed_step_stiffness: Annotated[float, Setting("N/m", "fixed step F_k")] = 5_000.0
-    gain_angle: Annotated[float, Setting("deg", "gain U_α")] = 100.0
-    gain_stiffness: Annotated[float, Setting("N/m", "gain U_k")] = 100_000.0
+    # a step or gain of 0 would switch a rule off (adapt does that), a negative one turn it round
+    fixed_step_angle: Annotated[
+        float, Setting("deg", "fixed step F_α", gt=0, limits=Interval(le=MAX_ANGLE_STEP))
+    ] = 5.0
+    fixed_step_stiffness: Annotated[
+        float, Setting("N/m", "fixed step F_k", gt=0, limits=Interval(le=MAX_STIFFNESS))
+    ] = 5_000.0
+    gain_angle: Annotated[
+        float, Setting("deg", "gain U_α", gt=0, limits=Interval(le=MAX_GAIN_ANGLE))
+    ] = 100.0
+    gain_stiffness: Annotated[
+        float, Setting("N/m", "gain U_k", gt=0, limits=Interval(le=MAX_GAIN_STIFFNESS))
+    ] = 100_000.0
+    # a fall in kinetic energy has |r| <= 1: a threshold of 1 or more would ignore every fall
     threshold: Annotated[
-        float, Setting("", "online: parameters change only when |r| exceeds it", ge=0)
-    ] = 0.01
-    max_episodes: Annotated[int, Setting("", "offline: episodes per start", ge=1)] = 100
+        float,
+        Setting("", "online: parameters change only when |r| exceeds it", ge=0,
+                limits=Interval(lt=1)),
+    ] = 0.01  # fmt: skip
+    max_episodes: Annotated[
+        int,
+        Setting("", "offline: episodes per start", ge=1, limits=Interval(le=MAX_EPISODES)),
+    ] = 100
 
     def __post_init__(self) -> None:
         check(self)
@@ -101,6 +150,11 @@ class Scenario:
 
     The ground is at 0 until ``step_time``; every flight whose apex is at t >= ``step_time`` sees
     the ground at ``step_height`` (negative is a step down).
+
+    A terrain set: ``step_heights`` (1–16 heights, m, each within a request's bounds on
+    ``step_height``) evaluates every rule set on each of these terrains, all stepping at
+    ``step_time``, instead of the one of ``step_height`` (which must then be left at 0: the two
+    are exclusive). :attr:`terrains` is the tuple of heights the scenario evaluates either way.
     """
 
     __pydantic_config__ = CONFIG
@@ -118,7 +172,7 @@ class Scenario:
     step_height: Annotated[
         float,
         Setting("m", "ground level from step_time on (negative: a step down)",
-                limits=Interval(ge=-100, le=100)),
+                limits=STEP_LIMITS),
     ] = 0.0  # fmt: skip
     step_time: Annotated[
         float,
@@ -126,12 +180,41 @@ class Scenario:
                 limits=Interval(le=MAX_TIME)),
     ] = 50.0  # fmt: skip
     shortcut: Annotated[bool, Setting("", "skip ahead on periodic gaits (SPEC §6, exact)")] = True
+    step_heights: Annotated[
+        tuple[float, ...] | None,
+        Setting("m", "a terrain set: evaluate on each of these step heights at step_time "
+                "(exclusive with step_height)", limits=STEP_LIMITS,
+                count=Interval(ge=1, le=MAX_TERRAINS), omit_default=True),
+    ] = None  # fmt: skip
 
     def __post_init__(self) -> None:
+        if self.step_heights is not None:
+            object.__setattr__(self, "step_heights", tuple(float(h) for h in self.step_heights))
         check(self)
+        if self.step_heights is not None and self.step_height != 0.0:
+            raise ValueError(
+                "Scenario.step_height and Scenario.step_heights are exclusive: give a terrain "
+                f"set or one step height, got step_height {self.step_height!r} and "
+                f"step_heights {list(self.step_heights)!r}"
+            )
+
+    @property
+    def terrains(self) -> tuple[float, ...]:
+        """The step heights (m) this scenario evaluates: ``step_heights``, or ``(step_height,)``."""
+        return self.step_heights if self.step_heights is not None else (self.step_height,)
+
+    @property
+    def is_terrain_set(self) -> bool:
+        """Whether the scenario is a terrain set (``step_heights`` given)."""
+        return self.step_heights is not None
+
+    def on_terrain(self, step_height: float) -> Scenario:
+        """This scenario on the single terrain ``step_height`` (m), without a terrain set."""
+        return dataclasses.replace(self, step_height=step_height, step_heights=None)
 
     def ground_at(self, t_apex: np.ndarray) -> np.ndarray:
-        """Ground level (m) seen by flights whose apex is at ``t_apex`` (s); same shape."""
+        """Ground level (m) seen by flights whose apex is at ``t_apex`` (s) on the terrain of
+        ``step_height`` (the one terrain of a scenario without a terrain set); same shape."""
         return np.where(t_apex >= self.step_time, self.step_height, 0.0)
 
 

@@ -2,7 +2,9 @@
 
 Every generation can be checkpointed (``--checkpoint``); ``--resume`` continues a checkpoint
 with the settings stored in it (only ``--generations`` may change, to extend the run). The same
-seed and settings give the same result whatever ``--workers`` is and after any resume.
+seed and settings give the same result whatever ``--workers`` is and after any resume. The
+model's settings are options too (``--adapt``, the body and rules options, ``--settings FILE``:
+see :mod:`clients.cli.model`).
 """
 
 from __future__ import annotations
@@ -15,9 +17,18 @@ import typer
 from rich.console import Console
 
 from clients.cli import options
+from clients.cli.model import (
+    GA_KEYS,
+    MODEL_KEYS,
+    NO_MODEL_OPTIONS,
+    ModelOptions,
+    build_settings,
+    command_line,
+)
+from clients.cli.model import model_options as with_model_options
 from clients.cli.progress import GenerationProgress, figures_text
 from sim.settings import Interval, settings_of
-from worker.fitness import Criterion
+from worker.fitness import Aggregate, Criterion
 from worker.ga import evolve as run_ga
 from worker.results import BestRuleSet
 from worker.run import Workers, best_record, evaluator_for
@@ -36,6 +47,15 @@ CriterionOption = Annotated[
         "--criterion",
         case_sensitive=False,
         help="success_rate (ties: lower mean recovery) or recovery_time (ties: higher success).",
+        rich_help_panel=GA_PANEL,
+    ),
+]
+AggregateOption = Annotated[
+    Aggregate,
+    typer.Option(
+        "--aggregate",
+        case_sensitive=False,
+        help=options.help_of(EvolutionSettings, "aggregate", tail=" (with --step-heights)"),
         rich_help_panel=GA_PANEL,
     ),
 ]
@@ -96,7 +116,9 @@ ResumeOption = Annotated[
 ]
 
 
+@with_model_options(MODEL_KEYS + GA_KEYS)
 def evolve(
+    ctx: typer.Context,
     mode: options.Mode,
     criterion: CriterionOption = DEFAULTS.criterion,
     generations: GenerationsOption = None,
@@ -107,31 +129,39 @@ def evolve(
     t_max: options.TMax = options.DEFAULT_SCENARIO.t_max,
     dt: options.Dt = options.DEFAULT_SCENARIO.dt,
     step_height: options.StepHeight = options.DEFAULT_SCENARIO.step_height,
+    step_heights: options.StepHeights = None,
     step_time: options.StepTime = options.DEFAULT_SCENARIO.step_time,
     shortcut: options.Shortcut = options.DEFAULT_SCENARIO.shortcut,
+    aggregate: AggregateOption = DEFAULTS.aggregate,
     workers: WorkersOption = Workers.LOCAL,
     ray_cpus: RayCpusOption = None,
     out: OutOption = None,
     checkpoint: CheckpointOption = None,
     resume: ResumeOption = None,
+    model: ModelOptions = NO_MODEL_OPTIONS,
 ) -> None:
     """Evolve rule sets with the genetic algorithm and report the best one."""
     state: GAState | None = None
     if resume is not None:
+        if model.any:
+            raise typer.BadParameter(
+                "continues the checkpoint's own settings (only --generations may change)",
+                param_hint="'--resume'",
+            )
         settings, state = _load(resume)
         if generations is not None:
             settings = _replace_generations(settings, generations)
         checkpoint = checkpoint or resume
     else:
-        settings = EvolutionSettings(
-            mode=mode,
-            criterion=criterion,
+        scenario = options.make_scenario(t_max, dt, step_height, step_time, shortcut, step_heights)
+        given = command_line(
+            ctx, criterion=criterion, population=population, seed=seed,
             generations=DEFAULTS.generations if generations is None else generations,
-            population=population,
-            seed=seed,
-            grid=options.make_grid(angles, stiffness),
-            scenario=options.make_scenario(t_max, dt, step_height, step_time, shortcut),
-        )
+            angles=angles, stiffness=stiffness, t_max=t_max, dt=dt, step_height=step_height,
+            step_heights=options.heights_of(scenario), step_time=step_time, shortcut=shortcut,
+            aggregate=aggregate,
+        )  # fmt: skip
+        settings = build_settings({**model.merged(given), "mode": mode.value})
     report = _Report(settings)
 
     def on_generation(new: GAState) -> None:
@@ -192,6 +222,12 @@ class _Report:
             f"success {record.success_rate:.2f}%  mean recovery {record.mean_recovery:.2f} "
             f"{record.recovery_unit}  (generation {record.generation})"
         )
+        if self.settings.scenario.is_terrain_set:
+            for terrain in record.terrains:
+                out.print(
+                    f"  step {terrain.step_height:g} m: success {terrain.success_rate:.2f}%  "
+                    f"mean recovery {terrain.mean_recovery:.2f} {record.recovery_unit}"
+                )
 
 
 def register(app: typer.Typer) -> None:

@@ -1,4 +1,5 @@
-"""``slipevo submit``: queue a job on the service, with the job options of ``slipevo evolve``.
+"""``slipevo submit``: queue a job on the service, with the job options of ``slipevo evolve``
+(``--adapt``, the body and rules options and ``--settings FILE`` too; the service checks them).
 
 Prints the new job's id on stdout; ``--wait`` then follows the job as ``slipevo watch`` does
 (and exits 1 if it failed or was cancelled).
@@ -14,11 +15,20 @@ import sim
 from clients.cli import options
 from clients.cli.evolve import (
     DEFAULTS,
+    AggregateOption,
     CriterionOption,
     GenerationsOption,
     PopulationOption,
     SeedOption,
 )
+from clients.cli.model import (
+    GA_KEYS,
+    MODEL_KEYS,
+    NO_MODEL_OPTIONS,
+    ModelOptions,
+    command_line,
+)
+from clients.cli.model import model_options as with_model_options
 from clients.cli.remote import TokenOption, UrlOption, connect
 from clients.cli.watch import PollOption, follow
 from clients.client import DEFAULT_URL, WAIT_SECONDS
@@ -31,7 +41,9 @@ def axis_in(axis: sim.Axis) -> dict[str, Any]:
     return {"min": axis.min, "max": axis.max, "count": axis.count}
 
 
+@with_model_options(MODEL_KEYS + GA_KEYS)
 def submit(
+    ctx: typer.Context,
     mode: options.Mode,
     criterion: CriterionOption = DEFAULTS.criterion,
     generations: GenerationsOption = None,
@@ -42,7 +54,9 @@ def submit(
     t_max: options.TMax = options.DEFAULT_SCENARIO.t_max,
     dt: options.Dt = options.DEFAULT_SCENARIO.dt,
     step_height: options.StepHeight = options.DEFAULT_SCENARIO.step_height,
+    step_heights: options.StepHeights = None,
     step_time: options.StepTime = options.DEFAULT_SCENARIO.step_time,
+    aggregate: AggregateOption = DEFAULTS.aggregate,
     priority: Annotated[
         int, typer.Option("--priority", help="Higher runs first.", rich_help_panel=JOB_PANEL)
     ] = 0,
@@ -63,25 +77,18 @@ def submit(
     poll: PollOption = WAIT_SECONDS,
     url: UrlOption = DEFAULT_URL,
     token: TokenOption = None,
+    model: ModelOptions = NO_MODEL_OPTIONS,
 ) -> None:
     """Queue a job that evolves rule sets on the service; print its id."""
-    scenario = options.make_scenario(t_max, dt, step_height, step_time, shortcut=True)
-    body: dict[str, Any] = {
-        "mode": mode,
-        "criterion": criterion,
-        "generations": DEFAULTS.generations if generations is None else generations,
-        "population": population,
-        "seed": seed,
-        "priority": priority,
-        "name": name,
-        "grid": {"angles": axis_in(angles), "stiffness": axis_in(stiffness)},
-        "scenario": {
-            "t_max": scenario.t_max,
-            "dt": scenario.dt,
-            "step_height": scenario.step_height,
-            "step_time": scenario.step_time,
-        },
-    }
+    scenario = options.make_scenario(t_max, dt, step_height, step_time, True, step_heights)
+    given = command_line(
+        ctx, criterion=criterion, population=population, seed=seed,
+        generations=DEFAULTS.generations if generations is None else generations,
+        angles=angles, stiffness=stiffness, t_max=t_max, dt=dt, step_height=step_height,
+        step_heights=options.heights_of(scenario), step_time=step_time, aggregate=aggregate,
+    )  # fmt: skip
+    settings = model.merged(given)
+    body: dict[str, Any] = {"mode": mode, **settings, "priority": priority, "name": name}
     with connect(url, token) as client:
         job = client.submit(body, idempotency_key=idempotency_key)
         typer.echo(job.id)

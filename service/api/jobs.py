@@ -8,10 +8,9 @@ A submitted job's work budget (:mod:`worker.budget`) must be within ``SLIPEVO_MA
 from __future__ import annotations
 
 import csv
-import hashlib
 import io
 from enum import StrEnum
-from typing import Annotated, Any, Protocol
+from typing import Annotated, Any
 
 from fastapi import APIRouter, Header, HTTPException, Query, Request, Response, status
 
@@ -25,8 +24,10 @@ from service.api.polling import (
     WaitQuery,
     record_response,
 )
-from service.records import Generation, Job, JobKind, JobStatus
+from service.records import EVOLUTION, Generation, Job, JobStatus, is_analysis
+from service.schemas.analyses import AnalysisCreate
 from service.schemas.common import KEY_PATTERN, MAX_OFFSET, Responses, responses
+from service.schemas.fingerprint import fingerprint
 from service.schemas.jobs import (
     AttemptPublic,
     BestPublic,
@@ -72,7 +73,13 @@ CSV_COLUMNS = (
     "mode",
     "criterion",
     "seed",
+    "aggregate",
+    "terrain_step_heights",
+    "terrain_success_rates",
+    "terrain_mean_recoveries",
 )
+#: Separates the per-terrain values of one CSV cell (the terrain set's order).
+CSV_LIST_SEPARATOR = ";"
 
 
 class BestFormat(StrEnum):
@@ -112,17 +119,10 @@ def create_job(
     return job_public(job)
 
 
-class _Queued(Protocol):
-    priority: int
-    name: str | None
-
-    def model_dump_json(self) -> str: ...
-
-
 def enqueue(
     store: Store,
     settings: EvolutionSettings | AnalysisSpec,
-    request_in: _Queued,
+    request_in: JobCreate | AnalysisCreate,
     idempotency_key: str | None,
     response: Response,
     max_lane_steps: float,
@@ -131,13 +131,12 @@ def enqueue(
     ``Idempotent-Replayed: true``); a different request with a used key is a 422, and so is a
     job whose work budget exceeds ``max_lane_steps``."""
     check_budget(settings, max_lane_steps)
-    fingerprint = hashlib.sha256(request_in.model_dump_json().encode()).hexdigest()
     job, created = store.create_job(
         settings,
         priority=request_in.priority,
         name=request_in.name,
         idempotency_key=idempotency_key,
-        fingerprint=fingerprint,
+        fingerprint=fingerprint(request_in),
     )
     if not created:
         response.headers["Idempotent-Replayed"] = "true"
@@ -169,7 +168,7 @@ def list_jobs(
 ) -> JobsPublic:
     """Jobs, newest first, filtered by status and mode, one page at a time."""
     jobs, count = store.list_jobs(
-        status=status, mode=mode, kinds=(JobKind.EVOLUTION,), offset=offset, limit=limit
+        status=status, mode=mode, kinds=(EVOLUTION,), offset=offset, limit=limit
     )
     return JobsPublic(data=[job_public(j) for j in jobs], count=count, offset=offset, limit=limit)
 
@@ -204,7 +203,8 @@ def cancel_job(job_id: str, store: StoreDep) -> JobPublic:
 
 @router.get("/{job_id}/generations", response_model=GenerationsPublic, responses=responses(404))
 def job_generations(job_id: str, store: StoreDep) -> GenerationsPublic:
-    """Every recorded generation: best, mean and median figures and the best genome."""
+    """Every recorded generation: best, mean and median figures and the best genome, with its
+    figures per terrain."""
     evolution(store.get_job(job_id))
     data = [generation_public(g) for g in store.generations(job_id)]
     return GenerationsPublic(job_id=job_id, data=data, count=len(data))
@@ -232,11 +232,17 @@ def job_best(
 
 
 def best_csv(best: BestPublic) -> str:
-    """One header line and one row of :data:`CSV_COLUMNS`; floats in round-trip form."""
+    """One header line and one row of :data:`CSV_COLUMNS`; floats in round-trip form; the
+    per-terrain figures as three cells of :data:`CSV_LIST_SEPARATOR`-separated values, one per
+    terrain."""
     out = io.StringIO()
     writer = csv.writer(out, lineterminator="\n")
     writer.writerow(CSV_COLUMNS)
-    settings = best.settings
+    settings = EvolutionSettings.from_dict(best.settings)
+
+    def cell(values: list[float]) -> str:
+        return CSV_LIST_SEPARATOR.join(repr(float(v)) for v in values)
+
     writer.writerow(
         [
             best.job_id,
@@ -247,9 +253,13 @@ def best_csv(best: BestPublic) -> str:
             best.recovery_unit,
             best.generation,
             best.generations_evaluated,
-            settings["mode"],
-            settings["criterion"],
-            settings["seed"],
+            settings.mode,
+            settings.criterion,
+            settings.seed,
+            settings.aggregate,
+            cell([t.step_height for t in best.terrains]),
+            cell([t.success_rate for t in best.terrains]),
+            cell([t.mean_recovery for t in best.terrains]),
         ]
     )
     return out.getvalue()
@@ -257,7 +267,7 @@ def best_csv(best: BestPublic) -> str:
 
 def evolution(job: Job) -> Job:
     """``job`` if it is an evolution; 404 otherwise (analyses live under /v1/analyses)."""
-    if job.kind != JobKind.EVOLUTION:
+    if job.kind != EVOLUTION:
         raise JobNotFoundError(job.id)
     return job
 
@@ -290,7 +300,7 @@ def job_public(job: Job) -> JobPublic:
 
 def budget_public(job: Job) -> BudgetPublic:
     """The work budget of a stored evolution or analysis."""
-    kind = AnalysisSpec if job.kind.analysis else EvolutionSettings
+    kind = AnalysisSpec if is_analysis(job.kind) else EvolutionSettings
     return BudgetPublic.of(budget_of(kind.from_dict(job.settings)))
 
 

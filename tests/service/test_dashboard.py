@@ -5,12 +5,15 @@
   (``GET /v1/defaults``);
 - in a real headless Chromium (Debian's, driven by playwright) on a real ``slipevo serve`` and
   ``slipevo worker``: the page asks for the token, shows the empty job list, reports a 422 next
-  to the form, submits a tiny job, follows it to ``succeeded`` in the list and shows its best
-  rule set, fitness curve and stability map (loaded with the token: fetch → blob → object URL).
+  to the form, submits a tiny job (with a body and an adapt of its own: the form's body and
+  rules inputs are those ``GET /v1/defaults`` lists), follows it to ``succeeded`` in the list
+  and shows its best rule set, fitness curve and stability map (loaded with the token: fetch →
+  blob → object URL).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import re
 import shutil
@@ -24,9 +27,11 @@ from fastapi.testclient import TestClient
 from pydantic import SecretStr
 from subprocesses import Processes, free_port, upgraded, wait_for
 
+import sim
 from service.app import create_app
 from service.schemas.jobs import JobCreate
 from service.settings import ServiceSettings
+from sim.settings import settings_of
 from worker.settings import EvolutionSettings
 
 STATIC = Path(__file__).resolve().parents[2] / "service" / "static"
@@ -58,6 +63,8 @@ TINY_FORM = {
     "Seed": "3",
     "Name (optional)": "dashboard test",
     "Time limit t_max (s)": "10",
+    "Step time (s)": "4",
+    "Terrain set: step heights (m) (optional, comma-separated)": "0, -0.5",
 }
 TINY_GRID = {
     "#f-angles-min": "60",
@@ -217,12 +224,25 @@ def test_a_job_from_the_form_to_its_results(tmp_path: Path, processes: Processes
             )
             expect(page.locator("#f-population + .field-error")).to_be_visible()
 
+            # The model's settings: one input per body and rules setting of GET /v1/defaults.
+            mass = page.get_by_label("Body: mass", exact=True)
+            expect(mass).to_have_value(f"{sim.Body().mass:g}")
+            expect(mass).to_have_attribute(
+                "min", f"{settings_of(sim.Body)['mass'][1].request.ge:g}"
+            )
+            expect(page.get_by_label("Rules: max episodes", exact=True)).to_have_value(
+                str(sim.Rules().max_episodes)
+            )
+            page.get_by_label("Adapt", exact=True).select_option("angle")
+            mass.fill("70")
+
             # The tiny job: submitted, then its page.
             page.get_by_label("Population", exact=True).fill("6")
             page.get_by_role("button", name="Submit job").click()
             expect(page).to_have_url(re.compile(r"#/jobs/[^/]+$"))
             job_id = page.url.rsplit("/", 1)[1]
             expect(page.locator("#job-title")).to_have_text("dashboard test")
+            expect(page.locator("#job-settings")).to_contain_text("70 kg, leg 1 m")
 
             # In the list, live, until it succeeded.
             page.get_by_role("link", name="All jobs").click()
@@ -233,6 +253,9 @@ def test_a_job_from_the_form_to_its_results(tmp_path: Path, processes: Processes
             expect(row.locator(".badge")).to_have_text(finished, timeout=90_000)
             job = api.get(f"/v1/jobs/{job_id}").json()
             assert job["status"] == "succeeded", (job, processes.output())
+            assert job["settings"]["adapt"] == "angle"
+            assert job["settings"]["body"] == dataclasses.asdict(sim.Body(mass=70))
+            assert job["settings"]["rules"] == dataclasses.asdict(sim.Rules())
             expect(row.locator(".badge")).to_have_text("succeeded")
             expect(row.get_by_role("progressbar")).to_have_attribute("aria-valuenow", "2")
             expect(row.get_by_role("progressbar")).to_contain_text("2 / 2")
@@ -248,6 +271,15 @@ def test_a_job_from_the_form_to_its_results(tmp_path: Path, processes: Processes
             expect(table).to_contain_text("Angle of attack")
             expect(table).to_contain_text("Leg stiffness")
             expect(page.locator("#best-success")).to_have_text(f"{best['success_rate']:.2f} %")
+            # A terrain set: the figures per terrain, as /best has them.
+            assert [t["step_height"] for t in best["terrains"]] == [0.0, -0.5]
+            terrains = page.locator("#best-terrains")
+            expect(terrains.get_by_role("row")).to_have_count(3)
+            for i, terrain in enumerate(best["terrains"]):
+                row = terrains.get_by_role("row").nth(i + 1)
+                expect(row.locator("th")).to_have_text(f"{terrain['step_height']:g} m")
+                expect(row.locator("td").first).to_have_text(f"{terrain['success_rate']:.2f} %")
+            expect(page.locator("#job-settings")).to_contain_text("terrain set: steps of 0, -0.5 m")
             expect(page.get_by_role("button", name="Download JSON")).to_be_visible()
             expect(page.get_by_role("link", name="Download CSV")).to_have_attribute(
                 "href", f"/v1/jobs/{job_id}/best?format=csv"
