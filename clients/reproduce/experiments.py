@@ -48,7 +48,7 @@ from clients.reproduce.results import (
 from clients.reproduce.runs import RunSpec, run_name
 from worker import plots
 from worker.analyses import AnalysisKind, AnalysisResult, AnalysisSpec, run_analysis
-from worker.fitness import Criterion
+from worker.fitness import Aggregate, Criterion
 from worker.results import StabilityMapResult
 from worker.runners import LaneRunner
 from worker.settings import EvolutionSettings
@@ -84,7 +84,7 @@ class Config:
     step_heights: tuple[float, ...] = STEP_HEIGHTS
     paper_baseline: bool = True
     terrain: tuple[float, ...] | None = TERRAIN
-    aggregate: str = "mean"
+    aggregate: Aggregate = Aggregate.MEAN
 
     def scenario(self, step_height: float = 0.0) -> sim.Scenario:
         """Every run's scenario: t_max s, a step of ``step_height`` m at t_max / 2."""

@@ -65,13 +65,12 @@ def run_experiments(config: Config, run: Run, timings: Timings) -> dict[str, Any
     out, log = run.out, run.log
     parts: dict[str, Any] = {}
     folder = RunsFolder(out.runs, commit=run.commit, log=log)
-    rough, missing = rough_specs(config)
+    rough = rough_specs(config)
     with timings.part("evolution"):
         parts["runs"] = evolution_part(run_specs(config), folder, run.workers, run.limit, out, log)
         terrain_runs, stopped = _terrain_runs(rough, folder, run, log)
     parts["runs"] += terrain_runs
     parts["unfinished"] = [spec.name for spec in rough[len(terrain_runs) :]]
-    missing = missing or stopped
     top = {str(m): top_rule_sets(parts["runs"], m) for m in MODES}
     best = {mode: runs[0].best.genome for mode, runs in top.items()}
     online = best[str(sim.Mode.ONLINE)]
@@ -92,6 +91,6 @@ def run_experiments(config: Config, run: Run, timings: Timings) -> dict[str, Any
             parts["sweep"] = sweeps_part(config, runner, top[str(sim.Mode.ONLINE)], out)
         if config.terrain is not None:
             with timings.part("robustness"):
-                parts["robustness"] = robustness_part(config, runner, parts["runs"], missing, out)
+                parts["robustness"] = robustness_part(config, runner, parts["runs"], stopped, out)
         log("analyses done")
     return parts

@@ -12,6 +12,7 @@ heights of the step sweep against the non-adapting model.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import replace
 
 import numpy as np
 
@@ -29,29 +30,23 @@ from worker.settings import EvolutionSettings
 ONLINE, SUCCESS = sim.Mode.ONLINE, Criterion.SUCCESS_RATE
 
 
-def rough_settings(config: Config, seed: int) -> EvolutionSettings | None:
-    """The terrain-set run of ``seed``; None when this build's scenario has no terrain sets."""
+def rough_settings(config: Config, seed: int) -> EvolutionSettings:
+    """The terrain-set run of ``seed``: the flat-ground online success_rate run's settings on
+    ``config.terrain``, its fitness the ``config.aggregate`` over them."""
     assert config.terrain is not None
-    data = config.settings(ONLINE, SUCCESS, seed).to_dict()
-    data["scenario"]["step_heights"] = list(config.terrain)
-    data["aggregate"] = config.aggregate
-    try:
-        return EvolutionSettings.from_dict(data)
-    except ValueError:  # the settings refuse the unknown fields: no terrain sets here
-        return None
+    flat = config.settings(ONLINE, SUCCESS, seed)
+    scenario = replace(flat.scenario, step_heights=config.terrain)
+    return replace(flat, scenario=scenario, aggregate=config.aggregate)
 
 
-def rough_specs(config: Config) -> tuple[list[RunSpec], str]:
-    """The terrain-set runs of the protocol, and why there are none ('' when there are)."""
+def rough_specs(config: Config) -> list[RunSpec]:
+    """The terrain-set runs of the protocol (none without a robustness experiment)."""
     if config.terrain is None:
-        return [], ""
-    specs = []
-    for seed in config.seeds:
-        settings = rough_settings(config, seed)
-        if settings is None:
-            return [], "this build of slipevo has no terrain sets (Scenario.step_heights)"
-        specs.append(RunSpec(run_name(ONLINE, SUCCESS, seed, rough=True), settings))
-    return specs, ""
+        return []
+    return [
+        RunSpec(run_name(ONLINE, SUCCESS, seed, rough=True), rough_settings(config, seed))
+        for seed in config.seeds
+    ]
 
 
 def best_run(runs: Sequence[GARun]) -> GARun:

@@ -95,10 +95,19 @@ def robustness_claims(results: Reproduction) -> list[Claim]:
 
 
 def _runs_text(runs: list[GARun], names: list[str]) -> str:
+    """Each run's best rule set: its GA figures and, over a terrain set, those per terrain."""
     rows = [run for run in runs if run.name in names]
     return "; ".join(
-        f"`{r.name}` {percent(r.best.success_rate)}, {r.best.mean_recovery:.2f} s" for r in rows
+        f"`{r.name}` {percent(r.best.success_rate)}, {r.best.mean_recovery:.2f} s" + _per_terrain(r)
+        for r in rows
     )
+
+
+def _per_terrain(run: GARun) -> str:
+    if len(run.best.terrains) < 2:
+        return ""
+    return " (" + ", ".join(f"{t.step_height:g} m: {percent(t.success_rate)}"
+                            for t in run.best.terrains) + ")"  # fmt: skip
 
 
 def robustness_section(results: Reproduction) -> str | None:

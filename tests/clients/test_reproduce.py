@@ -21,7 +21,9 @@ from clients.reproduce import (
     reproduce,
 )
 from clients.reproduce.claims import claims
+from clients.reproduce.experiments import TERRAIN
 from clients.reproduce.report import report as make_report
+from worker.state import load_checkpoint
 
 GRID = sim.Grid(angles=sim.Axis(60.0, 80.0, 3), stiffness=sim.Axis(10_000.0, 40_000.0, 3))
 TINY = Config(
@@ -44,6 +46,9 @@ PNGS = (
     "step_sweep_online.png",
     "step_sweep_online_top1.png",
     "robustness_step_sweep.png",
+    "robustness_flat.png",
+    "robustness_rough.png",
+    "fitness_online_success_rate_rough_s1.png",
 )
 REPORT = "REPRODUCTION.md"
 
@@ -67,7 +72,8 @@ def test_the_report_the_figures_and_results_json_are_written(
         assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name
     written = (out / REPORT).read_text()
     assert "slipevo reproduce --tiny" in written and "**setting**: tiny" in written
-    singles = {"step_2_5_offline.png", "step_2_5_online.png", "step_sweep_online_top1.png"}
+    singles = {"step_2_5_offline.png", "step_2_5_online.png", "step_sweep_online_top1.png",
+               "robustness_flat.png", "robustness_rough.png"}  # fmt: skip
     for name in set(PNGS) - singles:  # stacked or drawn together
         assert f"]({name})" in written, name
     saved = json.loads((out / "results.json").read_text())
@@ -137,6 +143,35 @@ def test_the_best_rule_sets_and_their_analyses_match_the_kernel(
     assert f"| {float(down.success_rate[0]):.2f}% |" in _row(
         report, "Non-adapting model at a −0.5 m step"
     )
+
+
+def test_the_robustness_experiment_evolves_on_the_terrain_set(
+    run: tuple[Path, Reproduction],
+) -> None:
+    """The terrain-set run's fitness is the mean over the terrains (the kernel's figures per
+    terrain), and its best rule set's sweep is the kernel's."""
+    out, results = run
+    part = results.robustness
+    assert part is not None and part.rough is not None and not part.missing
+    (rough,) = [r for r in results.runs if r.terrain is not None]
+    assert rough.name == "online_success_rate_rough_s1" and rough.terrain == list(
+        TINY.terrain or ()
+    )
+    assert part.rough_runs == [rough.name] and part.flat_runs == ["online_success_rate_s1"]
+    genome = np.array(rough.best.genome)
+    per = [sim.evaluate(genome, "online", grid=GRID, scenario=TINY.scenario(h)) for h in TERRAIN]
+    rates = [float(ev.success_rate[0]) for ev in per]
+    assert [t.success_rate for t in rough.best.terrains] == rates
+    assert rough.best.success_rate == pytest.approx(np.mean(rates))
+    assert part.rough.genome == rough.best.genome
+    assert part.rough.success_rate[part.rough.step_heights.index(-2.5)] == rates[-1]
+    settings, _ = load_checkpoint(out / "runs" / f"{rough.name}.ckpt.json")
+    assert settings.scenario.step_heights == TERRAIN and settings.aggregate == "mean"
+    assert settings.scenario.step_time == TINY.t_max / 2
+    report = (out / REPORT).read_text()
+    assert "## Robustness: rules evolved on a terrain set" in report
+    assert "**The answer.**" in report and "not there yet" not in report
+    assert results.claim(ClaimId.ROBUSTNESS).verdict in ("agrees", "partly", "differs")
 
 
 def test_the_step_start_is_the_papers(run: tuple[Path, Reproduction]) -> None:

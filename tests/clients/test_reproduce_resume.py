@@ -4,6 +4,7 @@ unfinished ones resumed to the numbers of an uninterrupted run; the top three ru
 from __future__ import annotations
 
 import subprocess
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -13,6 +14,7 @@ from typer.testing import CliRunner
 import sim
 from clients.cli.main import app
 from clients.reproduce import (
+    ClaimId,
     Config,
     ForeignCheckpointError,
     Output,
@@ -157,13 +159,32 @@ def test_the_committed_paper_scale_runs_are_finished_runs_of_the_full_protocol()
     """``make reproduce FULL=1`` in a checkout runs no GA generation for the committed runs."""
     folder = RunsFolder(DOCS / "reproduction" / "full" / "runs")
     config = full_config()
-    specs = run_specs(config) + rough_specs(config)[0]
+    specs = run_specs(config) + rough_specs(config)
     assert len(run_specs(config)) == 12
     for spec in specs:
         status, _ = folder.status(spec)
         if spec in run_specs(config):  # the terrain-set runs may not be there yet
             assert status == RunStatus.FINISHED, spec.name
         assert status in (RunStatus.FINISHED, RunStatus.MISSING), spec.name
+
+
+def test_a_limit_during_the_terrain_set_runs_still_writes_the_report(tmp_path: Path) -> None:
+    """The report says plainly that the terrain-set runs are not there yet; a rerun adds them."""
+    rough = replace(TINY, terrain=(0.0, -2.5))
+    out = Output.at(tmp_path)
+    first = reproduce(rough, out, max_generations=12 + 1)  # the flat runs, one rough generation
+    assert first.unfinished == ["online_success_rate_rough_s1"]
+    assert first.robustness is not None and first.robustness.rough is None
+    assert "with 0 of 1 finished" in first.robustness.missing
+    report = (tmp_path / "REPRODUCTION.md").read_text()
+    assert "**not there yet**" in report
+    assert first.claim(ClaimId.ROBUSTNESS).verdict == "n/a"
+    again = reproduce(rough, out)
+    assert again.unfinished == [] and again.robustness is not None
+    assert again.robustness.rough is not None and not again.robustness.missing
+    assert [r.generations_run for r in again.runs] == [0, 0, 0, 0, 2]
+    assert again.claim(ClaimId.ROBUSTNESS).verdict != "n/a"
+    assert "not there yet" not in (tmp_path / "REPRODUCTION.md").read_text()
 
 
 # --- the top three ---------------------------------------------------------------------------
