@@ -7,7 +7,7 @@ Every bad input raises ``typer.BadParameter`` naming the option and, in a file, 
 import json
 import sys
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import numpy as np
 import typer
@@ -54,9 +54,9 @@ def parse_genome(text: str) -> np.ndarray | None:
         raise typer.BadParameter(str(exc), param_hint=hint) from None
 
 
-def load_genomes(path: Path) -> np.ndarray:
-    """Genomes of shape (n, 10) from a JSON file (``-`` is stdin)."""
-    hint = "'--genomes-file'"
+def read_json(path: Path, hint: str) -> Any:
+    """The JSON value of a file given to the option ``hint`` (``-`` is stdin), or
+    ``typer.BadParameter`` saying why it cannot be read."""
     try:
         text = sys.stdin.read() if str(path) == "-" else path.read_text(encoding="utf-8")
     except OSError as exc:
@@ -66,12 +66,18 @@ def load_genomes(path: Path) -> np.ndarray:
     except UnicodeDecodeError:
         raise typer.BadParameter(f"{path} is not a UTF-8 text file", param_hint=hint) from None
     try:
-        data = json.loads(text)
+        return json.loads(text)
     except json.JSONDecodeError as exc:
         raise typer.BadParameter(
             f"{path} is not valid JSON: {exc.msg} at line {exc.lineno}, column {exc.colno}",
             param_hint=hint,
         ) from None
+
+
+def load_genomes(path: Path) -> np.ndarray:
+    """Genomes of shape (n, 10) from a JSON file (``-`` is stdin)."""
+    hint = "'--genomes-file'"
+    data = read_json(path, hint)
     expected = f"expected a JSON list of genomes, each a list of {sim.genome.N_GENES} numbers"
     if not isinstance(data, list) or not data:
         raise typer.BadParameter(f"{path}: {expected}", param_hint=hint)

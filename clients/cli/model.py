@@ -30,6 +30,7 @@ from pydantic_core import to_jsonable_python
 from typer._click.core import ParameterSource
 
 import sim
+from clients.cli.inputs import read_json
 from clients.cli.options import help_of
 from sim.settings import settings_of
 from worker.settings import EvolutionSettings, from_json_dict
@@ -139,23 +140,7 @@ def validation_text(exc: ValidationError) -> str:
 def load_settings(path: Path, keys: tuple[str, ...]) -> dict[str, Any]:
     """The settings of a ``--settings`` file (checked: the model refuses nothing in it), or
     ``typer.BadParameter`` naming the file and the field."""
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise typer.BadParameter(
-            f"cannot read {path}: {exc.strerror or exc}", param_hint=SETTINGS_HINT
-        ) from None
-    except UnicodeDecodeError:
-        raise typer.BadParameter(
-            f"{path} is not a UTF-8 text file", param_hint=SETTINGS_HINT
-        ) from None
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise typer.BadParameter(
-            f"{path} is not valid JSON: {exc.msg} at line {exc.lineno}, column {exc.colno}",
-            param_hint=SETTINGS_HINT,
-        ) from None
+    data = read_json(path, SETTINGS_HINT)
     if not isinstance(data, dict):
         raise typer.BadParameter(
             f"{path}: expected a JSON object of settings", param_hint=SETTINGS_HINT

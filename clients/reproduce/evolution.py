@@ -53,8 +53,8 @@ def ga_run(spec: RunSpec, folder: RunsFolder, workers: Workers, limit: Limit, ou
 
 def _terrain(spec: RunSpec) -> list[float] | None:
     """The run's terrain set (m), None on a single ground (flat or one step)."""
-    heights = spec.settings.to_dict()["scenario"].get("step_heights")
-    return None if heights is None else [float(h) for h in heights]
+    heights = spec.settings.scenario.step_heights
+    return None if heights is None else list(heights)
 
 
 def evolution_part(

@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from small import TINY_GRID
 
 import sim
 from worker.analyses import AnalysisSpec, run_analysis
@@ -16,7 +17,7 @@ from worker.runners import LocalRunner
 
 GENOME = "0,1,0,0.927211,0.3963,0,1,1,0.0400397,0.718711"
 SMALL = ["--angles", "60:80:3", "--stiffness", "10000:40000:3", "--t-max", "4"]
-GRID = sim.Grid(sim.Axis(60, 80, 3), sim.Axis(10_000, 40_000, 3))
+GRID = TINY_GRID
 
 
 def slipevo(*args: str) -> subprocess.CompletedProcess:

@@ -11,6 +11,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+from small import TINY_GRID
 from typer.testing import CliRunner
 
 import sim
@@ -34,7 +35,7 @@ FILE: dict[str, Any] = {
     "rules": {"fixed_step_angle": 4, "gain_angle": 80, "max_episodes": 6},
 }
 #: The file's model with the options ``--adapt angle --mass 70 --threshold 0.02`` over it.
-GRID = sim.Grid(sim.Axis(60, 80, 3), sim.Axis(10_000, 40_000, 3))
+GRID = TINY_GRID
 SCENARIO = sim.Scenario(t_max=3)
 BODY = sim.Body(mass=70, start_speed=4.5)
 RULES = sim.Rules(fixed_step_angle=4, gain_angle=80, max_episodes=6, threshold=0.02)

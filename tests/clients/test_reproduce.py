@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from small import TINY_GRID
 from typer.testing import CliRunner
 
 import sim
@@ -25,7 +26,7 @@ from clients.reproduce.experiments import TERRAIN
 from clients.reproduce.report import report as make_report
 from worker.state import load_checkpoint
 
-GRID = sim.Grid(angles=sim.Axis(60.0, 80.0, 3), stiffness=sim.Axis(10_000.0, 40_000.0, 3))
+GRID = TINY_GRID
 TINY = Config(
     "tiny", grid=GRID, t_max=3.0, population=4, generations=2, seeds=(1,), paper_baseline=False,
     step_heights=(-2.5, -0.5, 0.0, 0.3),

@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from small import TINY_GRID
 from typer.testing import CliRunner
 
 import sim
@@ -30,7 +31,7 @@ from clients.reproduce.runs import RunsFolder, RunStatus
 from worker.results import BestRuleSet
 from worker.state import load_checkpoint, save_checkpoint
 
-GRID = sim.Grid(angles=sim.Axis(60.0, 80.0, 3), stiffness=sim.Axis(10_000.0, 40_000.0, 3))
+GRID = TINY_GRID
 #: Tiny, three generations per run (so that a limit can stop a run half-way), no robustness.
 TINY = Config(
     "tiny", grid=GRID, t_max=3.0, population=4, generations=3, seeds=(1,), paper_baseline=False,

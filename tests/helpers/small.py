@@ -1,4 +1,5 @@
-"""The small problem the tests share: a 4 × 4 grid and quick evolution settings."""
+"""The small problems the tests share: a 4 × 4 and a 3 × 3 grid, and quick evolution
+settings."""
 
 from __future__ import annotations
 
@@ -9,6 +10,8 @@ from worker.settings import EvolutionSettings
 
 #: 4 × 4 starts around the region where rule sets differ most (both modes discriminate here).
 SMALL_GRID = sim.Grid(angles=sim.Axis(60.0, 80.0, 4), stiffness=sim.Axis(10_000.0, 40_000.0, 4))
+#: 3 × 3 starts in the same region, for tests that run many evaluations (CLI, reproduction).
+TINY_GRID = sim.Grid(angles=sim.Axis(60.0, 80.0, 3), stiffness=sim.Axis(10_000.0, 40_000.0, 3))
 
 #: Quick evolution settings: SMALL_GRID, t_max 5 s, at most 10 offline episodes, 10 genomes,
 #: 3 generations, online, seed 7.

@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 import pytest
 from fastapi.testclient import TestClient
+from small import TINY_GRID
 
 import sim
 from service.jobworker import JobWorker
@@ -50,7 +51,7 @@ SETTINGS = EvolutionSettings(
     generations=4,
     population=4,
     seed=3,
-    grid=sim.Grid(sim.Axis(60, 80, 3), sim.Axis(10_000, 40_000, 3)),
+    grid=TINY_GRID,
     scenario=sim.Scenario(t_max=3),
     adapt=sim.Adapt.ANGLE,
     body=sim.Body(**BODY),

@@ -17,6 +17,7 @@ from pathlib import Path
 import httpx
 import pytest
 from service_helpers import database_url_for
+from small import TINY_GRID
 from subprocesses import Processes, free_port, upgraded, wait_for
 
 import sim
@@ -31,7 +32,7 @@ pytestmark = pytest.mark.slow
 TOKEN = "schema-test-token"
 SEED = 20261215
 MAX_EXAMPLES = 25
-GRID = sim.Grid(sim.Axis(60, 80, 3), sim.Axis(10_000, 40_000, 3))
+GRID = TINY_GRID
 #: What a schema-valid request may still be refused for (422): the checks JSON Schema cannot
 #: state — the work budget, an axis whose max is not above its min, exactly one rule set of an
 #: analysis (and mode unless job_id), an idempotency key reused with another request.
