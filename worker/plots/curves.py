@@ -14,6 +14,7 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 from matplotlib import colormaps
@@ -38,29 +39,7 @@ _CRITERIA = tuple(str(c) for c in Criterion)
 
 def step_sweep_figure(result: StepSweepResult) -> Figure:
     """Success rate and mean recovery against step height, rule set vs non-adapting."""
-    figure = new_figure()
-    rate_ax, recovery_ax = figure.subplots(1, 2)
-    heights = floats(result.step_heights)
-    order = np.argsort(heights)
-    unit = result.recovery_unit
-    panels = (
-        (rate_ax, result.success_rate, result.baseline_success_rate, "success rate (%)"),
-        (recovery_ax, result.mean_recovery, result.baseline_mean_recovery,
-         "mean " + recovery_label(unit)),
-    )  # fmt: skip
-    for ax, rule, baseline, label in panels:
-        ax.plot(heights[order], floats(rule)[order], "o-", color=RULE_COLOR, label="rule set")
-        ax.plot(heights[order], floats(baseline)[order], "s--", color=BASELINE_COLOR,
-                label="non-adapting")  # fmt: skip
-        ax.axvline(0.0, color="0.8", linewidth=0.8, zorder=0)
-        ax.set_xlabel("step height (m, negative = down)")
-        ax.set_ylabel(label)
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
-    rate_ax.set_ylim(-2, 102)
-    recovery_ax.set_ylim(bottom=0)
-    rate_ax.set_title(f"step at t = {result.step_time:g} s", fontsize=9)
-    recovery_ax.set_title("failed starts count at the cap", fontsize=9)
+    figure = _sweeps_figure([("rule set", result)], [RULE_COLOR], legend_size=8)
     suptitle(figure, "Step sweep", result)
     return figure
 
@@ -70,31 +49,44 @@ def step_sweeps_figure(labelled: Sequence[tuple[str, StepSweepResult]], title: s
     (label, sweep) pairs, the sweeps over the same heights) and the non-adapting model."""
     if not labelled:
         raise ValueError("no step sweep to draw")
+    colors = colormaps["tab10"](np.arange(len(labelled)) % 10)
+    figure = _sweeps_figure(labelled, list(colors), legend_size=7, markersize=4)
+    figure.suptitle(title, fontsize=11)
+    return figure
+
+
+def _sweeps_figure(
+    labelled: Sequence[tuple[str, StepSweepResult]],
+    colors: Sequence[Any],
+    *,
+    legend_size: float,
+    markersize: float | None = None,
+) -> Figure:
+    """The two panels of a step sweep: each labelled sweep in its color and the first one's
+    non-adapting model, against the step height (m)."""
     figure = new_figure()
     rate_ax, recovery_ax = figure.subplots(1, 2)
     first = labelled[0][1]
     heights = floats(first.step_heights)
     order = np.argsort(heights)
-    colors = colormaps["tab10"](np.arange(len(labelled)) % 10)
     for ax, key, label in (
         (rate_ax, "success_rate", "success rate (%)"),
         (recovery_ax, "mean_recovery", "mean " + recovery_label(first.recovery_unit)),
     ):
         for (name, sweep), color in zip(labelled, colors, strict=True):
             values = floats(getattr(sweep, key))[order]
-            ax.plot(heights[order], values, "o-", color=color, label=name, markersize=4)
+            ax.plot(heights[order], values, "o-", color=color, label=name, markersize=markersize)
         baseline = floats(getattr(first, f"baseline_{key}"))[order]
         ax.plot(heights[order], baseline, "s--", color=BASELINE_COLOR, label="non-adapting")
         ax.axvline(0.0, color="0.8", linewidth=0.8, zorder=0)
         ax.set_xlabel("step height (m, negative = down)")
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=7)
+        ax.legend(fontsize=legend_size)
     rate_ax.set_ylim(-2, 102)
     recovery_ax.set_ylim(bottom=0)
     rate_ax.set_title(f"step at t = {first.step_time:g} s", fontsize=9)
     recovery_ax.set_title("failed starts count at the cap", fontsize=9)
-    figure.suptitle(title, fontsize=11)
     return figure
 
 
