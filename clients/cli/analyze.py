@@ -29,7 +29,6 @@ from clients.cli.remote import TokenOption, UrlOption, connect
 from clients.client import DEFAULT_URL
 from service.schemas.analyses import AnalysisCreate
 from worker.analyses import AnalysisKind, AnalysisResult, AnalysisSpec, run_analysis
-from worker.plots import analysis_plot
 from worker.run import Workers, runner_for
 
 KIND_PANEL = "Options of the kind"
@@ -233,6 +232,8 @@ def _write(result: AnalysisResult, out: Path | None, plot: Path | None) -> None:
         out.write_text(text + "\n")
         typer.echo(f"wrote {out}", err=True)
     if plot is not None:
+        from worker.plots import analysis_plot  # Matplotlib: only for a command that draws
+
         plot.write_bytes(analysis_plot(result, plot.suffix.lower().lstrip(".")))
         typer.echo(f"wrote {plot}", err=True)
 

@@ -9,7 +9,7 @@ import typer
 
 from clients.cli.remote import JobIdArgument, TokenOption, UrlOption, connect
 from clients.client import DEFAULT_URL
-from service.api.jobs import BestFormat
+from service.schemas.jobs import BestFormat
 
 
 def best(

@@ -10,7 +10,6 @@ import typer
 
 from clients.cli.jobworker import DatabaseUrlOption, DataDirOption, service_settings
 from clients.cli.schema import UPGRADE, engine_for
-from service import db
 
 app = typer.Typer(
     name="db", help="The database's schema: upgrade it, or show its revision.", no_args_is_help=True
@@ -21,6 +20,8 @@ app = typer.Typer(
 def upgrade(database_url: DatabaseUrlOption = None, data_dir: DataDirOption = None) -> None:
     """Upgrade the database's schema to this slipevo's revision (a new database gets its tables;
     an up-to-date one is left as it is). Safe to run while other upgrades run."""
+    from service import db  # Alembic: only for the commands that use a database
+
     settings = service_settings(database_url=database_url, data_dir=data_dir)
     with engine_for(settings.url) as engine:
         before = db.current_revision(engine)
@@ -33,6 +34,8 @@ def upgrade(database_url: DatabaseUrlOption = None, data_dir: DataDirOption = No
 @app.command("current")
 def current(database_url: DatabaseUrlOption = None, data_dir: DataDirOption = None) -> None:
     """Print the revision the database's schema is at, and whether it is this slipevo's."""
+    from service import db
+
     settings = service_settings(database_url=database_url, data_dir=data_dir)
     with engine_for(settings.url) as engine:
         revision = db.current_revision(engine)

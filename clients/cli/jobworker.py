@@ -14,18 +14,18 @@ import os
 import signal
 from pathlib import Path
 from types import FrameType
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 from pydantic import ValidationError
 
 from clients.cli.errors import fail
 from clients.cli.schema import require_schema
-from service.jobworker import JobWorker, ray_session
-from service.queue import RetryStrategy
 from service.settings import ServiceSettings
-from service.store import Store
 from worker.run import Workers
+
+if TYPE_CHECKING:
+    from service.jobworker import JobWorker
 
 SERVICE_PANEL = "Service (default: the SLIPEVO_* environment variables)"
 
@@ -88,6 +88,10 @@ def run_worker(
 ) -> None:
     """Open the store (refused in one line unless its schema is at this slipevo's revision) and
     run a job worker until it is stopped."""
+    from service.jobworker import JobWorker, ray_session  # the store and Ray: only for a worker
+    from service.queue import RetryStrategy
+    from service.store import Store
+
     lower_priority(settings.worker_nice)  # before any thread starts: they all inherit it
     require_schema(settings.url, "worker")
     retry = RetryStrategy(settings.max_attempts, settings.retry_wait_seconds)

@@ -3,6 +3,12 @@
 Each command lives in its own module of :mod:`clients.cli` with a ``register(app)`` function;
 to add one, write the module and append it to :data:`COMMANDS`. Usage errors of every command
 are one line on stderr with exit status 2 (:class:`clients.cli.errors.OneLineErrors`).
+
+Every command module is imported to build the app, so a module imports at its top only what its
+options need; the heavy stacks are imported by the command that uses them: Matplotlib when a
+figure is drawn here, SQLAlchemy and Alembic by the commands that open a database, FastAPI and
+uvicorn by ``serve``, the store and Ray by ``worker``. ``slipevo --help`` and the client
+commands then start in about 1.5 s instead of 4 (what is left is mostly Numba, for ``sim``).
 """
 
 from types import ModuleType

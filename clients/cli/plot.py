@@ -17,8 +17,7 @@ import typer
 from clients.cli.errors import fail
 from clients.cli.remote import JobIdArgument, TokenOption, UrlOption, connect
 from clients.client import DEFAULT_URL
-from service.api.plots import JobPlot
-from worker.plots import analysis_plot, fitness_plot
+from service.schemas.jobs import JobPlot
 from worker.results import GenerationStats, analysis_result
 
 plot_app = typer.Typer(
@@ -79,6 +78,8 @@ def file_figure(
     out: OutOption = None,
 ) -> None:
     """The figure of an analysis result or of a checkpoint's generations, drawn here."""
+    from worker.plots import analysis_plot, fitness_plot  # Matplotlib: only when drawing here
+
     path, fmt = _target(out, source.stem)
     try:
         data: Any = json.loads(source.read_text())

@@ -15,15 +15,6 @@ from typing import Annotated
 
 import typer
 
-from clients.reproduce import (
-    ForeignCheckpointError,
-    Output,
-    StoppedError,
-    default_output,
-    full_config,
-    quick_config,
-    reproduce,
-)
 from worker.run import Workers
 
 #: The exit status when ``--max-generations`` stopped the protocol (EX_TEMPFAIL: run again).
@@ -105,6 +96,16 @@ def reproduce_command(
     commit: CommitOption = False,
 ) -> None:
     """Run the paper's protocol (resumable); write the report, its figures and results.json."""
+    from clients.reproduce import (  # Matplotlib: only for the command that draws the report
+        ForeignCheckpointError,
+        Output,
+        StoppedError,
+        default_output,
+        full_config,
+        quick_config,
+        reproduce,
+    )
+
     config = full_config(seeds or 3) if full else quick_config(seeds or 1)
     chosen = workers or (Workers.RAY if full else Workers.LOCAL)
     out = default_output(full) if out_dir is None else Output.at(out_dir)

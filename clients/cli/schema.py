@@ -5,12 +5,12 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 from contextlib import contextmanager
-
-from sqlalchemy import Engine
-from sqlalchemy.exc import DBAPIError
+from typing import TYPE_CHECKING
 
 from clients.cli.errors import fail
-from service import db
+
+if TYPE_CHECKING:
+    from sqlalchemy import Engine
 
 #: The command that brings a database to this slipevo's revision.
 UPGRADE = "slipevo db upgrade"
@@ -21,6 +21,10 @@ REFUSED = 1
 @contextmanager
 def engine_for(url: str) -> Iterator[Engine]:
     """An engine on ``url``; a database that cannot be used ends the command in one line."""
+    from sqlalchemy.exc import DBAPIError
+
+    from service import db  # SQLAlchemy and Alembic: only for the commands that use a database
+
     engine = db.make_engine(url)
     try:
         yield engine
@@ -34,6 +38,8 @@ def engine_for(url: str) -> Iterator[Engine]:
 def require_schema(url: str, command: str) -> None:
     """End ``slipevo <command>`` with one line naming :data:`UPGRADE` unless the database at
     ``url`` is at this slipevo's revision."""
+    from service import db
+
     with engine_for(url) as engine:
         try:
             db.check_schema(engine)

@@ -22,7 +22,6 @@ from types import FrameType
 from typing import Annotated
 
 import typer
-import uvicorn
 
 from clients.cli.errors import fail
 from clients.cli.jobworker import (
@@ -34,7 +33,6 @@ from clients.cli.jobworker import (
     service_settings,
 )
 from clients.cli.schema import require_schema
-from service.app import create_app
 from service.settings import ServiceSettings
 
 log = logging.getLogger("slipevo.serve")
@@ -108,6 +106,10 @@ def serve(
 
     for signum in (signal.SIGTERM, signal.SIGINT):
         signal.signal(signum, remember)
+    import uvicorn  # the web stack: only for the command that serves
+
+    from service.app import create_app
+
     try:
         config = uvicorn.Config(
             create_app(settings),

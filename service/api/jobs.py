@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import csv
 import io
-from enum import StrEnum
 from typing import Annotated, Any
 
 from fastapi import APIRouter, Header, HTTPException, Query, Request, Response, status
@@ -30,6 +29,7 @@ from service.schemas.common import KEY_PATTERN, MAX_OFFSET, Responses, responses
 from service.schemas.fingerprint import fingerprint
 from service.schemas.jobs import (
     AttemptPublic,
+    BestFormat,
     BestPublic,
     BestSoFarPublic,
     BudgetPublic,
@@ -80,11 +80,6 @@ CSV_COLUMNS = (
 )
 #: Separates the per-terrain values of one CSV cell (the terrain set's order).
 CSV_LIST_SEPARATOR = ";"
-
-
-class BestFormat(StrEnum):
-    JSON = "json"
-    CSV = "csv"
 
 
 LOCATION = {"description": "the new resource's path", "schema": {"type": "string"}}

@@ -13,7 +13,6 @@ client has it).
 from __future__ import annotations
 
 from collections.abc import Callable
-from enum import StrEnum
 
 from fastapi import APIRouter, HTTPException, Request, Response, status
 
@@ -29,6 +28,7 @@ from service.api.polling import (
 )
 from service.records import EVOLUTION, JobStatus
 from service.schemas.common import Responses, responses
+from service.schemas.jobs import JobPlot
 from service.store import JobNotFoundError
 from worker.plots import PlotFormat, analysis_plot, fitness_plot
 from worker.results import analysis_result
@@ -40,11 +40,6 @@ MEDIA_TYPES = {PlotFormat.PNG: "image/png", PlotFormat.SVG: "image/svg+xml"}
 IMAGE: Responses = {
     200: {"content": {"image/png": {}, "image/svg+xml": {}}, "description": "The figure"}
 }
-
-
-class JobPlot(StrEnum):
-    FITNESS = "fitness"
-    STABILITY_MAP = "stability_map"
 
 
 async def plot_response(
