@@ -120,9 +120,11 @@ def differing(old: dict[str, np.ndarray], new: dict[str, np.ndarray]) -> np.ndar
 
 
 def success_rate_change(old: np.ndarray, new: np.ndarray) -> np.ndarray:
-    """Per rule set, the change of success rate (percentage points), shape (50,)."""
-    per = sim.Grid().size
-    return 100.0 * (new.reshape(-1, per).mean(axis=1) - old.reshape(-1, per).mean(axis=1))
+    """Per rule set, the change of success rate (percentage points), shape (50,), from the
+    lanes of all 50 rule sets in order (all of them, or every n-th lane with n dividing the
+    grid's 1,600 starts)."""
+    rule_sets = len(population("online"))
+    return 100.0 * (new.reshape(rule_sets, -1).mean(axis=1) - old.reshape(rule_sets, -1).mean(1))
 
 
 def compare(path: Path, jobs: int) -> None:

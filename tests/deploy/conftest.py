@@ -6,6 +6,8 @@ root, no debootstrap, not a Debian host); `.ci/run` installs and starts all of i
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 from deploy_helpers import (
     base_image_missing,
@@ -15,6 +17,15 @@ from deploy_helpers import (
     python_image,
     slipevo_image,
 )
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """Every deploy test in one test process (``--dist loadgroup``), one after another: they
+    share the images this conftest builds, and Docker and ``ip netns`` names."""
+    here = Path(__file__).parent
+    for item in items:
+        if item.path.is_relative_to(here):
+            item.add_marker(pytest.mark.xdist_group("deploy"))
 
 
 @pytest.fixture(scope="session")

@@ -4,8 +4,11 @@
 sets × SPEC's default grid, t_max 100 s) in eight configurations (online/offline × flat/a
 −2.5 m step at 50 s × shortcut on/off: 640,000 lanes), the lockstep kernel's discrete outcome
 (success, episodes, recovery class) and its hops, recovery and distance (float32), recorded by
-``python -m benchmarks.outcomes record`` at the last commit of that kernel. The check runs all
-640,000 lanes (about a minute on two cores).
+``python -m benchmarks.outcomes record`` at the last commit of that kernel. The suite checks
+every lane of the online configurations and every fourth lane of the offline ones (each rule
+set from every angle of the grid and every fourth stiffness: 400,000 lanes in all, offline
+lanes being ten times the work); ``python -m benchmarks.outcomes compare`` checks all 640,000
+(about two minutes on two cores).
 
 The two kernels do the same IEEE operations in the same order for each lane — the RK4 stages,
 the Hermite event location, the flights, the learners — and NumPy's sin and cos agree with the
@@ -32,6 +35,9 @@ FIXTURE = Path(__file__).with_name("fixtures") / "lockstep_outcomes.npz"
 #: Lanes whose discrete outcome may differ from the fixture, per configuration: {lane: reason}.
 EXPLAINED: dict[str, dict[int, str]] = {}
 
+#: The lanes the suite checks, per mode (see the module docstring).
+CHECKED = {"online": slice(None), "offline": slice(None, None, 4)}
+
 
 @pytest.fixture(scope="module")
 def recorded() -> dict[str, dict[str, np.ndarray]]:
@@ -43,12 +49,16 @@ def recorded() -> dict[str, dict[str, np.ndarray]]:
 def test_outcomes_equal_the_lockstep_kernels(
     config: Config, recorded: dict[str, dict[str, np.ndarray]]
 ) -> None:
-    old, new = recorded[config.key], run_config(config)
+    checked = CHECKED[config.mode]
+    assert recorded[config.key]["success"].size == 80_000
+    old = {name: values[checked] for name, values in recorded[config.key].items()}
+    new = run_config(config, checked)
     lanes = old["success"].size
-    assert lanes == 80_000 and new["success"].size == lanes
+    assert new["success"].size == lanes
     diff = differing(old, new)
     explained = EXPLAINED.get(config.key, {})
-    unexplained = sorted(set(diff.tolist()) - set(explained))
+    differ = np.arange(80_000)[checked][diff]  # lane numbers, as EXPLAINED has them
+    unexplained = sorted(set(differ.tolist()) - set(explained))
     assert not unexplained, f"{len(unexplained)} lanes differ unexplained: {unexplained[:20]}"
     assert diff.size <= 0.001 * lanes
     assert np.abs(rate_change(old["success"], new["success"])).max() <= 0.13
