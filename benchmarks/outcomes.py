@@ -30,6 +30,8 @@ from benchmarks.run import population
 
 STEP = -2.5  # m, the step of the "step" terrain, at Scenario's default step_time (50 s)
 FIELDS = ("success", "episodes", "rclass", "hops", "recovery", "distance")
+RULE_SETS = len(population("online"))  # 50, in both modes
+LANES = RULE_SETS * sim.Grid().size  # 80,000 per configuration
 
 
 class Config(NamedTuple):
@@ -123,8 +125,8 @@ def success_rate_change(old: np.ndarray, new: np.ndarray) -> np.ndarray:
     """Per rule set, the change of success rate (percentage points), shape (50,), from the
     lanes of all 50 rule sets in order (all of them, or every n-th lane with n dividing the
     grid's 1,600 starts)."""
-    rule_sets = len(population("online"))
-    return 100.0 * (new.reshape(rule_sets, -1).mean(axis=1) - old.reshape(rule_sets, -1).mean(1))
+    per_rule_set = new.reshape(RULE_SETS, -1).mean(axis=1) - old.reshape(RULE_SETS, -1).mean(axis=1)
+    return 100.0 * per_rule_set
 
 
 def compare(path: Path, jobs: int) -> None:

@@ -38,7 +38,14 @@ from service.records import JobStatus
 from service.schemas.analyses import AnalysesPublic, AnalysisCreate, AnalysisPublic
 from service.schemas.common import MAX_WAIT_SECONDS
 from service.schemas.genomes import GenomesPublic
-from service.schemas.jobs import BestPublic, GenerationsPublic, JobCreate, JobPublic, JobsPublic
+from service.schemas.jobs import (
+    BestFormat,
+    BestPublic,
+    GenerationsPublic,
+    JobCreate,
+    JobPublic,
+    JobsPublic,
+)
 
 __all__ = ["DEFAULT_URL", "SlipevoClient", "SlipevoError"]
 
@@ -54,7 +61,6 @@ WAIT_SECONDS = 25.0
 
 Model = TypeVar("Model", bound=BaseModel)
 Queued = TypeVar("Queued", JobPublic, AnalysisPublic)
-BestFormat = Literal["json", "csv"]
 PlotFormat = Literal["png", "svg"]
 
 
@@ -203,16 +209,19 @@ class SlipevoClient:
         """The job's best rule set so far (its final one once it succeeded)."""
         return _parse(BestPublic, self._get(f"/v1/jobs/{job_id}/best"))
 
-    def best_text(self, job_id: str, format: BestFormat = "json") -> str:
+    def best_text(self, job_id: str, format: BestFormat | str = BestFormat.JSON) -> str:
         """The best rule set as the server sends it: indented JSON, or CSV (header and row)."""
-        if format not in ("json", "csv"):
-            raise ValueError(f"format must be 'json' or 'csv', got {format!r}")
-        response = self._get(f"/v1/jobs/{job_id}/best", params={"format": format})
-        if format == "csv":
+        if format not in set(BestFormat):
+            choices = " or ".join(repr(f.value) for f in BestFormat)
+            raise ValueError(f"format must be {choices}, got {format!r}")
+        response = self._get(f"/v1/jobs/{job_id}/best", params={"format": str(format)})
+        if format == BestFormat.CSV:
             return response.text
         return json.dumps(response.json(), indent=2) + "\n"
 
-    def download_best(self, job_id: str, path: str | Path, format: BestFormat = "json") -> Path:
+    def download_best(
+        self, job_id: str, path: str | Path, format: BestFormat | str = BestFormat.JSON
+    ) -> Path:
         """Write the best rule set to ``path`` as JSON or CSV; return the path."""
         path = Path(path)
         path.write_text(self.best_text(job_id, format))

@@ -27,9 +27,9 @@ def best(
     """Print or download a job's best rule set (as GET /v1/jobs/ID/best)."""
     with connect(url, token) as client:
         if out is None:
-            typer.echo(client.best_text(job_id, format.value), nl=False)
+            typer.echo(client.best_text(job_id, format), nl=False)
             return
-        client.download_best(job_id, out, format.value)
+        client.download_best(job_id, out, format)
     typer.echo(f"wrote {out}", err=True)
 
 

@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from benchmarks.outcomes import CONFIGS, FIELDS, Config, differing, load, run_config
+from benchmarks.outcomes import CONFIGS, FIELDS, LANES, Config, differing, load, run_config
 from benchmarks.outcomes import success_rate_change as rate_change
 
 FIXTURE = Path(__file__).with_name("fixtures") / "lockstep_outcomes.npz"
@@ -50,14 +50,14 @@ def test_outcomes_equal_the_lockstep_kernels(
     config: Config, recorded: dict[str, dict[str, np.ndarray]]
 ) -> None:
     checked = CHECKED[config.mode]
-    assert recorded[config.key]["success"].size == 80_000
+    assert recorded[config.key]["success"].size == LANES
     old = {name: values[checked] for name, values in recorded[config.key].items()}
     new = run_config(config, checked)
     lanes = old["success"].size
     assert new["success"].size == lanes
     diff = differing(old, new)
     explained = EXPLAINED.get(config.key, {})
-    differ = np.arange(80_000)[checked][diff]  # lane numbers, as EXPLAINED has them
+    differ = np.arange(LANES)[checked][diff]  # lane numbers, as EXPLAINED has them
     unexplained = sorted(set(differ.tolist()) - set(explained))
     assert not unexplained, f"{len(unexplained)} lanes differ unexplained: {unexplained[:20]}"
     assert diff.size <= 0.001 * lanes
