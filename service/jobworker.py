@@ -1,6 +1,6 @@
 """The job worker: claims queued jobs and runs each with the run of its kind (:data:`RUNS`, by
-the kinds of :data:`service.records.JOB_KINDS`) — evolutions with :func:`worker.ga.evolve`,
-analyses with :func:`worker.analyses.run_analysis`.
+the ``run`` of the job's kind in :data:`service.store.KINDS`) — evolutions with
+:func:`worker.ga.evolve`, analyses with :func:`worker.analyses.run_analysis`.
 
 For each claimed evolution the worker
 
@@ -43,9 +43,10 @@ from types import TracebackType
 import numpy as np
 
 from service import identity
-from service.records import ANALYSIS_KINDS, EVOLUTION, Claim, JobStatus
+from service.records import Claim, JobStatus
 from service.settings import ServiceSettings
 from service.store import LeaseLostError, Store, utcnow
+from service.store.kinds import Run
 from worker.analyses import (
     AnalysisKind,
     AnalysisResult,
@@ -217,7 +218,7 @@ class JobWorker:
         lease, interval = self.settings.lease_seconds, self.settings.heartbeat_interval
         try:
             with _Heartbeat(self.store, claim, lease, interval) as beat:
-                result = RUNS[job.kind](self, claim, beat)
+                result = RUNS[self.store.kinds.named(job.kind).run](self, claim, beat)
             if beat.lost.is_set():
                 raise LeaseLostError(f"job {job.id}: the heartbeat lost the lease")
             return self.store.finish(claim, result.model_dump(mode="json")).status
@@ -273,10 +274,11 @@ class JobWorker:
             raise _StopRequestedError(cancelled=cancel)
 
 
-#: The run of each job kind: (worker, claim, heartbeat) -> the result the job stores.
-RUNS: dict[str, Callable[[JobWorker, Claim, _Heartbeat], AnalysisResult]] = {
-    EVOLUTION: JobWorker._evolve,
-    **dict.fromkeys(ANALYSIS_KINDS, JobWorker._analyse),
+#: The job worker's run of each :class:`~service.store.kinds.Run` (a job kind's ``run``):
+#: (worker, claim, heartbeat) -> the result the job stores.
+RUNS: dict[Run, Callable[[JobWorker, Claim, _Heartbeat], AnalysisResult]] = {
+    Run.EVOLVE: JobWorker._evolve,
+    Run.ANALYSE: JobWorker._analyse,
 }
 
 

@@ -25,13 +25,11 @@ class JobStatus(StrEnum):
         return self in (JobStatus.SUCCEEDED, JobStatus.FAILED, JobStatus.CANCELLED)
 
 
-#: The kind of an evolution job (SPEC §5).
+#: The kind of an evolution job (SPEC §5). Every job kind is registered in
+#: :data:`service.store.KINDS` (see :mod:`service.store.kinds`).
 EVOLUTION = "evolution"
 #: The kinds of the analysis jobs: those of :class:`worker.analyses.AnalysisKind`.
 ANALYSIS_KINDS: tuple[str, ...] = tuple(kind.value for kind in AnalysisKind)
-#: Every job kind (a job's ``kind``): the keys of the store's kind tables
-#: (:mod:`service.store.kinds`) and of the job worker's runs (:mod:`service.jobworker`).
-JOB_KINDS: tuple[str, ...] = (EVOLUTION, *ANALYSIS_KINDS)
 
 
 def is_analysis(kind: str) -> bool:
@@ -102,8 +100,8 @@ class Job:
     """A job as stored: the queue's fields (its ``jobs`` row and attempts) and what its kind's
     own table says (:class:`Detail`).
 
-    kind: one of :data:`JOB_KINDS`. settings: the job's payload, ``EvolutionSettings.to_dict()``
-    for an evolution, ``AnalysisSpec.to_dict()`` for an analysis.
+    kind: a name of :data:`service.store.KINDS`. settings: the job's payload,
+    ``EvolutionSettings.to_dict()`` for an evolution, ``AnalysisSpec.to_dict()`` for an analysis.
     """
 
     id: str
@@ -148,8 +146,9 @@ class Job:
 
 class JobVersion(NamedTuple):
     """What changes whenever a job's public record does: every write of the store changes its
-    status, its attempt count, its generations done (an evolution's; 0 for an analysis) or its
-    cancel request, and ``updated_at`` (a heartbeat only this). ``kind`` never changes."""
+    status, its attempt count, its progress (``generations_done``: an evolution's generations
+    done, 1 for an analysis once it has its result) or its cancel request, and ``updated_at``
+    (a heartbeat only this). ``kind`` never changes."""
 
     updated_at: datetime
     status: JobStatus

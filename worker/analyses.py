@@ -14,6 +14,12 @@
 An analysis is an :class:`AnalysisSpec` (frozen; JSON round trip with :meth:`AnalysisSpec.to_dict`
 and :meth:`AnalysisSpec.from_dict`); :func:`run_analysis` runs it and returns its typed result
 (:mod:`worker.results`).
+
+Each kind is declared once, as an :class:`Analysis` in :data:`ANALYSES` (the one registry of the
+analysis kinds): its result model, its run, its work budget (the lanes of its runner batches),
+its figure and the spec options only it takes. The service makes one job kind of each
+(:mod:`service.store.analyses`).
+
 Grid evaluations go through a :class:`worker.runners.LaneRunner` (all batches of an analysis in
 one run, so on Ray they share the cluster); trajectories are single lanes and run in-process with
 :func:`sim.trace`. Per-start arrays are nested lists of shape A × K (row i = ``grid.angles[i]``).
@@ -27,9 +33,9 @@ a failed start: t_max or max_episodes), ``grid`` ({"angles": [deg], "stiffness":
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, replace
-from typing import Any
+from typing import TYPE_CHECKING, Any, Generic, TypeVar
 
 import numpy as np
 
@@ -41,6 +47,7 @@ from worker.results import (
     AblationVariant,
     AnalysisKind,
     AnalysisResult,
+    AnalysisResultBase,
     GridValues,
     StabilityMapResult,
     StepSweepResult,
@@ -50,7 +57,10 @@ from worker.results import (
 from worker.runners import LaneRunner
 from worker.settings import from_json_dict, to_json_dict
 
-__all__ = ["AnalysisKind", "AnalysisResult", "AnalysisSpec", "run_analysis"]
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+__all__ = ["ANALYSES", "Analysis", "AnalysisKind", "AnalysisResult", "AnalysisSpec", "run_analysis"]
 
 MAX_STEP_HEIGHTS = 40
 MAX_STARTS = 12
@@ -108,20 +118,13 @@ class AnalysisSpec:
                 "an analysis runs on one terrain: give scenario.step_height, not "
                 "scenario.step_heights (a step sweep takes its heights in step_heights)"
             )
-        if self.kind == AnalysisKind.STEP_SWEEP:
-            if not 1 <= len(self.step_heights) <= MAX_STEP_HEIGHTS:
-                raise ValueError(f"step_sweep needs 1 to {MAX_STEP_HEIGHTS} step heights")
-            if not all(np.isfinite(self.step_heights)):
-                raise ValueError("step heights must be finite")
-        elif self.step_heights:
-            raise ValueError(f"step_heights is an option of step_sweep, not of {self.kind}")
-        if self.kind == AnalysisKind.TRAJECTORY:
-            if not 1 <= len(self.starts) <= MAX_STARTS:
-                raise ValueError(f"trajectory needs 1 to {MAX_STARTS} starts")
-            for start in self.starts:
-                _check_start(start)
-        elif self.starts:
-            raise ValueError(f"starts is an option of trajectory, not of {self.kind}")
+        for owner in ANALYSES.values():  # each option is checked by the kind that takes it
+            for option, check in owner.options.items():
+                value = getattr(self, option)
+                if owner.kind == self.kind:
+                    check(value)
+                elif value:
+                    raise ValueError(f"{option} is an option of {owner.kind}, not of {self.kind}")
 
     @property
     def genes(self) -> np.ndarray:
@@ -173,7 +176,8 @@ def _check_start(start: tuple[float, float]) -> None:
 
 def run_analysis(spec: AnalysisSpec, runner: LaneRunner) -> AnalysisResult:
     """Run ``spec``; its result (see the module docstring)."""
-    return _ANALYSES[spec.kind](spec, runner)
+    result: AnalysisResult = ANALYSES[spec.kind].run(spec, runner)
+    return result
 
 
 def _common(spec: AnalysisSpec) -> dict[str, Any]:
@@ -326,9 +330,127 @@ def _thin(n: int, most: int) -> np.ndarray:
     return np.unique(np.linspace(0, n - 1, most).round().astype(int))
 
 
-_ANALYSES: dict[AnalysisKind, Callable[[AnalysisSpec, LaneRunner], AnalysisResult]] = {
-    AnalysisKind.STABILITY_MAP: _stability_map,
-    AnalysisKind.STEP_SWEEP: _step_sweep,
-    AnalysisKind.ABLATION: _ablation,
-    AnalysisKind.TRAJECTORY: _trajectory,
+def _check_step_heights(heights: tuple[float, ...]) -> None:
+    if not 1 <= len(heights) <= MAX_STEP_HEIGHTS:
+        raise ValueError(f"step_sweep needs 1 to {MAX_STEP_HEIGHTS} step heights")
+    if not all(np.isfinite(heights)):
+        raise ValueError("step heights must be finite")
+
+
+def _check_starts(starts: tuple[tuple[float, float], ...]) -> None:
+    if not 1 <= len(starts) <= MAX_STARTS:
+        raise ValueError(f"trajectory needs 1 to {MAX_STARTS} starts")
+    for start in starts:
+        _check_start(start)
+
+
+def map_batches(grid: sim.Grid, adapting: bool) -> list[int]:
+    """The runner batches of a stability map: the rule set over the grid and, for an adapting
+    one, the non-adapting model over the same grid (lanes per batch)."""
+    return [grid.size, grid.size] if adapting else [grid.size]
+
+
+# The batches of each kind's run (lanes per runner batch; worker.budget turns them into its
+# budget) and its figure (worker.plots; Matplotlib is imported only when a figure is drawn).
+
+
+def _stability_map_batches(spec: AnalysisSpec) -> list[int]:
+    return map_batches(spec.grid, spec.genome is not None)
+
+
+def _step_sweep_batches(spec: AnalysisSpec) -> list[int]:
+    return [spec.grid.size] * (2 * len(spec.step_heights))
+
+
+def _ablation_batches(spec: AnalysisSpec) -> list[int]:
+    return [spec.grid.size] * len(ABLATION_VARIANTS)
+
+
+def _trajectory_batches(spec: AnalysisSpec) -> list[int]:
+    return [spec.grid.size] + [1] * len(spec.starts)
+
+
+def _stability_map_figure(result: StabilityMapResult) -> Figure:
+    from worker.plots.maps import stability_map_figure
+
+    return stability_map_figure(result)
+
+
+def _step_sweep_figure(result: StepSweepResult) -> Figure:
+    from worker.plots.curves import step_sweep_figure
+
+    return step_sweep_figure(result)
+
+
+def _ablation_figure(result: AblationResult) -> Figure:
+    from worker.plots.maps import ablation_figure
+
+    return ablation_figure(result)
+
+
+def _trajectory_figure(result: TrajectoryResult) -> Figure:
+    from worker.plots.trajectories import trajectory_figure
+
+    return trajectory_figure(result)
+
+
+R = TypeVar("R", bound=AnalysisResultBase)
+
+
+@dataclass(frozen=True)
+class Analysis(Generic[R]):
+    """One analysis kind: everything of it that is not shared by all (a row of
+    :data:`ANALYSES`).
+
+    result: its result model (:mod:`worker.results`, a member of its ``AnalysisResult``
+    union). run: computes it with a lane runner. batches: the lanes of each runner batch the run
+    makes, the kind's work budget (:func:`worker.budget.analysis_budget`). figure: draws a
+    result (:mod:`worker.plots`). options: the :class:`AnalysisSpec` fields only this kind takes,
+    each with the check of its value (every other kind refuses a non-empty one).
+    """
+
+    kind: AnalysisKind
+    result: type[R]
+    run: Callable[[AnalysisSpec, LaneRunner], R]
+    batches: Callable[[AnalysisSpec], list[int]]
+    figure: Callable[[R], Figure]
+    options: Mapping[str, Callable[[Any], None]] = field(default_factory=dict)
+
+
+#: Every analysis kind, declared once: the one registry the runs, budgets, figures, the spec's
+#: options and the service's job kinds read (one entry per :class:`AnalysisKind`, in its order).
+ANALYSES: dict[AnalysisKind, Analysis[Any]] = {
+    analysis.kind: analysis
+    for analysis in (
+        Analysis(
+            AnalysisKind.STABILITY_MAP,
+            result=StabilityMapResult,
+            run=_stability_map,
+            batches=_stability_map_batches,
+            figure=_stability_map_figure,
+        ),
+        Analysis(
+            AnalysisKind.STEP_SWEEP,
+            result=StepSweepResult,
+            run=_step_sweep,
+            batches=_step_sweep_batches,
+            figure=_step_sweep_figure,
+            options={"step_heights": _check_step_heights},
+        ),
+        Analysis(
+            AnalysisKind.ABLATION,
+            result=AblationResult,
+            run=_ablation,
+            batches=_ablation_batches,
+            figure=_ablation_figure,
+        ),
+        Analysis(
+            AnalysisKind.TRAJECTORY,
+            result=TrajectoryResult,
+            run=_trajectory,
+            batches=_trajectory_batches,
+            figure=_trajectory_figure,
+            options={"starts": _check_starts},
+        ),
+    )
 }

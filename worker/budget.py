@@ -26,7 +26,7 @@ import math
 from dataclasses import dataclass
 
 import sim
-from worker.analyses import ABLATION_VARIANTS, AnalysisKind, AnalysisSpec
+from worker.analyses import ANALYSES, AnalysisSpec, map_batches
 from worker.settings import EvolutionSettings
 
 #: Peak memory of one lane in a kernel call and its outcome, bytes: an upper bound (measured:
@@ -71,36 +71,16 @@ def _budget(batches: list[int], problem: sim.Problem) -> Budget:
     )
 
 
-def _map_batches(grid: sim.Grid, adapting: bool) -> list[int]:
-    """A stability map: the rule set over the grid and, for an adapting one, the
-    non-adapting model over the same grid."""
-    return [grid.size, grid.size] if adapting else [grid.size]
-
-
 def evolution_budget(settings: EvolutionSettings) -> Budget:
     """An evolution: every generation's population over its terrains × the grid, then the
     final map (on one terrain)."""
     generation = sim.lane_count(settings.population, settings.grid, settings.scenario.terrains)
-    batches = [generation] * settings.generations + _map_batches(settings.grid, True)
+    batches = [generation] * settings.generations + map_batches(settings.grid, True)
     return _budget(batches, settings.problem())
 
 
 def analysis_budget(spec: AnalysisSpec) -> Budget:
-    """An analysis: its batches over the grid (``worker.analyses``) — a map (with the
-    non-adapting one), two maps per step height, four ablation variants, or the non-adapting map
-    and one lane per trajectory start."""
-    grid = spec.grid
-    batches = {
-        AnalysisKind.STABILITY_MAP: _map_batches(grid, spec.genome is not None),
-        AnalysisKind.STEP_SWEEP: [grid.size] * (2 * len(spec.step_heights)),
-        AnalysisKind.ABLATION: [grid.size] * len(ABLATION_VARIANTS),
-        AnalysisKind.TRAJECTORY: [grid.size] + [1] * len(spec.starts),
-    }[spec.kind]
-    return _budget(batches, spec.problem())
-
-
-def budget_of(settings: EvolutionSettings | AnalysisSpec) -> Budget:
-    """The budget of an evolution's settings or of an analysis's spec."""
-    if isinstance(settings, AnalysisSpec):
-        return analysis_budget(settings)
-    return evolution_budget(settings)
+    """An analysis: its batches over the grid (its kind's ``batches`` in
+    :data:`worker.analyses.ANALYSES`) — a map (with the non-adapting one), two maps per step
+    height, four ablation variants, or the non-adapting map and one lane per trajectory start."""
+    return _budget(ANALYSES[spec.kind].batches(spec), spec.problem())

@@ -23,7 +23,7 @@ from service.api.polling import (
     WaitQuery,
     record_response,
 )
-from service.records import EVOLUTION, Generation, Job, JobStatus, is_analysis
+from service.records import EVOLUTION, Generation, Job, JobStatus
 from service.schemas.analyses import AnalysisCreate
 from service.schemas.common import KEY_PATTERN, MAX_OFFSET, Responses, responses
 from service.schemas.fingerprint import fingerprint
@@ -40,9 +40,8 @@ from service.schemas.jobs import (
     JobsPublic,
     ProgressPublic,
 )
-from service.store import JobNotFoundError, Store
+from service.store import KINDS, JobNotFoundError, Store
 from worker.analyses import AnalysisSpec
-from worker.budget import budget_of
 from worker.fitness import Criterion
 from worker.run import best_record
 from worker.settings import EvolutionSettings
@@ -140,7 +139,7 @@ def enqueue(
 
 def check_budget(settings: EvolutionSettings | AnalysisSpec, max_lane_steps: float) -> None:
     """422 naming the estimate and the limit when the work budget exceeds the limit."""
-    budget = budget_of(settings)
+    budget = KINDS.of(settings).budget(settings)
     if budget.lane_steps > max_lane_steps:
         unprocessable(
             ["body"],
@@ -294,9 +293,8 @@ def job_public(job: Job) -> JobPublic:
 
 
 def budget_public(job: Job) -> BudgetPublic:
-    """The work budget of a stored evolution or analysis."""
-    kind = AnalysisSpec if is_analysis(job.kind) else EvolutionSettings
-    return BudgetPublic.of(budget_of(kind.from_dict(job.settings)))
+    """The work budget of a stored job (its kind's)."""
+    return BudgetPublic.of(KINDS.named(job.kind).budget_of(job.settings))
 
 
 def queued_fields(job: Job) -> dict[str, Any]:

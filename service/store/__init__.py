@@ -2,10 +2,11 @@
 
 The queue is generic: :mod:`~service.store.jobs` (submit, read, list, cancel) and
 :mod:`~service.store.leases` (claim, heartbeat, end an attempt, requeue expired leases) know
-only the ``jobs`` table and reach a job kind's own table through its handler, registered in
-:mod:`~service.store.kinds` by :mod:`~service.store.evolutions` (also: record a generation) and
-:mod:`~service.store.analyses`. :mod:`~service.store.results` reads what evolutions recorded
-(checkpoints, generations, genomes). All on :mod:`~service.store.base` (errors, sessions) and
+only the ``jobs`` table and reach a job kind's own table through its handler. The job kinds
+(:mod:`~service.store.kinds`) are declared by :mod:`~service.store.evolutions` (also: record a
+generation) and :mod:`~service.store.analyses` and registered here, in :data:`KINDS`.
+:mod:`~service.store.results` reads what evolutions recorded (checkpoints, generations,
+genomes). All on :mod:`~service.store.base` (errors, sessions) and
 :mod:`~service.store.convert` (rows → records).
 
 Every method is one transaction. Writes on SQLite begin with ``BEGIN IMMEDIATE`` (see
@@ -27,7 +28,7 @@ from __future__ import annotations
 
 from service import db
 from service.queue import RetryStrategy
-from service.store import analyses as analyses  # registers the analysis kinds
+from service.store import analyses, evolutions
 from service.store.base import (
     IdempotencyConflictError,
     IllegalTransitionError,
@@ -40,10 +41,12 @@ from service.store.base import (
 )
 from service.store.evolutions import EvolutionsMixin
 from service.store.jobs import JobsMixin
+from service.store.kinds import Kinds
 from service.store.leases import LeasesMixin
 from service.store.results import ResultsMixin
 
 __all__ = [
+    "KINDS",
     "IdempotencyConflictError",
     "IllegalTransitionError",
     "JobFinishedError",
@@ -55,9 +58,14 @@ __all__ = [
     "utcnow",
 ]
 
+#: Every job kind, by name: the one place a kind is registered (see :mod:`.kinds`).
+KINDS = Kinds(evolutions.KIND, *analyses.KINDS)
+
 
 class Store(JobsMixin, LeasesMixin, EvolutionsMixin, ResultsMixin):
     """Jobs, their attempts, generations, checkpoints and genomes in one database."""
+
+    kinds = KINDS
 
     @classmethod
     def open(cls, url: str, *, retry: RetryStrategy | None = None) -> Store:

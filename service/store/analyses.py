@@ -1,18 +1,19 @@
-"""Analyses: the table of the analysis kinds (one handler per kind of
-:class:`worker.analyses.AnalysisKind`): an analysis's mode and, once it succeeded, its result.
-An analysis is one step: it has done it once it has a result."""
+"""Analyses: one job kind per analysis kind (:data:`KINDS`, from :data:`worker.analyses.ANALYSES`)
+and their table: an analysis's mode and, once it succeeded, its result. An analysis is one step:
+it has done it once it has a result."""
 
 from __future__ import annotations
 
 from typing import Any
 
-from sqlalchemy import ColumnElement, select, update
+from sqlalchemy import ColumnElement, case, exists, select, update
 from sqlalchemy.orm import Session
 
 from service.models import AnalysisRow, JobRow
 from service.records import Detail
-from service.store.kinds import KindTable, Payload, register
-from worker.analyses import AnalysisKind, AnalysisSpec
+from service.store.kinds import JobKind, KindTable, Payload, Run
+from worker.analyses import ANALYSES, AnalysisKind, AnalysisSpec
+from worker.budget import analysis_budget
 
 
 class AnalysisTable(KindTable):
@@ -47,6 +48,10 @@ class AnalysisTable(KindTable):
         )
         return 0 if tx.scalar(result) is None else 1
 
+    def done(self) -> ColumnElement[int]:
+        result = exists().where(AnalysisRow.job_id == JobRow.id, AnalysisRow.result.is_not(None))
+        return case((result, 1), else_=0)
+
     def succeed(self, tx: Session, job_id: str, result: dict[str, Any] | None) -> None:
         tx.execute(
             update(AnalysisRow)
@@ -63,5 +68,14 @@ def _detail(row: AnalysisRow) -> Detail:
                   result=result)  # fmt: skip
 
 
-for _kind in AnalysisKind:
-    register(_kind.value, AnalysisTable(_kind))
+#: The analysis job kinds, one per analysis kind, in its order.
+KINDS = tuple(
+    JobKind(
+        name=kind.value,
+        payload=AnalysisSpec,
+        table=AnalysisTable(kind),
+        budget=analysis_budget,
+        run=Run.ANALYSE,
+    )
+    for kind in ANALYSES
+)

@@ -7,7 +7,7 @@ import re
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from datetime import UTC, datetime, timedelta
-from typing import Any
+from typing import Any, ClassVar
 from uuid import uuid4
 
 from sqlalchemy import Engine, Executable, Row, select, update
@@ -22,7 +22,7 @@ from service.models import AttemptRow, JobRow, UTCDateTime
 from service.queue import RetryStrategy, can_move
 from service.records import Claim, Job, JobStatus
 from service.store.convert import job_of
-from service.store.kinds import by_table, table_for
+from service.store.kinds import Kinds
 
 
 class StoreError(Exception):
@@ -128,6 +128,9 @@ class StoreBase:
     clock (tests move time on with it instead of waiting; it is zero otherwise).
     """
 
+    #: The job kinds the store knows, by name (:data:`service.store.KINDS`).
+    kinds: ClassVar[Kinds]
+
     def __init__(
         self,
         engine: Engine,
@@ -196,13 +199,13 @@ class StoreBase:
         per table, not per job)."""
         attempts = self._attempts(tx, [row.id for row in rows])
         details = {}
-        for table, job_ids in by_table((row.id, row.kind) for row in rows).items():
+        for table, job_ids in self.kinds.by_table((row.id, row.kind) for row in rows).items():
             details.update(table.details(tx, job_ids))
         return [job_of(row, attempts.get(row.id, []), details[row.id]) for row in rows]
 
     def _progress(self, tx: Session, row: JobRow) -> int:
         """How far the job got, by its kind (what an attempt starts and ends at)."""
-        return table_for(row.kind).progress(tx, row.id)
+        return self.kinds.named(row.kind).table.progress(tx, row.id)
 
     def _attempts(self, tx: Session, job_ids: list[str]) -> dict[str, list[AttemptRow]]:
         rows = tx.scalars(

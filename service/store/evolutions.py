@@ -1,6 +1,6 @@
-"""Evolutions: the ``evolution`` kind's table (mode, criterion, progress, best so far, the map
-of the final best) and what an evolution records per generation, in one transaction: its
-statistics, checkpoint and genomes."""
+"""Evolutions: the ``evolution`` job kind (:data:`KIND`), its table (mode, criterion, progress,
+best so far, the map of the final best) and what an evolution records per generation, in one
+transaction: its statistics, checkpoint and genomes."""
 
 from __future__ import annotations
 
@@ -15,7 +15,8 @@ from sqlalchemy.orm import Session
 from service.models import CheckpointRow, EvolutionRow, GenerationRow, GenomeRow, JobRow
 from service.records import EVOLUTION, BestSoFar, Claim, Detail
 from service.store.base import LeaseLostError, StoreBase, fenced, rowcount
-from service.store.kinds import KindTable, Payload, register
+from service.store.kinds import JobKind, KindTable, Payload, Run
+from worker.budget import evolution_budget
 from worker.results import terrain_figures
 from worker.settings import EvolutionSettings
 from worker.state import GAState
@@ -56,6 +57,10 @@ class EvolutionTable(KindTable):
         done = tx.scalar(select(EvolutionRow.generations_done).where(EvolutionRow.job_id == job_id))
         return int(done or 0)
 
+    def done(self) -> ColumnElement[int]:
+        done = select(EvolutionRow.generations_done).where(EvolutionRow.job_id == JobRow.id)
+        return done.scalar_subquery()
+
     def succeed(self, tx: Session, job_id: str, result: dict[str, Any] | None) -> None:
         tx.execute(
             update(EvolutionRow)
@@ -86,7 +91,14 @@ def _detail(row: EvolutionRow) -> Detail:
     )
 
 
-register(EVOLUTION, EvolutionTable())
+#: The evolution job kind: the GA evolving rule sets, generation by generation.
+KIND = JobKind(
+    name=EVOLUTION,
+    payload=EvolutionSettings,
+    table=EvolutionTable(),
+    budget=evolution_budget,
+    run=Run.EVOLVE,
+)
 
 
 class EvolutionsMixin(StoreBase):

@@ -4,11 +4,12 @@ from __future__ import annotations
 
 from collections.abc import Collection
 from datetime import datetime
+from functools import cached_property
 
-from sqlalchemy import ColumnElement, bindparam, func, or_, select
+from sqlalchemy import ColumnElement, Executable, bindparam, case, func, or_, select
 from sqlalchemy.exc import IntegrityError
 
-from service.models import EvolutionRow, IdempotencyKeyRow, JobRow
+from service.models import IdempotencyKeyRow, JobRow
 from service.records import Job, JobStatus, JobVersion
 from service.store.base import (
     IdempotencyConflictError,
@@ -20,26 +21,26 @@ from service.store.base import (
     move,
     new_job_id,
 )
-from service.store.kinds import REGISTRY, Payload, kind_of, table_for
-
-#: The columns of a :class:`JobVersion`, by job id: one query (an evolution's generations done
-#: by a join on its primary key; none for the other kinds).
-_VERSION = (
-    select(
-        JobRow.updated_at,
-        JobRow.status,
-        JobRow.attempts,
-        func.coalesce(EvolutionRow.generations_done, 0),
-        JobRow.cancel_requested,
-        JobRow.kind,
-    )
-    .outerjoin(EvolutionRow, EvolutionRow.job_id == JobRow.id)
-    .where(JobRow.id == bindparam("job_id"))
-)
+from service.store.kinds import Payload
 
 
 class JobsMixin(StoreBase):
     """Submitting, reading and cancelling jobs."""
+
+    @cached_property
+    def _version(self) -> Executable:
+        """The columns of a :class:`JobVersion`, by job id: one query (the progress from the
+        job's kind's table, :meth:`~service.store.kinds.KindTable.done`)."""
+        tables = self.kinds.tables()
+        done = case(*((JobRow.kind.in_(names), t.done()) for t, names in tables.items()), else_=0)
+        return select(
+            JobRow.updated_at,
+            JobRow.status,
+            JobRow.attempts,
+            done,
+            JobRow.cancel_requested,
+            JobRow.kind,
+        ).where(JobRow.id == bindparam("job_id"))
 
     def create_job(
         self,
@@ -53,7 +54,7 @@ class JobsMixin(StoreBase):
         """Queue a job of the kind whose handler accepts ``payload`` (an ``EvolutionSettings``:
         an evolution, an ``AnalysisSpec``: an analysis, see :mod:`service.store.kinds`); returns
         the job and whether it is new (False: the job the idempotency key created earlier)."""
-        kind = kind_of(payload)
+        kind = self.kinds.of(payload)
         for _ in range(3):
             try:
                 with self._writing() as tx:
@@ -63,10 +64,10 @@ class JobsMixin(StoreBase):
                             if earlier.fingerprint != fingerprint:
                                 raise IdempotencyConflictError(idempotency_key)
                             return self._job(tx, earlier.job_id), False
-                    row = _new_job_row(kind, payload, priority, name, self._now(tx))
+                    row = _new_job_row(kind.name, payload, priority, name, self._now(tx))
                     tx.add(row)
                     tx.flush()
-                    table_for(kind).create(tx, row.id, payload)
+                    kind.table.create(tx, row.id, payload)
                     if idempotency_key is not None:
                         tx.add(
                             IdempotencyKeyRow(
@@ -91,7 +92,7 @@ class JobsMixin(StoreBase):
         """The job's version (one small query; :class:`JobNotFoundError` for no such job)."""
         if not is_job_id(job_id):
             raise JobNotFoundError(job_id)
-        row = self._peek(_VERSION, job_id=job_id)
+        row = self._peek(self._version, job_id=job_id)
         if row is None:
             raise JobNotFoundError(job_id)
         return JobVersion._make(row)
@@ -112,8 +113,8 @@ class JobsMixin(StoreBase):
         if status is not None:
             where.append(JobRow.status == status)
         if mode is not None:
-            tables = {REGISTRY[k].row: REGISTRY[k] for k in (REGISTRY if kinds is None else kinds)}
-            where.append(or_(*(table.with_mode(mode) for table in tables.values())))
+            tables = self.kinds.tables(kinds)
+            where.append(or_(*(table.with_mode(mode) for table in tables)))
         with self._reading() as tx:
             count = tx.scalar(select(func.count()).select_from(JobRow).where(*where)) or 0
             rows = list(

@@ -16,7 +16,6 @@ from service.models import AttemptRow, JobRow
 from service.queue import failure_streak
 from service.records import AttemptOutcome, Claim, Job, JobStatus
 from service.store.base import LeaseLostError, StoreBase, fenced, move, moving, rowcount
-from service.store.kinds import table_for
 
 
 class LeasesMixin(StoreBase):
@@ -119,7 +118,7 @@ class LeasesMixin(StoreBase):
             if row is None:
                 raise LeaseLostError(f"job {claim.job.id}: attempt {claim.attempt} is not current")
             if status == JobStatus.SUCCEEDED and result is not None:
-                table_for(row.kind).succeed(tx, row.id, result)
+                self.kinds.named(row.kind).table.succeed(tx, row.id, result)
             self._close_attempt(tx, row, outcome, now, error)
             self._settle(tx, row, status, now, error)
             return self._job(tx, row.id)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sim
 from worker.analyses import AnalysisKind, AnalysisSpec
-from worker.budget import BYTES_PER_LANE, budget_of
+from worker.budget import BYTES_PER_LANE, analysis_budget, evolution_budget
 from worker.settings import EvolutionSettings
 
 GENOME = (0, 1, 0, 0.93, 0.4, 0, 1, 1, 0.04, 0.72)
@@ -15,7 +15,7 @@ def test_paper_scale_evolutions() -> None:
     """SPEC §5: 50 genomes × 1,600 starts × 100 generations, t_max 100 s at dt 1 ms; the final
     map adds 2 × 1,600 lanes; offline runs up to 100 episodes of 100,000 steps."""
     for mode, steps in (("online", 100_000), ("offline", 100 * 100_000)):
-        budget = budget_of(EvolutionSettings(mode=mode))
+        budget = evolution_budget(EvolutionSettings(mode=mode))
         assert budget.lanes == 50 * 1600 * 100 + 2 * 1600
         assert budget.steps_per_lane == steps
         assert budget.lane_steps == (50 * 1600 * 100 + 3200) * steps
@@ -27,17 +27,17 @@ def test_steps_round_up_and_follow_the_scenario() -> None:
     settings = EvolutionSettings(
         generations=3, population=6, grid=SMALL, scenario=sim.Scenario(t_max=1.0, dt=0.003)
     )
-    budget = budget_of(settings)
+    budget = evolution_budget(settings)
     assert budget.steps_per_lane == 334  # 333.3 steps of 3 ms: the last one is taken too
     assert budget.lanes == 3 * 6 * 20 + 2 * 20
-    offline = budget_of(EvolutionSettings(mode="offline", rules=sim.Rules(max_episodes=7)))
+    offline = evolution_budget(EvolutionSettings(mode="offline", rules=sim.Rules(max_episodes=7)))
     assert offline.steps_per_lane == 7 * 100_000
 
 
 def test_a_terrain_set_counts_every_terrain_of_every_generation() -> None:
     """4 terrains: each genome runs 4 × 20 lanes a generation; the final map stays on one."""
     scenario = sim.Scenario(t_max=1.0, dt=0.003, step_heights=(0, -0.5, -1, -2.5))
-    budget = budget_of(
+    budget = evolution_budget(
         EvolutionSettings(generations=3, population=6, grid=SMALL, scenario=scenario)
     )
     assert budget.lanes == 3 * 6 * 4 * 20 + 2 * 20
@@ -46,7 +46,7 @@ def test_a_terrain_set_counts_every_terrain_of_every_generation() -> None:
 
 def test_a_large_generation_is_held_in_bounded_calls() -> None:
     huge = sim.Grid(sim.Axis(20, 90, 200), sim.Axis(2000, 80_000, 200))
-    budget = budget_of(EvolutionSettings(population=500, grid=huge, generations=1))
+    budget = evolution_budget(EvolutionSettings(population=500, grid=huge, generations=1))
     assert budget.lanes == 500 * 40_000 + 2 * 40_000
     assert budget.lanes_per_call == sim.LANES_PER_CALL < 500 * 40_000
 
@@ -64,9 +64,11 @@ def test_analyses_count_their_batches() -> None:
         (spec(kind=AnalysisKind.TRAJECTORY, genome=GENOME, starts=((70, 2e4), (60, 3e4))), 22),
     ]
     for analysis, lanes in cases:
-        budget = budget_of(analysis)
+        budget = analysis_budget(analysis)
         assert (budget.lanes, budget.steps_per_lane) == (lanes, steps), analysis.kind
         assert budget.lanes_per_call == 20  # one batch: the grid
         assert budget.lane_steps == lanes * steps
-    offline = budget_of(AnalysisSpec(kind=AnalysisKind.ABLATION, mode="offline", genome=GENOME))
+    offline = analysis_budget(
+        AnalysisSpec(kind=AnalysisKind.ABLATION, mode="offline", genome=GENOME)
+    )
     assert offline.lane_steps == 4 * 1600 * 100 * 100_000

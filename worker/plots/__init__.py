@@ -14,12 +14,12 @@ size, format, colours and helpers they share.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
-from typing import Any
+from collections.abc import Sequence
 
 from matplotlib.figure import Figure
 
 from sim.params import RecoveryUnit
+from worker.analyses import ANALYSES
 from worker.fitness import Criterion
 from worker.plots.common import (
     BASELINE_EDGE_COLOR,
@@ -37,7 +37,7 @@ from worker.plots.common import (
 from worker.plots.curves import fitness_figure, step_sweep_figure, step_sweeps_figure
 from worker.plots.maps import ablation_figure, stability_map_figure
 from worker.plots.trajectories import trajectory_figure
-from worker.results import AnalysisKind, AnalysisResult, GenerationStats, StepSweepResult
+from worker.results import AnalysisResult, GenerationStats, StepSweepResult
 
 __all__ = [
     "BASELINE_EDGE_COLOR",
@@ -63,17 +63,11 @@ __all__ = [
     "trajectory_figure",
 ]
 
-_BUILDERS: dict[AnalysisKind, Callable[[Any], Figure]] = {
-    AnalysisKind.STABILITY_MAP: stability_map_figure,
-    AnalysisKind.STEP_SWEEP: step_sweep_figure,
-    AnalysisKind.ABLATION: ablation_figure,
-    AnalysisKind.TRAJECTORY: trajectory_figure,
-}
-
 
 def analysis_figure(result: AnalysisResult) -> Figure:
-    """The figure of an analysis result, by its ``kind``."""
-    return _BUILDERS[result.kind](result)
+    """The figure of an analysis result: its kind's (:data:`worker.analyses.ANALYSES`)."""
+    figure: Figure = ANALYSES[result.kind].figure(result)
+    return figure
 
 
 def analysis_plot(result: AnalysisResult, fmt: PlotFormat | str = PlotFormat.PNG) -> bytes:
