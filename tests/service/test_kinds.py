@@ -64,17 +64,20 @@ def test_every_job_kind_has_all_its_parts() -> None:
 
 def test_every_analysis_kind_has_all_its_parts() -> None:
     """Each analysis kind's result model is in the results' union (with its own ``kind``), its
-    options are fields of the spec (refused by the other kinds) and its batches are its
-    budget; tests/worker/test_plots.py draws each kind's figure."""
+    options are fields of the spec (refused by the other kinds; every field that is empty by
+    default is one kind's option) and its batches are its budget; tests/worker/test_plots.py
+    draws each kind's figure."""
     assert list(ANALYSES) == list(AnalysisKind)
     (union, *_) = get_args(AnalysisResult)
     assert {analysis.result for analysis in ANALYSES.values()} == set(get_args(union))
-    spec_fields = {f.name for f in fields(AnalysisSpec)}
+    # the spec's fields that are empty by default are the kinds' options, each of one kind
+    options = [option for analysis in ANALYSES.values() for option in analysis.options]
+    empty = {f.name for f in fields(AnalysisSpec) if f.default == ()}
+    assert sorted(options) == sorted(empty) and set(options) <= set(OPTION_EXAMPLES)
     for kind, analysis in ANALYSES.items():
         assert analysis.kind == kind
         assert analysis.result.model_fields["kind"].annotation == Literal[kind]
         assert callable(analysis.run) and callable(analysis.figure)
-        assert set(analysis.options) <= spec_fields & set(OPTION_EXAMPLES)
         spec = example(KINDS[kind.value])
         batches = analysis.batches(spec)
         assert batches and all(lanes > 0 for lanes in batches)
