@@ -16,16 +16,15 @@ RUN apt-get update \
     && apt-get install -y --no-install-recommends curl \
     && rm -rf /var/lib/apt/lists/*
 
-# The dependencies first, read from pyproject.toml alone: a change of the code reuses this layer.
-COPY pyproject.toml /src/
+# The dependencies first, at the versions and hashes of the runtime lock (`make lock` writes it):
+# a change of the code reuses this layer.
+COPY requirements-lock.txt /src/
 RUN python3 -m venv /opt/slipevo \
     && pip install --upgrade pip \
-    && python3 -c 'import tomllib; print(*tomllib.load(open("/src/pyproject.toml", "rb"))["project"]["dependencies"], sep="\n")' > /tmp/requirements.txt \
-    && pip install -r /tmp/requirements.txt \
-    && rm /tmp/requirements.txt
+    && pip install --require-hashes -r /src/requirements-lock.txt
 
 # The project as pyproject.toml describes it (its packages and the `slipevo` console script).
-COPY README.md /src/
+COPY pyproject.toml README.md /src/
 COPY sim /src/sim
 COPY worker /src/worker
 COPY service /src/service
