@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import oracle
 import pytest
 from typer.testing import CliRunner
 
@@ -39,14 +40,15 @@ def test_json_equals_an_independent_evaluation(runner: CliRunner, mode: str) -> 
     assert code == 0, err
     (line,) = out.splitlines()
     record = json.loads(line)
-    scenario = sim.Scenario(t_max=10)
-    ev = sim.evaluate(sim.genome.parse(GENOME), mode, grid=CLI_GRID, scenario=scenario)
-    assert record["genome"] == [1, 0, 1, 0.5, 0.3, 1, 0, 1, 0.5, 0.5]
+    genome = [1, 0, 1, 0.5, 0.3, 1, 0, 1, 0.5, 0.5]
+    # the reference model of tests/sim, lane by lane: not the kernel the CLI runs
+    ev = oracle.expected(genome, mode, CLI_GRID, sim.Scenario(t_max=10))
+    assert record["genome"] == genome
     assert record["rendering"] == sim.genome.render(sim.genome.parse(GENOME))
     assert record["mode"] == mode
-    assert record["success_rate"] == float(ev.success_rate[0])
-    assert record["mean_recovery"] == float(ev.mean_recovery[0])
-    assert record["successes"] == int(ev.success.sum())
+    assert record["successes"] == int(ev.success.sum()) > 0
+    assert record["success_rate"] == ev.success_rate
+    assert record["mean_recovery"] == pytest.approx(ev.mean_recovery, abs=1e-6)
     assert record["starts"] == 25
     assert record["recovery_unit"] == ("episodes" if mode == "offline" else "seconds")
     assert record["grid"] == {

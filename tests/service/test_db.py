@@ -65,7 +65,17 @@ def test_concurrent_upgrades_of_a_new_database(database_url: str) -> None:
     for thread in threads:
         thread.join(60)
     assert not any(thread.is_alive() for thread in threads), "the migrations are stuck"
-    assert errors == []
+    assert errors == []  # db.upgrade serialises them: every one succeeds, none fails
+    engine = db.make_engine(database_url)
+    try:
+        db.check_schema(engine)  # what the service and its workers demand before they start
+        with engine.connect() as connection:
+            versions = connection.execute(text("SELECT version_num FROM alembic_version")).all()
+            assert [row[0] for row in versions] == [db.head_revision()]  # one schema, at head
+            assert compare_metadata(MigrationContext.configure(connection), Base.metadata) == []
+            assert set(inspect(connection).get_table_names()) >= TABLES
+    finally:
+        engine.dispose()
 
 
 def test_the_database_refuses_an_unknown_status(

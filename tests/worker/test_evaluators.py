@@ -101,9 +101,13 @@ def test_cache_key_ignores_the_sign_of_zero(genomes: np.ndarray, small_grid: sim
     cached = CachingEvaluator(counting)
     one = genomes[:1].copy()
     one[0, [0, 1, 2, 5, 6, 7]] = 0.0
+    negated = one.copy()
+    negated[one == 0] = -0.0  # same genome, zeros negated
+    assert np.signbit(negated[0, [0, 1, 2, 5, 6, 7]]).all() and np.array_equal(negated, one)
     cached.evaluate(one)
-    cached.evaluate(-0.0 * (one == 0) + one)  # same genome, zeros negated
+    cached.evaluate(negated)
     assert len(counting.calls) == 1
+    assert (cached.misses, cached.hits) == (1, 1)
 
 
 def test_empty_input(small_grid: sim.Grid) -> None:
