@@ -1,5 +1,6 @@
-"""The four analyses on a small grid, against independent expectations: ``sim.evaluate`` with
-the corresponding settings, the GA's fitness, and physical facts of the ablated rules."""
+"""The four analyses on a small grid, against independent expectations: the reference model of
+tests/sim (``oracle``, lane by lane from SPEC.md, not the kernel), ``sim.evaluate`` and the GA's
+fitness with the corresponding settings, and physical facts of the ablated rules."""
 
 from __future__ import annotations
 
@@ -7,6 +8,7 @@ import json
 from dataclasses import replace
 
 import numpy as np
+import oracle
 import pytest
 
 import sim
@@ -39,14 +41,21 @@ def analyse(kind: str, mode: str = "online", genome: object = ONLINE_BEST, **opt
     return result
 
 
+def assert_like(figures: dict, expected: oracle.Expected) -> None:
+    """A map's success per start exactly, its recovery to 1e-6, as the reference has them."""
+    assert np.array_equal(figures["success"], expected.success)
+    assert np.allclose(figures["recovery"], expected.recovery, rtol=0, atol=1e-6)
+    assert figures["success_rate"] == expected.success_rate
+    assert figures["mean_recovery"] == pytest.approx(expected.mean_recovery, abs=1e-6)
+
+
 @pytest.mark.parametrize("mode", ["online", "offline"])
 def test_the_non_adapting_map_is_the_baseline_evaluation(mode: str) -> None:
     result = analyse("stability_map", mode, genome=None)
-    baseline = sim.evaluate(None, mode, grid=GRID, scenario=SCENARIO)
+    baseline = oracle.expected(None, mode, GRID, SCENARIO)
     assert result["genome"] is None and result["rendering"].startswith("non-adapting")
-    assert np.array_equal(result["success"], baseline.success[0])
-    assert np.array_equal(result["recovery"], baseline.recovery[0])
-    assert result["success_rate"] == baseline.success_rate[0]
+    assert_like(result, baseline)
+    assert 0 < result["success_rate"] < 100
     assert result["baseline_success"] == result["success"]
     # starts that never adapt keep their start parameters
     alpha0, k0 = GRID.starts()
@@ -74,9 +83,10 @@ def test_a_rule_sets_map_matches_its_fitness_and_the_baseline(mode: str, genome:
     assert result["success_rate"] == fitness.success_rate[0]
     assert result["mean_recovery"] == fitness.mean_recovery[0]
     assert 100 * np.mean(result["success"]) == result["success_rate"]
-    baseline = sim.evaluate(None, mode, grid=GRID, scenario=SCENARIO)
-    assert np.array_equal(result["baseline_success"], baseline.success[0])
-    assert result["baseline_success_rate"] == baseline.success_rate[0]
+    assert_like(result, oracle.expected(genome, mode, GRID, SCENARIO))
+    baseline = oracle.expected(None, mode, GRID, SCENARIO)
+    assert np.array_equal(result["baseline_success"], baseline.success)
+    assert result["baseline_success_rate"] == baseline.success_rate
     assert result["grid"]["angles"] == GRID.angles.values().tolist()
     cap = SCENARIO.t_max if mode == "online" else 100
     failed = ~np.array(result["success"])
@@ -93,6 +103,8 @@ def test_ablation_both_halves_equal_the_rule_set_and_none_the_baseline() -> None
     assert variants["both"]["mean_recovery"] == own["mean_recovery"]
     assert variants["none"]["success"] == own["baseline_success"]
     assert variants["none"]["success_rate"] == own["baseline_success_rate"]
+    for adapt, variant in variants.items():
+        assert_like(variant, oracle.expected(ONLINE_BEST, "online", GRID, SCENARIO, adapt=adapt))
     # the paper's finding for its top online rule: the angle half carries the success rate
     assert variants["angle"]["success_rate"] > variants["stiffness"]["success_rate"]
 
@@ -117,11 +129,11 @@ def test_a_step_sweep_equals_evaluations_with_each_step() -> None:
     assert sweep["step_heights"] == list(heights) and sweep["step_time"] == 3.0
     for i, height in enumerate(heights):
         stepped = replace(scenario, step_height=height)
-        rule = sim.evaluate(ONLINE_BEST, "online", grid=GRID, scenario=stepped)
-        base = sim.evaluate(None, "online", grid=GRID, scenario=stepped)
-        assert sweep["success_rate"][i] == rule.success_rate[0]
-        assert sweep["mean_recovery"][i] == rule.mean_recovery[0]
-        assert sweep["baseline_success_rate"][i] == base.success_rate[0]
+        rule = oracle.expected(ONLINE_BEST, "online", GRID, stepped)
+        base = oracle.expected(None, "online", GRID, stepped)
+        assert sweep["success_rate"][i] == rule.success_rate
+        assert sweep["mean_recovery"][i] == pytest.approx(rule.mean_recovery, abs=1e-6)
+        assert sweep["baseline_success_rate"][i] == base.success_rate
     flat = analyse("stability_map")
     assert sweep["success_rate"][1] == flat["success_rate"]  # height 0: flat ground
 
@@ -130,15 +142,15 @@ def test_a_step_sweep_equals_evaluations_with_each_step() -> None:
 def test_a_trajectory_ends_at_the_evaluations_final_parameters(mode: str, genome: tuple) -> None:
     starts = ((65.0, 17_500.0), (75.0, 32_500.0))  # both on GRID: row 1/col 1, row 3/col 3
     result = analyse("trajectory", mode, genome=genome, starts=starts)
-    evaluation = sim.evaluate(genome, mode, grid=GRID, scenario=SCENARIO)
-    assert np.array_equal(result["baseline_success"], sim.evaluate(
-        None, mode, grid=GRID, scenario=SCENARIO).success[0])  # fmt: skip
+    expected = oracle.expected(genome, mode, GRID, SCENARIO)  # the reference, not the kernel
+    assert np.array_equal(result["baseline_success"], oracle.expected(
+        None, mode, GRID, SCENARIO).success)  # fmt: skip
     for run, (i, j) in zip(result["runs"], [(1, 1), (3, 3)], strict=True):
-        # traces run without the shortcut: continuous figures agree to ~1e-8 (docs/MODEL.md)
-        assert run["final_alpha"] == pytest.approx(evaluation.alpha[0, i, j], rel=1e-7)
-        assert run["final_k"] == pytest.approx(evaluation.k[0, i, j], rel=1e-7)
-        assert run["success"] == evaluation.success[0, i, j]
-        assert run["recovery"] == pytest.approx(evaluation.recovery[0, i, j], rel=1e-7)
+        # to the reference agreement's tolerances (tests/sim/test_reference_agreement.py)
+        assert run["final_alpha"] == pytest.approx(expected.alpha[i, j], rel=1e-6)
+        assert run["final_k"] == pytest.approx(expected.k[i, j], rel=1e-6)
+        assert run["success"] == expected.success[i, j]
+        assert run["recovery"] == pytest.approx(expected.recovery[i, j], abs=1e-6)
         lengths = {len(run[key]) for key in ("apex_t", "alpha", "k", "episode")}
         assert len(lengths) == 1 and lengths.pop() > 2
         assert len(run["path_x"]) == len(run["path_y"]) == len(run["path_episode"]) > 10
