@@ -35,11 +35,16 @@ MAX_EXAMPLES = 25
 GRID = TINY_GRID
 #: What a schema-valid request may still be refused for (422): the checks JSON Schema cannot
 #: state — the work budget, an axis whose max is not above its min, exactly one rule set of an
-#: analysis (and mode unless job_id), an idempotency key reused with another request.
+#: analysis (and mode unless job_id), an idempotency key reused with another request. A 401 is a
+#: failure everywhere (schemathesis's default accepts it as a positive answer): the run sends the
+#: token, so a refused token means the service or the run is wrong.
 CONFIG = """
+[checks.positive_data_acceptance]
+expected-statuses = ["2xx", "3xx", "403", "404", "409", "429", "5xx"]
+
 [[operations]]
 include-name = ["POST /v1/jobs", "POST /v1/analyses"]
-checks.positive_data_acceptance.expected-statuses = ["2xx", "401", "422"]
+checks.positive_data_acceptance.expected-statuses = ["2xx", "422"]
 
 [[operations]]
 include-path-regex = "^/v1/jobs/\\\\{{job_id\\\\}}/(best|generations|plots)"
