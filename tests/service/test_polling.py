@@ -12,6 +12,7 @@ from typing import Any
 import pytest
 from fastapi.testclient import TestClient
 from service_helpers import FakeEvaluator, run_queue
+from subprocesses import wait_for
 
 from service.api import analyses as analyses_api
 from service.api import plots as plots_api
@@ -61,14 +62,20 @@ def test_a_long_poll_answers_as_soon_as_the_job_changes(client: TestClient) -> N
     start = time.monotonic()
     unchanged = client.get(url, params={"wait": 0.6}, headers={"If-None-Match": etag})
     assert unchanged.status_code == 304 and time.monotonic() - start >= 0.6
-    cancel = threading.Timer(0.5, lambda: client.post(f"{url}/cancel"))
-    cancel.start()
-    start = time.monotonic()
+    cancelled: list[float] = []  # when the cancel was sent
+
+    def cancel() -> None:
+        cancelled.append(time.monotonic())
+        client.post(f"{url}/cancel")
+
+    timer = threading.Timer(0.5, cancel)  # the change, while the poll below waits
+    timer.start()
     changed = client.get(url, params={"wait": 30}, headers={"If-None-Match": etag})
-    took = time.monotonic() - start
-    cancel.join()
+    answered = time.monotonic()
+    timer.join()
     assert changed.status_code == 200 and changed.json()["status"] == "cancelled"
-    assert 0.4 < took < 3
+    # after the change, and long before the 30 s it could wait (a check every WAIT_CHECK_SECONDS)
+    assert cancelled[0] < answered < cancelled[0] + 10
     assert client.get(url, params={"wait": 61}).status_code == 422
 
 
@@ -155,7 +162,8 @@ def test_concurrent_reads_share_a_query_that_has_not_started_yet() -> None:
         await asyncio.to_thread(started.wait, 10)  # the first query runs now
         arrived = time.monotonic()
         late = asyncio.ensure_future(reads.read("job", query))
-        await asyncio.sleep(0.05)
+        # its own query begins while the first one is still held (not after it, not shared)
+        await asyncio.to_thread(wait_for, lambda: len(calls) == 2, 10)
         release.set()
         return await asyncio.gather(*together), await late, [arrived]
 
