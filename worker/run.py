@@ -1,9 +1,11 @@
-"""Running one evolution: the evaluator (and, for analyses, the lane runner) of a ``workers``
-choice, and the best-genome record.
+"""Running one evolution or analysis: the evaluator (and, for analyses, the lane runner) of a
+``workers`` choice, and the best rule set's record.
 
-Used by ``slipevo evolve`` and, later, by the job worker process; both checkpoint through
+Used by ``slipevo evolve`` and ``slipevo reproduce`` (which checkpoint to files through
 :func:`worker.state.save_checkpoint` from the ``on_generation`` callback of
-:func:`worker.ga.evolve`.
+:func:`worker.ga.evolve`), by ``slipevo analyze``, by the service's job worker
+(:mod:`service.jobworker`, which stores each generation and checkpoint in the database
+instead) and by the API's best rule set (``GET /v1/jobs/{id}/best``).
 """
 
 from __future__ import annotations

@@ -1,5 +1,5 @@
 """The API token (``SLIPEVO_API_TOKEN``) guards every route of the app but the ones listed in
-:data:`OPEN`, on purpose (README, "API token"): each route the app has is tried without the
+:data:`OPEN`, on purpose (README, "Safe by default"): each route the app has is tried without the
 token, with a wrong one and with the right one."""
 
 from __future__ import annotations
