@@ -28,7 +28,7 @@ import time
 from collections.abc import Callable, Mapping
 from pathlib import Path
 from types import TracebackType
-from typing import Any, Literal, TypeVar
+from typing import Any, TypeVar
 
 import httpx
 from pydantic import BaseModel
@@ -46,6 +46,7 @@ from service.schemas.jobs import (
     JobPublic,
     JobsPublic,
 )
+from worker.plots import PlotFormat
 
 __all__ = ["DEFAULT_URL", "SlipevoClient", "SlipevoError"]
 
@@ -61,7 +62,6 @@ WAIT_SECONDS = 25.0
 
 Model = TypeVar("Model", bound=BaseModel)
 Queued = TypeVar("Queued", JobPublic, AnalysisPublic)
-PlotFormat = Literal["png", "svg"]
 
 
 class SlipevoError(Exception):
@@ -232,7 +232,7 @@ class SlipevoClient:
         409 for a finished job."""
         return _parse(JobPublic, self._request("POST", f"/v1/jobs/{job_id}/cancel"))
 
-    def job_plot(self, job_id: str, name: str, format: PlotFormat = "png") -> bytes:
+    def job_plot(self, job_id: str, name: str, format: PlotFormat | str = PlotFormat.PNG) -> bytes:
         """A figure of the job (``fitness`` or ``stability_map``) as PNG or SVG bytes."""
         return self._get(f"/v1/jobs/{job_id}/plots/{name}.{format}").content
 
@@ -270,7 +270,7 @@ class SlipevoClient:
         path = f"/v1/analyses/{analysis_id}"
         return self._follow(path, AnalysisPublic, lambda _: None, poll, timeout, "analysis")
 
-    def analysis_plot(self, analysis_id: str, format: PlotFormat = "png") -> bytes:
+    def analysis_plot(self, analysis_id: str, format: PlotFormat | str = PlotFormat.PNG) -> bytes:
         """The figure of a succeeded analysis as PNG or SVG bytes."""
         return self._get(f"/v1/analyses/{analysis_id}/plot.{format}").content
 

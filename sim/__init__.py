@@ -10,27 +10,67 @@ Imports nothing from the other slipevo packages. Public API:
 - threads: :func:`threads`, :func:`set_threads` (all cores by default, see :mod:`sim.jit`)
 - settings: :class:`Grid`, :class:`Axis`, :class:`Scenario`, :class:`Body`, :class:`Rules`,
   :class:`Mode`, :class:`Adapt`; :mod:`sim.settings` how each is declared once (type, unit,
-  default, bounds and a request's limits)
-- rule sets: :mod:`sim.genome` (validate, parse, render, the update Δp)
+  default, bounds and a request's limits); :class:`Problem`, :func:`make_problem`
+- rule sets: :mod:`sim.genome` (validate, parse, render)
+
+Importing ``sim`` (or any of its declarations: :mod:`sim.params`, :mod:`sim.settings`,
+:mod:`sim.genome`, :mod:`sim.problem`) loads no kernel: the names that run it
+(:data:`KERNEL_NAMES`) are imported from their modules when first used (PEP 562), and only
+then is Numba loaded (and the compiled code taken from its cache). So the client, the CLI's
+``--help`` and the API stay light; the processes that evaluate load the kernel on first use.
 """
 
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING
+
 from sim import genome
-from sim.evaluate import (
+from sim.params import Adapt, Axis, Body, Grid, Mode, Rules, Scenario
+from sim.problem import (
     LANES_PER_CALL,
-    Evaluation,
     Lanes,
-    assemble,
-    evaluate,
-    evaluate_lanes,
+    Problem,
     lane_count,
     lane_range,
     lanes,
     make_problem,
 )
-from sim.jit import set_threads, threads
-from sim.kernel import Outcome, Problem
-from sim.params import Adapt, Axis, Body, Grid, Mode, Rules, Scenario
-from sim.trajectory import Trajectory, trace
+
+if TYPE_CHECKING:
+    from sim.evaluation import Evaluation, assemble, evaluate, evaluate_lanes
+    from sim.jit import set_threads, threads
+    from sim.kernel import Outcome
+    from sim.trajectory import Trajectory, trace
+
+#: The names that load the kernel when first used: name -> the module that defines it.
+KERNEL_NAMES = {
+    "Evaluation": "sim.evaluation",
+    "assemble": "sim.evaluation",
+    "evaluate": "sim.evaluation",
+    "evaluate_lanes": "sim.evaluation",
+    "set_threads": "sim.jit",
+    "threads": "sim.jit",
+    "Outcome": "sim.kernel",
+    "Trajectory": "sim.trajectory",
+    "trace": "sim.trajectory",
+}
+
+if not TYPE_CHECKING:  # hidden from mypy, which would otherwise type every unknown name
+
+    def __getattr__(name: str) -> object:
+        """A kernel name (:data:`KERNEL_NAMES`), imported on first use and kept."""
+        module = KERNEL_NAMES.get(name)
+        if module is None:
+            raise AttributeError(f"module 'sim' has no attribute {name!r}")
+        value = getattr(importlib.import_module(module), name)
+        globals()[name] = value
+        return value
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *KERNEL_NAMES})
+
 
 __all__ = [
     "LANES_PER_CALL",

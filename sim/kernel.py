@@ -25,7 +25,7 @@ Times in s, positions in m, angles in degrees, stiffness in N/m.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numba
 import numpy as np
@@ -34,23 +34,12 @@ from sim import genome as gn
 from sim import jit, stance
 from sim import lane as ln
 from sim.jit import njit
-from sim.params import Adapt, Body, Mode, Rules, Scenario
+from sim.params import Adapt, Mode, Rules, Scenario
+from sim.problem import Problem
 
 SLOTS = 8  # lanes in flight per thread (measured: 8 beats 4 and 16, BENCHMARKS.md)
 EVENT_COLUMNS = 8  # a recorded event: kind, t, x, y, vx, α, k, episode
 PATH_COLUMNS = 4  # a recorded stance point: t, x, y, episode
-
-
-@dataclass(frozen=True)
-class Problem:
-    """What the kernel needs besides the lanes: the model, the learner and the scenario (whose
-    terrains the lanes carry: each lane has its own step height)."""
-
-    mode: Mode
-    adapt: Adapt = Adapt.BOTH
-    body: Body = field(default_factory=Body)
-    rules: Rules = field(default_factory=Rules)
-    scenario: Scenario = field(default_factory=Scenario)
 
 
 @dataclass(frozen=True)

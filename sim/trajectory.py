@@ -18,9 +18,9 @@ import numpy as np
 
 from sim import genome as gn
 from sim import lane as ln
-from sim.evaluate import make_problem
 from sim.kernel import record_lane
 from sim.params import Adapt, Body, Mode, Rules, Scenario
+from sim.problem import make_problem
 
 #: The most stance points a trajectory keeps (evenly spaced over the run; events come on top).
 PATH_POINTS = 4_096

@@ -35,7 +35,7 @@ Batch = tuple[np.ndarray, sim.Problem, sim.Grid]
 
 #: Runs chunk ``chunk`` of ``chunks`` of the lanes of a batch (:func:`batch_lanes`) — the lanes
 #: ``chunk::chunks`` — : (genomes, problem, grid, chunk, chunks) -> those lanes' outcome.
-ChunkRunner = Callable[[np.ndarray, sim.Problem, sim.Grid, int, int], sim.Outcome]
+ChunkRunner = Callable[[np.ndarray, sim.Problem, sim.Grid, int, int], "sim.Outcome"]
 
 _OUTCOME_FIELDS = ("success", "recovery", "alpha", "k", "distance", "episodes", "hops")
 

@@ -56,7 +56,7 @@ def job_figure(
     """A job's fitness curve, or the stability map of its best rule set."""
     path, fmt = _target(out, f"{job_id}-{name.value}")
     with connect(url, token) as client:
-        _save(path, client.job_plot(job_id, name.value, fmt))  # type: ignore[arg-type]
+        _save(path, client.job_plot(job_id, name.value, fmt))
 
 
 @plot_app.command("analysis")
@@ -69,7 +69,7 @@ def analysis_figure(
     """The figure of a succeeded analysis."""
     path, fmt = _target(out, analysis_id)
     with connect(url, token) as client:
-        _save(path, client.analysis_plot(analysis_id, fmt))  # type: ignore[arg-type]
+        _save(path, client.analysis_plot(analysis_id, fmt))
 
 
 @plot_app.command("file")

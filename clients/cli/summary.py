@@ -5,6 +5,8 @@ mode, the fitness figures of SPEC §4 and every grid and scenario setting, so th
 says how to reproduce it.
 """
 
+from __future__ import annotations
+
 from dataclasses import asdict
 from typing import Any
 

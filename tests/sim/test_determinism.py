@@ -86,7 +86,7 @@ def test_lanes_beyond_one_call_run_in_several_with_the_same_results(
     """evaluate_lanes splits more than LANES_PER_CALL lanes into calls of at most that many."""
     whole = _outcome_bytes(None)
     calls: list[int] = []
-    module = importlib.import_module("sim.evaluate")  # the module, not sim.evaluate the function
+    module = importlib.import_module("sim.evaluation")  # where evaluate_lanes is defined
     run_lanes = module.run_lanes
 
     def counted(genes: np.ndarray, index: np.ndarray, *args: object) -> sim.Outcome:

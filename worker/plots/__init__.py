@@ -9,35 +9,76 @@ k in kN/m, step height and body position in metres, recovery in seconds (online)
 Modules, one per family of figures: :mod:`~worker.plots.maps` (stability map, ablation),
 :mod:`~worker.plots.curves` (step sweep, fitness per generation),
 :mod:`~worker.plots.trajectories` (α–k and body paths); :mod:`~worker.plots.common` holds the
-size, format, colours and helpers they share.
+size, colours and helpers they share.
+
+Importing this package loads no Matplotlib: :class:`PlotFormat` is declared here, the ``*_plot``
+functions import the drawing modules when called, and the figure builders and constants of the
+modules are imported on first use (PEP 562). So the API process loads Matplotlib only for its
+first figure request.
 """
 
 from __future__ import annotations
 
+import importlib
 from collections.abc import Callable, Sequence
-from typing import Any
-
-from matplotlib.figure import Figure
+from enum import StrEnum
+from typing import TYPE_CHECKING, Any
 
 from sim.params import RecoveryUnit
 from worker.fitness import Criterion
-from worker.plots.common import (
-    BASELINE_EDGE_COLOR,
-    DPI,
-    FAILED_COLOR,
-    FIGSIZE,
-    HEIGHT_PX,
-    STABLE_COLOR,
-    UNSTABLE_COLOR,
-    WIDTH_PX,
-    PlotFormat,
-    new_figure,
-    render,
-)
-from worker.plots.curves import fitness_figure, step_sweep_figure, step_sweeps_figure
-from worker.plots.maps import ablation_figure, stability_map_figure
-from worker.plots.trajectories import trajectory_figure
 from worker.results import AnalysisKind, AnalysisResult, GenerationStats, StepSweepResult
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+    from worker.plots.common import (
+        BASELINE_EDGE_COLOR,
+        DPI,
+        FAILED_COLOR,
+        FIGSIZE,
+        HEIGHT_PX,
+        STABLE_COLOR,
+        UNSTABLE_COLOR,
+        WIDTH_PX,
+        new_figure,
+        render,
+    )
+    from worker.plots.curves import fitness_figure, step_sweep_figure, step_sweeps_figure
+    from worker.plots.maps import ablation_figure, stability_map_figure
+    from worker.plots.trajectories import trajectory_figure
+
+
+class PlotFormat(StrEnum):
+    """Output formats of :func:`render`."""
+
+    PNG = "png"
+    SVG = "svg"
+
+
+#: The names of the drawing modules, imported (with Matplotlib) when first used: module -> names.
+_DRAWING = {
+    "worker.plots.common": (
+        "BASELINE_EDGE_COLOR", "DPI", "FAILED_COLOR", "FIGSIZE", "HEIGHT_PX", "STABLE_COLOR",
+        "UNSTABLE_COLOR", "WIDTH_PX", "new_figure", "render",
+    ),
+    "worker.plots.curves": ("fitness_figure", "step_sweep_figure", "step_sweeps_figure"),
+    "worker.plots.maps": ("ablation_figure", "stability_map_figure"),
+    "worker.plots.trajectories": ("trajectory_figure",),
+}  # fmt: skip
+#: name -> the drawing module that defines it.
+DRAWING_NAMES = {name: module for module, names in _DRAWING.items() for name in names}
+
+if not TYPE_CHECKING:  # hidden from mypy, which would otherwise type every unknown name
+
+    def __getattr__(name: str) -> object:
+        """A name of the drawing modules (:data:`DRAWING_NAMES`), imported on first use."""
+        module = DRAWING_NAMES.get(name)
+        if module is None:
+            raise AttributeError(f"module 'worker.plots' has no attribute {name!r}")
+        value = getattr(importlib.import_module(module), name)
+        globals()[name] = value
+        return value
+
 
 __all__ = [
     "BASELINE_EDGE_COLOR",
@@ -63,21 +104,30 @@ __all__ = [
     "trajectory_figure",
 ]
 
-_BUILDERS: dict[AnalysisKind, Callable[[Any], Figure]] = {
-    AnalysisKind.STABILITY_MAP: stability_map_figure,
-    AnalysisKind.STEP_SWEEP: step_sweep_figure,
-    AnalysisKind.ABLATION: ablation_figure,
-    AnalysisKind.TRAJECTORY: trajectory_figure,
-}
+
+def _builders() -> dict[AnalysisKind, Callable[[Any], Figure]]:
+    """The figure builder of each analysis kind."""
+    from worker.plots.curves import step_sweep_figure
+    from worker.plots.maps import ablation_figure, stability_map_figure
+    from worker.plots.trajectories import trajectory_figure
+
+    return {
+        AnalysisKind.STABILITY_MAP: stability_map_figure,
+        AnalysisKind.STEP_SWEEP: step_sweep_figure,
+        AnalysisKind.ABLATION: ablation_figure,
+        AnalysisKind.TRAJECTORY: trajectory_figure,
+    }
 
 
 def analysis_figure(result: AnalysisResult) -> Figure:
     """The figure of an analysis result, by its ``kind``."""
-    return _BUILDERS[result.kind](result)
+    return _builders()[result.kind](result)
 
 
 def analysis_plot(result: AnalysisResult, fmt: PlotFormat | str = PlotFormat.PNG) -> bytes:
     """:func:`analysis_figure` of ``result``, rendered."""
+    from worker.plots.common import render
+
     return render(analysis_figure(result), fmt)
 
 
@@ -90,6 +140,9 @@ def fitness_plot(
     fmt: PlotFormat | str = PlotFormat.PNG,
 ) -> bytes:
     """:func:`fitness_figure` of ``generations``, rendered."""
+    from worker.plots.common import render
+    from worker.plots.curves import fitness_figure
+
     figure = fitness_figure(
         generations, criterion=criterion, title=title, recovery_unit=recovery_unit
     )
@@ -102,4 +155,7 @@ def step_sweeps_plot(
     fmt: PlotFormat | str = PlotFormat.PNG,
 ) -> bytes:
     """:func:`step_sweeps_figure` of ``labelled`` (label, sweep) pairs, rendered."""
+    from worker.plots.common import render
+    from worker.plots.curves import step_sweeps_figure
+
     return render(step_sweeps_figure(labelled, title), fmt)

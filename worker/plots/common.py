@@ -1,4 +1,4 @@
-"""What every figure shares: size, format, colours, the recovery scale and small helpers.
+"""What every figure shares: size, colours, the recovery scale and small helpers.
 
 Every figure is 9 × 6 in at 100 dpi: a PNG is exactly 900 × 600 px. The figures are built on
 :class:`matplotlib.figure.Figure` with the Agg canvas, never pyplot, so that they can be rendered
@@ -8,7 +8,6 @@ in threads.
 from __future__ import annotations
 
 import textwrap
-from enum import StrEnum
 from io import BytesIO
 from typing import Any
 
@@ -20,15 +19,8 @@ from matplotlib.colors import Colormap, ListedColormap, Normalize
 from matplotlib.figure import Figure
 
 import sim
+from worker.plots import PlotFormat
 from worker.results import AnalysisResultBase
-
-
-class PlotFormat(StrEnum):
-    """Output formats of :func:`render`."""
-
-    PNG = "png"
-    SVG = "svg"
-
 
 WIDTH_PX, HEIGHT_PX = 900, 600
 DPI = 100

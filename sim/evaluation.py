@@ -4,44 +4,22 @@
     >>> ev = evaluate(genomes, mode="online", grid=Grid(), scenario=Scenario())
     >>> ev.success_rate, ev.mean_recovery          # shape (n_genomes,) each
 
-Lanes are rule set × terrain × start: over the T terrains of the scenario (``scenario.terrains``:
-its terrain set, or its one step height) and the S starts of the grid, lane ``(g·T + t)·S + s``
-is genome g on terrain t from start s (angle-major over the grid). :func:`lanes` gives them in
-that order as a :class:`Lanes` table and :func:`evaluate_lanes` takes them, so that a caller may
-split the lanes into chunks (:func:`lane_range`) and put the outcomes together in order. A
-kernel call holds at most :data:`LANES_PER_CALL` lanes; more are run in several calls. With one
-terrain (T = 1) lane ``g·S + s`` is genome g from start s, as without terrain sets.
+The lanes — rule set × terrain × start, in the order of :func:`sim.problem.lanes` — run through
+:func:`evaluate_lanes` in kernel calls of at most :data:`LANES_PER_CALL` lanes each; a caller may
+split them into chunks (:func:`sim.problem.lane_range`) and put the outcomes together in order.
+With one terrain (T = 1) lane ``g·S + s`` is genome g from start s, as without terrain sets.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from dataclasses import dataclass
-from typing import NamedTuple
+from dataclasses import dataclass, fields
 
 import numpy as np
 
 from sim import genome as gn
-from sim.kernel import Outcome, Problem, run_lanes
+from sim.kernel import Outcome, run_lanes
 from sim.params import Adapt, Body, Grid, Mode, Rules, Scenario
-
-#: The most lanes one kernel call holds (its inputs and outcome rows, about 100 bytes a lane).
-LANES_PER_CALL = 1 << 16
-
-
-class Lanes(NamedTuple):
-    """A lane table, each column shape (m,): lane i runs genome ``genome_index[i]`` from
-    (alpha0[i] deg, k0[i] N/m) on the terrain whose ground is at step_height[i] m from the
-    scenario's ``step_time`` on."""
-
-    genome_index: np.ndarray
-    alpha0: np.ndarray
-    k0: np.ndarray
-    step_height: np.ndarray
-
-    def part(self, which: slice) -> Lanes:
-        """The lanes ``which`` of this table."""
-        return Lanes(*(column[which] for column in self))
+from sim.problem import LANES_PER_CALL, Lanes, Problem, lanes, make_problem
 
 
 @dataclass(frozen=True)
@@ -103,50 +81,6 @@ class Evaluation:
         return recovery
 
 
-def make_problem(
-    mode: Mode | str,
-    *,
-    scenario: Scenario | None = None,
-    adapt: Adapt | str = Adapt.BOTH,
-    body: Body | None = None,
-    rules: Rules | None = None,
-) -> Problem:
-    """A :class:`Problem` from user-facing arguments (strings accepted for the enums)."""
-    return Problem(
-        mode=Mode(mode),
-        adapt=Adapt(adapt),
-        body=body or Body(),
-        rules=rules or Rules(),
-        scenario=scenario or Scenario(),
-    )
-
-
-def lane_count(n_genomes: int, grid: Grid, terrains: Sequence[float]) -> int:
-    """How many lanes n genomes have over ``terrains`` × the grid's starts: n·T·S."""
-    return n_genomes * len(terrains) * grid.size
-
-
-def lanes(genomes: np.ndarray, grid: Grid, terrains: Sequence[float]) -> Lanes:
-    """All n·T·S lanes of ``genomes`` over ``terrains`` (step heights, m; e.g. a scenario's
-    ``terrains``) × the grid's starts, genome × terrain × start order."""
-    return lane_range(len(genomes), grid, terrains, range(lane_count(len(genomes), grid, terrains)))
-
-
-def lane_range(n_genomes: int, grid: Grid, terrains: Sequence[float], which: range) -> Lanes:
-    """The lanes ``which`` (e.g. ``range(c, n, C)``) of the n_genomes·T·S lanes over
-    ``terrains`` × the grid's starts (genome × terrain × start order), each column shape
-    (len(which),), without the others."""
-    total = lane_count(n_genomes, grid, terrains)
-    index = np.arange(which.start, which.stop, which.step, dtype=np.int64)
-    if index.size and not 0 <= index.min() <= index.max() < total:
-        raise ValueError(f"lanes {which} outside 0..{total}")
-    alpha, k = grid.starts()
-    heights = np.array(terrains, dtype=np.float64)
-    start = index % grid.size
-    row = index // grid.size  # genome · T + terrain
-    return Lanes(row // len(heights), alpha[start], k[start], heights[row % len(heights)])
-
-
 def evaluate_lanes(
     genomes: np.ndarray, genome_index: np.ndarray, alpha0: np.ndarray, k0: np.ndarray,
     problem: Problem, *, step_height: np.ndarray | None = None, threads: int | None = None,
@@ -176,7 +110,7 @@ def evaluate_lanes(
     if len(parts) == 1:
         return parts[0]
     return Outcome(
-        *(np.concatenate(f) for f in zip(*(vars(p).values() for p in parts), strict=True))
+        **{f.name: np.concatenate([getattr(p, f.name) for p in parts]) for f in fields(Outcome)}
     )
 
 
