@@ -10,7 +10,11 @@
 
 A population is an array of shape (n, 10). The update of one parameter p for a relative change r
 of the learning signal is Δp = s·m with s = +1 when (direction is Increase) == (r > 0), else −1,
-and m = amount·F_p (Fixed) or amount·|r|·U_p (Unfixed).
+and m = amount·F_p (Fixed) or amount·|r|·U_p (Unfixed). The kernel applies it, in one place:
+:func:`sim.kernel.rule_table` (the coefficients per rule set) and :func:`sim.lane.rule_delta`;
+:func:`sim.kernel.rule_updates` runs that code for given signals r.
+
+Imports no kernel (no Numba): validating, parsing and rendering a rule set is light.
 """
 
 from __future__ import annotations
@@ -18,8 +22,6 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-
-from sim.params import Rules
 
 N_GENES = 10
 BINARY_GENES = (0, 1, 2, 5, 6, 7)
@@ -122,36 +124,3 @@ def render(genome: np.ndarray) -> str:
         )
 
     return f"{part('angle', angle_rule(genome))}; {part('stiffness', stiffness_rule(genome))}"
-
-
-def parameter_delta(
-    genes: np.ndarray, r: np.ndarray, *, fixed_step: float, gain: float
-) -> np.ndarray:
-    """Δp for one parameter from its five genes.
-
-    genes: shape (n, 5), the parameter's genes per lane; r: shape (n,), the relative change of the
-    learning signal. r > 0 takes the rise branch, r <= 0 the fall branch (r = 0 is the offline
-    "fallen with size zero" case: a Fixed step applies, an Unfixed one is zero).
-    Returns shape (n,), in the parameter's unit (fixed_step and gain carry it).
-    """
-    rose = r > 0
-    increase = genes[:, 0] == 1.0
-    sign = np.where(increase == rose, 1.0, -1.0)
-    fixed = np.where(rose, genes[:, 1], genes[:, 2]) == 1.0
-    amount = np.where(rose, genes[:, 3], genes[:, 4])
-    size = np.where(fixed, amount * fixed_step, amount * np.abs(r) * gain)
-    return sign * size
-
-
-def rule_deltas(genomes: np.ndarray, r: np.ndarray, rules: Rules) -> tuple[np.ndarray, np.ndarray]:
-    """(Δα in degrees, Δk in N/m) for genomes of shape (n, 10) and signals r of shape (n,)."""
-    d_angle = parameter_delta(
-        genomes[:, ANGLE : ANGLE + 5], r, fixed_step=rules.fixed_step_angle, gain=rules.gain_angle
-    )
-    d_stiffness = parameter_delta(
-        genomes[:, STIFFNESS : STIFFNESS + 5],
-        r,
-        fixed_step=rules.fixed_step_stiffness,
-        gain=rules.gain_stiffness,
-    )
-    return d_angle, d_stiffness

@@ -304,6 +304,36 @@ def run_lanes(
     return Outcome.from_rows(out)
 
 
+def rule_updates(
+    genes: np.ndarray, r: np.ndarray, problem: Problem
+) -> tuple[np.ndarray, np.ndarray]:
+    """The update of SPEC §3 as the kernel applies it — its own rule code (:func:`rule_table`,
+    :func:`sim.lane.apply_rules`) under ``problem``'s rules and adapt —: (Δα in degrees, Δk in
+    N/m) of rule set ``genes[i]`` for the learning signal ``r[i]``, each shape (n,).
+
+    genes: (n, 10) validated rule sets; r: shape (n,).
+    """
+    signals = np.ascontiguousarray(r, dtype=np.float64)
+    if len(genes) != signals.size:
+        raise ValueError("genes and r must have the same length")
+    out = np.zeros((signals.size, 2))
+    _rule_updates(rule_table(genes, problem.rules, problem.adapt), signals,
+                  pack_problem(problem), out)  # fmt: skip
+    return out[:, 0], out[:, 1]
+
+
+@njit
+def _rule_updates(table: np.ndarray, r: np.ndarray, P: np.ndarray, out: np.ndarray) -> None:
+    """Row i of ``out`` (n, 2): what :func:`sim.lane.apply_rules` adds to α and k of a lane of
+    rule set i (from α = k = 0) for signal r[i]."""
+    lane = np.zeros(ln.LANE_FIELDS)
+    for i in range(r.size):
+        lane[:] = 0.0
+        lane[ln.GENOME] = i
+        ln.apply_rules(lane, r[i], table, P)
+        out[i, 0], out[i, 1] = lane[ln.ALPHA], lane[ln.K]
+
+
 def record_lane(
     genes: np.ndarray, alpha0: float, k0: float, problem: Problem, events: int, points: int
 ) -> tuple[Outcome, np.ndarray, np.ndarray, int]:

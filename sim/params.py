@@ -212,11 +212,6 @@ class Scenario:
         """This scenario on the single terrain ``step_height`` (m), without a terrain set."""
         return dataclasses.replace(self, step_height=step_height, step_heights=None)
 
-    def ground_at(self, t_apex: np.ndarray) -> np.ndarray:
-        """Ground level (m) seen by flights whose apex is at ``t_apex`` (s) on the terrain of
-        ``step_height`` (the one terrain of a scenario without a terrain set); same shape."""
-        return np.where(t_apex >= self.step_time, self.step_height, 0.0)
-
 
 @dataclass(frozen=True)
 class Axis:

@@ -110,8 +110,3 @@ def from_json_dict(cls: type[T], data: dict[str, Any]) -> T:
     """The settings dataclass ``cls`` from :func:`to_json_dict`'s form; missing keys take their
     defaults. Raises ``ValueError`` (pydantic's ``ValidationError``) for a bad value."""
     return _adapter(cls).validate_python(data)
-
-
-def grid_from_dict(data: dict[str, Any]) -> sim.Grid:
-    """A grid from ``asdict(grid)``: ``{"angles": {min, max, count}, "stiffness": {…}}``."""
-    return from_json_dict(sim.Grid, data)

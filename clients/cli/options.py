@@ -13,7 +13,7 @@ here, so that every command spells, documents and validates it the same way::
         step_time: options.StepTime = options.DEFAULT_SCENARIO.step_time,
         shortcut: options.Shortcut = options.DEFAULT_SCENARIO.shortcut,
     ) -> None:
-        grid = options.make_grid(angles, stiffness)
+        grid = sim.Grid(angles=angles, stiffness=stiffness)
         scenario = options.make_scenario(t_max, dt, step_height, step_time, shortcut)
 
 Bad values become ``typer.BadParameter`` naming the option (one line, exit status 2, see
@@ -162,11 +162,6 @@ Json = Annotated[
     bool,
     typer.Option("--json", help="Print one JSON object per genome per line instead."),
 ]
-
-
-def make_grid(angles: sim.Axis, stiffness: sim.Axis) -> sim.Grid:
-    """The start grid of the ``--angles`` and ``--stiffness`` options."""
-    return sim.Grid(angles=angles, stiffness=stiffness)
 
 
 #: Scenario field → the option that sets it.

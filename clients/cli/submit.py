@@ -11,7 +11,6 @@ from typing import Annotated, Any
 
 import typer
 
-import sim
 from clients.cli import options
 from clients.cli.evolve import (
     DEFAULTS,
@@ -34,11 +33,6 @@ from clients.cli.watch import PollOption, follow
 from clients.client import DEFAULT_URL, WAIT_SECONDS
 
 JOB_PANEL = "Job"
-
-
-def axis_in(axis: sim.Axis) -> dict[str, Any]:
-    """An axis as the API's ``AxisIn``."""
-    return {"min": axis.min, "max": axis.max, "count": axis.count}
 
 
 @with_model_options(MODEL_KEYS + GA_KEYS)

@@ -7,9 +7,11 @@ m = amount·F_p (Fixed: F_α = 5°, F_k = 5,000 N/m) or amount·|r|·U_p (Unfixe
 U_k = 100,000 N/m). In every table row the branch *not* taken carries a contrasting mode and
 amount, so a kernel that reads the wrong branch gives a different number.
 
-Behaviour-level cases go through ``sim.evaluate`` / ``sim.evaluate_lanes``; where a number cannot
-be worked out by hand (a kinetic energy, an apex position) it comes from the plain-Python
-reference in ``reference.py``, never from the kernel.
+The table goes through the kernel's own rule code (``sim.kernel.rule_updates``: the rule table
+and the compiled ``sim.lane.apply_rules`` every lane uses); behaviour-level cases go through
+``sim.evaluate`` / ``sim.evaluate_lanes``. Where a number cannot be worked out by hand (a kinetic
+energy, an apex position) it comes from the plain-Python reference in ``reference.py``, never
+from the kernel.
 """
 
 from __future__ import annotations
@@ -23,7 +25,8 @@ import pytest
 import reference as ref
 
 import sim
-from sim.genome import GenomeError, parameter_delta, render, rule_deltas, validate
+from sim.genome import GenomeError, render, validate
+from sim.kernel import rule_updates
 
 # --------------------------------------------------------------------------------------------
 # The update Δp, by hand
@@ -104,14 +107,21 @@ TABLE: list[tuple[str, tuple[float, ...], float, float, float]] = [
 ]
 
 
+def kernel_deltas(
+    genomes: np.ndarray, r: np.ndarray, rules: sim.Rules | None = None, adapt: str = "both"
+) -> tuple[np.ndarray, np.ndarray]:
+    """(Δα, Δk) the kernel applies to each genome (n, 10) for its signal r (n,)."""
+    return rule_updates(validate(genomes), r, sim.make_problem("online", rules=rules, adapt=adapt))
+
+
 @pytest.mark.parametrize(
     ("genome", "r", "d_alpha", "d_k"), [pytest.param(*row[1:], id=row[0]) for row in TABLE]
 )
 def test_rule_deltas_by_hand(
     genome: tuple[float, ...], r: float, d_alpha: float, d_k: float
 ) -> None:
-    """One row of the table through sim.genome.rule_deltas with the default scales."""
-    da, dk = rule_deltas(np.array([genome], dtype=float), np.array([r]), sim.Rules())
+    """One row of the table through the kernel's rule code with the default scales."""
+    da, dk = kernel_deltas(np.array([genome], dtype=float), np.array([r]))
     assert da.shape == (1,) and dk.shape == (1,)
     assert da[0] == pytest.approx(d_alpha, rel=1e-12, abs=1e-12)
     assert dk[0] == pytest.approx(d_k, rel=1e-12, abs=1e-9)
@@ -124,7 +134,7 @@ def test_rule_deltas_whole_table_at_once() -> None:
     """All rows in one call: each row's signal r drives only its own genome."""
     genomes = np.array([row[1] for row in TABLE], dtype=float)
     r = np.array([row[2] for row in TABLE])
-    da, dk = rule_deltas(genomes, r, sim.Rules())
+    da, dk = kernel_deltas(genomes, r)
     np.testing.assert_allclose(da, [row[3] for row in TABLE], rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(dk, [row[4] for row in TABLE], rtol=1e-12, atol=1e-9)
 
@@ -135,7 +145,7 @@ def test_rule_deltas_use_the_rules_scales() -> None:
         fixed_step_angle=2.0, fixed_step_stiffness=1000.0, gain_angle=10.0, gain_stiffness=1e4
     )
     genome = np.array([[1, 1, 0, 0.5, 0.5, 1, 0, 1, 0.5, 0.5]] * 2, dtype=float)
-    da, dk = rule_deltas(genome, np.array([0.2, -0.2]), rules)
+    da, dk = kernel_deltas(genome, np.array([0.2, -0.2]), rules)
     # r = +0.2: α Fixed 0.5·2° = +1°; k Unfixed 0.5·0.2·10,000 = +1,000 N/m
     # r = −0.2: α Unfixed 0.5·0.2·10° = 1°, s = −1; k Fixed 0.5·1,000 = 500 N/m, s = −1
     np.testing.assert_allclose(da, [1.0, -1.0], rtol=1e-12)
@@ -143,7 +153,7 @@ def test_rule_deltas_use_the_rules_scales() -> None:
 
 
 def test_parameter_delta_one_parameter() -> None:
-    """parameter_delta on five genes per lane, with explicit fixed_step and gain."""
+    """Five genes per lane with explicit scales (F = 4, U = 20), the same for α and k."""
     genes = np.array(
         [
             [1, 1, 0, 0.3, 0.7],  # r = +0.5: Fixed 0.3·4 = +1.2
@@ -155,8 +165,25 @@ def test_parameter_delta_one_parameter() -> None:
         dtype=float,
     )
     r = np.array([0.5, -0.5, 0.5, -0.5, 0.0])
-    got = parameter_delta(genes, r, fixed_step=4.0, gain=20.0)
-    np.testing.assert_allclose(got, [1.2, -7.0, -3.0, 2.8, 0.0], rtol=1e-12, atol=1e-15)
+    rules = sim.Rules(
+        fixed_step_angle=4.0, fixed_step_stiffness=4.0, gain_angle=20.0, gain_stiffness=20.0
+    )
+    da, dk = kernel_deltas(np.hstack([genes, genes]), r, rules)
+    np.testing.assert_allclose(da, [1.2, -7.0, -3.0, 2.8, 0.0], rtol=1e-12, atol=1e-15)
+    np.testing.assert_array_equal(dk, da)
+
+
+@pytest.mark.parametrize(("adapt", "moves"), [("angle", (True, False)),
+                                              ("stiffness", (False, True)),
+                                              ("none", (False, False))])  # fmt: skip
+def test_rule_deltas_only_for_the_adapted_parameters(adapt: str, moves: tuple[bool, bool]) -> None:
+    """A parameter that does not adapt gets Δp = 0, whatever its genes and r."""
+    genomes = np.array([row[1] for row in TABLE], dtype=float)
+    r = np.array([row[2] for row in TABLE])
+    da, dk = kernel_deltas(genomes, r, adapt=adapt)
+    for got, row, move in ((da, 3, moves[0]), (dk, 4, moves[1])):
+        expected = [t[row] for t in TABLE] if move else [0.0] * len(TABLE)
+        np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-9)
 
 
 # --------------------------------------------------------------------------------------------
