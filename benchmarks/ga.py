@@ -20,12 +20,12 @@ import statistics
 import time
 
 import numpy as np
-import ray
 
 import sim
 from benchmarks.old import run_json
 from benchmarks.run import population, use_threads, warm_up
 from worker.evaluators import Evaluator, LocalEvaluator, RayEvaluator
+from worker.raycluster import ray_started
 
 #: The Ray settings measured: label -> RayEvaluator options.
 RAY_SETTINGS: dict[str, dict[str, int]] = {
@@ -57,9 +57,7 @@ def measure(modes: list[str], repeats: int, ray_cpus: int) -> dict[str, dict[str
         times: dict[str, list[float]] = {label: [] for label in [*locals_, *RAY_SETTINGS]}
         paired: dict[str, list[float]] = {label: [] for label in [*locals_, *RAY_SETTINGS]}
         for label, options in RAY_SETTINGS.items():
-            ray.init(address="local", num_cpus=ray_cpus, include_dashboard=False,
-                     log_to_driver=False)  # fmt: skip
-            try:
+            with ray_started(ray_cpus):
                 remote = RayEvaluator(problem, grid, **options)
                 remote.evaluate(genomes)  # warm-up
                 for _ in range(repeats):
@@ -70,8 +68,6 @@ def measure(modes: list[str], repeats: int, ray_cpus: int) -> dict[str, dict[str
                     use_threads(None)
                     times[label].append(_timed(remote, genomes))
                     paired[label].append(times["local 1 thread"][-1] / times[label][-1])
-            finally:
-                ray.shutdown()
         figures[mode] = {label: statistics.median(t) for label, t in times.items()}
         figures[mode] |= {f"{label} paired": statistics.median(r) for label, r in paired.items()}
     return figures

@@ -55,6 +55,7 @@ from worker.analyses import (
 )
 from worker.evaluators import Evaluator
 from worker.ga import evolve
+from worker.raycluster import ray_started
 from worker.run import Workers, evaluator_for, runner_for
 from worker.runners import LaneRunner
 from worker.settings import EvolutionSettings
@@ -72,23 +73,13 @@ RunnerFactory = Callable[[Workers], AbstractContextManager[LaneRunner]]
 
 @contextmanager
 def ray_session(workers: Workers | str, ray_cpus: int | None = None) -> Iterator[None]:
-    """Start (or connect to, with ``RAY_ADDRESS``) Ray once for all the jobs of a worker."""
+    """Start (or connect to, with ``RAY_ADDRESS``) Ray once for all the jobs of a worker
+    (:func:`worker.raycluster.ray_started`)."""
     if Workers(workers) != Workers.RAY:
         yield
         return
-    import ray
-
-    if ray.is_initialized():
+    with ray_started(ray_cpus):
         yield
-        return
-    if os.environ.get("RAY_ADDRESS"):
-        ray.init(log_to_driver=False)
-    else:
-        ray.init(address="local", num_cpus=ray_cpus, include_dashboard=False, log_to_driver=False)
-    try:
-        yield
-    finally:
-        ray.shutdown()
 
 
 class _StopRequestedError(Exception):

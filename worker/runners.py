@@ -21,7 +21,7 @@ run their lanes through these. Ray is imported only when a :class:`RayRunner` is
 
 from __future__ import annotations
 
-import os
+import dataclasses
 from collections.abc import Callable, Sequence
 from types import TracebackType
 from typing import Any, Protocol, Self
@@ -29,6 +29,7 @@ from typing import Any, Protocol, Self
 import numpy as np
 
 import sim
+from worker.raycluster import start_ray, stop_ray
 
 #: (genomes (n, 10), problem, grid).
 Batch = tuple[np.ndarray, sim.Problem, sim.Grid]
@@ -36,8 +37,6 @@ Batch = tuple[np.ndarray, sim.Problem, sim.Grid]
 #: Runs chunk ``chunk`` of ``chunks`` of the lanes of a batch (:func:`batch_lanes`) — the lanes
 #: ``chunk::chunks`` — : (genomes, problem, grid, chunk, chunks) -> those lanes' outcome.
 ChunkRunner = Callable[[np.ndarray, sim.Problem, sim.Grid, int, int], "sim.Outcome"]
-
-_OUTCOME_FIELDS = ("success", "recovery", "alpha", "k", "distance", "episodes", "hops")
 
 #: Chunks per task-sized share of the cluster that a :class:`RayRunner` makes of each batch
 #: by default (BENCHMARKS.md: one, when a task holds a whole node).
@@ -90,12 +89,12 @@ def interleave_outcomes(parts: list[sim.Outcome]) -> sim.Outcome:
     """All lanes' outcome from the outcomes of chunks ``0::C`` … ``C−1::C`` (C = len(parts))."""
     count = len(parts)
     merged = {}
-    for name in _OUTCOME_FIELDS:
-        pieces = [getattr(p, name) for p in parts]
+    for field in dataclasses.fields(sim.Outcome):
+        pieces = [getattr(p, field.name) for p in parts]
         out = np.empty(sum(len(x) for x in pieces), dtype=pieces[0].dtype)
         for chunk, piece in enumerate(pieces):
             out[chunk::count] = piece
-        merged[name] = out
+        merged[field.name] = out
     return sim.Outcome(**merged)
 
 
@@ -109,12 +108,11 @@ class LocalRunner:
 class RayRunner:
     """Runs batches as Ray tasks, each batch in balanced strided chunks sized to the CPUs.
 
-    Cluster: an already initialised Ray is used as it is; otherwise ``ray.init`` connects to the
-    cluster at ``RAY_ADDRESS`` when that is set (``num_cpus`` is then ignored), or starts a new
-    local one (``address="local"``: never a cluster some ``ray start`` left running on this
-    machine, which a bare ``ray.init()`` would join) with ``num_cpus`` CPUs (all when None),
-    without the dashboard and without worker logs. :meth:`close` shuts down only a Ray that
-    this runner started.
+    Cluster: :func:`worker.raycluster.start_ray` — an already initialised Ray is used as it is;
+    otherwise the runner connects to the cluster at ``RAY_ADDRESS`` when that is set
+    (``num_cpus`` is then ignored), or starts a new local one with ``num_cpus`` CPUs (all when
+    None). :meth:`close` shuts down (or disconnects from) only a Ray that this runner
+    initialised.
 
     Chunks: each task holds ``cpus_per_task`` CPUs (None, the default: as many as the smallest
     node with CPUs has, so that a task fills a node) and runs its chunk on that many threads,
@@ -159,15 +157,7 @@ class RayRunner:
         self.resubmits = resubmits
         self.run_chunk = run_chunk
         self.last_node_ids: tuple[str, ...] = ()
-        self._owns_ray = False
-        if not ray.is_initialized():
-            if os.environ.get("RAY_ADDRESS"):
-                ray.init(log_to_driver=False)
-            else:
-                ray.init(
-                    address="local", num_cpus=num_cpus, include_dashboard=False, log_to_driver=False
-                )
-                self._owns_ray = True
+        self._owns_ray = start_ray(num_cpus)
         self._settings: dict[tuple[sim.Problem, sim.Grid], Any] = {}
         self._task = ray.remote(_run_remote_chunk)
         self._retryable: tuple[type[BaseException], ...] = (
@@ -188,11 +178,9 @@ class RayRunner:
         self.close()
 
     def close(self) -> None:
-        """Shut Ray down if this runner started it."""
-        import ray
-
-        if self._owns_ray and ray.is_initialized():
-            ray.shutdown()
+        """Shut Ray down if this runner initialised it."""
+        if self._owns_ray:
+            stop_ray()
         self._owns_ray = False
 
     def cluster_cpus(self) -> int:
