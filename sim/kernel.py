@@ -25,7 +25,7 @@ Times in s, positions in m, angles in degrees, stiffness in N/m.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numba
 import numpy as np
@@ -34,23 +34,12 @@ from sim import genome as gn
 from sim import jit, stance
 from sim import lane as ln
 from sim.jit import njit
-from sim.params import Adapt, Body, Mode, Rules, Scenario
+from sim.params import Adapt, Mode, Rules, Scenario
+from sim.problem import Problem
 
 SLOTS = 8  # lanes in flight per thread (measured: 8 beats 4 and 16, BENCHMARKS.md)
 EVENT_COLUMNS = 8  # a recorded event: kind, t, x, y, vx, α, k, episode
 PATH_COLUMNS = 4  # a recorded stance point: t, x, y, episode
-
-
-@dataclass(frozen=True)
-class Problem:
-    """What the kernel needs besides the lanes: the model, the learner and the scenario (whose
-    terrains the lanes carry: each lane has its own step height)."""
-
-    mode: Mode
-    adapt: Adapt = Adapt.BOTH
-    body: Body = field(default_factory=Body)
-    rules: Rules = field(default_factory=Rules)
-    scenario: Scenario = field(default_factory=Scenario)
 
 
 @dataclass(frozen=True)
@@ -313,6 +302,36 @@ def run_lanes(
         finally:
             jit.set_threads(previous)
     return Outcome.from_rows(out)
+
+
+def rule_updates(
+    genes: np.ndarray, r: np.ndarray, problem: Problem
+) -> tuple[np.ndarray, np.ndarray]:
+    """The update of SPEC §3 as the kernel applies it — its own rule code (:func:`rule_table`,
+    :func:`sim.lane.apply_rules`) under ``problem``'s rules and adapt —: (Δα in degrees, Δk in
+    N/m) of rule set ``genes[i]`` for the learning signal ``r[i]``, each shape (n,).
+
+    genes: (n, 10) validated rule sets; r: shape (n,).
+    """
+    signals = np.ascontiguousarray(r, dtype=np.float64)
+    if len(genes) != signals.size:
+        raise ValueError("genes and r must have the same length")
+    out = np.zeros((signals.size, 2))
+    _rule_updates(rule_table(genes, problem.rules, problem.adapt), signals,
+                  pack_problem(problem), out)  # fmt: skip
+    return out[:, 0], out[:, 1]
+
+
+@njit
+def _rule_updates(table: np.ndarray, r: np.ndarray, P: np.ndarray, out: np.ndarray) -> None:
+    """Row i of ``out`` (n, 2): what :func:`sim.lane.apply_rules` adds to α and k of a lane of
+    rule set i (from α = k = 0) for signal r[i]."""
+    lane = np.zeros(ln.LANE_FIELDS)
+    for i in range(r.size):
+        lane[:] = 0.0
+        lane[ln.GENOME] = i
+        ln.apply_rules(lane, r[i], table, P)
+        out[i, 0], out[i, 1] = lane[ln.ALPHA], lane[ln.K]
 
 
 def record_lane(
