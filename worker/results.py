@@ -83,8 +83,9 @@ class AnalysisResultBase(Result):
     grid: GridValues
     scenario: sim.Scenario
 
+    # No return annotation: pydantic then documents the scenario's fields (not "any").
     @field_serializer("scenario", mode="wrap")
-    def _scenario(self, value: sim.Scenario, handler: SerializerFunctionWrapHandler) -> Any:
+    def _scenario(self, value: sim.Scenario, handler: SerializerFunctionWrapHandler):  # type: ignore[no-untyped-def]
         # the settings' own JSON form: no step_heights unless a terrain set (as before them)
         return omit_defaults(value, handler(value))
 

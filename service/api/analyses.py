@@ -32,6 +32,7 @@ from service.api.polling import (
 from service.records import ANALYSIS_KINDS, EVOLUTION, Job, JobStatus, is_analysis
 from service.schemas.analyses import AnalysesPublic, AnalysisCreate, AnalysisPublic, AnalysisSummary
 from service.schemas.common import responses
+from service.schemas.stored import AnalysisSpecPublic
 from service.store import JobNotFoundError, Store
 from worker.analyses import NON_ADAPTING, AnalysisKind, AnalysisSpec
 from worker.plots import PlotFormat, analysis_plot
@@ -186,7 +187,7 @@ def analysis_summary(job: Job) -> AnalysisSummary:
         mode=spec.mode,
         genome=None if spec.genome is None else list(spec.genome),
         rendering=NON_ADAPTING if spec.genome is None else sim.genome.render(spec.genes[0]),
-        spec=job.settings,
+        spec=AnalysisSpecPublic.model_validate(job.settings),
     )
 
 

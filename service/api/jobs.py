@@ -40,6 +40,7 @@ from service.schemas.jobs import (
     JobsPublic,
     ProgressPublic,
 )
+from service.schemas.stored import EvolutionSettingsPublic
 from service.store import JobNotFoundError, Store
 from worker.analyses import AnalysisSpec
 from worker.budget import budget_of
@@ -233,7 +234,7 @@ def best_csv(best: BestPublic) -> str:
     out = io.StringIO()
     writer = csv.writer(out, lineterminator="\n")
     writer.writerow(CSV_COLUMNS)
-    settings = EvolutionSettings.from_dict(best.settings)
+    settings = EvolutionSettings.from_dict(best.settings.model_dump(mode="json"))
 
     def cell(values: list[float]) -> str:
         return CSV_LIST_SEPARATOR.join(repr(float(v)) for v in values)
@@ -288,7 +289,7 @@ def job_public(job: Job) -> JobPublic:
         criterion=Criterion(job.criterion or ""),
         progress=ProgressPublic(generation=job.generations_done, total=job.generations_total),
         best=best,
-        settings=job.settings,
+        settings=EvolutionSettingsPublic.model_validate(job.settings),
         cancel_requested=job.cancel_requested,
     )
 

@@ -13,7 +13,7 @@ the first release: a request without them keeps its idempotency fingerprint
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Annotated, Any, ClassVar, Literal, Self
+from typing import TYPE_CHECKING, Annotated, ClassVar, Literal, Self
 
 from pydantic import BaseModel, BeforeValidator, Field, StrictBool, model_validator
 
@@ -30,6 +30,7 @@ from service.schemas.jobs import (
     ScenarioIn,
 )
 from service.schemas.settings import request_field
+from service.schemas.stored import AnalysisSpecPublic
 from sim import genome as gn
 from sim.settings import settings_of
 from worker.analyses import (
@@ -139,7 +140,7 @@ class AnalysisSummary(QueuedPublic):
     mode: sim.Mode
     genome: list[float] | None = Field(description="null: the non-adapting model")
     rendering: str
-    spec: dict[str, Any] = Field(description="worker.analyses.AnalysisSpec.to_dict()")
+    spec: AnalysisSpecPublic = Field(description="worker.analyses.AnalysisSpec.to_dict()")
 
 
 class AnalysisPublic(AnalysisSummary):

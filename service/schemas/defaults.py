@@ -21,7 +21,7 @@ class FieldPublic(BaseModel):
     values it takes."""
 
     description: str | None
-    default: Any = None
+    default: int | float | list[float] | None = None
     gt: int | float | None = None
     ge: int | float | None = None
     lt: int | float | None = None
@@ -33,7 +33,7 @@ class FieldPublic(BaseModel):
 class DefaultsPublic(BaseModel):
     """What a form needs to propose a job request."""
 
-    job: dict[str, Any] = Field(
+    job: JobCreate = Field(
         description="a JobCreate body of the defaults, every field given (mode, criterion and "
         "generations: those of the evolution settings)"
     )
@@ -50,7 +50,7 @@ def job_defaults() -> DefaultsPublic:
     required = {"mode": settings.mode, "criterion": settings.criterion}
     job = JobCreate.model_validate({**required, "generations": settings.generations})
     body = _every_field(type(job), job.model_dump(mode="json"))
-    return DefaultsPublic(job=body, fields=dict(_fields(type(job), body, "")))
+    return DefaultsPublic(job=job, fields=dict(_fields(type(job), body, "")))
 
 
 def _every_field(model: type[BaseModel], body: dict[str, Any]) -> dict[str, Any]:

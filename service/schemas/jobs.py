@@ -29,6 +29,7 @@ import sim
 from service.records import AttemptOutcome, Generation, JobStatus
 from service.schemas.common import Int, Line
 from service.schemas.settings import SettingsIn, request_model
+from service.schemas.stored import EvolutionSettingsPublic
 from sim.settings import settings_of
 from worker.budget import Budget
 from worker.fitness import Criterion
@@ -235,7 +236,7 @@ class JobPublic(QueuedPublic):
     criterion: Criterion
     progress: ProgressPublic
     best: BestSoFarPublic | None
-    settings: dict[str, Any]
+    settings: EvolutionSettingsPublic
     cancel_requested: bool
 
 
@@ -262,3 +263,5 @@ class BestPublic(BestRuleSet):
 
     job_id: str
     status: JobStatus
+    #: Typed here (the worker's record keeps the settings' JSON form as a dict).
+    settings: EvolutionSettingsPublic = Field(description="the run's settings")  # type: ignore[assignment]
