@@ -33,7 +33,7 @@ def _text(value: Any) -> Any:
         return value
     if isinstance(value, list | tuple):
         return [_text(v) for v in value]
-    return re.sub(r"\b(?:\w+\.)+(\w+)", r"\1", repr(value))
+    return re.sub(r"\b(?:[A-Za-z_]\w*\.)+([A-Za-z_]\w*)", r"\1", repr(value))
 
 
 def parameters(command: str) -> list[dict[str, Any]]:
