@@ -132,9 +132,10 @@ def test_submit_passes_adapt_body_and_rules(api: SlipevoClient) -> None:
     tiny = {**TINY_JOB, "generations": 1, "population": 4}
     job = api.submit(tiny, adapt=sim.Adapt.ANGLE, body=sim.Body(mass=70),
                      rules={"threshold": 0.02}, idempotency_key="model-2")  # fmt: skip
-    assert job.settings["adapt"] == "angle"
-    assert job.settings["body"] == dataclasses.asdict(sim.Body(mass=70))
-    assert job.settings["rules"] == dataclasses.asdict(sim.Rules(threshold=0.02))
+    assert job.settings.adapt == sim.Adapt.ANGLE  # typed (the service's EvolutionSettingsPublic)
+    settings = job.settings.model_dump(mode="json")
+    assert settings["body"] == dataclasses.asdict(sim.Body(mass=70))
+    assert settings["rules"] == dataclasses.asdict(sim.Rules(threshold=0.02))
     with pytest.raises(SlipevoError) as conflict:
         api.submit(tiny, idempotency_key="model-2")
     assert conflict.value.status == 422
