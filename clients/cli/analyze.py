@@ -26,6 +26,7 @@ from clients.cli.inputs import GenomeOption, parse_genome
 from clients.cli.model import NO_MODEL_OPTIONS, ModelOptions, command_line
 from clients.cli.model import model_options as with_model_options
 from clients.cli.remote import TokenOption, UrlOption, connect
+from clients.cli.scenario import NO_GRID_SCENARIO, GridScenario, grid_scenario_options
 from clients.client import DEFAULT_URL
 from service.schemas.analyses import AnalysisCreate
 from worker.analyses import AnalysisKind, AnalysisResult, AnalysisSpec, run_analysis
@@ -45,14 +46,6 @@ def parse_start(text: str) -> tuple[float, float]:
         raise typer.BadParameter(f"expected ANGLE:STIFFNESS, got {text!r}") from None
 
 
-def parse_heights(text: str) -> list[float]:
-    """``-1,-0.5,0`` → metres."""
-    try:
-        return [float(h) for h in text.split(",")]
-    except ValueError:
-        raise typer.BadParameter(f"expected comma-separated metres, got {text!r}") from None
-
-
 KindArgument = Annotated[
     AnalysisKind, typer.Argument(case_sensitive=False, help="What to compute.")
 ]
@@ -63,47 +56,6 @@ ModeOption = Annotated[
 JobOption = Annotated[
     str | None, typer.Option("--job", metavar="ID", help="A job's best rule set (service).")
 ]
-AnglesOption = Annotated[
-    sim.Axis | None,
-    typer.Option(
-        "--angles",
-        parser=options.parse_axis,
-        metavar="MIN:MAX:COUNT",
-        help=options.help_of(
-            sim.Grid,
-            "angles",
-            tail=f" [{options.axis_text(options.DEFAULT_GRID.angles)}, or the job's]",
-        ),
-        rich_help_panel=options.GRID_PANEL,
-    ),
-]
-StiffnessOption = Annotated[
-    sim.Axis | None,
-    typer.Option(
-        "--stiffness",
-        parser=options.parse_axis,
-        metavar="MIN:MAX:COUNT",
-        help=options.help_of(
-            sim.Grid,
-            "stiffness",
-            tail=f" [{options.axis_text(options.DEFAULT_GRID.stiffness)}, or the job's]",
-        ),
-        rich_help_panel=options.GRID_PANEL,
-    ),
-]
-
-
-def _scenario_option(name: str, metavar: str, field: str) -> Any:
-    default = getattr(options.DEFAULT_SCENARIO, field)
-    text = options.help_of(sim.Scenario, field, tail=f" [{default:g}, or the job's]")
-    return typer.Option(name, metavar=metavar, help=text, rich_help_panel=options.SCENARIO_PANEL)
-
-
-TMaxOption = Annotated[float | None, _scenario_option("--t-max", "SECONDS", "t_max")]
-StepHeightOption = Annotated[
-    float | None, _scenario_option("--step-height", "METRES", "step_height")
-]
-StepTimeOption = Annotated[float | None, _scenario_option("--step-time", "SECONDS", "step_time")]
 StepHeightsOption = Annotated[
     str | None,
     typer.Option(
@@ -131,17 +83,14 @@ PlotOption = Annotated[
 
 
 @with_model_options()
+@grid_scenario_options(exclude=("dt", "shortcut", "step_heights"), of_job=True)
 def analyze(
     ctx: typer.Context,
     kind: KindArgument,
     mode: ModeOption = None,
     genome: GenomeOption = None,
     job: JobOption = None,
-    angles: AnglesOption = None,
-    stiffness: StiffnessOption = None,
-    t_max: TMaxOption = None,
-    step_height: StepHeightOption = None,
-    step_time: StepTimeOption = None,
+    grid_scenario: GridScenario = NO_GRID_SCENARIO,
     step_heights: StepHeightsOption = None,
     start: StartOption = None,
     workers: WorkersOption = Workers.LOCAL,
@@ -158,8 +107,7 @@ def analyze(
         raise typer.BadParameter("give exactly one of --genome and --job", param_hint="'--genome'")
     if plot is not None and plot.suffix.lower() not in (".png", ".svg"):
         raise typer.BadParameter("must end in .png or .svg", param_hint="'--plot'")
-    given = command_line(ctx, angles=angles, stiffness=stiffness, t_max=t_max,
-                         step_height=step_height, step_time=step_time)  # fmt: skip
+    given = command_line(ctx, **grid_scenario.command_values())
     request = _request(kind, mode, genome, job, model.merged(given), step_heights, start)
     if job is not None or submit:
         result = _on_service(request, wait or out is not None or plot is not None, url, token)
@@ -184,7 +132,7 @@ def _request(
         body.update(genome=None if genes is None else genes.tolist(), non_adapting=genes is None)
         body["mode"] = mode or sim.Mode.ONLINE
     if step_heights is not None:
-        body["step_heights"] = parse_heights(step_heights)
+        body["step_heights"] = list(options.parse_heights(step_heights))
     if start:
         body["starts"] = [list(parse_start(s)) for s in start]
     return {key: value for key, value in body.items() if value is not None}

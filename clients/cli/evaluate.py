@@ -13,21 +13,17 @@ from clients.cli import options, render, summary
 from clients.cli.inputs import GenomeOption, GenomesFileOption, genomes_from_options
 from clients.cli.model import NO_MODEL_OPTIONS, ModelOptions, build_settings, command_line
 from clients.cli.model import model_options as with_model_options
+from clients.cli.scenario import NO_GRID_SCENARIO, GridScenario, grid_scenario_options
 
 
 @with_model_options()
+@grid_scenario_options(exclude=("step_heights",))
 def evaluate(
     ctx: typer.Context,
     mode: options.Mode,
     genome: GenomeOption = None,
     genomes_file: GenomesFileOption = None,
-    angles: options.Angles = options.DEFAULT_GRID.angles,
-    stiffness: options.Stiffness = options.DEFAULT_GRID.stiffness,
-    t_max: options.TMax = options.DEFAULT_SCENARIO.t_max,
-    dt: options.Dt = options.DEFAULT_SCENARIO.dt,
-    step_height: options.StepHeight = options.DEFAULT_SCENARIO.step_height,
-    step_time: options.StepTime = options.DEFAULT_SCENARIO.step_time,
-    shortcut: options.Shortcut = options.DEFAULT_SCENARIO.shortcut,
+    grid_scenario: GridScenario = NO_GRID_SCENARIO,
     json_lines: options.Json = False,
     model: ModelOptions = NO_MODEL_OPTIONS,
 ) -> None:
@@ -40,11 +36,7 @@ def evaluate(
     failed starts grey.
     """
     genomes = genomes_from_options(genome, genomes_file)
-    options.make_scenario(t_max, dt, step_height, step_time, shortcut)  # names a bad option
-    given = command_line(
-        ctx, angles=angles, stiffness=stiffness, t_max=t_max, dt=dt, step_height=step_height,
-        step_time=step_time, shortcut=shortcut,
-    )  # fmt: skip
+    given = command_line(ctx, **grid_scenario.command_values())  # names a bad option
     settings = build_settings({**model.merged(given), "mode": mode.value})
     grid = settings.grid
     console = Console(highlight=False)

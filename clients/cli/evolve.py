@@ -27,6 +27,7 @@ from clients.cli.model import (
 )
 from clients.cli.model import model_options as with_model_options
 from clients.cli.progress import GenerationProgress, figures_text
+from clients.cli.scenario import NO_GRID_SCENARIO, GridScenario, grid_scenario_options
 from sim.settings import Interval, settings_of
 from worker.fitness import Aggregate, Criterion
 from worker.ga import evolve as run_ga
@@ -117,6 +118,7 @@ ResumeOption = Annotated[
 
 
 @with_model_options(MODEL_KEYS + GA_KEYS)
+@grid_scenario_options()
 def evolve(
     ctx: typer.Context,
     mode: options.Mode,
@@ -124,14 +126,7 @@ def evolve(
     generations: GenerationsOption = None,
     population: PopulationOption = DEFAULTS.population,
     seed: SeedOption = DEFAULTS.seed,
-    angles: options.Angles = options.DEFAULT_GRID.angles,
-    stiffness: options.Stiffness = options.DEFAULT_GRID.stiffness,
-    t_max: options.TMax = options.DEFAULT_SCENARIO.t_max,
-    dt: options.Dt = options.DEFAULT_SCENARIO.dt,
-    step_height: options.StepHeight = options.DEFAULT_SCENARIO.step_height,
-    step_heights: options.StepHeights = None,
-    step_time: options.StepTime = options.DEFAULT_SCENARIO.step_time,
-    shortcut: options.Shortcut = options.DEFAULT_SCENARIO.shortcut,
+    grid_scenario: GridScenario = NO_GRID_SCENARIO,
     aggregate: AggregateOption = DEFAULTS.aggregate,
     workers: WorkersOption = Workers.LOCAL,
     ray_cpus: RayCpusOption = None,
@@ -153,13 +148,10 @@ def evolve(
             settings = _replace_generations(settings, generations)
         checkpoint = checkpoint or resume
     else:
-        scenario = options.make_scenario(t_max, dt, step_height, step_time, shortcut, step_heights)
         given = command_line(
             ctx, criterion=criterion, population=population, seed=seed,
             generations=DEFAULTS.generations if generations is None else generations,
-            angles=angles, stiffness=stiffness, t_max=t_max, dt=dt, step_height=step_height,
-            step_heights=options.heights_of(scenario), step_time=step_time, shortcut=shortcut,
-            aggregate=aggregate,
+            **grid_scenario.command_values(), aggregate=aggregate,
         )  # fmt: skip
         settings = build_settings({**model.merged(given), "mode": mode.value})
     report = _Report(settings)

@@ -32,6 +32,7 @@ from typer._click.core import ParameterSource
 import sim
 from clients.cli.inputs import read_json
 from clients.cli.options import help_of
+from clients.cli.scenario import PARTS as START_PARTS
 from sim.settings import settings_of
 from worker.settings import EvolutionSettings, from_json_dict
 
@@ -93,12 +94,7 @@ def _one_terrain(
 #: A command's grid, scenario and GA option → its path in the settings' JSON form.
 OPTION_PATHS: dict[str, tuple[str, ...]] = {
     **{name: (name,) for name in GA_KEYS},
-    "angles": ("grid", "angles"),
-    "stiffness": ("grid", "stiffness"),
-    **{
-        name: ("scenario", name)
-        for name in ("t_max", "dt", "step_height", "step_heights", "step_time", "shortcut")
-    },
+    **{name: (part, name) for part, (cls, *_) in START_PARTS.items() for name in settings_of(cls)},
 }
 
 

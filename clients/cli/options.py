@@ -1,22 +1,10 @@
-"""Options shared by the commands that run the model (evaluate, evolve, ...).
+"""What the options of the commands that run the model (evaluate, evolve, ...) share: the
+help of a setting from its declaration, ``--mode``, ``--json``, the command-line form of an axis
+and of a terrain set, and the scenario of the scenario options, checked.
 
-Each option is an ``Annotated`` type to use in a command's signature with the default given
-here, so that every command spells, documents and validates it the same way::
-
-    def evolve(
-        mode: options.Mode,
-        angles: options.Angles = options.DEFAULT_GRID.angles,
-        stiffness: options.Stiffness = options.DEFAULT_GRID.stiffness,
-        t_max: options.TMax = options.DEFAULT_SCENARIO.t_max,
-        dt: options.Dt = options.DEFAULT_SCENARIO.dt,
-        step_height: options.StepHeight = options.DEFAULT_SCENARIO.step_height,
-        step_time: options.StepTime = options.DEFAULT_SCENARIO.step_time,
-        shortcut: options.Shortcut = options.DEFAULT_SCENARIO.shortcut,
-    ) -> None:
-        grid = options.make_grid(angles, stiffness)
-        scenario = options.make_scenario(t_max, dt, step_height, step_time, shortcut)
-
-Bad values become ``typer.BadParameter`` naming the option (one line, exit status 2, see
+The grid and scenario options themselves are derived from their declarations in
+:mod:`clients.cli.scenario`, the body and rules options in :mod:`clients.cli.model`. Bad values
+become ``typer.BadParameter`` naming the option (one line, exit status 2, see
 :mod:`clients.cli.errors`).
 """
 
@@ -64,68 +52,10 @@ Mode = Annotated[
         case_sensitive=False,
     ),
 ]
-Angles = Annotated[
-    sim.Axis,
-    typer.Option(
-        "--angles",
-        parser=parse_axis,
-        metavar="MIN:MAX:COUNT",
-        show_default=axis_text(DEFAULT_GRID.angles),
-        help=help_of(sim.Grid, "angles"),
-        rich_help_panel=GRID_PANEL,
-    ),
-]
-Stiffness = Annotated[
-    sim.Axis,
-    typer.Option(
-        "--stiffness",
-        parser=parse_axis,
-        metavar="MIN:MAX:COUNT",
-        show_default=axis_text(DEFAULT_GRID.stiffness),
-        help=help_of(sim.Grid, "stiffness"),
-        rich_help_panel=GRID_PANEL,
-    ),
-]
-TMax = Annotated[
-    float,
-    typer.Option(
-        "--t-max",
-        metavar="SECONDS",
-        help=help_of(sim.Scenario, "t_max"),
-        rich_help_panel=SCENARIO_PANEL,
-    ),
-]
-Dt = Annotated[
-    float,
-    typer.Option(
-        "--dt",
-        metavar="SECONDS",
-        help=help_of(sim.Scenario, "dt"),
-        rich_help_panel=SCENARIO_PANEL,
-    ),
-]
-StepHeight = Annotated[
-    float,
-    typer.Option(
-        "--step-height",
-        metavar="METRES",
-        help=help_of(sim.Scenario, "step_height"),
-        rich_help_panel=SCENARIO_PANEL,
-    ),
-]
-StepTime = Annotated[
-    float,
-    typer.Option(
-        "--step-time",
-        metavar="SECONDS",
-        help=help_of(sim.Scenario, "step_time"),
-        rich_help_panel=SCENARIO_PANEL,
-    ),
-]
 
 
 def parse_heights(text: str) -> tuple[float, ...]:
-    """``0,-0.5,-1`` → step heights in metres."""
+    """``0,-0.5,-1`` → step heights in metres (of ``--step-heights``)."""
     try:
         return tuple(float(h) for h in text.split(","))
     except ValueError:
@@ -134,49 +64,23 @@ def parse_heights(text: str) -> tuple[float, ...]:
         ) from None
 
 
+#: The terrain set's declaration: each height's request bounds, how many.
 _TERRAIN_SET = settings_of(sim.Scenario)["step_heights"][1]
-StepHeights = Annotated[
-    str | None,
-    typer.Option(
-        "--step-heights",
-        metavar="H1,H2,…",
-        help=help_of(
-            sim.Scenario,
-            "step_heights",
-            _TERRAIN_SET.request,
-            tail=f"; {interval_text(_TERRAIN_SET.count or Interval())} values "
-            "(write --step-heights=-1,0 when the first is negative)",
-        ),
-        rich_help_panel=SCENARIO_PANEL,
-    ),
-]
-Shortcut = Annotated[
-    bool,
-    typer.Option(
-        "--shortcut/--no-shortcut",
-        help=help_of(sim.Scenario, "shortcut"),
-        rich_help_panel=SCENARIO_PANEL,
-    ),
-]
+
+
 Json = Annotated[
     bool,
     typer.Option("--json", help="Print one JSON object per genome per line instead."),
 ]
 
 
-def make_grid(angles: sim.Axis, stiffness: sim.Axis) -> sim.Grid:
-    """The start grid of the ``--angles`` and ``--stiffness`` options."""
-    return sim.Grid(angles=angles, stiffness=stiffness)
+def flag_of(name: str) -> str:
+    """The option of a setting: ``step_time`` → ``--step-time``."""
+    return f"--{name.replace('_', '-')}"
 
 
 #: Scenario field → the option that sets it.
-SCENARIO_OPTIONS = {
-    "t_max": "--t-max",
-    "dt": "--dt",
-    "step_height": "--step-height",
-    "step_time": "--step-time",
-    "step_heights": "--step-heights",
-}
+SCENARIO_OPTIONS = {name: flag_of(name) for name in settings_of(sim.Scenario)}
 
 
 def heights_of(scenario: sim.Scenario) -> list[float] | None:

@@ -30,6 +30,7 @@ from clients.cli.model import (
 )
 from clients.cli.model import model_options as with_model_options
 from clients.cli.remote import TokenOption, UrlOption, connect
+from clients.cli.scenario import NO_GRID_SCENARIO, GridScenario, grid_scenario_options
 from clients.cli.watch import PollOption, follow
 from clients.client import DEFAULT_URL, WAIT_SECONDS
 
@@ -42,6 +43,7 @@ def axis_in(axis: sim.Axis) -> dict[str, Any]:
 
 
 @with_model_options(MODEL_KEYS + GA_KEYS)
+@grid_scenario_options(exclude=("shortcut",))  # the service's choice (SPEC §6: exact)
 def submit(
     ctx: typer.Context,
     mode: options.Mode,
@@ -49,13 +51,7 @@ def submit(
     generations: GenerationsOption = None,
     population: PopulationOption = DEFAULTS.population,
     seed: SeedOption = DEFAULTS.seed,
-    angles: options.Angles = options.DEFAULT_GRID.angles,
-    stiffness: options.Stiffness = options.DEFAULT_GRID.stiffness,
-    t_max: options.TMax = options.DEFAULT_SCENARIO.t_max,
-    dt: options.Dt = options.DEFAULT_SCENARIO.dt,
-    step_height: options.StepHeight = options.DEFAULT_SCENARIO.step_height,
-    step_heights: options.StepHeights = None,
-    step_time: options.StepTime = options.DEFAULT_SCENARIO.step_time,
+    grid_scenario: GridScenario = NO_GRID_SCENARIO,
     aggregate: AggregateOption = DEFAULTS.aggregate,
     priority: Annotated[
         int, typer.Option("--priority", help="Higher runs first.", rich_help_panel=JOB_PANEL)
@@ -80,12 +76,10 @@ def submit(
     model: ModelOptions = NO_MODEL_OPTIONS,
 ) -> None:
     """Queue a job that evolves rule sets on the service; print its id."""
-    scenario = options.make_scenario(t_max, dt, step_height, step_time, True, step_heights)
     given = command_line(
         ctx, criterion=criterion, population=population, seed=seed,
         generations=DEFAULTS.generations if generations is None else generations,
-        angles=angles, stiffness=stiffness, t_max=t_max, dt=dt, step_height=step_height,
-        step_heights=options.heights_of(scenario), step_time=step_time, aggregate=aggregate,
+        **grid_scenario.command_values(), aggregate=aggregate,
     )  # fmt: skip
     settings = model.merged(given)
     body: dict[str, Any] = {"mode": mode, **settings, "priority": priority, "name": name}
