@@ -1,8 +1,8 @@
 """The jobs resource: submit, list, read, cancel; a job's generations and its best rule set.
 
 A submitted job's work budget (:mod:`worker.budget`) must be within ``SLIPEVO_MAX_LANE_STEPS``
-(422 naming both otherwise). Reads of a job carry an ETag and may be held until it changes
-(``?wait=``, see :mod:`service.api.polling`).
+(422 naming both otherwise). Reads of a job and of the job list carry an ETag and may be held
+until they change (``?wait=``, see :mod:`service.api.polling`).
 """
 
 from __future__ import annotations
@@ -20,7 +20,12 @@ from service.api.polling import (
     ETAG_HEADERS,
     NOT_MODIFIED,
     IfNoneMatchHeader,
+    Rendered,
     WaitQuery,
+    conditional,
+    etag_of,
+    in_threadpool,
+    json_of,
     record_response,
 )
 from service.records import EVOLUTION, Generation, Job, JobStatus, is_analysis
@@ -80,6 +85,9 @@ CSV_COLUMNS = (
 )
 #: Separates the per-terrain values of one CSV cell (the terrain set's order).
 CSV_LIST_SEPARATOR = ";"
+#: How often a held ``GET /v1/jobs?wait=`` reads its page again, seconds: a page costs a query
+#: and its rendering (no version to compare), so once a second, what a poller used to cost.
+LIST_CHECK_SECONDS = 1.0
 
 
 LOCATION = {"description": "the new resource's path", "schema": {"type": "string"}}
@@ -153,19 +161,41 @@ def check_budget(settings: EvolutionSettings | AnalysisSpec, max_lane_steps: flo
         )
 
 
-@router.get("", response_model=JobsPublic, responses=responses(422))
-def list_jobs(
+@router.get(
+    "",
+    response_model=JobsPublic,
+    responses={200: {"headers": ETAG_HEADERS}, **NOT_MODIFIED, **responses(422)},
+)
+async def list_jobs(
     store: StoreDep,
     status: JobStatus | None = None,
     mode: sim.Mode | None = None,
     offset: OffsetQuery = 0,
     limit: LimitQuery = 50,
-) -> JobsPublic:
-    """Jobs, newest first, filtered by status and mode, one page at a time."""
-    jobs, count = store.list_jobs(
-        status=status, mode=mode, kinds=(EVOLUTION,), offset=offset, limit=limit
+    wait: WaitQuery = 0.0,
+    if_none_match: IfNoneMatchHeader = None,
+) -> Response:
+    """Jobs, newest first, filtered by status and mode, one page at a time. With
+    ``If-None-Match`` the page's ETag: 304 while it is unchanged; ``wait`` holds the answer
+    until it changes (a long-poll; the page is read again every second)."""
+
+    def current() -> Rendered:
+        jobs, count = store.list_jobs(
+            status=status, mode=mode, kinds=(EVOLUTION,), offset=offset, limit=limit
+        )
+        page = JobsPublic(
+            data=[job_public(j) for j in jobs], count=count, offset=offset, limit=limit
+        )
+        content = json_of(page)
+        return Rendered(None, content, etag_of(content))
+
+    return await conditional(
+        in_threadpool(current),
+        media_type="application/json",
+        if_none_match=if_none_match,
+        wait=wait,
+        check_every=LIST_CHECK_SECONDS,
     )
-    return JobsPublic(data=[job_public(j) for j in jobs], count=count, offset=offset, limit=limit)
 
 
 @router.get(

@@ -72,6 +72,11 @@ class Rendered:
     etag: str
 
 
+def etag_of(content: bytes) -> str:
+    """The ETag of a rendering: a hash of its bytes (a strong tag, quoted)."""
+    return '"' + hashlib.blake2b(content, digest_size=12).hexdigest() + '"'
+
+
 class Renderings:
     """Renderings by key (e.g. ``("job", id)``), the most recently used first; at most
     ``max_items`` of them and ``max_bytes`` in all. A key is rendered by one thread at a time,
@@ -95,8 +100,7 @@ class Renderings:
             found = self.cached(key, version)
             if found is None:
                 content = render()
-                etag = '"' + hashlib.blake2b(content, digest_size=12).hexdigest() + '"'
-                found = Rendered(version, content, etag)
+                found = Rendered(version, content, etag_of(content))
                 self._store(key, found)
         with self._lock:
             self._key_locks.pop(key, None)
@@ -173,10 +177,11 @@ async def conditional(
     if_none_match: str | None = None,
     wait: float = 0.0,
     headers: Callable[[], dict[str, str]] | None = None,
+    check_every: float = WAIT_CHECK_SECONDS,
 ) -> Response:
     """200 with the current rendering, or 304 while it still matches ``If-None-Match``
-    (held up to ``wait`` seconds for a change); ``headers`` (called after ``current``) adds
-    headers to a 200."""
+    (held up to ``wait`` seconds for a change, ``current`` called again every ``check_every``
+    seconds); ``headers`` (called after ``current``) adds headers to a 200."""
     deadline = time.monotonic() + (wait if if_none_match else 0.0)
     while True:
         rendered = await current()
@@ -187,7 +192,7 @@ async def conditional(
         left = deadline - time.monotonic()
         if left <= 0:
             return Response(status_code=status.HTTP_304_NOT_MODIFIED, headers=cache)
-        await asyncio.sleep(min(WAIT_CHECK_SECONDS, left))
+        await asyncio.sleep(min(check_every, left))
 
 
 def in_threadpool(current: Callable[[], Rendered]) -> Callable[[], Awaitable[Rendered]]:

@@ -1,4 +1,4 @@
-"""Cheap polling: ETags and 304s on job and analysis reads, long-polls that answer as soon as
+"""Cheap polling: ETags and 304s on job, job list and analysis reads, long-polls that answer as soon as
 the job changes, and figures drawn once per input."""
 
 from __future__ import annotations
@@ -70,6 +70,37 @@ def test_a_long_poll_answers_as_soon_as_the_job_changes(client: TestClient) -> N
     assert changed.status_code == 200 and changed.json()["status"] == "cancelled"
     assert 0.4 < took < 3
     assert client.get(url, params={"wait": 61}).status_code == 422
+
+
+def test_the_job_list_carries_an_etag_and_can_be_long_polled(client: TestClient) -> None:
+    """``GET /v1/jobs`` as the dashboard's list follows it: an ETag per page, 304 while the
+    page is unchanged, held (``wait``) until a change of its jobs."""
+    job = client.post("/v1/jobs", json=JOB).json()
+    listing = client.get("/v1/jobs")
+    etag = listing.headers["etag"]
+    assert listing.status_code == 200 and listing.json()["data"] == [job]
+    assert listing.headers["cache-control"] == "no-cache"
+    again = client.get("/v1/jobs", headers={"If-None-Match": etag})
+    assert again.status_code == 304 and again.content == b"" and again.headers["etag"] == etag
+    cancelled = client.get("/v1/jobs", params={"status": "cancelled"}).headers["etag"]
+    assert cancelled != etag
+    start = time.monotonic()
+    unchanged = client.get("/v1/jobs", params={"wait": 1.2}, headers={"If-None-Match": etag})
+    assert unchanged.status_code == 304 and time.monotonic() - start >= 1.2
+    submit = threading.Timer(0.5, lambda: client.post("/v1/jobs", json=JOB))
+    submit.start()
+    start = time.monotonic()
+    changed = client.get("/v1/jobs", params={"wait": 30}, headers={"If-None-Match": etag})
+    took = time.monotonic() - start
+    submit.join()
+    assert changed.status_code == 200 and changed.json()["count"] == 2
+    assert changed.headers["etag"] != etag and 0.4 < took < 5
+    # A page the new job is not on is still the same.
+    other = client.get(
+        "/v1/jobs", params={"status": "cancelled"}, headers={"If-None-Match": cancelled}
+    )
+    assert other.status_code == 304
+    assert client.get("/v1/jobs", params={"wait": 61}).status_code == 422
 
 
 def counting(monkeypatch: pytest.MonkeyPatch, module: Any, name: str) -> list[object]:
