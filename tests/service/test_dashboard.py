@@ -1,25 +1,33 @@
 """The web dashboard at ``/``.
 
-- the page and its static files are served, with their content types, without the API token
-  (the API itself still wants it), and the submit form's defaults and bounds are the API's
+- the page and its ES modules are served, with JavaScript's content type, without the API token
+  (the API itself still wants it); the modules import only each other (no dependency, no build
+  step) and are all package data; the submit form's defaults and bounds are the API's
   (``GET /v1/defaults``);
 - in a real headless Chromium (Debian's, driven by playwright) on a real ``slipevo serve`` and
   ``slipevo worker``: the page asks for the token, shows the empty job list, reports a 422 next
   to the form, submits a tiny job (with a body and an adapt of its own: the form's body and
   rules inputs are those ``GET /v1/defaults`` lists), follows it to ``succeeded`` in the list
-  and shows its best rule set, fitness curve and stability map (loaded with the token: fetch →
-  blob → object URL).
+  and shows its best rule set (read from the API's ``rendering``), fitness curve and stability
+  map (loaded with the token: fetch → blob → object URL); downloads its JSON and its CSV (with
+  the token); follows a job with the ETag long-poll (one held request, not a poll a second) and
+  sees a change made elsewhere; cancels a job with its button; and after failed requests asks
+  again after growing pauses.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import json
 import re
 import shutil
+import time
+import tomllib
 from collections.abc import Iterator
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
+from urllib.parse import parse_qs, urlsplit
 
 import httpx
 import pytest
@@ -34,7 +42,13 @@ from service.settings import ServiceSettings
 from sim.settings import settings_of
 from worker.settings import EvolutionSettings
 
-STATIC = Path(__file__).resolve().parents[2] / "service" / "static"
+if TYPE_CHECKING:
+    from playwright.sync_api import Page, Request, Route
+
+ROOT = Path(__file__).resolve().parents[2]
+STATIC = ROOT / "service" / "static"
+#: What a module may import: another module of the folder, by a relative path.
+IMPORT = re.compile(r'^import [^;]*? from "([^"]+)";$', re.MULTILINE | re.DOTALL)
 TOKEN = "dashboard-test-token"
 #: Job-worker settings that keep the test's job moving quickly.
 FAST = {
@@ -66,6 +80,23 @@ TINY_FORM = {
     "Step time (s)": "4",
     "Terrain set: step heights (m) (optional, comma-separated)": "0, -0.5",
 }
+#: A tiny job as a request body (for the jobs no worker runs).
+QUEUED_JOB = {
+    "mode": "online",
+    "criterion": "success_rate",
+    "generations": 2,
+    "population": 6,
+    "grid": {
+        "angles": {"min": 60, "max": 80, "count": 4},
+        "stiffness": {"min": 10_000, "max": 40_000, "count": 4},
+    },
+    "scenario": {"t_max": 10},
+}
+#: A rendering unlike any genome's (the page must show the API's, not one of its own).
+OTHER_RENDERING = (
+    "angle: Increase, rise Fixed 0.99, fall Unfixed 0.01; "
+    "stiffness: Decrease, rise Unfixed 0.77, fall Fixed 0.66"
+)
 TINY_GRID = {
     "#f-angles-min": "60",
     "#f-angles-max": "80",
@@ -86,14 +117,20 @@ def test_the_page_and_its_files_need_no_token(tmp_path: Path) -> None:
         page = client.get("/")
         assert page.status_code == 200
         assert page.headers["content-type"].startswith("text/html")
-        assert '<script src="/static/app.js"' in page.text
+        assert '<script type="module" src="/static/main.js"></script>' in page.text
         assert '<link rel="stylesheet" href="/static/style.css">' in page.text
         assert "<title>slipevo dashboard</title>" in page.text
 
-        script = client.get("/static/app.js")
-        assert script.status_code == 200
-        assert "javascript" in script.headers["content-type"]
-        assert script.text == (STATIC / "app.js").read_text()
+        for module in sorted(STATIC.glob("*.js")):
+            script = client.get(f"/static/{module.name}")
+            assert script.status_code == 200, module.name
+            assert script.headers["content-type"] == "text/javascript; charset=utf-8"
+            assert script.headers["cache-control"] == "no-cache"
+            assert script.text == module.read_text()
+            again = client.get(
+                f"/static/{module.name}", headers={"If-None-Match": script.headers["etag"]}
+            )
+            assert again.status_code == 304
         style = client.get("/static/style.css")
         assert style.status_code == 200
         assert style.headers["content-type"].startswith("text/css")
@@ -106,8 +143,34 @@ def test_the_page_and_its_files_need_no_token(tmp_path: Path) -> None:
         assert "/" not in client.get("/openapi.json", headers=headers).json()["paths"]
 
 
+def test_the_modules_import_only_each_other_and_are_package_data() -> None:
+    """Every module main.js imports (and theirs) is a file of service/static, named by a relative
+    path (the browser loads it: nothing to install or build); every module is imported; the
+    package data (pyproject.toml) holds every file of the folder."""
+    modules = {path.name: path.read_text() for path in STATIC.glob("*.js")}
+    reached, todo = set(), ["main.js"]
+    while todo:
+        name = todo.pop()
+        reached.add(name)
+        text = modules[name]
+        specifiers = IMPORT.findall(text)
+        assert len(specifiers) == text.count("import "), name  # no other import form
+        for specifier in specifiers:
+            assert specifier.startswith("./") and specifier[2:] in modules, (name, specifier)
+            if specifier[2:] not in reached:
+                todo.append(specifier[2:])
+    assert reached == set(modules)
+    assert "app.js" not in modules  # the one-script dashboard is gone
+    package_data = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
+    patterns = package_data["package-data"]["service"]
+    for path in STATIC.rglob("*"):
+        if path.is_file():
+            relative = path.relative_to(ROOT / "service")
+            assert any(relative.match(pattern) for pattern in patterns), relative
+
+
 def test_the_form_takes_its_defaults_and_bounds_from_the_api(tmp_path: Path) -> None:
-    """The page states no default or bound of its own: app.js fills the form from
+    """The page states no default or bound of its own: form.js fills the form from
     ``GET /v1/defaults`` (JobCreate's defaults, generations those of the evolution settings),
     whose every field the form has."""
     html = (STATIC / "index.html").read_text()
@@ -119,7 +182,7 @@ def test_the_form_takes_its_defaults_and_bounds_from_the_api(tmp_path: Path) -> 
         assert _attribute(tag, "value") in (None, ""), loc
         assert _attribute(tag, "min") is None and _attribute(tag, "max") is None, loc
     assert " selected" not in html
-    script = (STATIC / "app.js").read_text()
+    script = (STATIC / "form.js").read_text()
     assert 'api("/v1/defaults")' in script and "control.defaultValue" in script
     database_url = upgraded(f"sqlite:///{tmp_path / 'slipevo.db'}")
     with TestClient(create_app(ServiceSettings(database_url=database_url))) as client:
@@ -181,7 +244,7 @@ def test_a_job_from_the_form_to_its_results(tmp_path: Path, processes: Processes
     url = f"http://127.0.0.1:{port}"
     processes.start("serve", "--no-worker", "--port", str(port), "--database-url", database_url)
     wait_for(lambda: _healthy(url), 60, processes.output)
-    processes.start("worker", "--database-url", database_url, "--workers", "local")
+    worker = processes.start("worker", "--database-url", database_url, "--workers", "local")
     api = httpx.Client(base_url=url, headers={"Authorization": f"Bearer {TOKEN}"}, timeout=10)
 
     with sync_playwright() as playwright:
@@ -193,6 +256,8 @@ def test_a_job_from_the_form_to_its_results(tmp_path: Path, processes: Processes
             page.set_default_timeout(15_000)
             errors: list[str] = []
             page.on("pageerror", lambda error: errors.append(str(error)))
+            requests: list[Request] = []
+            page.on("request", requests.append)
             page.goto(f"{url}/")
             expect(page).to_have_title("slipevo dashboard")
 
@@ -309,7 +374,100 @@ def test_a_job_from_the_form_to_its_results(tmp_path: Path, processes: Processes
             download.value.save_as(saved)
             assert download.value.suggested_filename == f"slipevo-{job_id}-best.json"
             assert json.loads(saved.read_text()) == best
+
+            # The CSV download is /best?format=csv, fetched with the token.
+            with page.expect_download() as download:
+                page.get_by_role("link", name="Download CSV").click()
+            saved = tmp_path / "best.csv"
+            download.value.save_as(saved)
+            assert download.value.suggested_filename == f"slipevo-{job_id}-best.csv"
+            assert saved.read_text() == api.get(f"/v1/jobs/{job_id}/best?format=csv").text
+            _shows_the_rendering_of_the_api(page, job_id)
+
+            # Without a worker, two more jobs stay queued: one followed, one cancelled.
+            worker.terminate()
+            worker.wait(30)
+            followed, cancelled = (
+                api.post("/v1/jobs", json={**QUEUED_JOB, "name": name}).json()["id"]
+                for name in ("followed", "cancelled")
+            )
+            _follows_a_job_with_the_long_poll(page, api, requests, url, followed)
+            page.goto(f"{url}/#/jobs/{cancelled}")
+            expect(page.locator("#job-title")).to_have_text("cancelled")
+            expect(page.locator("#job-status")).to_have_text("queued")
+            page.get_by_role("button", name="Cancel job").click()
+            expect(page.locator("#job-status")).to_have_text("cancelled")
+            expect(page.get_by_role("button", name="Cancel job")).to_be_hidden()
+            assert api.get(f"/v1/jobs/{cancelled}").json()["cancel_requested"] is True
+            _asks_again_after_growing_pauses(page, cancelled)
             assert errors == []
         finally:
             browser.close()
             api.close()
+
+
+def _shows_the_rendering_of_the_api(page: Page, job_id: str) -> None:
+    """The best rule set's text and table are the ``rendering`` of ``GET …/best`` (here one
+    that no genome of the page's has), not a reading of the genes."""
+    from playwright.sync_api import expect
+
+    def other_rendering(route: Route) -> None:
+        response = route.fetch()
+        route.fulfill(response=response, json={**response.json(), "rendering": OTHER_RENDERING})
+
+    best = f"**/v1/jobs/{job_id}/best"
+    page.route(best, other_rendering)
+    page.reload()
+    expect(page.locator("#best-rendering")).to_have_text(OTHER_RENDERING)
+    rows = page.locator("#best-table tbody tr")
+    expect(rows.nth(0).locator("th, td")).to_have_text(
+        ["Angle of attack", "Increase", "Fixed 0.99", "Unfixed 0.01"]
+    )
+    expect(rows.nth(1).locator("th, td")).to_have_text(
+        ["Leg stiffness", "Decrease", "Unfixed 0.77", "Fixed 0.66"]
+    )
+    page.unroute(best)
+
+
+def _follows_a_job_with_the_long_poll(
+    page: Page, api: httpx.Client, requests: list[Request], url: str, job_id: str
+) -> None:
+    """An unchanged job costs one held request (If-None-Match, ?wait=), not a request a
+    second; a change made elsewhere shows at once."""
+    from playwright.sync_api import expect
+
+    page.goto(f"{url}/#/jobs/{job_id}")
+    expect(page.locator("#job-status")).to_have_text("queued")
+    expect(page.get_by_role("button", name="Cancel job")).to_be_visible()
+    page.wait_for_timeout(3_000)  # the window in which a poller would have asked again and again
+    reads = [r for r in requests if urlsplit(r.url).path == f"/v1/jobs/{job_id}"]
+    assert len(reads) == 2, [r.url for r in reads]
+    assert "if-none-match" not in reads[0].headers
+    assert reads[1].headers["if-none-match"] == api.get(f"/v1/jobs/{job_id}").headers["etag"]
+    assert parse_qs(urlsplit(reads[1].url).query) == {"wait": ["25"]}
+    assert api.post(f"/v1/jobs/{job_id}/cancel").json()["status"] == "cancelled"
+    expect(page.locator("#job-status")).to_have_text("cancelled", timeout=5_000)
+
+
+def _asks_again_after_growing_pauses(page: Page, newest_job: str) -> None:
+    """The list's requests fail three times (no answer): the page says so, asks again after
+    1 s, then 2 s, then shows the list (and no error)."""
+    from playwright.sync_api import expect
+
+    failed: list[float] = []
+
+    def refuse(route: Route) -> None:
+        if len(failed) < 3:
+            failed.append(time.monotonic())
+            route.abort()
+        else:
+            route.continue_()
+
+    page.route(re.compile(r"/v1/jobs\?limit=50"), refuse)
+    page.get_by_role("link", name="All jobs").click()
+    expect(page.locator("#global-message")).to_contain_text("the service does not answer")
+    expect(page.locator(f'tr[data-job-id="{newest_job}"]')).to_be_visible(timeout=20_000)
+    expect(page.locator("#global-message")).to_be_hidden()
+    pauses = [later - earlier for earlier, later in itertools.pairwise(failed)]
+    assert len(pauses) == 2 and pauses[0] >= 0.9 and pauses[1] >= 1.9, pauses
+    page.unroute(re.compile(r"/v1/jobs\?limit=50"))

@@ -1,5 +1,5 @@
-"""Cheap polling: ETags and 304s on job, job list and analysis reads, long-polls that answer as soon as
-the job changes, and figures drawn once per input."""
+"""Cheap polling: ETags and 304s on job, job list and analysis reads, long-polls that answer as
+soon as the job changes, and figures drawn once per input."""
 
 from __future__ import annotations
 

@@ -1,0 +1,48 @@
+// How the pages show numbers, times, statuses and progress.
+
+import { el } from "./dom.js";
+
+export function fixed(value, digits) {
+  return typeof value === "number" && Number.isFinite(value) ? value.toFixed(digits) : "—";
+}
+
+export const percent = (value) => (typeof value === "number" ? `${fixed(value, 2)} %` : "—");
+export const recoveryUnit = (mode) => (mode === "offline" ? "episodes" : "seconds"); // sim.Mode.recovery_unit
+
+export function recovery(value, unit) {
+  return typeof value === "number" && Number.isFinite(value) ? `${fixed(value, 2)} ${unit}` : "—";
+}
+
+export function when(iso) {
+  if (!iso) return "—";
+  const date = new Date(iso);
+  return Number.isNaN(date.getTime()) ? iso : date.toLocaleString();
+}
+
+export function timeCell(iso) {
+  return el("time", { datetime: iso, title: iso }, when(iso));
+}
+
+export const isFinished = (status) => ["succeeded", "failed", "cancelled"].includes(status);
+
+export function badge(status, cancelRequested) {
+  const text = cancelRequested && !isFinished(status) ? `${status} (cancelling)` : status;
+  return el("span", { class: `badge status-${status}`, "data-status": status }, text);
+}
+
+export function progressBar(done, total) {
+  const fraction = total > 0 ? Math.min(1, done / total) : 0;
+  const bar = el("div", {
+    class: "progress",
+    role: "progressbar",
+    "aria-label": "Generations evaluated",
+    "aria-valuemin": 0,
+    "aria-valuemax": total,
+    "aria-valuenow": done,
+  });
+  bar.append(
+    el("div", { class: "progress-fill", style: `width: ${(fraction * 100).toFixed(1)}%` }),
+    el("span", { class: "progress-text" }, `${done} / ${total}`),
+  );
+  return bar;
+}
