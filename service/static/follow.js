@@ -1,6 +1,7 @@
 // Following a resource with the service's ETag long-poll (service/api/polling.py): a GET with
 // If-None-Match and ?wait=, held by the service until the resource changes (200) or the wait
-// is over (304), and issued again at once; after an error, again after a growing pause.
+// is over (304), and issued again at once; after an error, again after a growing pause; none
+// while the page is hidden.
 
 import { api } from "./api.js";
 
@@ -42,6 +43,21 @@ function visible(signal) {
 
 const withWait = (path) => `${path}${path.includes("?") ? "&" : "?"}wait=${WAIT_SECONDS}`;
 
+/** A signal that aborts with `signal` or when the page is hidden (a held request gives its
+ * connection back: a browser opens only a few per host), and its `release()`. */
+function untilHidden(signal) {
+  const request = new AbortController();
+  const abort = () => request.abort();
+  const hidden = () => document.visibilityState !== "visible" && abort();
+  signal.addEventListener("abort", abort);
+  document.addEventListener("visibilitychange", hidden);
+  const release = () => {
+    signal.removeEventListener("abort", abort);
+    document.removeEventListener("visibilitychange", hidden);
+  };
+  return { signal: request.signal, release };
+}
+
 /** Follow the JSON resource at `path` until `signal` aborts: `onChange(data)` with its first
  * version and every changed one; `onError(error)` for each failed request (return false to stop
  * following, e.g. for a 404). After an error the next request is a plain GET (its answer is a
@@ -52,9 +68,10 @@ export async function follow(path, { signal, onChange, onError }) {
   while (!signal.aborted) {
     await visible(signal);
     const started = Date.now();
+    const request = untilHidden(signal);
     try {
       const conditional = etag ? { headers: { "If-None-Match": etag }, cache: "no-store" } : {};
-      const response = await api(etag ? withWait(path) : path, { ...conditional, signal });
+      const response = await api(etag ? withWait(path) : path, { ...conditional, signal: request.signal });
       pause = RETRY_FIRST_MS;
       if (response.status !== 304) {
         const data = await response.json();
@@ -64,10 +81,13 @@ export async function follow(path, { signal, onChange, onError }) {
       }
     } catch (error) {
       if (signal.aborted) return;
+      if (request.signal.aborted) continue; // hidden: asked again once shown
       etag = null;
       if (onError(error) === false) return;
       await sleep(pause, signal);
       pause = Math.min(2 * pause, RETRY_MOST_MS);
+    } finally {
+      request.release();
     }
     await sleep(LEAST_INTERVAL_MS - (Date.now() - started), signal);
   }

@@ -10,9 +10,9 @@
   rules inputs are those ``GET /v1/defaults`` lists), follows it to ``succeeded`` in the list
   and shows its best rule set (read from the API's ``rendering``), fitness curve and stability
   map (loaded with the token: fetch → blob → object URL); downloads its JSON and its CSV (with
-  the token); follows a job with the ETag long-poll (one held request, not a poll a second) and
-  sees a change made elsewhere; cancels a job with its button; and after failed requests asks
-  again after growing pauses.
+  the token); follows a job with the ETag long-poll (one held request, not a poll a second; none
+  while hidden) and sees a change made elsewhere; cancels a job with its button; and after
+  failed requests asks again after growing pauses.
 """
 
 from __future__ import annotations
@@ -97,6 +97,11 @@ OTHER_RENDERING = (
     "angle: Increase, rise Fixed 0.99, fall Unfixed 0.01; "
     "stiffness: Decrease, rise Unfixed 0.77, fall Fixed 0.66"
 )
+#: Make the page as hidden (or visible) as a background tab is, for its scripts.
+SET_VISIBILITY = """(state) => {
+    Object.defineProperty(document, "visibilityState", { configurable: true, get: () => state });
+    document.dispatchEvent(new Event("visibilitychange"));
+}"""
 TINY_GRID = {
     "#f-angles-min": "60",
     "#f-angles-max": "80",
@@ -433,7 +438,7 @@ def _follows_a_job_with_the_long_poll(
     page: Page, api: httpx.Client, requests: list[Request], url: str, job_id: str
 ) -> None:
     """An unchanged job costs one held request (If-None-Match, ?wait=), not a request a
-    second; a change made elsewhere shows at once."""
+    second, and none while the page is hidden; a change made elsewhere shows at once."""
     from playwright.sync_api import expect
 
     page.goto(f"{url}/#/jobs/{job_id}")
@@ -445,6 +450,14 @@ def _follows_a_job_with_the_long_poll(
     assert "if-none-match" not in reads[0].headers
     assert reads[1].headers["if-none-match"] == api.get(f"/v1/jobs/{job_id}").headers["etag"]
     assert parse_qs(urlsplit(reads[1].url).query) == {"wait": ["25"]}
+    # Hidden, the page gives the held request back and asks nothing; shown, it asks again.
+    page.evaluate(SET_VISIBILITY, "hidden")
+    page.wait_for_timeout(1_500)
+    assert reads[1].failure is not None
+    assert [r for r in requests if urlsplit(r.url).path == f"/v1/jobs/{job_id}"] == reads
+    with page.expect_request(lambda r: urlsplit(r.url).path == f"/v1/jobs/{job_id}") as again:
+        page.evaluate(SET_VISIBILITY, "visible")
+    assert again.value.headers["if-none-match"] == reads[1].headers["if-none-match"]
     assert api.post(f"/v1/jobs/{job_id}/cancel").json()["status"] == "cancelled"
     expect(page.locator("#job-status")).to_have_text("cancelled", timeout=5_000)
 
