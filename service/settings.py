@@ -10,6 +10,10 @@ from pydantic_settings import BaseSettings, SettingsConfigDict
 from worker.run import Workers
 
 DATABASE_FILE = "slipevo.db"
+#: The default work budget of one request, lane-steps: SPEC's paper-scale offline evolution
+#: (8.0e13, :mod:`worker.budget`) and any of its analyses fit, ten of them (8.0e14) do not;
+#: a deployment that means to run more raises SLIPEVO_MAX_LANE_STEPS.
+MAX_LANE_STEPS = 1e14
 
 
 class ServiceSettings(BaseSettings):
@@ -25,7 +29,7 @@ class ServiceSettings(BaseSettings):
     may run again (doubled each time). poll_seconds: how often an idle worker looks for work.
     workers, ray_cpus: where a job worker evaluates (``local`` or ``ray``) and the CPUs of a
     local Ray cluster. max_lane_steps: the work budget's limit (:mod:`worker.budget`; the
-    default is 12 times SPEC's paper-scale offline evolution, 8.0e13). max_body_bytes: the
+    default, :data:`MAX_LANE_STEPS`, is sized to the paper's own work). max_body_bytes: the
     largest request body (413 above it). worker_nice: the CPU priority (``nice``, 0–19) a job
     worker lowers itself to at start, with its kernel threads and a local Ray it starts, so that
     an API on the same machine stays prompt while a job computes (0 leaves it as it is).
@@ -43,7 +47,7 @@ class ServiceSettings(BaseSettings):
     poll_seconds: float = Field(default=1.0, gt=0)
     workers: Workers = Workers.RAY
     ray_cpus: int | None = Field(default=None, ge=1)
-    max_lane_steps: float = Field(default=1e15, gt=0)
+    max_lane_steps: float = Field(default=MAX_LANE_STEPS, gt=0)
     max_body_bytes: int = Field(default=65_536, ge=1024)
     worker_nice: int = Field(default=19, ge=0, le=19)
 

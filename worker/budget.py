@@ -10,7 +10,10 @@ at most ``ceil(t_max / dt)`` of them. The budget of a job is
   non-adapting model); an analysis's batches (see :func:`analysis_budget`);
 - ``steps_per_lane``: ``ceil(t_max / dt)``, times ``max_episodes`` offline;
 - ``lane_steps`` = lanes × steps_per_lane, the figure the service's limit applies to. Real runs
-  cost far less (most lanes fall early, periodic gaits are skipped), but never more;
+  cost far less (most lanes fall early, periodic gaits are skipped), but never more: a stance
+  takes one step per dt of it and a partial last one, and the flights, which take none, are far
+  longer than a step (tests/worker/test_budget.py counts the steps of traced runs: at most a
+  third of the bound);
 - ``lanes_per_call``: the most lanes one kernel call holds at once — a generation's (or a
   batch's) lanes, at most ``sim.LANES_PER_CALL``; ``bytes_per_call`` = lanes_per_call ×
   :data:`BYTES_PER_LANE`.
@@ -33,6 +36,9 @@ from worker.settings import EvolutionSettings
 #: 129 B per lane for 65,536 lanes of ``sim.evaluate``, tracemalloc; the runners' chunked
 #: outcomes and their interleaving add a few copies of the 56 B outcome row).
 BYTES_PER_LANE = 1024
+#: The most runs a trajectory start costs: :func:`sim.trace` runs its lane again, with room
+#: for every event, when the first run had more events than it guessed.
+TRACE_RUNS = 2
 
 
 @dataclass(frozen=True)
@@ -88,13 +94,13 @@ def evolution_budget(settings: EvolutionSettings) -> Budget:
 def analysis_budget(spec: AnalysisSpec) -> Budget:
     """An analysis: its batches over the grid (``worker.analyses``) — a map (with the
     non-adapting one), two maps per step height, four ablation variants, or the non-adapting map
-    and one lane per trajectory start."""
+    and :data:`TRACE_RUNS` lanes per trajectory start."""
     grid = spec.grid
     batches = {
         AnalysisKind.STABILITY_MAP: _map_batches(grid, spec.genome is not None),
         AnalysisKind.STEP_SWEEP: [grid.size] * (2 * len(spec.step_heights)),
         AnalysisKind.ABLATION: [grid.size] * len(ABLATION_VARIANTS),
-        AnalysisKind.TRAJECTORY: [grid.size] + [1] * len(spec.starts),
+        AnalysisKind.TRAJECTORY: [grid.size] + [1] * (TRACE_RUNS * len(spec.starts)),
     }[spec.kind]
     return _budget(batches, spec.problem())
 

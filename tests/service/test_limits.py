@@ -38,14 +38,27 @@ def client(sqlite_client: TestClient) -> TestClient:
     return sqlite_client
 
 
-def test_paper_scale_experiments_are_accepted_with_room_to_spare(client: TestClient) -> None:
-    assert ServiceSettings().max_lane_steps >= 10 * PAPER_OFFLINE_LANE_STEPS
+def test_paper_scale_experiments_fit_the_default_and_ten_of_them_do_not(
+    client: TestClient,
+) -> None:
+    """The default budget is sized to the paper's own work: a paper-scale offline evolution and
+    its analyses fit; ten paper-scale offline evolutions in one request, or the two-hour step
+    sweep of issue 23, do not."""
+    assert PAPER_OFFLINE_LANE_STEPS <= ServiceSettings().max_lane_steps < 10 * 8e13
     for mode in ("offline", "online"):
         response = client.post("/v1/jobs", json={**PAPER_OFFLINE, "mode": mode})
         assert response.status_code == 201, response.text
     sweep = {"kind": "step_sweep", "genome": GENOME, "mode": "offline"}
     sweep["step_heights"] = [h / 10 for h in range(-20, 20)]  # 40 heights, the most allowed
     assert client.post("/v1/analyses", json=sweep).status_code == 201
+    for kind in ("stability_map", "ablation"):
+        analysis = {"kind": kind, "genome": GENOME, "mode": "offline"}
+        assert client.post("/v1/analyses", json=analysis).status_code == 201
+    tenfold = {**PAPER_OFFLINE, "generations": 1000}  # 10 × the paper's generations
+    assert refusal(client.post("/v1/jobs", json=tenfold))["ctx"]["lane_steps"] > 8e14
+    hours = {"kind": "step_sweep", "genome": GENOME, "mode": "online", "grid": HUGE["grid"]}
+    hours |= {"step_heights": [0.1] * 40, "scenario": {"t_max": 1000, "dt": 1e-5}}
+    assert refusal(client.post("/v1/analyses", json=hours))["ctx"]["lane_steps"] == 3.2e14
 
 
 def test_the_budget_is_in_the_public_record(client: TestClient) -> None:
@@ -76,8 +89,8 @@ def test_work_over_the_limit_is_refused_naming_the_estimate_and_the_limit(
     error = refusal(client.post("/v1/jobs", json=HUGE))
     estimate = (1000 * 500 * 40_000 + 2 * 40_000) * 100 * 1_000_000  # 2.0e18
     assert error["loc"] == ["body"]
-    assert error["ctx"] == {"lane_steps": estimate, "limit": 1e15}
-    assert "2e+18 lane-steps" in error["msg"] and "the limit is 1e+15" in error["msg"]
+    assert error["ctx"] == {"lane_steps": estimate, "limit": 1e14}
+    assert "2e+18 lane-steps" in error["msg"] and "the limit is 1e+14" in error["msg"]
     assert "SLIPEVO_MAX_LANE_STEPS" in error["msg"]
     sweep = {"kind": "step_sweep", "genome": GENOME, "mode": "offline", "grid": HUGE["grid"]}
     sweep |= {"step_heights": [0.0] * 40, "scenario": {"t_max": 1000, "dt": 1e-4}}

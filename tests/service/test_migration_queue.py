@@ -28,6 +28,7 @@ from service.jobworker import JobWorker
 from service.records import JobStatus
 from service.settings import ServiceSettings
 from service.store import Store
+from worker.budget import TRACE_RUNS
 
 FIXTURE = Path(__file__).parent / "fixtures" / "release_0002.json"
 RELEASE: dict[str, Any] = json.loads(FIXTURE.read_text())
@@ -68,6 +69,20 @@ def as_released(body: str, kind: str) -> str:
     data = json.loads(body)
     _drop_terrains(data)
     return json.dumps(data, sort_keys=True)
+
+
+def released_budgets(body: str, kind: str) -> str:
+    """An answer with each trajectory's work budget as the release computed it: since issue 23
+    it counts the second run :func:`sim.trace` may make of each start (``TRACE_RUNS``)."""
+    if kind != "application/json":
+        return body
+    data = json.loads(body)
+    for item in data.get("data", [data]) if isinstance(data, dict) else []:
+        if isinstance(item, dict) and item.get("kind") == "trajectory" and "budget" in item:
+            budget = item["budget"]
+            budget["lanes"] -= (TRACE_RUNS - 1) * len(item["spec"]["starts"])
+            budget["lane_steps"] = budget["lanes"] * budget["steps_per_lane"]
+    return json.dumps(data)
 
 
 def _drop_terrains(data: Any) -> None:
@@ -139,7 +154,7 @@ def test_upgrade_keeps_every_answer_and_the_queued_job_runs(database_url: str) -
             kind = response.headers.get("content-type", "").split(";")[0]
             answer = {"status": response.status_code, "type": kind, "body": response.text}
             if answer != expected:  # only by what was added since: the figures per terrain
-                answer["body"] = as_released(response.text, kind)
+                answer["body"] = as_released(released_budgets(response.text, kind), kind)
                 expected = {**expected, "body": as_released(expected["body"], kind)}
             assert answer == expected, path
         store: Store = client.app.state.store  # type: ignore[attr-defined]

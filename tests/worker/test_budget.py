@@ -2,9 +2,13 @@
 
 from __future__ import annotations
 
+import math
+
+import pytest
+
 import sim
 from worker.analyses import AnalysisKind, AnalysisSpec
-from worker.budget import BYTES_PER_LANE, budget_of
+from worker.budget import BYTES_PER_LANE, TRACE_RUNS, budget_of, steps_per_lane
 from worker.settings import EvolutionSettings
 
 GENOME = (0, 1, 0, 0.93, 0.4, 0, 1, 1, 0.04, 0.72)
@@ -61,7 +65,7 @@ def test_analyses_count_their_batches() -> None:
         (spec(kind=AnalysisKind.STABILITY_MAP), 20),  # the non-adapting model alone
         (spec(kind=AnalysisKind.STEP_SWEEP, genome=GENOME, step_heights=(-1, 0, 0.2)), 6 * 20),
         (spec(kind=AnalysisKind.ABLATION, genome=GENOME), 4 * 20),
-        (spec(kind=AnalysisKind.TRAJECTORY, genome=GENOME, starts=((70, 2e4), (60, 3e4))), 22),
+        (spec(kind=AnalysisKind.TRAJECTORY, genome=GENOME, starts=((70, 2e4), (60, 3e4))), 24),
     ]
     for analysis, lanes in cases:
         budget = budget_of(analysis)
@@ -70,3 +74,45 @@ def test_analyses_count_their_batches() -> None:
         assert budget.lane_steps == lanes * steps
     offline = budget_of(AnalysisSpec(kind=AnalysisKind.ABLATION, mode="offline", genome=GENOME))
     assert offline.lane_steps == 4 * 1600 * 100 * 100_000
+
+
+def _stance_steps(run: sim.Trajectory, dt: float) -> int:
+    """The RK4 steps a traced run took: per stance (touchdown to liftoff, fall or t_max), the
+    full steps up to the one that crossed its end, and the partial step to the end itself."""
+    steps, touchdown = 0, None
+    for event in run.events:
+        if event.kind == "touchdown":
+            touchdown = event.t
+        elif touchdown is not None and event.kind in ("liftoff", "fall", "survive"):
+            steps += max(1, math.ceil((event.t - touchdown) / dt - 1e-9)) + 1
+            touchdown = None
+    return steps
+
+
+@pytest.mark.parametrize("mode", ["online", "offline"])
+@pytest.mark.parametrize("dt", [1e-3, 1e-2])
+def test_the_steps_of_real_runs_are_within_the_bound(mode: str, dt: float) -> None:
+    """Traced runs (each step of each stance counted, the shortcut off) from starts across the
+    grid, the rule set of SPEC's fixture and the non-adapting model, slow and fast starts: none
+    takes more RK4 steps than :func:`steps_per_lane`, and the long ones take some."""
+    most = 0.0
+    for speed in (1.0, 5.0, 12.0):
+        body = sim.Body(start_speed=speed)
+        scenario = sim.Scenario(t_max=20.0, dt=dt)
+        bound = steps_per_lane(sim.Problem(mode=sim.Mode(mode), body=body, scenario=scenario))
+        for genome in (GENOME, None):
+            for start in ((30, 5000), (60, 20_000), (70, 20_000), (85, 60_000)):
+                run = sim.trace(genome, start, mode, scenario=scenario, body=body)
+                steps = _stance_steps(run, dt)
+                assert steps <= bound, (speed, genome, start, steps, bound)
+                most = max(most, steps / bound)
+    assert 0.05 < most < 1  # the count is real: some runs step for a good part of t_max
+
+
+def test_a_trajectory_counts_a_second_run_of_each_start() -> None:
+    """sim.trace runs a lane again, with room for every event, when it had more than it
+    guessed: the budget counts both runs."""
+    spec = AnalysisSpec(
+        kind=AnalysisKind.TRAJECTORY, genome=GENOME, grid=SMALL, starts=((70, 2e4),) * 3
+    )
+    assert budget_of(spec).lanes == 20 + TRACE_RUNS * 3 == 26
