@@ -10,7 +10,8 @@ bounds::
   ``annotated_types`` grouped metadata) when it validates the dataclass;
 - ``limits`` are tighter bounds for a request (the service's API and ``slipevo analyze``), e.g.
   the most a request may ask of the model; :attr:`Setting.request` is the interval a request
-  accepts (the tighter of the two on each side);
+  accepts (the tighter of the two on each side, and a number that must be > 0 at least
+  :data:`SMALLEST`, so that no subnormal or vanishing number gets through);
 - ``inherit`` marks a field whose unit and limits are those of the field holding its dataclass
   (an :class:`sim.params.Axis`'s ``min`` and ``max`` take the unit and limits of the grid axis);
 - a setting of several numbers (``tuple[float, ...]``, or ``None``): the bounds apply to each
@@ -35,18 +36,26 @@ from typing import Any
 import annotated_types
 from annotated_types import Interval
 
+#: The smallest value a request may give a number that must be > 0 (each setting's limits may
+#: ask for more): far below any meaningful value of a setting (none is below 1e-5 in SPEC's
+#: units), far above the subnormal numbers (below 2.2e-308), which lose precision and turn
+#: products and quotients into zero or infinity.
+SMALLEST = 1e-9
+
 #: pydantic's configuration of every settings dataclass (``__pydantic_config__``): a JSON form
 #: with a key the dataclass does not know is refused, not silently ignored.
 CONFIG: dict[str, Any] = {"extra": "forbid"}
 
 __all__ = [
     "CONFIG",
+    "SMALLEST",
     "Interval",
     "Setting",
     "check",
     "describe",
     "interval_text",
     "omit_defaults",
+    "positive",
     "settings_of",
     "tighter",
     "within",
@@ -75,8 +84,9 @@ class Setting(annotated_types.GroupedMetadata):
 
     @property
     def request(self) -> Interval:
-        """The bounds a request accepts: the tighter of the model's and the limits on each side."""
-        return tighter(self.bounds, self.limits or Interval())
+        """The bounds a request accepts: the tighter of the model's and the limits on each side,
+        and at least :data:`SMALLEST` for a number that must be > 0."""
+        return positive(tighter(self.bounds, self.limits or Interval()))
 
     def __iter__(self) -> Iterator[object]:
         yield from self.bounds
@@ -87,6 +97,13 @@ def tighter(a: Interval, b: Interval) -> Interval:
     lower = _pick([("gt", a.gt), ("ge", a.ge), ("gt", b.gt), ("ge", b.ge)], max)
     upper = _pick([("lt", a.lt), ("le", a.le), ("lt", b.lt), ("le", b.le)], min)
     return Interval(**dict(lower + upper))
+
+
+def positive(interval: Interval) -> Interval:
+    """``interval`` with a lower side of ``> 0`` made ``>= SMALLEST``."""
+    if interval.gt == 0:
+        return Interval(ge=SMALLEST, lt=interval.lt, le=interval.le)
+    return interval
 
 
 def _pick(sides: list[tuple[str, Any]], best: Any) -> list[tuple[str, Any]]:

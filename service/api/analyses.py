@@ -9,6 +9,7 @@ from __future__ import annotations
 from fastapi import APIRouter, HTTPException, Request, Response, status
 
 import sim
+from service.api.body import JsonRoute
 from service.api.deps import SettingsDep, StoreDep
 from service.api.errors import unprocessable
 from service.api.jobs import (
@@ -38,14 +39,14 @@ from worker.plots import PlotFormat, analysis_plot
 from worker.results import analysis_result
 from worker.settings import EvolutionSettings
 
-router = APIRouter(prefix="/analyses", tags=["analyses"])
+router = APIRouter(prefix="/analyses", tags=["analyses"], route_class=JsonRoute)
 
 
 @router.post(
     "",
     status_code=status.HTTP_201_CREATED,
     response_model=AnalysisPublic,
-    responses={**CREATED, **responses(400, 413, 422)},
+    responses={**CREATED, **responses(400, 413, 415, 422)},
 )
 def create_analysis(
     analysis_in: AnalysisCreate,

@@ -14,6 +14,7 @@ from typing import Annotated, Any
 from fastapi import APIRouter, Header, HTTPException, Query, Request, Response, status
 
 import sim
+from service.api.body import JsonRoute
 from service.api.deps import SettingsDep, StoreDep
 from service.api.errors import unprocessable
 from service.api.polling import (
@@ -47,7 +48,7 @@ from worker.fitness import Criterion
 from worker.run import best_record
 from worker.settings import EvolutionSettings
 
-router = APIRouter(prefix="/jobs", tags=["jobs"])
+router = APIRouter(prefix="/jobs", tags=["jobs"], route_class=JsonRoute)
 
 IdempotencyKeyHeader = Annotated[
     str | None,
@@ -90,7 +91,7 @@ CREATED: Responses = {201: {"headers": {"Location": LOCATION}}}
     "",
     status_code=status.HTTP_201_CREATED,
     response_model=JobPublic,
-    responses={**CREATED, **responses(400, 413, 422)},
+    responses={**CREATED, **responses(400, 413, 415, 422)},
 )
 def create_job(
     job_in: JobCreate,

@@ -1,12 +1,14 @@
 """What every schema shares: strict number and text types, page bounds and the error bodies.
 
 Inputs are checked as their JSON Schema says and nothing more lenient: a number field takes a
-JSON number (an integer field also ``150.0``, as JSON Schema's ``integer`` does) but never a
-boolean or a string; NaN and ±Infinity (which Python's JSON parser lets through) are refused as
-not finite; text is one line of Unicode without NUL or other control characters (PostgreSQL
-cannot store NUL; a lone surrogate is not Unicode).
+JSON number but never a boolean or a string; an integer field takes a JSON integer, never a
+number with a fraction or an exponent (``150.0``, ``1e-400``, which JSON reads as 0.0); NaN and
+±Infinity (which Python's JSON parser lets through) are refused as not finite; a number that
+must be > 0 is at least :data:`sim.settings.SMALLEST` (no subnormal); text is one line of
+Unicode without NUL or other control characters (PostgreSQL cannot store NUL; a lone surrogate
+is not Unicode).
 
-Error bodies: ``ErrorPublic`` (``{"detail": "…"}``) for 400, 401, 404, 405, 409 and 413;
+Error bodies: ``ErrorPublic`` (``{"detail": "…"}``) for 400, 401, 404, 405, 409, 413 and 415;
 ``ValidationErrorPublic`` (``{"detail": [{type, loc, msg, ctx?}, …]}``) for every 422.
 """
 
@@ -14,7 +16,7 @@ from __future__ import annotations
 
 from typing import Annotated, Any
 
-from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, StrictFloat
+from pydantic import BaseModel, ConfigDict, Field, StrictFloat, StrictInt
 
 #: Request models: unknown fields and non-finite numbers are refused.
 STRICT = ConfigDict(extra="forbid", allow_inf_nan=False)
@@ -35,8 +37,8 @@ def json_number(value: Any) -> Any:
     return value
 
 
-#: An integer field: a JSON integer (or an integral number such as 150.0), never true or "1".
-Int = Annotated[int, BeforeValidator(json_number)]
+#: An integer field: a JSON integer, never 150.0, 1e-400, true or "1".
+Int = StrictInt
 #: A number field: a JSON number, never true or "1" (finite, by :data:`STRICT`).
 Float = StrictFloat
 #: A one-line name or label.
@@ -72,6 +74,7 @@ _DESCRIPTIONS = {
     404: "No such resource",
     409: "The resource's state does not allow this",
     413: "The request body is larger than SLIPEVO_MAX_BODY_BYTES",
+    415: "The request body is not application/json (charset utf-8)",
     422: "The request is invalid: every field and reason",
 }
 

@@ -1,9 +1,12 @@
 """Every bad input is a 4xx with a clear message, on SQLite and PostgreSQL: non-finite numbers,
 text that is not one line of Unicode, oversized bodies, unbounded queries, booleans for
-integers; 422 bodies are always lists that never echo the input; ``Location`` is relative."""
+integers, floats for integers, subnormal numbers, duplicate JSON keys (422), bodies that are not
+``application/json`` (415), repeated Idempotency-Key headers (400); 422 bodies are always lists
+that never echo the input; ``Location`` is relative."""
 
 from __future__ import annotations
 
+import re
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -16,6 +19,7 @@ from subprocesses import upgraded
 
 from service.app import create_app
 from service.settings import ServiceSettings
+from sim.settings import SMALLEST
 
 JOB = '{"mode": "online", "criterion": "success_rate", "generations": 2, %s}'
 ANALYSIS = '{"kind": "trajectory", "genome": [0, 1, 0, 0.5, 0.4, 0, 1, 1, 0.04, 0.7], %s}'
@@ -197,9 +201,152 @@ def test_booleans_and_strings_are_not_numbers(
     assert error["loc"] == loc
 
 
-def test_integral_numbers_are_integers(client: TestClient) -> None:
-    response = post(client, "/v1/jobs", JOB % '"population": 8.0')  # JSON Schema's integer
-    assert response.status_code == 201 and response.json()["settings"]["population"] == 8
+#: Every integer of a job request (as a JSON fragment with ``{}`` for the value).
+JOB_INTEGERS = [
+    '"generations": {}, "mode": "online"',
+    '"population": {}',
+    '"seed": {}',
+    '"priority": {}',
+    '"grid": {{"angles": {{"count": {}}}}}',
+    '"rules": {{"max_episodes": {}}}',
+]
+
+
+@pytest.mark.parametrize("fragment", JOB_INTEGERS)
+def test_integer_fields_refuse_numbers_with_a_fraction_or_an_exponent(
+    client: TestClient, fragment: str
+) -> None:
+    """``1e-400`` is 0.0 to JSON, ``8.0`` a float: neither is an integer."""
+    for value in ("8.0", "1e-400", "1e1"):
+        body = JOB % fragment.format(value)
+        if "generations" in fragment:
+            body = '{"criterion": "success_rate", ' + fragment.format(value) + "}"
+        (error,) = reasons(post(client, "/v1/jobs", body))
+        assert error["type"] == "int_type" and "integer" in error["msg"], (value, error)
+    analysis = ANALYSIS % '"mode": "online", "starts": [[70, 2e4]], "priority": 1.0'
+    (error,) = reasons(post(client, "/v1/analyses", analysis))
+    assert error["loc"] == ["body", "priority"]
+    assert client.get("/v1/jobs").json()["count"] == 0
+
+
+#: Every number of a request that must be > 0 with no larger limit (``{}`` for the value).
+POSITIVE = [
+    '"scenario": {{"t_max": {}}}',
+    '"body": {{"gravity": {}}}',
+    '"body": {{"start_height": {}}}',
+    '"body": {{"start_speed": {}}}',
+    '"rules": {{"fixed_step_angle": {}}}',
+    '"rules": {{"fixed_step_stiffness": {}}}',
+    '"rules": {{"gain_angle": {}}}',
+    '"rules": {{"gain_stiffness": {}}}',
+    '"grid": {{"angles": {{"min": {}}}}}',
+    '"grid": {{"stiffness": {{"min": {}}}}}',
+]
+
+
+@pytest.mark.parametrize("fragment", POSITIVE)
+def test_positive_numbers_have_a_smallest_value_and_refuse_subnormals(
+    client: TestClient, fragment: str
+) -> None:
+    loc = ["body", *re.findall(r'"(\w+)"', fragment)]
+    for value in ("4.9e-324", "2.2e-308", "1e-300", "9.9e-10"):
+        (error,) = reasons(post(client, "/v1/jobs", JOB % fragment.format(value)))
+        assert error["loc"] == loc and "0.000000001" in error["msg"], (value, error)
+        given = f'"mode": "online", {fragment.format(value)}'
+        analysis = ANALYSIS.replace("trajectory", "stability_map") % given
+        (error,) = reasons(post(client, "/v1/analyses", analysis))
+        assert error["loc"] == loc, (value, error)
+    if "gain" in fragment or "fixed" in fragment or "gravity" in fragment:
+        accepted = post(client, "/v1/jobs", JOB % fragment.format(repr(SMALLEST)))
+        assert accepted.status_code == 201, accepted.text  # the smallest value itself
+    start = ANALYSIS % '"mode": "online", "starts": [[4.9e-324, 20000]]'
+    assert "angle" in reasons(post(client, "/v1/analyses", start))[0]["msg"]
+
+
+def test_duplicate_keys_are_a_422_naming_the_key(backend: TestClient) -> None:
+    for body, loc in (
+        (JOB % '"seed": 1, "seed": 2', ["body", "seed"]),
+        (JOB % '"scenario": {"dt": 0.001, "t_max": 2, "dt": 0.002}', ["body", "scenario", "dt"]),
+        (JOB.replace('"mode": "online"', '"mode": "online", "mode": "offline"') % '"seed": 1',
+         ["body", "mode"]),
+        (ANALYSIS % '"mode": "online", "starts": [[70, 2e4]], "genome": null',
+         ["body", "genome"]),
+    ):  # fmt: skip
+        (error,) = reasons(
+            post(backend, "/v1/jobs" if "criterion" in body else "/v1/analyses", body)
+        )
+        assert error == {
+            "type": "json_duplicate_key",
+            "loc": loc,
+            "msg": f"duplicate key {loc[-1]!r}: a JSON object names each key once",
+        }
+    nested = (
+        '{"kind": "ablation", "mode": "online", "scenario": {"step_heights": [{"a": 1, "a": 2}]}}'
+    )
+    assert reasons(post(backend, "/v1/analyses", nested))[0]["loc"] == [
+        "body", "scenario", "step_heights", 0, "a"
+    ]  # fmt: skip
+    assert backend.get("/v1/jobs").json()["count"] == 0
+    assert backend.get("/v1/analyses").json()["count"] == 0
+
+
+@pytest.mark.parametrize(
+    "content_type",
+    [
+        "application/vnd.foo+json",
+        "application/json; charset=utf-16",
+        "application/json; charset=latin-1",
+        "application/json; boundary=x",
+        "text/plain",
+        "text/json",
+        "application/x-www-form-urlencoded",
+        None,
+    ],
+)
+def test_a_body_that_is_not_application_json_is_415(
+    backend: TestClient, content_type: str | None
+) -> None:
+    headers = {} if content_type is None else {"content-type": content_type}
+    for path, body in (
+        ("/v1/jobs", JOB % '"seed": 1'),
+        ("/v1/analyses", ANALYSIS % '"mode": "online", "starts": [[70, 2e4]]'),
+    ):
+        response = backend.post(path, content=body.encode(), headers=headers)
+        assert response.status_code == 415, (content_type, response.text)
+        assert "application/json" in response.json()["detail"]
+    assert backend.get("/v1/jobs").json()["count"] == 0
+    for accepted in (
+        "application/json",
+        "application/json; charset=utf-8",
+        'Application/JSON;Charset="UTF-8"',
+    ):
+        assert (
+            post(backend, "/v1/jobs", JOB % '"seed": 1', **{"content-type": accepted}).status_code
+            == 201
+        )
+    utf16 = (JOB % '"seed": 3').encode("utf-16")
+    (error,) = reasons(post(backend, "/v1/jobs", utf16))  # labelled UTF-8 (JSON's own)
+    assert error["loc"] == ["body"] and "utf-8" in error["msg"]
+
+
+def test_a_repeated_idempotency_key_is_400(backend: TestClient) -> None:
+    body = JOB % '"seed": 1'
+    for keys in (["k1", "k2"], ["k1", "k1"]):
+        response = backend.post(
+            "/v1/jobs",
+            content=body,
+            headers=[("content-type", "application/json"), *(("idempotency-key", k) for k in keys)],
+        )
+        assert response.status_code == 400, response.text
+        assert response.json() == {"detail": "give one Idempotency-Key header, not 2"}
+    assert backend.get("/v1/jobs").json()["count"] == 0
+    assert post(backend, "/v1/jobs", body, **{"idempotency-key": "k1"}).status_code == 201
+    again = post(backend, "/v1/jobs", body, **{"idempotency-key": "k1"})
+    assert again.status_code == 200 or again.status_code == 201, again.text
+    assert backend.get("/v1/jobs").json()["count"] == 1
+
+
+def test_booleans_are_not_integers(client: TestClient) -> None:
     booleans = ANALYSIS.replace("trajectory", "ablation") % '"mode": "online", "non_adapting": 0'
     assert reasons(post(client, "/v1/analyses", booleans))[0]["loc"] == ["body", "non_adapting"]
 
@@ -242,7 +389,8 @@ def test_every_status_a_route_returns_is_documented(tmp_path: Path) -> None:
         for path, operations in paths.items()
         for method, operation in operations.items()
     }
-    assert {"201", "401", "413", "422"} <= documented[("/v1/jobs", "post")]
+    assert {"201", "400", "401", "413", "415", "422"} <= documented[("/v1/jobs", "post")]
+    assert {"201", "400", "401", "413", "415", "422"} <= documented[("/v1/analyses", "post")]
     assert {"200", "304", "401", "404", "422"} <= documented[("/v1/jobs/{job_id}", "get")]
     assert {"200", "401", "404", "409"} <= documented[("/v1/jobs/{job_id}/cancel", "post")]
     assert {"200", "401", "404", "409"} <= documented[("/v1/analyses/{analysis_id}/cancel", "post")]

@@ -21,7 +21,7 @@ from service.schemas.analyses import AnalysisCreate
 from service.schemas.fingerprint import request_json
 from service.schemas.jobs import GridIn, JobCreate, ScenarioIn
 from service.schemas.settings import request_model
-from sim.settings import Setting, check, describe, settings_of
+from sim.settings import SMALLEST, Setting, check, describe, settings_of
 from worker.settings import EvolutionSettings
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -73,7 +73,7 @@ def test_the_openapi_schema_states_the_declared_bounds(sqlite_client: TestClient
     dt = schemas["ScenarioIn"]["properties"]["dt"]
     assert (dt["minimum"], dt["maximum"], dt["default"]) == (1e-5, 0.01, sim.Scenario().dt)
     angle_max = schemas["AngleAxisIn"]["properties"]["max"]
-    assert (angle_max["exclusiveMinimum"], angle_max["maximum"]) == (0, 90)
+    assert (angle_max["minimum"], angle_max["maximum"]) == (SMALLEST, 90)  # > 0, no subnormal
     population = schemas["JobCreate"]["properties"]["population"]
     assert (population["minimum"], population["maximum"], population["default"]) == (4, 500, 50)
     assert "generations" in schemas["JobCreate"]["required"]

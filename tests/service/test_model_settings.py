@@ -190,17 +190,41 @@ def test_an_analysis_takes_adapt_body_and_rules(sqlite_client: TestClient) -> No
         (("body", "mass"), 0, "greater than or equal to 0.1"),
         (("body", "mass"), -80, "greater than or equal to 0.1"),
         (("body", "leg_length"), 0, "greater than or equal to 0.01"),
-        (("body", "gravity"), 0, "greater than 0"),
-        (("body", "gravity"), -9.81, "greater than 0"),
-        (("body", "start_speed"), 0, "greater than 0"),
+        (("body", "gravity"), 0, "greater than or equal to 0.000000001"),  # sim.settings.SMALLEST
+        (
+            ("body", "gravity"),
+            -9.81,
+            "greater than or equal to 0.000000001",
+        ),  # sim.settings.SMALLEST
+        (
+            ("body", "start_speed"),
+            0,
+            "greater than or equal to 0.000000001",
+        ),  # sim.settings.SMALLEST
         (("body", "start_height"), 101, "less than or equal to 100"),
         (("body", "gravity"), "9.81", "valid number"),
         (("body", "weight"), 80, "Extra inputs"),
-        (("rules", "fixed_step_angle"), 0, "greater than 0"),
+        (
+            ("rules", "fixed_step_angle"),
+            0,
+            "greater than or equal to 0.000000001",
+        ),  # sim.settings.SMALLEST
         (("rules", "fixed_step_angle"), 91, "less than or equal to 90"),
-        (("rules", "fixed_step_stiffness"), -5000, "greater than 0"),
-        (("rules", "gain_angle"), 0, "greater than 0"),
-        (("rules", "gain_stiffness"), -1, "greater than 0"),
+        (
+            ("rules", "fixed_step_stiffness"),
+            -5000,
+            "greater than or equal to 0.000000001",
+        ),  # sim.settings.SMALLEST
+        (
+            ("rules", "gain_angle"),
+            0,
+            "greater than or equal to 0.000000001",
+        ),  # sim.settings.SMALLEST
+        (
+            ("rules", "gain_stiffness"),
+            -1,
+            "greater than or equal to 0.000000001",
+        ),  # sim.settings.SMALLEST
         (("rules", "threshold"), -0.01, "greater than or equal to 0"),
         (("rules", "threshold"), 1, "less than 1"),
         (("rules", "max_episodes"), 0, "greater than or equal to 1"),
