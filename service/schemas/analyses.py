@@ -15,7 +15,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Annotated, Any, ClassVar, Literal, Self
 
-from pydantic import BaseModel, BeforeValidator, Field, StrictBool, model_validator
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, StrictBool, model_validator
 
 import sim
 from service.schemas.common import STRICT, Float, Line, json_number
@@ -54,10 +54,59 @@ else:  # the ten genes of SPEC §3, each with its own values, so that the schema
 StepHeight = Annotated[Float, request_field(settings_of(sim.Scenario)["step_height"][1])]
 
 
+def _start_value(axis: str) -> Any:
+    """A trajectory start's angle or stiffness: within the request bounds of that grid axis."""
+    bounds = settings_of(sim.Grid)[axis][1].request
+    sides: dict[str, Any] = {"gt": bounds.gt, "ge": bounds.ge, "lt": bounds.lt, "le": bounds.le}
+    return Annotated[Float, Field(**{k: v for k, v in sides.items() if v is not None})]
+
+
+if TYPE_CHECKING:
+    Start = tuple[float, float]
+else:  # [angle in degrees, stiffness in N/m], each within its grid axis's bounds
+    Start = tuple[_start_value("angles"), _start_value("stiffness")]
+
+
+def _given(field: str, kind: str) -> dict[str, Any]:
+    """JSON Schema: ``field`` is given and not null (its value is of JSON type ``kind``)."""
+    return {"required": [field], "properties": {field: {"type": kind}}}
+
+
+_KIND_OPTIONS = ((AnalysisKind.STEP_SWEEP, "step_heights"), (AnalysisKind.TRAJECTORY, "starts"))
+#: The rules :meth:`AnalysisCreate._one_rule_set` checks, stated in the OpenAPI schema: exactly
+#: one of genome, job_id and non_adapting: true; mode unless job_id; step_heights with
+#: step_sweep and only with it, starts with trajectory and only with it; one terrain.
+CROSS_FIELD_RULES: dict[str, Any] = {
+    "allOf": [
+        {
+            "oneOf": [
+                _given("genome", "array"),
+                _given("job_id", "string"),
+                {"required": ["non_adapting"], "properties": {"non_adapting": {"const": True}}},
+            ]
+        },
+        {"anyOf": [_given("job_id", "string"), _given("mode", "string")]},
+        *(
+            {
+                "if": {"properties": {"kind": {"const": kind.value}}},
+                "then": _given(option, "array"),
+                "else": {"not": _given(option, "array")},
+            }
+            for kind, option in _KIND_OPTIONS
+        ),
+        {
+            "properties": {
+                "scenario": {"anyOf": [{"type": "null"}, {"not": _given("step_heights", "array")}]}
+            }
+        },
+    ]
+}
+
+
 class AnalysisCreate(BaseModel):
     """A request to analyse one rule set (see :mod:`worker.analyses` for the kinds)."""
 
-    model_config = STRICT
+    model_config = ConfigDict(**STRICT, json_schema_extra=CROSS_FIELD_RULES)
     #: Left out of the idempotency fingerprint at their defaults (:mod:`.fingerprint`).
     added_fields: ClassVar[tuple[str, ...]] = ("adapt", "body", "rules")
 
@@ -76,7 +125,7 @@ class AnalysisCreate(BaseModel):
         max_length=MAX_STEP_HEIGHTS,
         description="step_sweep: step heights in m (negative: down) at scenario.step_time",
     )
-    starts: list[tuple[Float, Float]] | None = Field(
+    starts: list[Start] | None = Field(
         default=None,
         min_length=1,
         max_length=MAX_STARTS,

@@ -23,11 +23,11 @@ from datetime import datetime
 from enum import StrEnum
 from typing import TYPE_CHECKING, Annotated, Any, ClassVar
 
-from pydantic import BaseModel, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 import sim
 from service.records import AttemptOutcome, Generation, JobStatus
-from service.schemas.common import Int, Line
+from service.schemas.common import STRICT, Int, Line
 from service.schemas.settings import SettingsIn, request_model
 from sim.settings import settings_of
 from worker.budget import Budget
@@ -81,6 +81,17 @@ class GridInBase(SettingsIn):
 
 
 class ScenarioInBase(SettingsIn):
+    #: The OpenAPI schema states the exclusive fields (:meth:`_one_terrain_field`).
+    model_config = ConfigDict(
+        **STRICT,
+        json_schema_extra={
+            "not": {
+                "required": ["step_height", "step_heights"],
+                "properties": {"step_heights": {"type": "array"}},
+            }
+        },
+    )
+
     def to_scenario(self) -> sim.Scenario:
         scenario: sim.Scenario = self.value()
         return scenario

@@ -139,7 +139,7 @@ def test_a_succeeded_job_has_its_fitness_curve_and_the_map_of_its_best(client: T
         ({**MAP, "kind": "step_sweep"}, "body", "step_heights is required"),
         ({**MAP, "kind": "step_sweep", "step_heights": []}, "step_heights", "at least 1"),
         ({**MAP, "kind": "trajectory", "starts": [[70, 20_000, 1]]}, "starts", "at most 2"),
-        ({**MAP, "kind": "trajectory", "starts": [[95, 20_000]]}, "body", "angle must be"),
+        ({**MAP, "kind": "trajectory", "starts": [[95, 20_000]]}, "starts", "or equal to 90"),
         ({**MAP, "job_id": "abc"}, "body", "exactly one of"),
         ({"kind": "ablation", "genome": GENOME}, "body", "mode is required"),
         ({"kind": "ablation", "job_id": "missing"}, "job_id", "no evolution job"),

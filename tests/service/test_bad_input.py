@@ -260,7 +260,7 @@ def test_positive_numbers_have_a_smallest_value_and_refuse_subnormals(
         accepted = post(client, "/v1/jobs", JOB % fragment.format(repr(SMALLEST)))
         assert accepted.status_code == 201, accepted.text  # the smallest value itself
     start = ANALYSIS % '"mode": "online", "starts": [[4.9e-324, 20000]]'
-    assert "angle" in reasons(post(client, "/v1/analyses", start))[0]["msg"]
+    assert reasons(post(client, "/v1/analyses", start))[0]["loc"] == ["body", "starts", 0, 0]
 
 
 def test_duplicate_keys_are_a_422_naming_the_key(backend: TestClient) -> None:
