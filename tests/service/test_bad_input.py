@@ -6,6 +6,7 @@ that never echo the input; ``Location`` is relative."""
 
 from __future__ import annotations
 
+import itertools
 import re
 import time
 from collections.abc import Iterator
@@ -13,6 +14,7 @@ from pathlib import Path
 from typing import Any
 from urllib.parse import quote
 
+import jsonschema
 import pytest
 from fastapi.testclient import TestClient
 from subprocesses import upgraded
@@ -398,3 +400,65 @@ def test_every_status_a_route_returns_is_documented(tmp_path: Path) -> None:
     for (path, _), codes in documented.items():
         if path.startswith("/v1/"):
             assert "401" in codes, path
+
+
+def _schema(client: TestClient, name: str) -> jsonschema.Draft202012Validator:
+    """A JSON Schema validator of the OpenAPI schema's component ``name``."""
+    document = client.get("/openapi.json").json()
+    root = {"$ref": f"#/components/schemas/{name}", "components": document["components"]}
+    return jsonschema.Draft202012Validator(root)
+
+
+def test_the_cross_field_rules_are_in_the_openapi_schema(client: TestClient) -> None:
+    """Every combination of rule set (genome, job_id, non_adapting), mode, kind and its options:
+    the OpenAPI schema accepts exactly what the API accepts (a job_id's job must exist too,
+    which no schema can say: the API's refusal is then about that job alone)."""
+    genome = [0, 1, 0, 0.5, 0.4, 0, 1, 1, 0.04, 0.7]
+    base = {"grid": {"angles": {"count": 2}, "stiffness": {"count": 2}}}
+    base["scenario"] = {"t_max": 1}
+    rule_sets: list[dict[str, Any]] = [
+        {"genome": genome},
+        {"job_id": "0" * 32},
+        {"non_adapting": True},
+        {"non_adapting": False},
+        {},
+        {"genome": genome, "job_id": "0" * 32},
+        {"genome": genome, "non_adapting": True},
+        {"genome": None, "non_adapting": True},
+    ]
+    options: list[dict[str, Any]] = [
+        {},
+        {"step_heights": [0.1]},
+        {"starts": [[70, 20_000]]},
+        {"step_heights": [0.1], "starts": [[70, 20_000]]},
+        {"scenario": {"step_heights": [0, -0.1]}},
+    ]
+    checked = {True: 0, False: 0}
+    schema = _schema(client, "AnalysisCreate")
+    for kind in ("stability_map", "step_sweep", "ablation", "trajectory"):
+        for rule_set, option, mode in itertools.product(
+            rule_sets, options, ({"mode": "online"}, {})
+        ):
+            body = {"kind": kind, **base, **rule_set, **option, **mode}
+            valid = schema.is_valid(body)
+            response = client.post("/v1/analyses", json=body)
+            checked[valid] += 1
+            if not valid:
+                assert response.status_code == 422, body
+            elif "job_id" in body:
+                (error,) = reasons(response)
+                assert error["loc"] == ["body", "job_id"], (body, error)
+            else:
+                assert response.status_code == 201, (body, response.text)
+    assert checked[True] >= 12 and checked[False] >= 200
+    job = {"mode": "online", "criterion": "success_rate", "generations": 1, "population": 4, **base}
+    for scenario, accepted in (
+        ({"step_height": 0, "step_heights": [0, -0.1]}, False),
+        ({"step_height": 0.1, "step_heights": [0, -0.1]}, False),
+        ({"step_height": 0.1, "step_heights": None}, True),
+        ({"step_heights": [0, -0.1]}, True),
+        ({"step_height": 0.1}, True),
+    ):
+        body = {**job, "scenario": scenario}
+        assert _schema(client, "JobCreate").is_valid(body) is accepted, scenario
+        assert (client.post("/v1/jobs", json=body).status_code == 201) is accepted, scenario

@@ -10,6 +10,7 @@ stateful phase follows the ``Location`` of the jobs and analyses it creates).
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -32,14 +33,19 @@ pytestmark = pytest.mark.slow
 TOKEN = "schema-test-token"
 SEED = 20261215
 MAX_EXAMPLES = 25
+#: SLIPEVO_MAX_LANE_STEPS of the server under test: beyond any request the schema allows (a
+#: setting, not a schema rule; the server runs no worker).
+NO_BUDGET = "1e30"
+HOOKS = Path(__file__).with_name("schemathesis_hooks.py")
 GRID = TINY_GRID
-#: What a schema-valid request may still be refused for (422): the checks JSON Schema cannot
-#: state — the work budget, an axis whose max is not above its min, exactly one rule set of an
-#: analysis (and mode unless job_id), an idempotency key reused with another request.
+#: Schema-valid requests must be accepted (positive_data_acceptance): the cross-field rules are
+#: in the schema; what it cannot state is arranged by the hooks (``schemathesis_hooks.py``: the
+#: job an analysis names, one request per idempotency key, axes in order) and the server's
+#: budget (:data:`NO_BUDGET`).
 CONFIG = """
 [[operations]]
 include-name = ["POST /v1/jobs", "POST /v1/analyses"]
-checks.positive_data_acceptance.expected-statuses = ["2xx", "401", "422"]
+checks.positive_data_acceptance.expected-statuses = ["2xx", "401"]
 
 [[operations]]
 include-path-regex = "^/v1/jobs/\\\\{{job_id\\\\}}/(best|generations|plots)"
@@ -76,9 +82,10 @@ def test_schemathesis_finds_no_server_error_and_no_schema_violation(
         job, analysis = seed(url)
         config = tmp_path / "schemathesis.toml"
         config.write_text(CONFIG.format(job=job, analysis=analysis))
-        processes = Processes(tmp_path, env={"SLIPEVO_API_TOKEN": TOKEN})
+        env = {"SLIPEVO_API_TOKEN": TOKEN, "SLIPEVO_MAX_LANE_STEPS": NO_BUDGET}
+        processes = Processes(tmp_path, env=env)
         try:
-            run = _schemathesis(config, _serve(processes, url), tmp_path)
+            run = _schemathesis(config, _serve(processes, url), tmp_path, job)
         finally:
             processes.stop_all()
         summary = run.stdout[run.stdout.find("=== SUMMARY") :]
@@ -95,14 +102,20 @@ def _serve(processes: Processes, url: str) -> str:
     return base
 
 
-def _schemathesis(config: Path, base: str, folder: Path) -> subprocess.CompletedProcess[str]:
-    """``schemathesis run`` of every check, phase by phase, bounded by MAX_EXAMPLES."""
+def _schemathesis(
+    config: Path, base: str, folder: Path, job: str
+) -> subprocess.CompletedProcess[str]:
+    """``schemathesis run`` of every check, phase by phase, bounded by MAX_EXAMPLES, with the
+    hooks (``job``: the succeeded job an analysis may name)."""
     command = [sys.executable, "-m", "schemathesis.cli", "--config-file", str(config), "run"]
     command += [f"{base}/openapi.json", "--checks", "all", "--seed", str(SEED)]
     command += ["--max-examples", str(MAX_EXAMPLES), "--header", f"Authorization: Bearer {TOKEN}"]
     command += ["--phases", "examples,coverage,fuzzing,stateful", "--continue-on-failure"]
     command += ["--generation-database", "none", "--workers", "1", "--no-color"]
-    return subprocess.run(command, capture_output=True, text=True, timeout=600, cwd=folder)
+    path = os.pathsep.join(filter(None, [str(HOOKS.parent), os.environ.get("PYTHONPATH")]))
+    env = {**os.environ, "PYTHONPATH": path, "SCHEMATHESIS_HOOKS": HOOKS.stem}
+    env["SLIPEVO_SCHEMA_JOB"] = job
+    return subprocess.run(command, capture_output=True, text=True, timeout=600, cwd=folder, env=env)
 
 
 def _healthy(base: str) -> bool:
