@@ -161,8 +161,8 @@ def _declared(cls: type) -> dict[str, tuple[Any, Setting]]:
 
 def check(obj: object) -> None:
     """Raise ``ValueError("Cls.name must be …, got …")`` unless every number setting of the
-    dataclass instance ``obj`` is finite, not subnormal and within its bounds (each value of a
-    setting of several numbers, and their count within ``count``)."""
+    dataclass instance ``obj`` is finite and within its bounds, and one that must be > 0 not
+    subnormal (each value of a setting of several numbers, and their count within ``count``)."""
     name = type(obj).__name__
     for field_name, (kind, setting) in settings_of(type(obj)).items():
         value = getattr(obj, field_name)
@@ -181,8 +181,8 @@ def check(obj: object) -> None:
 def _check_number(label: str, value: Any, setting: Setting) -> None:
     if not math.isfinite(value):
         raise ValueError(f"{label} must be finite, got {value!r}")
-    if value != 0 and abs(value) < sys.float_info.min:
-        raise ValueError(f"{label} must not be subnormal (0 < |x| < 2.2e-308), got {value!r}")
+    if setting.gt == 0 and 0 < value < sys.float_info.min:  # > 0, but not a number's worth
+        raise ValueError(f"{label} must not be subnormal (0 < x < 2.2e-308), got {value!r}")
     if not within(value, setting.bounds):
         unit = f" {setting.unit}" if setting.unit else ""
         raise ValueError(f"{label} must be {interval_text(setting.bounds)}{unit}, got {value!r}")
