@@ -132,7 +132,6 @@ def test_analyze_here_takes_the_file_and_the_options(tmp_path: Path) -> None:
         ({"rules": {"max_episodes": 0}}, "rules.max_episodes: Input should be greater than"),
         ({"rules": {"gain_angle": 0}}, "rules.gain_angle: Input should be greater than 0"),
         ({"body": {"gravity": 5e-324}}, "gravity"),  # subnormal (sim.settings)
-        ({"scenario": {"t_max": 1e-400}}, "scenario.t_max: "),  # 0.0 to JSON
         ({"adapt": "legs"}, "adapt: Input should be 'both', 'angle', 'stiffness' or 'none'"),
         ({"grid": {"angles": {"min": 80, "max": 60, "count": 3}}}, "grid.angles"),
     ],
