@@ -366,8 +366,13 @@ def _ablation_batches(spec: AnalysisSpec) -> list[int]:
     return [spec.grid.size] * len(ABLATION_VARIANTS)
 
 
+#: The most runs a trajectory start costs: :func:`sim.trace` runs its lane again, with room
+#: for every event, when the first run had more events than it guessed.
+TRACE_RUNS = 2
+
+
 def _trajectory_batches(spec: AnalysisSpec) -> list[int]:
-    return [spec.grid.size] + [1] * len(spec.starts)
+    return [spec.grid.size] + [1] * (TRACE_RUNS * len(spec.starts))
 
 
 def _stability_map_figure(result: StabilityMapResult) -> Figure:

@@ -10,7 +10,10 @@ at most ``ceil(t_max / dt)`` of them. The budget of a job is
   non-adapting model); an analysis's batches (see :func:`analysis_budget`);
 - ``steps_per_lane``: ``ceil(t_max / dt)``, times ``max_episodes`` offline;
 - ``lane_steps`` = lanes × steps_per_lane, the figure the service's limit applies to. Real runs
-  cost far less (most lanes fall early, periodic gaits are skipped), but never more;
+  cost far less (most lanes fall early, periodic gaits are skipped), but never more: a stance
+  takes one step per dt of it and a partial last one, and the flights, which take none, are far
+  longer than a step (tests/worker/test_budget.py counts the steps of traced runs: at most a
+  third of the bound);
 - ``lanes_per_call``: the most lanes one kernel call holds at once — a generation's (or a
   batch's) lanes, at most ``sim.LANES_PER_CALL``; ``bytes_per_call`` = lanes_per_call ×
   :data:`BYTES_PER_LANE`.
@@ -82,5 +85,6 @@ def evolution_budget(settings: EvolutionSettings) -> Budget:
 def analysis_budget(spec: AnalysisSpec) -> Budget:
     """An analysis: its batches over the grid (its kind's ``batches`` in
     :data:`worker.analyses.ANALYSES`) — a map (with the non-adapting one), two maps per step
-    height, four ablation variants, or the non-adapting map and one lane per trajectory start."""
+    height, four ablation variants, or the non-adapting map and
+    :data:`worker.analyses.TRACE_RUNS` lanes per trajectory start."""
     return _budget(ANALYSES[spec.kind].batches(spec), spec.problem())
