@@ -31,7 +31,11 @@ def create_app(settings: ServiceSettings | None = None) -> FastAPI:
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
-        retry = RetryStrategy(settings.max_attempts, settings.retry_wait_seconds)
+        retry = RetryStrategy(
+            settings.max_attempts,
+            settings.retry_wait_seconds,
+            max_worker_deaths=settings.max_worker_deaths,
+        )
         app.state.store = Store.open(settings.url, retry=retry)
         try:
             yield

@@ -50,8 +50,9 @@ class AttemptOutcome(StrEnum):
     CANCELLED = "cancelled"
 
 
-#: Outcomes that count against a job's ``max_attempts``.
-FAILURES = (AttemptOutcome.FAILED, AttemptOutcome.LEASE_EXPIRED)
+#: Outcomes that count against a job's ``max_attempts`` (a lost lease does not: the worker died,
+#: not the job; see :mod:`service.queue`).
+FAILURES = (AttemptOutcome.FAILED,)
 
 
 @dataclass(frozen=True)

@@ -20,9 +20,12 @@ class ServiceSettings(BaseSettings):
     ``/healthz`` needs ``Authorization: Bearer <token>``; an empty or blank token is an error
     (it would lock every client out). lease_seconds: how long a claim lives without a
     heartbeat; heartbeat_seconds: how often the worker renews it (default a third of the
-    lease). max_attempts: attempts in a row that fail (an error or a lost lease) without
+    lease). max_attempts: attempts in a row that fail (the run raised an error) without
     recording a new generation before a job fails; retry_wait_seconds: delay before such a job
-    may run again (doubled each time). poll_seconds: how often an idle worker looks for work.
+    may run again (doubled each time). max_worker_deaths: attempts in a row whose worker died
+    (killed, its host gone, its lease expired) without recording a new generation before a job
+    fails as a poison job; such an attempt is not a failure and the job runs again at once.
+    poll_seconds: how often an idle worker looks for work.
     workers, ray_cpus: where a job worker evaluates (``local`` or ``ray``) and the CPUs of a
     local Ray cluster. max_lane_steps: the work budget's limit (:mod:`worker.budget`; the
     default is 12 times SPEC's paper-scale offline evolution, 8.0e13). max_body_bytes: the
@@ -40,6 +43,7 @@ class ServiceSettings(BaseSettings):
     heartbeat_seconds: float | None = Field(default=None, gt=0)
     max_attempts: int = Field(default=3, ge=1)
     retry_wait_seconds: float = Field(default=0.0, ge=0)
+    max_worker_deaths: int = Field(default=10, ge=1)
     poll_seconds: float = Field(default=1.0, gt=0)
     workers: Workers = Workers.RAY
     ray_cpus: int | None = Field(default=None, ge=1)

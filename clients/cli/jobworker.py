@@ -94,7 +94,11 @@ def run_worker(
 
     lower_priority(settings.worker_nice)  # before any thread starts: they all inherit it
     require_schema(settings.url, "worker")
-    retry = RetryStrategy(settings.max_attempts, settings.retry_wait_seconds)
+    retry = RetryStrategy(
+        settings.max_attempts,
+        settings.retry_wait_seconds,
+        max_worker_deaths=settings.max_worker_deaths,
+    )
     store = Store.open(settings.url, retry=retry)
     try:
         worker = JobWorker(store, settings, worker_id=worker_id, parent_pid=parent_pid)

@@ -13,7 +13,7 @@ from sqlalchemy import ColumnElement, func, select, update
 from sqlalchemy.orm import Session
 
 from service.models import AttemptRow, JobRow
-from service.queue import failure_streak
+from service.queue import LOST, death_streak, failure_streak
 from service.records import AttemptOutcome, Claim, Job, JobStatus
 from service.store.base import LeaseLostError, StoreBase, fenced, move, moving, rowcount
 from service.store.kinds import table_for
@@ -142,21 +142,13 @@ class LeasesMixin(StoreBase):
         self, tx: Session, row: JobRow, status: JobStatus, now: datetime, error: str | None
     ) -> None:
         """Move a running job to ``status``; FAILED and QUEUED go through the retry rules
-        (:mod:`service.queue`). A job that succeeds loses the error of an earlier attempt
-        (its attempts keep theirs)."""
+        (:mod:`service.queue`): an attempt that lost its claim (its outcome, recorded before,
+        is in ``LOST``) counts against the poison bound, not the failed attempts. A job that
+        succeeds loses the error of an earlier attempt (its attempts keep theirs)."""
         if status in (JobStatus.QUEUED, JobStatus.FAILED) and row.cancel_requested:
             status = JobStatus.CANCELLED
         elif status == JobStatus.FAILED:
-            attempts = tx.scalars(
-                select(AttemptRow).where(AttemptRow.job_id == row.id).order_by(AttemptRow.number)
-            )
-            failures = failure_streak(attempts)
-            retry_at = self.retry.retry_at(failures, now)
-            if retry_at is not None:
-                status, row.not_before = JobStatus.QUEUED, retry_at
-            else:
-                streak = f"{failures} failed attempts in a row without progress"
-                error = f"gave up after {streak}: {error}"
+            status, error = self._retry(tx, row, now, error)
         elif status == JobStatus.QUEUED:
             row.not_before = now
         move(row, status)
@@ -167,6 +159,31 @@ class LeasesMixin(StoreBase):
             row.error = error
         if status.finished:
             row.finished_at = now
+
+    def _retry(
+        self, tx: Session, row: JobRow, now: datetime, error: str | None
+    ) -> tuple[JobStatus, str | None]:
+        """After an attempt that failed or lost its claim: queued again (with the retry wait
+        of a failure) or failed for good; the job's status and error."""
+        attempts = list(
+            tx.scalars(
+                select(AttemptRow).where(AttemptRow.job_id == row.id).order_by(AttemptRow.number)
+            )
+        )
+        if attempts[-1].outcome in LOST:
+            deaths = death_streak(attempts)
+            if not self.retry.gives_up_after_deaths(deaths):
+                row.not_before = now
+                return JobStatus.QUEUED, error
+            streak = f"its worker died {deaths} times in a row without progress"
+            return JobStatus.FAILED, f"gave up after {streak} (a poison job?): {error}"
+        failures = failure_streak(attempts)
+        retry_at = self.retry.retry_at(failures, now)
+        if retry_at is not None:
+            row.not_before = retry_at
+            return JobStatus.QUEUED, error
+        streak = f"{failures} failed attempts in a row without progress"
+        return JobStatus.FAILED, f"gave up after {streak}: {error}"
 
     def requeue_expired_leases(self) -> list[Job]:
         """Give back every running job whose lease expired (its attempt is recorded as

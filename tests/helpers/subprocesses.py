@@ -14,6 +14,8 @@ from typing import Any
 
 from service import db
 
+HELPERS = Path(__file__).resolve().parent
+
 
 def upgraded(url: str, revision: str = "head") -> str:
     """``url``, its database upgraded to this slipevo's schema (what ``slipevo db upgrade``
@@ -37,14 +39,19 @@ class Processes:
     def __init__(self, folder: Path, env: dict[str, str] | None = None) -> None:
         self.folder = folder
         self.env = {**os.environ, **(env or {})}
+        paths = [str(HELPERS), *filter(None, [self.env.get("PYTHONPATH")])]
+        self.env["PYTHONPATH"] = os.pathsep.join(paths)  # the helpers' modules for ``module``
         self.running: list[subprocess.Popen[bytes]] = []
         self.logs: dict[int, Path] = {}
 
-    def start(self, *args: str, env: dict[str, str] | None = None) -> subprocess.Popen[bytes]:
+    def start(
+        self, *args: str, env: dict[str, str] | None = None, module: str = "clients.cli"
+    ) -> subprocess.Popen[bytes]:
+        """``python -m module *args`` (``module``: the CLI, or a module of tests/helpers)."""
         log = self.folder / f"process-{len(self.logs)}.log"
         with log.open("wb") as out:
             process = subprocess.Popen(
-                [sys.executable, "-m", "clients.cli", *args],
+                [sys.executable, "-m", module, *args],
                 cwd=self.folder,
                 env={**self.env, **(env or {})},
                 stdout=out,

@@ -40,10 +40,12 @@ def make_store(database_url: str, clock: Clock) -> Iterator[Callable[..., Store]
     engines = []
     upgraded(database_url)
 
-    def make(max_attempts: int = 3, wait_seconds: float = 0.0) -> Store:
+    def make(
+        max_attempts: int = 3, wait_seconds: float = 0.0, max_worker_deaths: int = 10
+    ) -> Store:
         engine = db.make_engine(database_url)
         engines.append(engine)
-        retry = RetryStrategy(max_attempts=max_attempts, wait_seconds=wait_seconds)
+        retry = RetryStrategy(max_attempts, wait_seconds, max_worker_deaths=max_worker_deaths)
         return Store(engine, retry=retry, shift=clock)
 
     yield make

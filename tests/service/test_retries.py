@@ -69,16 +69,20 @@ def test_attempts_in_a_row_without_progress_fail_the_job(
     settings = small_settings(generations=5)
     job = store.create_job(settings)[0]
     crash_after(store, clock, settings, "a", 2)  # progress
-    crash_after(store, clock, settings, "b", 0)  # 1 without progress
+    crash_after(store, clock, settings, "b", 0)  # a dead worker: not a failure
     claim = store.claim_next_job("c", LEASE)
     assert claim is not None
     state = store.latest_checkpoint(job.id)
     assert state is not None
     store.record_generation(claim, settings, step(state, settings, FakeEvaluator()), LEASE)
     assert store.fail(claim, "boom after progress").status == JobStatus.QUEUED  # resets
-    crash_after(store, clock, settings, "d", 0)  # 1 without progress
+    crash_after(store, clock, settings, "d", 0)  # a dead worker: not a failure
     assert store.get_job(job.id).status == JobStatus.QUEUED
     claim = store.claim_next_job("e", LEASE)
+    assert claim is not None
+    assert store.fail(claim, "boom").status == JobStatus.QUEUED  # 1 without progress
+    crash_after(store, clock, settings, "f", 0)  # neither counts nor breaks the streak
+    claim = store.claim_next_job("g", LEASE)
     assert claim is not None
     failed = store.fail(claim, "boom")  # 2 in a row without progress
     assert failed.status == JobStatus.FAILED

@@ -184,20 +184,26 @@ def test_heartbeat_keeps_the_lease(store: Store, clock: Clock, small_settings: S
         assert store.requeue_expired_leases() == []
 
 
-def test_lease_expiries_beyond_max_attempts_fail_the_job(
+def test_lease_expiries_are_not_failures_until_the_poison_bound(
     make_store: Callable[..., Store], clock: Clock, small_settings: Settings
 ) -> None:
-    store = make_store(max_attempts=2)
+    """max_attempts 1: lost leases do not count against it; the third death in a row without
+    progress (max_worker_deaths 3) fails the job as a poison job."""
+    store = make_store(max_attempts=1, wait_seconds=600, max_worker_deaths=3)
     job = store.create_job(small_settings())[0]
-    for number in (1, 2):
-        claim = store.claim_next_job(f"w{number}", LEASE)
+    for number in (1, 2, 3):
+        claim = store.claim_next_job(f"w{number}", LEASE)  # at once: no retry wait
         assert claim is not None and claim.attempt == number
         clock.advance(LEASE + 1)
         (after,) = store.requeue_expired_leases()
-    assert after.status == JobStatus.FAILED and after.finished_at is not None
-    assert after.error is not None and "2 failed attempts" in after.error
-    assert [a.outcome for a in after.attempts] == [AttemptOutcome.LEASE_EXPIRED] * 2
-    assert store.claim_next_job("w3", LEASE) is None
+        assert after.status == (JobStatus.QUEUED if number < 3 else JobStatus.FAILED)
+    assert after.finished_at is not None
+    assert after.error == (
+        "gave up after its worker died 3 times in a row without progress (a poison job?): "
+        "attempt 3: the lease of worker w3 expired"
+    )
+    assert [a.outcome for a in after.attempts] == [AttemptOutcome.LEASE_EXPIRED] * 3
+    assert store.claim_next_job("w4", LEASE) is None
     assert store.get_job(job.id).status == JobStatus.FAILED
 
 
