@@ -16,6 +16,7 @@ from fastapi import APIRouter, FastAPI
 from service.api import analyses, defaults, errors, genomes, health, jobs, plots
 from service.api.dashboard import include_dashboard
 from service.api.deps import TokenDep
+from service.api.health import WorkerProbe
 from service.api.polling import Renderings, SharedReads
 from service.queue import RetryStrategy
 from service.schemas.common import responses
@@ -25,8 +26,11 @@ from service.store import Store
 API_PREFIX = "/v1"
 
 
-def create_app(settings: ServiceSettings | None = None) -> FastAPI:
-    """The service's app; its store opens when the app starts."""
+def create_app(
+    settings: ServiceSettings | None = None, *, embedded_worker: WorkerProbe | None = None
+) -> FastAPI:
+    """The service's app; its store opens when the app starts. ``embedded_worker``: the state
+    of the job worker ``slipevo serve`` runs beside it, for ``/healthz`` (None: there is none)."""
     settings = settings or ServiceSettings()
 
     @asynccontextmanager
@@ -49,6 +53,7 @@ def create_app(settings: ServiceSettings | None = None) -> FastAPI:
         lifespan=lifespan,
     )
     app.state.settings = settings
+    app.state.embedded_worker = embedded_worker
     app.state.renderings = Renderings()
     app.state.shared_reads = SharedReads()
     v1 = APIRouter(prefix=API_PREFIX, dependencies=[TokenDep], responses=responses(401))

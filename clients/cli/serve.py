@@ -2,7 +2,9 @@
 
 The worker is a child process (``slipevo worker``) on the same database; it stops when the
 server stops (after its current generation: the running job goes back to the queue at its last
-checkpoint) or when the server process is gone. The database must be at this slipevo's schema
+checkpoint) or when the server process is gone. When it dies, ``serve`` logs it and starts a new
+one (:mod:`clients.cli.supervisor`, with a backoff while it keeps dying); ``/healthz`` answers 503
+while it is down. The database must be at this slipevo's schema
 revision (``slipevo db upgrade``): ``serve`` refuses to start otherwise.
 
 Safe by default: on an address other than loopback (127.0.0.0/8, ::1, ``localhost``) the
@@ -98,7 +100,9 @@ def serve(
     check_exposure(host, settings, allow_unauthenticated)
     require_schema(settings.url, "serve")  # before the worker and the app start
     configure_logging()
-    child = start_worker(settings) if worker else None
+    from clients.cli.supervisor import Supervisor  # the web stack: only for this command
+
+    supervisor = Supervisor(lambda: start_worker(settings)) if worker else None
     signals: list[int] = []
 
     def remember(signum: int, frame: FrameType | None) -> None:
@@ -112,7 +116,7 @@ def serve(
 
     try:
         config = uvicorn.Config(
-            create_app(settings),
+            create_app(settings, embedded_worker=None if supervisor is None else supervisor.report),
             host=host,
             port=port,
             access_log=access_log,
@@ -121,8 +125,8 @@ def serve(
         server = uvicorn.Server(config)
         server.run()
     finally:
-        if child is not None:
-            stop_worker(child, shutdown_timeout)
+        if supervisor is not None:
+            stop_worker(supervisor.close(), shutdown_timeout)
 
 
 def start_worker(settings: ServiceSettings) -> subprocess.Popen[bytes]:

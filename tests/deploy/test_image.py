@@ -81,6 +81,6 @@ def test_the_default_command_serves_the_api(image: str) -> None:
         assert curl("/v1/jobs") == "401"
         assert curl("/v1/jobs", "-H", f"Authorization: Bearer {token}") == "200"
         health = run("docker", "exec", name, "curl", "-fsS", "http://127.0.0.1:8000/healthz")
-        assert json.loads(health.stdout) == {"status": "ok", "database": "ok"}
+        assert json.loads(health.stdout) == {"status": "ok", "database": "ok", "worker": "running"}
     finally:
         subprocess.run(["docker", "rm", "-f", name], capture_output=True)

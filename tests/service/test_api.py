@@ -89,7 +89,8 @@ def test_openapi_lists_every_endpoint(client: TestClient) -> None:
 
 def test_healthz(client: TestClient) -> None:
     response = client.get("/healthz")
-    assert response.status_code == 200 and response.json() == {"status": "ok", "database": "ok"}
+    assert response.status_code == 200  # no embedded worker: its workers run elsewhere
+    assert response.json() == {"status": "ok", "database": "ok", "worker": "none"}
 
 
 def test_submit_returns_the_queued_job(client: TestClient) -> None:
