@@ -10,14 +10,21 @@ For each claimed evolution the worker
   (:meth:`service.store.Store.record_generation`) from the ``on_generation`` callback;
 - heart-beats from a background thread, so the lease outlives a long generation;
 - stops between generations when cancellation was requested (the job is cancelled) or when
-  :attr:`JobWorker.stop` is set, e.g. by SIGTERM (the job goes back to the queue);
+  :attr:`JobWorker.stop` is set, e.g. by SIGTERM (the job goes back to the queue) — and within
+  a long generation too, between its kernel calls (the job's check, below);
 - gives up silently when its claim was lost (another worker owns the job now);
 - once the last generation is recorded, computes the stability map of the best rule set
   (the ``stability_map`` analysis on the job's grid and scenario, a terrain set's first
   terrain), stored as the job's result.
 
-An analysis is one step: run, then its result is stored as the job finishes (a cancellation
-requested meanwhile takes effect only if the analysis fails and would be retried).
+An analysis is one step: run, then its result is stored as the job finishes.
+
+Every job of every kind is watched while it computes: the default evaluators and lane runners
+get a *check* (:mod:`worker.runners`) that runs between kernel calls of about a second each
+(and every second while Ray tasks run). It reads the job's cancellation request from the
+database at most every :data:`CANCEL_POLL_SECONDS`, so a cancelled job ends ``cancelled``
+within seconds and the worker takes the next one; it also stops the job when the worker is
+stopping (the job goes back to the queue) or its claim was lost.
 
 Every lease, heartbeat and retry time is the database's (:class:`service.store.Store`), so
 workers on hosts whose clocks disagree never take each other's jobs; the worker's own clock
@@ -34,6 +41,7 @@ from __future__ import annotations
 import logging
 import os
 import threading
+import time
 import traceback
 from collections.abc import Callable, Iterator
 from contextlib import AbstractContextManager, contextmanager
@@ -63,6 +71,8 @@ from worker.state import GAState
 log = logging.getLogger("slipevo.jobworker")
 #: Seconds between this host's clock and the database's beyond which a claim is reported.
 CLOCK_SKEW_WARNING = 5.0
+#: The least seconds between two reads of a running job's cancellation request by its check.
+CANCEL_POLL_SECONDS = 1.0
 
 #: (settings, workers) -> a context manager yielding an evaluator (``worker.run.evaluator_for``).
 EvaluatorFactory = Callable[[EvolutionSettings, Workers], AbstractContextManager[Evaluator]]
@@ -131,6 +141,29 @@ class _Heartbeat:
                 log.exception("heartbeat of job %s failed", self.claim.job.id)
 
 
+class _Watch:
+    """The check of one running job (:data:`worker.runners.Check`), called between its kernel
+    calls: raises :class:`LeaseLostError` when the heartbeat lost the claim and
+    :class:`_StopRequestedError` when the worker is stopping or cancellation was requested (read
+    from the database at most every :data:`CANCEL_POLL_SECONDS`)."""
+
+    def __init__(self, worker: JobWorker, claim: Claim, beat: _Heartbeat) -> None:
+        self.worker, self.claim, self.beat = worker, claim, beat
+        self._read_at = time.monotonic()  # the claim was just made: not cancelled then
+
+    def __call__(self) -> None:
+        if self.beat.lost.is_set():
+            raise LeaseLostError(f"job {self.claim.job.id}: the heartbeat lost the lease")
+        if self.worker._stopping():
+            raise _StopRequestedError(cancelled=False)
+        if time.monotonic() - self._read_at < CANCEL_POLL_SECONDS:
+            return
+        self._read_at = time.monotonic()
+        if self.worker.store.cancel_requested(self.claim):
+            log.info("job %s: cancellation requested; stopping", self.claim.job.id)
+            raise _StopRequestedError(cancelled=True)
+
+
 class JobWorker:
     """Claims and runs jobs from ``store`` until :attr:`stop` is set."""
 
@@ -156,14 +189,16 @@ class JobWorker:
         #: This host's clock: reports only (the queue's times are the database's).
         self.clock = clock
         self.stop = threading.Event()
+        #: The check of the running job (None between jobs), given to the default factories.
+        self._check: _Watch | None = None
 
     def _evaluator(
         self, settings: EvolutionSettings, workers: Workers
     ) -> AbstractContextManager[Evaluator]:
-        return evaluator_for(settings, workers, ray_cpus=self.settings.ray_cpus)
+        return evaluator_for(settings, workers, ray_cpus=self.settings.ray_cpus, check=self._check)
 
     def _runner(self, workers: Workers) -> AbstractContextManager[LaneRunner]:
-        return runner_for(workers, ray_cpus=self.settings.ray_cpus)
+        return runner_for(workers, ray_cpus=self.settings.ray_cpus, check=self._check)
 
     def run(self, *, until_idle: bool = False) -> None:
         """Run jobs until stopped (or, with ``until_idle``, until the queue is empty)."""
@@ -217,7 +252,11 @@ class JobWorker:
         lease, interval = self.settings.lease_seconds, self.settings.heartbeat_interval
         try:
             with _Heartbeat(self.store, claim, lease, interval) as beat:
-                result = RUNS[job.kind](self, claim, beat)
+                self._check = _Watch(self, claim, beat)
+                try:
+                    result = RUNS[job.kind](self, claim, beat)
+                finally:
+                    self._check = None
             if beat.lost.is_set():
                 raise LeaseLostError(f"job {job.id}: the heartbeat lost the lease")
             return self.store.finish(claim, result.model_dump(mode="json")).status

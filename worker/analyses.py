@@ -16,7 +16,9 @@ and :meth:`AnalysisSpec.from_dict`); :func:`run_analysis` runs it and returns it
 (:mod:`worker.results`).
 Grid evaluations go through a :class:`worker.runners.LaneRunner` (all batches of an analysis in
 one run, so on Ray they share the cluster); trajectories are single lanes and run in-process with
-:func:`sim.trace`. Per-start arrays are nested lists of shape A × K (row i = ``grid.angles[i]``).
+:func:`sim.trace`, the runner's check (:meth:`worker.runners.LaneRunner.check`: a job's
+cancellation) between them. Per-start arrays are nested lists of shape A × K (row i =
+``grid.angles[i]``).
 
 Every result has: ``kind``, ``mode``, ``genome`` (null: the non-adapting model), ``rendering``,
 ``recovery_unit`` (:attr:`sim.Mode.recovery_unit`), ``recovery_cap`` (the recovery of
@@ -280,7 +282,10 @@ def _trajectory(spec: AnalysisSpec, runner: LaneRunner) -> TrajectoryResult:
     flat = replace(spec.scenario, step_height=0.0)
     (baseline,) = _evaluate(runner, spec.grid, [_baseline(spec, flat)])
     genome = None if spec.genome is None else spec.genes[0]
-    runs = [_trace(genome, start, spec) for start in spec.starts]
+    runs = []
+    for start in spec.starts:  # one lane each: the runner's check between them
+        runner.check()
+        runs.append(_trace(genome, start, spec))
     return TrajectoryResult(
         **_common(spec), runs=runs, baseline_success=baseline.success[0].tolist()
     )

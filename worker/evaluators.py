@@ -6,7 +6,9 @@ shape (n,): the figures over all of a genome's terrain × start lanes; and the s
 lane's outcome depends only on its own inputs (``sim.evaluate_lanes``) and the fitness is
 computed from the concatenated outcome by ``sim.assemble`` in the same way everywhere.
 
-- :class:`LocalEvaluator` runs all lanes in this process;
+- :class:`LocalEvaluator` runs all lanes in this process (with a ``check``: in short kernel
+  calls with the check between them, :func:`worker.runners.evaluate_checked`, so that a job
+  stops within seconds even when one generation takes long);
 - :class:`RayEvaluator` runs them as Ray tasks in balanced strided chunks
   (:class:`worker.runners.RayRunner`) on whatever cluster ``ray.init`` finds;
 - :class:`CachingEvaluator` wraps either and evaluates each distinct genome once per run.
@@ -23,7 +25,7 @@ import numpy as np
 import sim
 from sim import genome as gn
 from worker.fitness import Fitness
-from worker.runners import RayRunner, evaluate_chunk
+from worker.runners import Check, RayRunner, evaluate_checked, evaluate_chunk
 
 
 @runtime_checkable
@@ -54,17 +56,22 @@ def _empty(problem: sim.Problem) -> Fitness:
 
 
 class LocalEvaluator:
-    """Evaluates all lanes in this process with one kernel call."""
+    """Evaluates all lanes in this process with one kernel call (with a ``check``: in short
+    calls, the check between them; the fitness is the same)."""
 
-    def __init__(self, problem: sim.Problem, grid: sim.Grid) -> None:
+    def __init__(self, problem: sim.Problem, grid: sim.Grid, check: Check | None = None) -> None:
         self.problem = problem
         self.grid = grid
+        self.check = check
 
     def evaluate(self, genomes: np.ndarray) -> Fitness:
         genes = gn.validate(genomes) if len(genomes) else np.empty((0, gn.N_GENES))
         if len(genes) == 0:
             return _empty(self.problem)
-        outcome = evaluate_chunk(genes, self.problem, self.grid, 0, 1)
+        if self.check is None:
+            outcome = evaluate_chunk(genes, self.problem, self.grid, 0, 1)
+        else:
+            outcome = evaluate_checked(genes, self.problem, self.grid, self.check)
         return fitness_of(genes, self.grid, self.problem, outcome)
 
 

@@ -15,7 +15,7 @@ from enum import StrEnum
 from sim import genome as gn
 from worker.evaluators import CachingEvaluator, Evaluator, LocalEvaluator, RayEvaluator
 from worker.results import BestRuleSet, single_terrain
-from worker.runners import LaneRunner, LocalRunner, RayRunner
+from worker.runners import Check, LaneRunner, LocalRunner, RayRunner
 from worker.settings import EvolutionSettings
 from worker.state import GAState
 
@@ -29,25 +29,33 @@ class Workers(StrEnum):
 
 @contextmanager
 def evaluator_for(
-    settings: EvolutionSettings, workers: Workers | str, *, ray_cpus: int | None = None
+    settings: EvolutionSettings,
+    workers: Workers | str,
+    *,
+    ray_cpus: int | None = None,
+    check: Check | None = None,
 ) -> Iterator[Evaluator]:
     """A caching evaluator for ``settings`` on ``workers``; a Ray cluster it started is stopped
-    on exit. ``ray_cpus`` sizes a local Ray cluster (ignored when connecting to one)."""
+    on exit. ``ray_cpus`` sizes a local Ray cluster (ignored when connecting to one); ``check``
+    is called between kernel calls (:mod:`worker.runners`: it raises to stop the run)."""
     problem, grid = settings.problem(), settings.grid
     if Workers(workers) == Workers.LOCAL:
-        yield CachingEvaluator(LocalEvaluator(problem, grid))
+        yield CachingEvaluator(LocalEvaluator(problem, grid, check))
         return
-    with RayEvaluator(problem, grid, num_cpus=ray_cpus) as ray_evaluator:
+    with RayEvaluator(problem, grid, num_cpus=ray_cpus, check=check) as ray_evaluator:
         yield CachingEvaluator(ray_evaluator)
 
 
 @contextmanager
-def runner_for(workers: Workers | str, *, ray_cpus: int | None = None) -> Iterator[LaneRunner]:
-    """A lane runner on ``workers`` (for analyses); a Ray cluster it started is stopped on exit."""
+def runner_for(
+    workers: Workers | str, *, ray_cpus: int | None = None, check: Check | None = None
+) -> Iterator[LaneRunner]:
+    """A lane runner on ``workers`` (for analyses); a Ray cluster it started is stopped on exit.
+    ``check`` is called between kernel calls (it raises to stop the run)."""
     if Workers(workers) == Workers.LOCAL:
-        yield LocalRunner()
+        yield LocalRunner(check)
         return
-    with RayRunner(num_cpus=ray_cpus) as runner:
+    with RayRunner(num_cpus=ray_cpus, check=check) as runner:
         yield runner
 
 

@@ -15,6 +15,13 @@ Either way a kernel call holds at most ``sim.LANES_PER_CALL`` lanes: a chunk of 
 run in several calls (:func:`evaluate_chunk`), and a Ray batch has at least
 ``ceil(lanes / sim.LANES_PER_CALL)`` chunks, so a task's memory is bounded too.
 
+A runner (and an evaluator, :mod:`worker.evaluators`) may be given a *check*: a callback the job
+worker uses to stop a job within seconds (it raises when the job was cancelled or the worker
+stops). With one, a local batch runs in short kernel calls (:func:`evaluate_checked`: about
+:data:`CALL_SECONDS` each) with the check between them, and a Ray run calls it every
+:data:`CALL_SECONDS` while it waits for its tasks (cancelling them when it raises). The outcome
+is bit-identical to an unsplit run's.
+
 The evaluators of the GA (:mod:`worker.evaluators`) and the analyses (:mod:`worker.analyses`)
 run their lanes through these. Ray is imported only when a :class:`RayRunner` is made.
 """
@@ -22,6 +29,7 @@ run their lanes through these. Ray is imported only when a :class:`RayRunner` is
 from __future__ import annotations
 
 import os
+import time
 from collections.abc import Callable, Sequence
 from types import TracebackType
 from typing import Any, Protocol, Self
@@ -39,6 +47,15 @@ ChunkRunner = Callable[[np.ndarray, sim.Problem, sim.Grid, int, int], sim.Outcom
 
 _OUTCOME_FIELDS = ("success", "recovery", "alpha", "k", "distance", "episodes", "hops")
 
+#: Called between kernel calls of a run that may be stopped: raises to stop it.
+Check = Callable[[], None]
+#: Seconds of kernel work one call of a checked run aims at (the check runs between calls).
+CALL_SECONDS = 1.0
+#: Lane-steps (lanes × RK4 steps per lane, :mod:`worker.budget`) a second of the slowest lanes
+#: (those that run to t_max): the size of the first call of a checked batch, before its pace is
+#: measured, is this much work of ``call_seconds``.
+SLOWEST_LANE_STEPS_PER_SECOND = 50_000_000
+
 #: Chunks per task-sized share of the cluster that a :class:`RayRunner` makes of each batch
 #: by default (BENCHMARKS.md: one, when a task holds a whole node).
 CHUNKS_PER_TASK = 1
@@ -48,6 +65,10 @@ class LaneRunner(Protocol):
     """Anything that runs batches of lanes and returns one outcome per batch, in order."""
 
     def run(self, batches: Sequence[Batch]) -> list[sim.Outcome]: ...
+
+    def check(self) -> None:
+        """Call the runner's check, if it has one (raises when the run must stop)."""
+        ...
 
 
 def evaluate_chunk(
@@ -75,6 +96,59 @@ def evaluate_chunk(
     )  # fmt: skip
 
 
+def evaluate_checked(
+    genomes: np.ndarray,
+    problem: sim.Problem,
+    grid: sim.Grid,
+    check: Check,
+    *,
+    call_seconds: float = CALL_SECONDS,
+) -> sim.Outcome:
+    """The outcome of all lanes of ``genomes`` (n, 10) over the terrains of ``problem.scenario``
+    and the grid (as :func:`evaluate_chunk` with one chunk), run in consecutive kernel calls of
+    about ``call_seconds`` each, ``check()`` before every call (it raises to stop the run).
+
+    The first call holds ``call_seconds`` of :data:`SLOWEST_LANE_STEPS_PER_SECOND` of the lanes'
+    upper-bound work; each next one as many lanes as the last one's pace says fit
+    ``call_seconds`` (at most four times as many, at least 1, at most ``sim.LANES_PER_CALL``).
+    Lanes are independent, so the split does not change the outcome.
+    """
+    from worker.budget import steps_per_lane  # worker.budget imports worker.analyses, then this
+
+    total = batch_lanes(len(genomes), problem, grid)
+    first = int(SLOWEST_LANE_STEPS_PER_SECOND * call_seconds) // steps_per_lane(problem)
+    size = max(1, min(sim.LANES_PER_CALL, first))
+    parts, start = [], 0
+    while start < total:
+        check()
+        stop = min(total, start + size)
+        began = time.monotonic()
+        parts.append(_lanes_outcome(genomes, problem, grid, range(start, stop)))
+        took = time.monotonic() - began
+        pace = (stop - start) / max(took, 1e-6)  # lanes a second
+        size = max(1, min(sim.LANES_PER_CALL, 4 * (stop - start), int(pace * call_seconds)))
+        start = stop
+    return concatenate_outcomes(parts)
+
+
+def _lanes_outcome(
+    genomes: np.ndarray, problem: sim.Problem, grid: sim.Grid, lanes: range
+) -> sim.Outcome:
+    table = sim.lane_range(len(genomes), grid, problem.scenario.terrains, lanes)
+    return sim.evaluate_lanes(
+        genomes, table.genome_index, table.alpha0, table.k0, problem,
+        step_height=table.step_height,
+    )  # fmt: skip
+
+
+def concatenate_outcomes(parts: list[sim.Outcome]) -> sim.Outcome:
+    """The outcome of consecutive lane ranges, in order."""
+    if len(parts) == 1:
+        return parts[0]
+    fields = {name: np.concatenate([getattr(p, name) for p in parts]) for name in _OUTCOME_FIELDS}
+    return sim.Outcome(**fields)
+
+
 def batch_lanes(n_genomes: int, problem: sim.Problem, grid: sim.Grid) -> int:
     """How many lanes a batch of n genomes has: n × the scenario's terrains × the grid."""
     return sim.lane_count(n_genomes, grid, problem.scenario.terrains)
@@ -100,10 +174,25 @@ def interleave_outcomes(parts: list[sim.Outcome]) -> sim.Outcome:
 
 
 class LocalRunner:
-    """Runs each batch in this process, on all its threads."""
+    """Runs each batch in this process, on all its threads; with a ``check``, in short kernel
+    calls with the check between them (:func:`evaluate_checked`)."""
+
+    def __init__(self, check: Check | None = None, *, call_seconds: float = CALL_SECONDS) -> None:
+        self._check = check
+        self.call_seconds = call_seconds
 
     def run(self, batches: Sequence[Batch]) -> list[sim.Outcome]:
-        return [evaluate_chunk(genomes, problem, grid, 0, 1) for genomes, problem, grid in batches]
+        check = self._check
+        if check is None:
+            return [evaluate_chunk(g, problem, grid, 0, 1) for g, problem, grid in batches]
+        return [
+            evaluate_checked(g, problem, grid, check, call_seconds=self.call_seconds)
+            for g, problem, grid in batches
+        ]
+
+    def check(self) -> None:
+        if self._check is not None:
+            self._check()
 
 
 class RayRunner:
@@ -133,7 +222,9 @@ class RayRunner:
     driver up to ``resubmits`` more times. Errors raised by the simulation itself are not retried.
 
     ``last_node_ids``: the Ray node id that ran each chunk of the last run, in submission order.
-    ``run_chunk`` replaces :func:`evaluate_chunk` (fault-injection tests use it).
+    ``run_chunk`` replaces :func:`evaluate_chunk` (fault-injection tests use it). ``check``:
+    called every :data:`CALL_SECONDS` while the tasks run; when it raises, every task of the run
+    is cancelled (``ray.cancel(force=True)``) and the error goes on.
     """
 
     def __init__(
@@ -145,6 +236,7 @@ class RayRunner:
         max_retries: int = 3,
         resubmits: int = 2,
         run_chunk: ChunkRunner = evaluate_chunk,
+        check: Check | None = None,
     ) -> None:
         import ray
 
@@ -158,6 +250,7 @@ class RayRunner:
         self.max_retries = max_retries
         self.resubmits = resubmits
         self.run_chunk = run_chunk
+        self._check = check
         self.last_node_ids: tuple[str, ...] = ()
         self._owns_ray = False
         if not ray.is_initialized():
@@ -194,6 +287,27 @@ class RayRunner:
         if self._owns_ray and ray.is_initialized():
             ray.shutdown()
         self._owns_ray = False
+
+    def check(self) -> None:
+        if self._check is not None:
+            self._check()
+
+    def _wait(self, refs: list[Any]) -> None:
+        """Wait until every task of ``refs`` ended, calling the check every
+        :data:`CALL_SECONDS`; when it raises, cancel them all."""
+        import ray
+
+        if self._check is None:
+            return
+        pending = list(refs)
+        try:
+            while pending:
+                self._check()
+                _, pending = ray.wait(pending, num_returns=len(pending), timeout=CALL_SECONDS)
+        except BaseException:
+            for ref in refs:
+                ray.cancel(ref, force=True)
+            raise
 
     def cluster_cpus(self) -> int:
         """CPUs in the cluster now (at least 1)."""
@@ -253,6 +367,7 @@ class RayRunner:
         results: dict[int, tuple[str, sim.Outcome]] = {}
         for attempt in range(self.resubmits + 1):
             try:
+                self._wait(list(refs.values()))
                 results.update(zip(refs, ray.get(list(refs.values())), strict=True))
                 break
             except self._retryable:

@@ -78,6 +78,13 @@ class LeasesMixin(StoreBase):
             )
             return rowcount(result) == 1
 
+    def cancel_requested(self, claim: Claim) -> bool:
+        """Whether cancellation of the claim's job was requested (a read: the running job's
+        check between kernel calls asks this every second or so)."""
+        with self._reading() as tx:
+            asked = tx.scalar(select(JobRow.cancel_requested).where(JobRow.id == claim.job.id))
+            return bool(asked)
+
     def finish(self, claim: Claim, result: dict[str, Any] | None = None) -> Job:
         """The claim's run is complete: the job succeeded, with ``result`` (JSON-ready)."""
         return self._end(claim, JobStatus.SUCCEEDED, AttemptOutcome.SUCCEEDED, result=result)
