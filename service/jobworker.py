@@ -159,7 +159,12 @@ class _Watch:
         if time.monotonic() - self._read_at < CANCEL_POLL_SECONDS:
             return
         self._read_at = time.monotonic()
-        if self.worker.store.cancel_requested(self.claim):
+        try:
+            asked = self.worker.store.cancel_requested(self.claim)
+        except Exception:  # the database may come back: not the job's fault, run on
+            log.exception("job %s: reading its cancellation request failed", self.claim.job.id)
+            return
+        if asked:
             log.info("job %s: cancellation requested; stopping", self.claim.job.id)
             raise _StopRequestedError(cancelled=True)
 

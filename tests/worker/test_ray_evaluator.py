@@ -215,3 +215,41 @@ def test_an_analysis_on_ray_equals_the_local_one(cluster: None, small_grid: sim.
 def test_bad_runner_options_are_refused(cluster: None, options: dict[str, int]) -> None:
     with pytest.raises(ValueError, match="must be >= "):
         RayRunner(**options)
+
+
+def sleeping_runner(seconds: float) -> ChunkRunner:
+    """A chunk runner that sleeps ``seconds`` before its chunk (a closure: pickled by value)."""
+
+    def run(
+        genomes: np.ndarray, problem: sim.Problem, grid: sim.Grid, chunk: int, chunks: int
+    ) -> sim.Outcome:
+        import time
+
+        time.sleep(seconds)
+        return evaluate_chunk(genomes, problem, grid, chunk, chunks)
+
+    return run
+
+
+def test_a_check_that_raises_cancels_the_tasks(
+    cluster: None, genomes: np.ndarray, small_grid: sim.Grid
+) -> None:
+    """The check runs every CALL_SECONDS while the tasks run; when it raises, the run stops at
+    once (not after the tasks' 120 s) and the cluster's CPUs are free for the next run."""
+    import time
+
+    calls: list[float] = []
+
+    def check() -> None:
+        calls.append(time.monotonic())
+        if len(calls) == 3:
+            raise InterruptedError("cancelled")
+
+    problem = sim.make_problem("online", scenario=sim.Scenario(t_max=5.0))
+    began = time.monotonic()
+    with pytest.raises(InterruptedError, match="cancelled"):
+        RayRunner(run_chunk=sleeping_runner(120), check=check).run([(genomes, problem, small_grid)])
+    assert time.monotonic() - began < 30 and len(calls) == 3
+    (outcome,) = RayRunner().run([(genomes, problem, small_grid)])
+    (local,) = LocalRunner().run([(genomes, problem, small_grid)])
+    assert outcome.success.tobytes() == local.success.tobytes()
