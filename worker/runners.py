@@ -105,44 +105,45 @@ def evaluate_checked(
     call_seconds: float = CALL_SECONDS,
 ) -> sim.Outcome:
     """The outcome of all lanes of ``genomes`` (n, 10) over the terrains of ``problem.scenario``
-    and the grid (as :func:`evaluate_chunk` with one chunk), run in consecutive kernel calls of
-    about ``call_seconds`` each, ``check()`` before every call (it raises to stop the run).
+    and the grid (as :func:`evaluate_chunk` with one chunk), run in kernel calls of about
+    ``call_seconds`` each, ``check()`` before every call (it raises to stop the run).
 
-    The first call holds ``call_seconds`` of :data:`SLOWEST_LANE_STEPS_PER_SECOND` of the lanes'
-    upper-bound work; each next one as many lanes as the last one's pace says fit
-    ``call_seconds`` (at most four times as many, at least 1, at most ``sim.LANES_PER_CALL``).
-    Lanes are independent, so the split does not change the outcome.
+    The lanes are taken in a fixed shuffled order, so that every call is a sample of the whole
+    batch (lanes of one region of the grid, or of one genome, cost alike) and its pace predicts
+    the next call's. The first call holds ``call_seconds`` of
+    :data:`SLOWEST_LANE_STEPS_PER_SECOND` of the lanes' upper-bound work; each next one as many
+    lanes as the last one's pace says fit ``call_seconds`` (at most twice as many, at least 1, at
+    most ``sim.LANES_PER_CALL``). Lanes are independent, so the split does not change the
+    outcome.
     """
     from worker.budget import steps_per_lane  # worker.budget imports worker.analyses, then this
 
     total = batch_lanes(len(genomes), problem, grid)
+    table = sim.lane_range(len(genomes), grid, problem.scenario.terrains, range(total))
+    order = np.random.default_rng(0).permutation(total)
     first = int(SLOWEST_LANE_STEPS_PER_SECOND * call_seconds) // steps_per_lane(problem)
     size = max(1, min(sim.LANES_PER_CALL, first))
     parts, start = [], 0
     while start < total:
         check()
-        stop = min(total, start + size)
+        which = order[start : start + size]
         began = time.monotonic()
-        parts.append(_lanes_outcome(genomes, problem, grid, range(start, stop)))
-        took = time.monotonic() - began
-        pace = (stop - start) / max(took, 1e-6)  # lanes a second
-        size = max(1, min(sim.LANES_PER_CALL, 4 * (stop - start), int(pace * call_seconds)))
-        start = stop
-    return concatenate_outcomes(parts)
-
-
-def _lanes_outcome(
-    genomes: np.ndarray, problem: sim.Problem, grid: sim.Grid, lanes: range
-) -> sim.Outcome:
-    table = sim.lane_range(len(genomes), grid, problem.scenario.terrains, lanes)
-    return sim.evaluate_lanes(
-        genomes, table.genome_index, table.alpha0, table.k0, problem,
-        step_height=table.step_height,
-    )  # fmt: skip
+        index, alpha0, k0, heights = (column[which] for column in table)
+        parts.append(sim.evaluate_lanes(genomes, index, alpha0, k0, problem, step_height=heights))
+        pace = len(which) / max(time.monotonic() - began, 1e-6)  # lanes a second
+        size = max(1, min(sim.LANES_PER_CALL, 2 * len(which), int(pace * call_seconds)))
+        start += len(which)
+    shuffled = concatenate_outcomes(parts)
+    fields = {}
+    for name in _OUTCOME_FIELDS:
+        values = getattr(shuffled, name)
+        fields[name] = np.empty_like(values)
+        fields[name][order] = values
+    return sim.Outcome(**fields)
 
 
 def concatenate_outcomes(parts: list[sim.Outcome]) -> sim.Outcome:
-    """The outcome of consecutive lane ranges, in order."""
+    """The outcome of consecutive lane sets, in order."""
     if len(parts) == 1:
         return parts[0]
     fields = {name: np.concatenate([getattr(p, name) for p in parts]) for name in _OUTCOME_FIELDS}
