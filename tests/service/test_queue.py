@@ -5,12 +5,13 @@ from __future__ import annotations
 
 import threading
 from collections.abc import Callable
+from dataclasses import dataclass
 from datetime import UTC, datetime, timedelta
 
 import pytest
 
-from service.queue import TRANSITIONS, RetryStrategy, can_move
-from service.records import JobStatus
+from service.queue import TRANSITIONS, RetryStrategy, can_move, death_streak, failure_streak
+from service.records import AttemptOutcome, JobStatus
 from service.store import IllegalTransitionError, Store
 from worker.settings import EvolutionSettings
 
@@ -30,10 +31,33 @@ def test_retry_strategy_waits_and_gives_up() -> None:
     assert RetryStrategy(max_attempts=1).retry_at(1, NOW) is None
 
 
-@pytest.mark.parametrize("bad", [{"max_attempts": 0}, {"wait_seconds": -1}, {"backoff": 0.5}])
+@pytest.mark.parametrize(
+    "bad", [{"max_attempts": 0}, {"wait_seconds": -1}, {"backoff": 0.5}, {"max_worker_deaths": 0}]
+)
 def test_retry_strategy_refuses_bad_values(bad: dict[str, float]) -> None:
     with pytest.raises(ValueError):
         RetryStrategy(**bad)  # type: ignore[arg-type]
+
+
+@dataclass(frozen=True)
+class Attempt:
+    outcome: AttemptOutcome
+    start_generation: int = 0
+    end_generation: int | None = 0
+
+
+def test_deaths_and_failures_are_counted_apart() -> None:
+    """A dead worker's attempt counts only towards the poison bound, an error only towards
+    max_attempts; neither breaks the other's streak, progress breaks both."""
+    died, failed = Attempt(AttemptOutcome.LEASE_EXPIRED), Attempt(AttemptOutcome.FAILED)
+    moved = Attempt(AttemptOutcome.LEASE_EXPIRED, 0, 1)
+    released = Attempt(AttemptOutcome.RELEASED)
+    attempts = [failed, died, moved, died, failed, released, died, failed]
+    assert (failure_streak(attempts), death_streak(attempts)) == (2, 2)
+    assert (failure_streak([*attempts, moved]), death_streak([*attempts, moved])) == (0, 0)
+    strategy = RetryStrategy(max_attempts=1, max_worker_deaths=3)
+    assert not strategy.gives_up_after_deaths(2) and strategy.gives_up_after_deaths(3)
+    assert RetryStrategy().max_worker_deaths > RetryStrategy().max_attempts
 
 
 def test_state_machine() -> None:
