@@ -4,7 +4,6 @@ settings' defaults (README's table of variables) and the work budget at paper sc
 
 from __future__ import annotations
 
-import math
 import re
 from pathlib import Path
 
@@ -12,7 +11,8 @@ import pytest
 
 import sim
 from service.settings import ServiceSettings
-from worker.budget import evolution_budget
+from worker.analyses import AnalysisKind, AnalysisSpec
+from worker.budget import analysis_budget, evolution_budget
 from worker.settings import EvolutionSettings
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -66,15 +66,27 @@ def test_the_readmes_table_of_variables_has_the_settings_defaults() -> None:
 def test_the_paper_scale_budget_the_docs_state_is_the_budgets(doc: str) -> None:
     found = re.search(
         r"Paper scale: ([\d.e]+) lane-steps offline, ([\d.e]+) online; the default limit, "
-        r"([\d.e]+), admits (\d+) paper-scale offline evolutions",
+        r"([\d.e]+), is sized to the paper's own work: a paper-scale offline evolution and any of "
+        r"its analyses \(a 40-height offline step sweep on SPEC's grid is ([\d.e]+)\) fit, ten "
+        r"paper-scale offline evolutions \(([\d.e]+)\) do not",
         text(ROOT / doc),
     )
     assert found, "the sentence is gone: update this test with it"
     offline, online = (
         evolution_budget(EvolutionSettings(mode=mode)).lane_steps for mode in ("offline", "online")
     )
+    sweep = analysis_budget(
+        AnalysisSpec(
+            kind=AnalysisKind.STEP_SWEEP,
+            mode="offline",
+            genome=(0, 1, 0, 0.93, 0.4, 0, 1, 1, 0.04, 0.72),
+            step_heights=tuple(-0.05 * i for i in range(40)),
+        )
+    ).lane_steps
     limit = ServiceSettings().max_lane_steps
     assert f"{offline:.1e}".replace("e+", "e") == found[1]
     assert f"{online:.1e}".replace("e+", "e") == found[2]
     assert number(found[3]) == limit
-    assert int(found[4]) == math.floor(limit / offline)
+    assert f"{sweep:.1e}".replace("e+", "e") == found[4]
+    assert f"{10 * offline:.1e}".replace("e+", "e") == found[5]
+    assert offline + sweep <= limit < 10 * offline
