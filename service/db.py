@@ -7,6 +7,10 @@ transaction never fails half-way on a lock upgrade. The file's folder is created
 
 The schema is upgraded only on request (:func:`upgrade`, ``slipevo db upgrade``); opening a
 store checks that the database is at this code's revision (:func:`check_schema`).
+
+Alembic is imported by the functions that use it: its package loads all of itself on any
+import (about a quarter of the API's import time), and a process that only builds the app, or
+opens no store, never needs it.
 """
 
 from __future__ import annotations
@@ -14,16 +18,14 @@ from __future__ import annotations
 import sqlite3
 import time
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from alembic import command
-from alembic.config import Config
-from alembic.migration import MigrationContext
-from alembic.script import ScriptDirectory
-from alembic.util import CommandError
 from sqlalchemy import Engine, create_engine, event, make_url, text
 from sqlalchemy.engine import Connection
 from sqlalchemy.pool import NullPool
+
+if TYPE_CHECKING:
+    from alembic.config import Config
 
 #: Execution option that marks a write transaction (``BEGIN IMMEDIATE`` on SQLite).
 WRITE_OPTION = "slipevo_write"
@@ -126,6 +128,8 @@ def _sqlite_begin(connection: Connection) -> None:
 
 def alembic_config() -> Config:
     """The Alembic configuration of the migrations shipped in :mod:`service.migrations`."""
+    from alembic.config import Config
+
     config = Config()
     config.set_main_option("script_location", str(Path(__file__).with_name("migrations")))
     return config
@@ -133,6 +137,8 @@ def alembic_config() -> Config:
 
 def head_revision() -> str:
     """The revision this code's schema is at (the newest migration)."""
+    from alembic.script import ScriptDirectory
+
     head = ScriptDirectory.from_config(alembic_config()).get_current_head()
     assert head is not None
     return head
@@ -140,12 +146,17 @@ def head_revision() -> str:
 
 def current_revision(engine: Engine) -> str | None:
     """The revision of the database's schema (None: no slipevo tables yet)."""
+    from alembic.migration import MigrationContext
+
     with engine.connect() as connection:
         return MigrationContext.configure(connection).get_current_revision()
 
 
 def check_schema(engine: Engine) -> None:
     """Raise :class:`SchemaVersionError` unless the database is at :func:`head_revision`."""
+    from alembic.script import ScriptDirectory
+    from alembic.util import CommandError
+
     current, head = current_revision(engine), head_revision()
     if current == head:
         return
@@ -169,6 +180,8 @@ def check_schema(engine: Engine) -> None:
 def upgrade(engine: Engine, revision: str = "head") -> None:
     """``alembic upgrade`` on ``engine`` (to the newest revision by default), serialised
     against concurrent upgrades on PostgreSQL by an advisory lock (SQLite: by its write lock)."""
+    from alembic import command
+
     config = alembic_config()
     with writer(engine).connect() as connection, connection.begin():
         if engine.dialect.name == "postgresql":
