@@ -34,6 +34,7 @@ import httpx
 from pydantic import BaseModel
 from pydantic_core import to_jsonable_python
 
+from clients.defaults import DEFAULT_URL, WAIT_SECONDS
 from service.records import JobStatus
 from service.schemas.analyses import AnalysesPublic, AnalysisCreate, AnalysisPublic
 from service.schemas.common import MAX_WAIT_SECONDS
@@ -50,15 +51,11 @@ from worker.plots import PlotFormat
 
 __all__ = ["DEFAULT_URL", "SlipevoClient", "SlipevoError"]
 
-DEFAULT_URL = "http://127.0.0.1:8000"
 #: Transport errors after which a request may be sent again (it may not have reached the server,
 #: or its answer was lost): retried for idempotent calls only.
 RETRYABLE = (httpx.ConnectError, httpx.ConnectTimeout, httpx.ReadError, httpx.RemoteProtocolError)
 #: Request-location prefixes that FastAPI puts before a field name in a 422 error.
 _LOCATIONS = {"body", "query", "path", "header", "cookie"}
-
-#: How long the service may hold one request of :meth:`SlipevoClient.wait` by default, seconds.
-WAIT_SECONDS = 25.0
 
 Model = TypeVar("Model", bound=BaseModel)
 Queued = TypeVar("Queued", JobPublic, AnalysisPublic)

@@ -27,7 +27,7 @@ from clients.cli.model import NO_MODEL_OPTIONS, ModelOptions, command_line
 from clients.cli.model import model_options as with_model_options
 from clients.cli.remote import TokenOption, UrlOption, connect
 from clients.cli.scenario import NO_GRID_SCENARIO, GridScenario, grid_scenario_options
-from clients.client import DEFAULT_URL
+from clients.defaults import DEFAULT_URL
 from service.schemas.analyses import AnalysisCreate
 from worker.analyses import AnalysisKind, AnalysisResult, AnalysisSpec, run_analysis
 from worker.run import Workers, runner_for

@@ -8,7 +8,7 @@ from typing import Annotated
 import typer
 
 from clients.cli.remote import JobIdArgument, TokenOption, UrlOption, connect
-from clients.client import DEFAULT_URL
+from clients.defaults import DEFAULT_URL
 from service.schemas.jobs import BestFormat
 
 

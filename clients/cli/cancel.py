@@ -5,7 +5,7 @@ from __future__ import annotations
 import typer
 
 from clients.cli.remote import JobIdArgument, TokenOption, UrlOption, connect
-from clients.client import DEFAULT_URL
+from clients.defaults import DEFAULT_URL
 from service.records import JobStatus
 
 

@@ -11,7 +11,7 @@ from rich.table import Table
 import sim
 from clients.cli.evolve import CriterionOption
 from clients.cli.remote import TokenOption, UrlOption, connect
-from clients.client import DEFAULT_URL
+from clients.defaults import DEFAULT_URL
 from service.schemas.genomes import GenomesPublic
 from worker.fitness import Criterion
 

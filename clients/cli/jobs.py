@@ -10,7 +10,7 @@ from rich.table import Table
 
 import sim
 from clients.cli.remote import TokenOption, UrlOption, connect
-from clients.client import DEFAULT_URL
+from clients.defaults import DEFAULT_URL
 from service.records import JobStatus
 from service.schemas.jobs import JobsPublic
 

@@ -16,7 +16,7 @@ import typer
 
 from clients.cli.errors import fail
 from clients.cli.remote import JobIdArgument, TokenOption, UrlOption, connect
-from clients.client import DEFAULT_URL
+from clients.defaults import DEFAULT_URL
 from service.schemas.jobs import JobPlot
 from worker.results import GenerationStats, analysis_result
 

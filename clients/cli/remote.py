@@ -11,12 +11,15 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 from contextlib import contextmanager
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 
 from clients.cli.errors import USAGE_ERROR, fail
-from clients.client import DEFAULT_URL, SlipevoClient, SlipevoError
+from clients.defaults import DEFAULT_URL
+
+if TYPE_CHECKING:
+    from clients.client import SlipevoClient, SlipevoError
 
 SERVER_PANEL = "Server"
 #: Exit status of a server that is down or an API error.
@@ -51,7 +54,12 @@ def exit_code(error: SlipevoError) -> int:
 
 @contextmanager
 def connect(url: str = DEFAULT_URL, token: str | None = None) -> Iterator[SlipevoClient]:
-    """A client of the service at ``url``; its errors end the command with one line."""
+    """A client of the service at ``url``; its errors end the command with one line.
+
+    The client (and httpx) is imported here, when a command talks to the service, so that
+    ``--help`` does not load it."""
+    from clients.client import SlipevoClient, SlipevoError
+
     try:
         with SlipevoClient(url, token) as client:
             yield client

@@ -8,7 +8,7 @@ import typer
 from rich.console import Console
 
 from clients.cli.remote import JobIdArgument, TokenOption, UrlOption, connect
-from clients.client import DEFAULT_URL
+from clients.defaults import DEFAULT_URL
 from service.schemas.jobs import JobPublic
 
 

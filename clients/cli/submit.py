@@ -31,7 +31,7 @@ from clients.cli.model import model_options as with_model_options
 from clients.cli.remote import TokenOption, UrlOption, connect
 from clients.cli.scenario import NO_GRID_SCENARIO, GridScenario, grid_scenario_options
 from clients.cli.watch import PollOption, follow
-from clients.client import DEFAULT_URL, WAIT_SECONDS
+from clients.defaults import DEFAULT_URL, WAIT_SECONDS
 
 JOB_PANEL = "Job"
 

@@ -11,17 +11,20 @@ one request per ``--poll`` seconds.
 
 from __future__ import annotations
 
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 from rich.console import Console
 
 from clients.cli.progress import GenerationProgress, figures_text
 from clients.cli.remote import API_ERROR, JobIdArgument, TokenOption, UrlOption, connect
-from clients.client import DEFAULT_URL, WAIT_SECONDS, SlipevoClient
+from clients.defaults import DEFAULT_URL, WAIT_SECONDS
 from service.records import JobStatus
 from service.schemas.common import MAX_WAIT_SECONDS
 from service.schemas.jobs import JobPublic
+
+if TYPE_CHECKING:
+    from clients.client import SlipevoClient
 
 PollOption = Annotated[
     float,
