@@ -20,14 +20,12 @@ from subprocesses import upgraded
 #: The modules a light process must not load.
 HEAVY = ("numba", "ray", "matplotlib")
 
-#: Prints the heavy modules loaded by then, as a JSON list.
-REPORT = f"import json, sys; print(json.dumps([m for m in {HEAVY!r} if m in sys.modules]))"
 
-
-def heavy_modules(code: str) -> list[str]:
-    """The heavy modules that a fresh interpreter running ``code`` has loaded at its end."""
+def heavy_modules(code: str, heavy: tuple[str, ...] = HEAVY) -> list[str]:
+    """The modules of ``heavy`` that a fresh interpreter running ``code`` has loaded at its end."""
+    report = f"import json, sys; print(json.dumps([m for m in {heavy!r} if m in sys.modules]))"
     child = subprocess.run(
-        [sys.executable, "-c", f"{code}\n{REPORT}"],
+        [sys.executable, "-c", f"{code}\n{report}"],
         capture_output=True,
         text=True,
         timeout=300,
@@ -68,6 +66,18 @@ def test_imports_are_light(code: str) -> None:
 )
 def test_cli_help_is_light(args: tuple[str, ...]) -> None:
     assert heavy_modules(cli_help(*args)) == []
+
+
+def test_cli_help_loads_no_http_client() -> None:
+    """``--help`` shows the client's defaults (clients.defaults) without importing the client
+    and httpx (which loads its own command line, click and rich, on import)."""
+    assert heavy_modules(cli_help("submit"), ("httpx", "clients.client")) == []
+
+
+def test_the_api_app_builds_without_alembic() -> None:
+    """Alembic is imported by the schema check when the store opens, not to build the app."""
+    code = "from service.app import create_app\ncreate_app()"
+    assert heavy_modules(code, ("alembic",)) == []
 
 
 def test_api_is_light_at_idle_and_while_it_takes_jobs(tmp_path: Path) -> None:
