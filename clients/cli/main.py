@@ -7,8 +7,10 @@ are one line on stderr with exit status 2 (:class:`clients.cli.errors.OneLineErr
 Every command module is imported to build the app, so a module imports at its top only what its
 options need; the heavy stacks are imported by the command that uses them: Matplotlib when a
 figure is drawn here, SQLAlchemy and Alembic by the commands that open a database, FastAPI and
-uvicorn by ``serve``, the store and Ray by ``worker``. ``slipevo --help`` and the client
-commands then start in about 1.5 s instead of 4 (what is left is mostly Numba, for ``sim``).
+uvicorn by ``serve``, the store and Ray by ``worker``, the client and httpx by the commands
+that talk to the service (:func:`clients.cli.remote.connect`; their defaults come from
+:mod:`clients.defaults`). What ``slipevo --help`` still loads is measured in BENCHMARKS.md
+("Light processes").
 """
 
 from types import ModuleType
