@@ -19,12 +19,20 @@ from service.records import AttemptOutcome, JobStatus
 from service.settings import ServiceSettings
 from service.store import Store, utcnow
 from worker.fitness import Fitness
+from worker.run import Workers
 from worker.settings import EvolutionSettings
 
 #: How far each worker's clock is off the true time (one behind, one ahead).
 OFF = timedelta(hours=6)
 #: Leases far shorter than the skew: with the hosts' clocks, each would steal the other's jobs.
-SERVICE = ServiceSettings(lease_seconds=30, heartbeat_seconds=0.05, poll_seconds=0.01)
+#: Local threads for the final maps: the clocks are the subject, not Ray's start-up (which took
+#: most of a loaded machine's minute here).
+SERVICE = ServiceSettings(
+    lease_seconds=30, heartbeat_seconds=0.05, poll_seconds=0.01, workers=Workers.LOCAL
+)
+#: Seconds a test waits for the other worker before it calls the run stuck (a deadlock guard,
+#: not a bound on speed: a loaded 2-core machine is slow).
+STUCK = 300
 
 
 class Held(FakeEvaluator):
@@ -37,7 +45,7 @@ class Held(FakeEvaluator):
         self.calls += 1
         if self.calls == 2:
             self.holding.set()
-            assert self.go.wait(60), "the test never let the held worker go on"
+            assert self.go.wait(STUCK), "the test never let the held worker go on"
         return super().evaluate(genomes)
 
 
@@ -67,7 +75,7 @@ def test_workers_hours_apart_neither_steal_nor_double_work(
     thread = threading.Thread(target=behind.run, kwargs={"until_idle": True}, daemon=True)
     thread.start()
     try:
-        assert holding.wait(60), "the worker behind never claimed its job"
+        assert holding.wait(STUCK), "the worker behind never claimed its job"
         others = [submitter.create_job(settings)[0] for _ in range(2)]
         ahead = JobWorker(
             make_store(),
@@ -80,7 +88,7 @@ def test_workers_hours_apart_neither_steal_nor_double_work(
         assert submitter.get_job(held.id).status == JobStatus.RUNNING  # still the behind one's
     finally:
         go.set()
-        thread.join(60)
+        thread.join(STUCK)
     assert not thread.is_alive()
     for job, owner in [(held, "behind")] + [(other, "ahead") for other in others]:
         done = submitter.get_job(job.id)
