@@ -7,7 +7,8 @@ from datetime import datetime
 from enum import StrEnum
 from typing import Any, NamedTuple
 
-from worker.results import AnalysisKind, GenerationStats, TerrainFigures
+from worker.analyses import AnalysisKind
+from worker.results import GenerationStats, TerrainFigures
 
 
 class JobStatus(StrEnum):

@@ -17,9 +17,10 @@ Matplotlib only by :mod:`worker.plots`):
 - :mod:`worker.runners` — lane runners (``LocalRunner``, ``RayRunner``) that run batches of
   lanes here or as Ray tasks, for the evaluators and the analyses;
 - :mod:`worker.analyses` — ``AnalysisSpec`` and ``run_analysis``: stability map, step sweep,
-  ablation, trajectory;
-- :mod:`worker.results` — the typed results of analyses, generations and runs (their JSON is
-  what the service stores);
+  ablation, trajectory, one module each (its result model, run, budget, figure and options),
+  registered in ``ANALYSES``;
+- :mod:`worker.results` — the typed results of generations and runs (their JSON is what the
+  service stores);
 - :mod:`worker.budget` — the work budget of an evolution or an analysis, from its settings;
 - :mod:`worker.plots` — the figures, drawn from typed results;
 - :mod:`worker.run` — the evaluator and lane runner of a ``workers`` choice, and the best rule

@@ -29,7 +29,8 @@ import math
 from dataclasses import dataclass
 
 import sim
-from worker.analyses import ANALYSES, AnalysisSpec, map_batches
+from worker.analyses import ANALYSES, AnalysisSpec
+from worker.analyses.stability_map import map_batches
 from worker.settings import EvolutionSettings
 
 #: Peak memory of one lane in a kernel call and its outcome, bytes: an upper bound (measured:

@@ -3,11 +3,11 @@
 Every result is a frozen pydantic model whose JSON (``model.model_dump(mode="json")``) is what
 the service stores and serves, ``slipevo analyze -o`` and ``slipevo evolve --out`` write and the
 figures (:mod:`worker.plots`) draw. The worker builds them, the service parses what it stored
-with :data:`ANALYSIS_RESULT` and documents them in its OpenAPI schema.
+(an analysis's with :func:`worker.analyses.analysis_result`) and documents them in its OpenAPI
+schema.
 
-- :data:`AnalysisResult`: the result of one analysis, a union discriminated by ``kind``
-  (:class:`StabilityMapResult`, :class:`StepSweepResult`, :class:`AblationResult`,
-  :class:`TrajectoryResult`; the kinds are described in :mod:`worker.analyses`).
+- :data:`worker.analyses.AnalysisResult`: the result of one analysis, a union discriminated by
+  ``kind`` (each kind's result model is declared in its module, :mod:`worker.analyses`).
 - :class:`GenerationStats`: the figures of one evaluated generation (a run's ``history``).
 - :class:`BestRuleSet`: the best rule set of a run.
 - :class:`TerrainFigures`: a rule set's figures on one terrain of a run's terrain set (the
@@ -21,23 +21,18 @@ lists of shape A × K: row i is ``grid.angles[i]``, column j ``grid.stiffness[j]
 
 from __future__ import annotations
 
-from enum import StrEnum
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any
 
 import numpy as np
 from pydantic import (
     BaseModel,
     ConfigDict,
     Field,
-    SerializerFunctionWrapHandler,
-    TypeAdapter,
-    field_serializer,
 )
 
 import sim
 from sim.genome import N_GENES
 from sim.params import RecoveryUnit
-from sim.settings import omit_defaults
 from worker.fitness import Fitness
 
 #: A per-start map of flags, A × K.
@@ -48,134 +43,11 @@ FloatMap = list[list[float]]
 Genes = Annotated[list[float], Field(min_length=N_GENES, max_length=N_GENES)]
 
 
-class AnalysisKind(StrEnum):
-    """What an analysis computes (see :mod:`worker.analyses`)."""
-
-    STABILITY_MAP = "stability_map"
-    STEP_SWEEP = "step_sweep"
-    ABLATION = "ablation"
-    TRAJECTORY = "trajectory"
-
-
 class Result(BaseModel):
     """What every result model shares: frozen (fields it does not name are ignored, so that a
     reader keeps working when a writer adds fields)."""
 
     model_config = ConfigDict(frozen=True)
-
-
-class GridValues(Result):
-    """The values of a start grid's two axes."""
-
-    angles: list[float] = Field(description="start angles of attack, deg (A values)")
-    stiffness: list[float] = Field(description="start leg stiffnesses, N/m (K values)")
-
-
-class AnalysisResultBase(Result):
-    """The fields of every analysis result: which analysis of which rule set, and how."""
-
-    kind: AnalysisKind
-    mode: sim.Mode
-    genome: Genes | None = Field(description="the rule set's genes; null: the non-adapting model")
-    rendering: str = Field(description="the rule set in words")
-    recovery_unit: RecoveryUnit
-    recovery_cap: float = Field(description="the recovery of a failed start: t_max or episodes")
-    grid: GridValues
-    scenario: sim.Scenario
-
-    # No return annotation: pydantic then documents the scenario's fields (not "any").
-    @field_serializer("scenario", mode="wrap")
-    def _scenario(self, value: sim.Scenario, handler: SerializerFunctionWrapHandler):  # type: ignore[no-untyped-def]
-        # the settings' own JSON form: no step_heights unless a terrain set (as before them)
-        return omit_defaults(value, handler(value))
-
-
-class StabilityMapResult(AnalysisResultBase):
-    """Per start: success, recovery, final α and k; the non-adapting model on the same grid."""
-
-    kind: Literal[AnalysisKind.STABILITY_MAP]
-    success: BoolMap
-    recovery: FloatMap
-    success_rate: float = Field(description="%")
-    mean_recovery: float
-    final_alpha: FloatMap = Field(description="deg")
-    final_k: FloatMap = Field(description="N/m")
-    baseline_success: BoolMap = Field(description="the non-adapting model's success (the J)")
-    baseline_success_rate: float = Field(description="%")
-    baseline_mean_recovery: float
-
-
-class StepSweepResult(AnalysisResultBase):
-    """Per step height (at ``step_time``): the rule set's and the non-adapting model's figures."""
-
-    kind: Literal[AnalysisKind.STEP_SWEEP]
-    step_heights: list[float] = Field(description="m, negative = down")
-    step_time: float = Field(description="s")
-    success_rate: list[float] = Field(description="% per step height")
-    mean_recovery: list[float]
-    baseline_success_rate: list[float] = Field(description="% per step height")
-    baseline_mean_recovery: list[float]
-
-
-class AblationVariant(Result):
-    """The rule set with only some of its halves (``adapt``) over the grid."""
-
-    adapt: sim.Adapt
-    success: BoolMap
-    recovery: FloatMap
-    success_rate: float = Field(description="%")
-    mean_recovery: float
-
-
-class AblationResult(AnalysisResultBase):
-    """One variant per ``adapt``: both halves, angle only, stiffness only, none."""
-
-    kind: Literal[AnalysisKind.ABLATION]
-    variants: list[AblationVariant]
-
-
-class TrajectoryRun(Result):
-    """One traced start: the apex series, the body path (both thinned evenly when long) and the
-    run's figures."""
-
-    start: tuple[float, float] = Field(description="[angle deg, stiffness N/m]")
-    apex_t: list[float] = Field(description="s, per apex")
-    alpha: list[float] = Field(description="deg, in force after each apex's update")
-    k: list[float] = Field(description="N/m, in force after each apex's update")
-    episode: list[int] = Field(description="the episode of each apex (1 online)")
-    path_t: list[float] = Field(description="s, per body path point")
-    path_x: list[float] = Field(description="m")
-    path_y: list[float] = Field(description="m")
-    path_episode: list[int]
-    thinned: bool = Field(description="whether the series were thinned")
-    success: bool
-    recovery: float
-    final_alpha: float = Field(description="deg")
-    final_k: float = Field(description="N/m")
-    distance: float = Field(description="m")
-
-
-class TrajectoryResult(AnalysisResultBase):
-    """Traced starts over the non-adapting model's flat-ground map."""
-
-    kind: Literal[AnalysisKind.TRAJECTORY]
-    runs: list[TrajectoryRun]
-    baseline_success: BoolMap = Field(description="the non-adapting model's success (flat)")
-
-
-#: The result of one analysis, by its ``kind``.
-AnalysisResult = Annotated[
-    StabilityMapResult | StepSweepResult | AblationResult | TrajectoryResult,
-    Field(discriminator="kind"),
-]
-#: Parses and dumps :data:`AnalysisResult` (e.g. ``ANALYSIS_RESULT.validate_python(stored)``).
-ANALYSIS_RESULT: TypeAdapter[AnalysisResult] = TypeAdapter(AnalysisResult)
-
-
-def analysis_result(data: Any) -> AnalysisResult:
-    """``data`` (a stored or written result, or a model) as its typed result; pydantic's
-    ValidationError (a ValueError) when it is not one."""
-    return ANALYSIS_RESULT.validate_python(data)
 
 
 class TerrainFigures(Result):

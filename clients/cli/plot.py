@@ -18,7 +18,8 @@ from clients.cli.errors import fail
 from clients.cli.remote import JobIdArgument, TokenOption, UrlOption, connect
 from clients.defaults import DEFAULT_URL
 from service.schemas.jobs import JobPlot
-from worker.results import GenerationStats, analysis_result
+from worker.analyses import analysis_result
+from worker.results import GenerationStats
 
 plot_app = typer.Typer(
     name="plot", help="Write a figure (PNG or SVG) of a job, an analysis or a file.",

@@ -19,8 +19,8 @@ from clients.reproduce.results import (
 )
 from clients.reproduce.robustness_report import robustness_claims
 from clients.reproduce.text import claim, duration, link, percent, verdict
+from worker.analyses import StabilityMapResult, TrajectoryRun
 from worker.fitness import Criterion
-from worker.results import StabilityMapResult, TrajectoryRun
 
 
 def _grid_args(results: Reproduction) -> str:

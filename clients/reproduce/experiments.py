@@ -47,9 +47,14 @@ from clients.reproduce.results import (
 )
 from clients.reproduce.runs import RunSpec, run_name
 from worker import plots
-from worker.analyses import AnalysisKind, AnalysisResult, AnalysisSpec, run_analysis
+from worker.analyses import (
+    AnalysisKind,
+    AnalysisResult,
+    AnalysisSpec,
+    StabilityMapResult,
+    run_analysis,
+)
 from worker.fitness import Aggregate, Criterion
-from worker.results import StabilityMapResult
 from worker.runners import LaneRunner
 from worker.settings import EvolutionSettings
 

@@ -1,6 +1,6 @@
 """The reproduction's results as typed models: what ``results.json`` holds and the report reads.
 
-Every part is the typed result of its analysis (:mod:`worker.results`) with the path of its
+Every part is the typed result of its analysis (:mod:`worker.analyses`) with the path of its
 figure (``figure``, relative to the report); the claims are :class:`Claim` rows, each with a
 stable :class:`ClaimId`.
 """
@@ -14,17 +14,15 @@ from pydantic import Field
 
 import sim
 from sim.params import RecoveryUnit
-from worker.fitness import Criterion
-from worker.results import (
+from worker.analyses import (
     AblationResult,
-    BestRuleSet,
-    GenerationStats,
     GridValues,
-    Result,
     StabilityMapResult,
     StepSweepResult,
     TrajectoryResult,
 )
+from worker.fitness import Criterion
+from worker.results import BestRuleSet, GenerationStats, Result
 
 
 class ClaimId(StrEnum):

@@ -35,9 +35,8 @@ from service.schemas.analyses import AnalysesPublic, AnalysisCreate, AnalysisPub
 from service.schemas.common import responses
 from service.schemas.stored import AnalysisSpecPublic
 from service.store import JobNotFoundError, Store
-from worker.analyses import NON_ADAPTING, AnalysisKind, AnalysisSpec
+from worker.analyses import NON_ADAPTING, AnalysisKind, AnalysisSpec, analysis_result
 from worker.plots import PlotFormat, analysis_plot
-from worker.results import analysis_result
 from worker.settings import EvolutionSettings
 
 router = APIRouter(prefix="/analyses", tags=["analyses"], route_class=JsonRoute)

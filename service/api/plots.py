@@ -30,8 +30,8 @@ from service.records import EVOLUTION, JobStatus
 from service.schemas.common import Responses, responses
 from service.schemas.jobs import JobPlot
 from service.store import JobNotFoundError
+from worker.analyses import analysis_result
 from worker.plots import PlotFormat, analysis_plot, fitness_plot
-from worker.results import analysis_result
 
 router = APIRouter(prefix="/jobs", tags=["jobs"])
 

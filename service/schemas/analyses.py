@@ -33,14 +33,9 @@ from service.schemas.settings import request_field
 from service.schemas.stored import AnalysisSpecPublic
 from sim import genome as gn
 from sim.settings import settings_of
-from worker.analyses import (
-    MAX_STARTS,
-    MAX_STEP_HEIGHTS,
-    AnalysisKind,
-    AnalysisSpec,
-    analysed_scenario,
-)
-from worker.results import AnalysisResult
+from worker.analyses import ANALYSES, AnalysisKind, AnalysisResult, AnalysisSpec, analysed_scenario
+from worker.analyses.step_sweep import MAX_STEP_HEIGHTS
+from worker.analyses.trajectory import MAX_STARTS
 from worker.settings import EvolutionSettings
 
 #: A binary gene (direction, rise and fall mode): 0 or 1.
@@ -73,10 +68,15 @@ def _given(field: str, kind: str) -> dict[str, Any]:
     return {"required": [field], "properties": {field: {"type": kind}}}
 
 
-_KIND_OPTIONS = ((AnalysisKind.STEP_SWEEP, "step_heights"), (AnalysisKind.TRAJECTORY, "starts"))
+#: The spec options of the analysis kinds (:attr:`worker.analyses.Analysis.options`, each a field
+#: of the request too): option -> the kind that takes it.
+OPTIONS: dict[str, AnalysisKind] = {
+    option: kind for kind, analysis in ANALYSES.items() for option in analysis.options
+}
 #: The rules :meth:`AnalysisCreate._one_rule_set` checks, stated in the OpenAPI schema: exactly
-#: one of genome, job_id and non_adapting: true; mode unless job_id; step_heights with
-#: step_sweep and only with it, starts with trajectory and only with it; one terrain.
+#: one of genome, job_id and non_adapting: true; mode unless job_id; each option of
+#: :data:`OPTIONS` with its kind and only with it (step_heights with step_sweep, starts with
+#: trajectory); one terrain.
 CROSS_FIELD_RULES: dict[str, Any] = {
     "allOf": [
         {
@@ -93,7 +93,7 @@ CROSS_FIELD_RULES: dict[str, Any] = {
                 "then": _given(option, "array"),
                 "else": {"not": _given(option, "array")},
             }
-            for kind, option in _KIND_OPTIONS
+            for option, kind in OPTIONS.items()
         ),
         {
             "properties": {
@@ -149,10 +149,9 @@ class AnalysisCreate(BaseModel):
             raise ValueError("give exactly one of genome, job_id and non_adapting: true")
         if self.job_id is None and self.mode is None:
             raise ValueError("mode is required unless job_id is given")
-        if (self.kind == AnalysisKind.STEP_SWEEP) != (self.step_heights is not None):
-            raise ValueError("step_heights is required for step_sweep and only for it")
-        if (self.kind == AnalysisKind.TRAJECTORY) != (self.starts is not None):
-            raise ValueError("starts is required for trajectory and only for it")
+        for option, kind in OPTIONS.items():
+            if (self.kind == kind) != (getattr(self, option) is not None):
+                raise ValueError(f"{option} is required for {kind} and only for it")
         if self.job_id is None:
             self.to_spec()  # what the spec refuses beyond the fields' bounds
         return self
@@ -174,12 +173,15 @@ class AnalysisCreate(BaseModel):
             scenario=analysed_scenario(base.scenario)
             if self.scenario is None
             else self.scenario.to_scenario(),
-            step_heights=tuple(self.step_heights or ()),
-            starts=tuple(self.starts or ()),
+            **self._options(),
             adapt=base.adapt if self.adapt is None else self.adapt,
             body=base.body if self.body is None else self.body.to_body(),
             rules=base.rules if self.rules is None else self.rules.to_rules(),
         )
+
+    def _options(self) -> dict[str, Any]:
+        """The spec's options (:data:`OPTIONS`): the given ones as tuples, the others empty."""
+        return {option: tuple(getattr(self, option) or ()) for option in OPTIONS}
 
 
 class AnalysisSummary(QueuedPublic):

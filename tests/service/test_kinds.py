@@ -1,11 +1,12 @@
 """The registry of job kinds: every registered kind has all its parts (a payload type, a store
-handler, a work budget, a run of the job worker; an analysis kind also its result model, run,
-batches, figure and options), a name that fits the ``jobs.kind`` column, and its data in its own
-table (the queue's ``jobs`` row holds none of it); a payload of no kind is refused before
-anything is written."""
+handler, a work budget, a run of the job worker; an analysis kind also its module, result model,
+run, batches, figure and options, and its options' rules in the request's schema), a name that
+fits the ``jobs.kind`` column, and its data in its own table (the queue's ``jobs`` row holds
+none of it); a payload of no kind is refused before anything is written."""
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Callable
 from dataclasses import fields, replace
 from typing import Any, Literal, get_args
@@ -18,12 +19,12 @@ import sim
 from service.jobworker import RUNS
 from service.models import JobRow
 from service.records import ANALYSIS_KINDS, EVOLUTION
+from service.schemas.analyses import CROSS_FIELD_RULES, OPTIONS, AnalysisCreate
 from service.store import KINDS, Store
 from service.store.kinds import NAME_LENGTH, JobKind, Kinds, KindTable, Run
-from worker.analyses import ANALYSES, AnalysisKind, AnalysisSpec
+from worker.analyses import ANALYSES, AnalysisKind, AnalysisResult, AnalysisSpec
 from worker.budget import Budget, analysis_budget
 from worker.ga import initial_state, step
-from worker.results import AnalysisResult
 from worker.settings import EvolutionSettings
 
 QUEUE_COLUMNS = {"seq", "id", "kind", "payload", "name", "status", "priority", "attempts",
@@ -86,6 +87,41 @@ def test_every_analysis_kind_has_all_its_parts() -> None:
             for option in set(other.options) - set(analysis.options):
                 with pytest.raises(ValueError, match=f"{option} is an option of {other.kind}"):
                     replace(spec, **{option: OPTION_EXAMPLES[option]})
+
+
+def test_each_analysis_kind_is_one_module() -> None:
+    """An analysis kind's parts are all declared in its own module, ``worker.analyses.NAME``,
+    whose ``ANALYSIS`` is its registered descriptor."""
+    for kind, analysis in ANALYSES.items():
+        module = sys.modules[f"worker.analyses.{kind.value}"]
+        assert module.ANALYSIS is analysis
+        parts = (analysis.result, analysis.run, analysis.batches, analysis.figure)
+        assert {part.__module__ for part in parts} == {module.__name__}
+        assert all(check.__module__ == module.__name__ for check in analysis.options.values())
+
+
+def test_the_requests_option_rules_follow_the_analysis_options() -> None:
+    """Each kind's options are fields of the request, required with that kind and refused with
+    every other one, by the validator and in the OpenAPI rules."""
+    owners = {option: a.kind for a in ANALYSES.values() for option in a.options}
+    stated = {rule["then"]["required"][0]: rule["if"]["properties"]["kind"]["const"]
+              for rule in CROSS_FIELD_RULES["allOf"] if "if" in rule}  # fmt: skip
+    assert stated == {option: kind.value for option, kind in owners.items()} and owners == OPTIONS
+    wire = {"step_heights": [0.1], "starts": [[70.0, 20_000.0]]}
+    assert set(owners) == set(wire) and set(owners) <= set(AnalysisCreate.model_fields)
+    for kind in ANALYSES:
+        request = {"kind": kind.value, "non_adapting": True, "mode": "online"}
+        own = {option: wire[option] for option in owners if owners[option] == kind}
+        spec = AnalysisCreate.model_validate({**request, **own}).to_spec()
+        assert {o: getattr(spec, o) for o in owners} == {
+            o: OPTION_EXAMPLES[o] if o in own else () for o in owners
+        }
+        for option in own:
+            with pytest.raises(ValueError, match=f"{option} is required for {kind} and only"):
+                AnalysisCreate.model_validate(request)
+        for option in set(owners) - set(own):
+            with pytest.raises(ValueError, match=f"{option} is required for {owners[option]}"):
+                AnalysisCreate.model_validate({**request, **own, option: wire[option]})
 
 
 def test_a_name_longer_than_the_kind_column_is_refused() -> None:

@@ -28,7 +28,7 @@ from service.jobworker import JobWorker
 from service.records import JobStatus
 from service.settings import ServiceSettings
 from service.store import Store
-from worker.analyses import TRACE_RUNS
+from worker.analyses.trajectory import TRACE_RUNS
 
 FIXTURE = Path(__file__).parent / "fixtures" / "release_0002.json"
 RELEASE: dict[str, Any] = json.loads(FIXTURE.read_text())

@@ -15,8 +15,7 @@ from fastapi.testclient import TestClient
 
 import sim
 from service.schemas.stored import AnalysisSpecPublic, EvolutionSettingsPublic
-from worker.analyses import AnalysisSpec
-from worker.results import AnalysisKind
+from worker.analyses import AnalysisKind, AnalysisSpec
 from worker.settings import EvolutionSettings
 
 #: The one free-form object allowed: the validation error's own context, the figures it names

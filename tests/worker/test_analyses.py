@@ -12,9 +12,8 @@ import oracle
 import pytest
 
 import sim
-from worker.analyses import AnalysisKind, AnalysisSpec, run_analysis
+from worker.analyses import AnalysisKind, AnalysisSpec, analysis_result, run_analysis
 from worker.evaluators import LocalEvaluator
-from worker.results import analysis_result
 from worker.runners import LocalRunner
 
 GRID = sim.Grid(angles=sim.Axis(60.0, 80.0, 5), stiffness=sim.Axis(10_000.0, 40_000.0, 5))

@@ -7,7 +7,8 @@ import math
 import pytest
 
 import sim
-from worker.analyses import TRACE_RUNS, AnalysisKind, AnalysisSpec
+from worker.analyses import AnalysisKind, AnalysisSpec
+from worker.analyses.trajectory import TRACE_RUNS
 from worker.budget import BYTES_PER_LANE, analysis_budget, evolution_budget, steps_per_lane
 from worker.settings import EvolutionSettings
 

@@ -2,7 +2,8 @@
 results.
 
 The inputs are built from small real simulations (5 × 5 starts, t_max 5 s, 10 episodes), passed
-through JSON, as the service stores them, and parsed into their models (:mod:`worker.results`).
+through JSON, as the service stores them, and parsed into their models (:mod:`worker.analyses`,
+:mod:`worker.results`).
 """
 
 from __future__ import annotations
@@ -26,15 +27,15 @@ from matplotlib.image import imread
 
 import sim
 from worker import plots
-from worker.fitness import Fitness
-from worker.results import (
+from worker.analyses import (
     AnalysisResult,
-    GenerationStats,
     StabilityMapResult,
     StepSweepResult,
     TrajectoryResult,
     analysis_result,
 )
+from worker.fitness import Fitness
+from worker.results import GenerationStats
 
 GRID = sim.Grid(angles=sim.Axis(60.0, 80.0, 5), stiffness=sim.Axis(10_000.0, 40_000.0, 5))
 SCENARIO = sim.Scenario(t_max=5.0)

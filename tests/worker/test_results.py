@@ -16,16 +16,18 @@ import numpy as np
 import pytest
 
 from worker import plots
-from worker.analyses import AnalysisKind, AnalysisSpec, run_analysis
-from worker.fitness import Fitness
-from worker.results import (
+from worker.analyses import (
     AblationResult,
-    GenerationStats,
+    AnalysisKind,
+    AnalysisSpec,
     StabilityMapResult,
     StepSweepResult,
     TrajectoryResult,
     analysis_result,
+    run_analysis,
 )
+from worker.fitness import Fitness
+from worker.results import GenerationStats
 from worker.runners import LocalRunner
 
 STORED = json.loads((Path(__file__).parent / "fixtures" / "stored_results.json").read_text())

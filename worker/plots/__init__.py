@@ -1,5 +1,5 @@
 """Figures of rule-set analyses and evolution runs, drawn from typed results
-(:mod:`worker.results`) and rendered to PNG or SVG bytes.
+(:mod:`worker.analyses`, :mod:`worker.results`) and rendered to PNG or SVG bytes.
 
 Every figure is 9 × 6 in at 100 dpi (a PNG is exactly 900 × 600 px), built without pyplot so
 that figures can be drawn in threads. Axes everywhere: attack angle α in degrees, leg stiffness
@@ -25,9 +25,9 @@ from enum import StrEnum
 from typing import TYPE_CHECKING
 
 from sim.params import RecoveryUnit
-from worker.analyses import ANALYSES
+from worker.analyses import ANALYSES, AnalysisResult, StepSweepResult
 from worker.fitness import Criterion
-from worker.results import AnalysisResult, GenerationStats, StepSweepResult
+from worker.results import GenerationStats
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure

@@ -19,8 +19,8 @@ from matplotlib.colors import Colormap, ListedColormap, Normalize
 from matplotlib.figure import Figure
 
 import sim
+from worker.analyses import AnalysisResultBase
 from worker.plots import PlotFormat
-from worker.results import AnalysisResultBase
 
 WIDTH_PX, HEIGHT_PX = 900, 600
 DPI = 100

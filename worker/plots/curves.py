@@ -1,6 +1,6 @@
 """Curves: figures against step height and against generation.
 
-- **Step sweep** (:class:`~worker.results.StepSweepResult`, Fig. 15–16): left, success rate (%)
+- **Step sweep** (:class:`~worker.analyses.StepSweepResult`, Fig. 15–16): left, success rate (%)
   against step height (m, negative = down) for the rule set and the non-adapting model; right,
   mean recovery (failed starts counted at the cap) against step height.
   :func:`step_sweeps_figure` draws several rule sets' sweeps (of the same heights and grid) on
@@ -23,6 +23,7 @@ from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
 from sim.params import RecoveryUnit
+from worker.analyses import StepSweepResult
 from worker.fitness import Criterion
 from worker.plots.common import (
     BASELINE_COLOR,
@@ -32,7 +33,7 @@ from worker.plots.common import (
     recovery_label,
     suptitle,
 )
-from worker.results import GenerationStats, StepSweepResult
+from worker.results import GenerationStats
 
 _CRITERIA = tuple(str(c) for c in Criterion)
 

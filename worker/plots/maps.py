@@ -1,10 +1,10 @@
 """Stability maps: one cell per start (x: start angle, y: start stiffness).
 
-- **Stability map** (:class:`~worker.results.StabilityMapResult`, paper Fig. 2 and 10):
+- **Stability map** (:class:`~worker.analyses.StabilityMapResult`, paper Fig. 2 and 10):
   succeeded starts are shaded by recovery, darker = quicker, on a colour bar from 0 to the
   recovery cap; failed starts are grey. The non-adapting model's stable region on the same grid
   and scenario (the 'J' curve) is outlined in red.
-- **Ablation** (:class:`~worker.results.AblationResult`, Fig. 12): one small stability map per
+- **Ablation** (:class:`~worker.analyses.AblationResult`, Fig. 12): one small stability map per
   variant (both parameters adapt, only α, only k, none), on one shared colour scale.
 """
 
@@ -22,6 +22,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
+from worker.analyses import AblationResult, StabilityMapResult
 from worker.plots.common import (
     BASELINE_EDGE_COLOR,
     FAILED_COLOR,
@@ -36,7 +37,6 @@ from worker.plots.common import (
     recovery_text,
     suptitle,
 )
-from worker.results import AblationResult, StabilityMapResult
 
 _VARIANT_LABELS = {
     "both": "α and k adapt",

@@ -1,0 +1,225 @@
+"""What every analysis kind shares: the spec of an analysis, the fields of every result, the
+descriptor of a kind (:class:`Analysis`) and the helpers the kinds' runs use.
+
+An analysis is an :class:`AnalysisSpec` (frozen; JSON round trip with :meth:`AnalysisSpec.to_dict`
+and :meth:`AnalysisSpec.from_dict`). Every result has: ``kind``, ``mode``, ``genome`` (null: the
+non-adapting model), ``rendering``, ``recovery_unit`` (:attr:`sim.Mode.recovery_unit`),
+``recovery_cap`` (the recovery of a failed start: t_max or max_episodes), ``grid`` ({"angles":
+[deg], "stiffness": [N/m]}), ``scenario`` (:class:`AnalysisResultBase`) and the kind's own
+fields (its module's result model).
+
+Grid evaluations go through a :class:`worker.runners.LaneRunner` (all batches of an analysis in
+one run, so on Ray they share the cluster): :func:`evaluate`. Per-start arrays are nested lists
+of shape A × K (row i = ``grid.angles[i]``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, Generic, TypeVar
+
+import numpy as np
+from pydantic import Field, SerializerFunctionWrapHandler, field_serializer
+
+import sim
+from sim import genome as gn
+from sim.params import RecoveryUnit
+from sim.settings import CONFIG, omit_defaults
+from worker.analyses import AnalysisKind
+from worker.results import Genes, Result
+from worker.runners import LaneRunner
+from worker.settings import from_json_dict, to_json_dict
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+NON_ADAPTING = gn.NON_ADAPTING
+
+
+@dataclass(frozen=True)
+class AnalysisSpec:
+    """One analysis of one rule set.
+
+    genome: ten genes, or None for the non-adapting model. step_heights (m, negative = down):
+    the steps of a ``step_sweep`` at ``scenario.step_time``. starts: (angle deg, stiffness N/m)
+    of a ``trajectory``. grid: the start grid of the map-like kinds (for ``trajectory``, the
+    grid of the non-adapting map its paths are drawn over). adapt, body, rules: the model the
+    rule set runs in, as in :class:`worker.settings.EvolutionSettings` (an evolution's own for
+    the map of its best rule set); the non-adapting model's adapt is always ``none``. The
+    scenario has one terrain (an evolution over a terrain set is analysed on its first terrain,
+    :func:`analysed_scenario`).
+    """
+
+    __pydantic_config__ = CONFIG
+
+    kind: AnalysisKind
+    mode: sim.Mode = sim.Mode.ONLINE
+    genome: tuple[float, ...] | None = None
+    grid: sim.Grid = field(default_factory=sim.Grid)
+    scenario: sim.Scenario = field(default_factory=sim.Scenario)
+    step_heights: tuple[float, ...] = ()
+    starts: tuple[tuple[float, float], ...] = ()
+    adapt: sim.Adapt = sim.Adapt.BOTH
+    body: sim.Body = field(default_factory=sim.Body)
+    rules: sim.Rules = field(default_factory=sim.Rules)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "kind", AnalysisKind(self.kind))
+        object.__setattr__(self, "mode", sim.Mode(self.mode))
+        object.__setattr__(self, "adapt", sim.Adapt.NONE if self.genome is None else self.adapt)
+        object.__setattr__(self, "adapt", sim.Adapt(self.adapt))
+        if self.genome is not None:
+            genes = gn.validate(self.genome)
+            if len(genes) != 1:
+                raise gn.GenomeError("an analysis takes one genome")
+            object.__setattr__(self, "genome", tuple(float(g) for g in genes[0]))
+        heights = tuple(float(h) for h in self.step_heights)
+        starts = tuple((float(a), float(k)) for a, k in self.starts)
+        object.__setattr__(self, "step_heights", heights)
+        object.__setattr__(self, "starts", starts)
+        self._check_options()
+
+    def _check_options(self) -> None:
+        from worker.analyses import ANALYSES  # the registry, which imports this module
+
+        if self.scenario.is_terrain_set:
+            raise ValueError(
+                "an analysis runs on one terrain: give scenario.step_height, not "
+                "scenario.step_heights (a step sweep takes its heights in step_heights)"
+            )
+        for owner in ANALYSES.values():  # each option is checked by the kind that takes it
+            for option, check in owner.options.items():
+                value = getattr(self, option)
+                if owner.kind == self.kind:
+                    check(value)
+                elif value:
+                    raise ValueError(f"{option} is an option of {owner.kind}, not of {self.kind}")
+
+    @property
+    def genes(self) -> np.ndarray:
+        """The genome as shape (1, 10) (the baseline genome for the non-adapting model)."""
+        return gn.validate(gn.BASELINE if self.genome is None else self.genome)
+
+    def problem(
+        self, *, adapt: sim.Adapt | None = None, scenario: sim.Scenario | None = None
+    ) -> sim.Problem:
+        """The simulation problem, optionally with another ``adapt`` or scenario."""
+        return sim.make_problem(
+            self.mode,
+            scenario=scenario or self.scenario,
+            adapt=adapt or self.adapt,
+            body=self.body,
+            rules=self.rules,
+        )
+
+    def to_dict(self) -> dict[str, Any]:
+        """A JSON-ready dict (enums as strings, tuples as lists)."""
+        return to_json_dict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> AnalysisSpec:
+        """The inverse of :meth:`to_dict`; missing keys take their defaults (a spec stored
+        before adapt, body and rules were part of it: the defaults it ran with)."""
+        return from_json_dict(cls, data)
+
+
+def analysed_scenario(scenario: sim.Scenario) -> sim.Scenario:
+    """The scenario an evolution's rule set is analysed in by default: its own, or for a terrain
+    set its first terrain."""
+    return scenario.on_terrain(scenario.terrains[0])
+
+
+class GridValues(Result):
+    """The values of a start grid's two axes."""
+
+    angles: list[float] = Field(description="start angles of attack, deg (A values)")
+    stiffness: list[float] = Field(description="start leg stiffnesses, N/m (K values)")
+
+
+class AnalysisResultBase(Result):
+    """The fields of every analysis result: which analysis of which rule set, and how."""
+
+    kind: AnalysisKind
+    mode: sim.Mode
+    genome: Genes | None = Field(description="the rule set's genes; null: the non-adapting model")
+    rendering: str = Field(description="the rule set in words")
+    recovery_unit: RecoveryUnit
+    recovery_cap: float = Field(description="the recovery of a failed start: t_max or episodes")
+    grid: GridValues
+    scenario: sim.Scenario
+
+    # No return annotation: pydantic then documents the scenario's fields (not "any").
+    @field_serializer("scenario", mode="wrap")
+    def _scenario(self, value: sim.Scenario, handler: SerializerFunctionWrapHandler):  # type: ignore[no-untyped-def]
+        # the settings' own JSON form: no step_heights unless a terrain set (as before them)
+        return omit_defaults(value, handler(value))
+
+
+R = TypeVar("R", bound=AnalysisResultBase)
+
+
+@dataclass(frozen=True)
+class Analysis(Generic[R]):
+    """One analysis kind: everything of it that is not shared by all (its module's
+    ``ANALYSIS``, registered in :data:`worker.analyses.ANALYSES`).
+
+    result: its result model (a member of the ``AnalysisResult`` union). run: computes it with
+    a lane runner. batches: the lanes of each runner batch the run makes, the kind's work budget
+    (:func:`worker.budget.analysis_budget`). figure: draws a result (Matplotlib imported only
+    when it is called). options: the :class:`AnalysisSpec` fields only this kind takes, each
+    with the check of its value (every other kind refuses a non-empty one; the request's rules,
+    :mod:`service.schemas.analyses`, follow).
+    """
+
+    kind: AnalysisKind
+    result: type[R]
+    run: Callable[[AnalysisSpec, LaneRunner], R]
+    batches: Callable[[AnalysisSpec], list[int]]
+    figure: Callable[[R], Figure]
+    options: Mapping[str, Callable[[Any], None]] = field(default_factory=dict)
+
+
+def common_fields(spec: AnalysisSpec) -> dict[str, Any]:
+    """The fields every result shares (:class:`AnalysisResultBase`)."""
+    offline = spec.mode == sim.Mode.OFFLINE
+    problem = spec.problem()
+    return {
+        "kind": spec.kind,
+        "mode": spec.mode,
+        "genome": None if spec.genome is None else list(spec.genome),
+        "rendering": NON_ADAPTING if spec.genome is None else gn.render(spec.genes[0]),
+        "recovery_unit": spec.mode.recovery_unit,
+        "recovery_cap": float(problem.rules.max_episodes if offline else spec.scenario.t_max),
+        "grid": GridValues(
+            angles=spec.grid.angles.values().tolist(),
+            stiffness=spec.grid.stiffness.values().tolist(),
+        ),
+        "scenario": spec.scenario,
+    }
+
+
+def evaluate(
+    runner: LaneRunner, grid: sim.Grid, runs: list[tuple[np.ndarray, sim.Problem]]
+) -> list[sim.Evaluation]:
+    """Evaluate (genes (n, 10), problem) pairs over ``grid`` in one runner call."""
+    outcomes = runner.run([(genes, problem, grid) for genes, problem in runs])
+    return [
+        sim.assemble(genes, grid, problem, outcome)
+        for (genes, problem), outcome in zip(runs, outcomes, strict=True)
+    ]
+
+
+def baseline(spec: AnalysisSpec, scenario: sim.Scenario | None = None) -> tuple[Any, Any]:
+    """The (genes, problem) pair of the non-adapting model."""
+    return gn.validate(gn.BASELINE), spec.problem(adapt=sim.Adapt.NONE, scenario=scenario)
+
+
+def map_fields(evaluation: sim.Evaluation) -> dict[str, Any]:
+    """Per-start success and recovery (A × K lists) and the two figures of one genome."""
+    return {
+        "success": evaluation.success[0].tolist(),
+        "recovery": evaluation.recovery[0].tolist(),
+        "success_rate": float(evaluation.success_rate[0]),
+        "mean_recovery": float(evaluation.mean_recovery[0]),
+    }

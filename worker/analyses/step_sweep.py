@@ -1,0 +1,87 @@
+"""``step_sweep`` (paper Fig. 15, 16): success rate and mean recovery per step height (option
+``step_heights``, at ``scenario.step_time``), for the rule set and for the non-adapting model."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from typing import TYPE_CHECKING, Literal
+
+import numpy as np
+from pydantic import Field
+
+from worker.analyses import AnalysisKind
+from worker.analyses.spec import (
+    Analysis,
+    AnalysisResultBase,
+    AnalysisSpec,
+    baseline,
+    common_fields,
+    evaluate,
+)
+from worker.runners import LaneRunner
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+MAX_STEP_HEIGHTS = 40
+
+
+class StepSweepResult(AnalysisResultBase):
+    """Per step height (at ``step_time``): the rule set's and the non-adapting model's figures."""
+
+    kind: Literal[AnalysisKind.STEP_SWEEP]
+    step_heights: list[float] = Field(description="m, negative = down")
+    step_time: float = Field(description="s")
+    success_rate: list[float] = Field(description="% per step height")
+    mean_recovery: list[float]
+    baseline_success_rate: list[float] = Field(description="% per step height")
+    baseline_mean_recovery: list[float]
+
+
+def run(spec: AnalysisSpec, runner: LaneRunner) -> StepSweepResult:
+    """Per step height: the rule set's figures and the non-adapting model's."""
+    scenarios = [replace(spec.scenario, step_height=h) for h in spec.step_heights]
+    runs = []
+    for scenario in scenarios:
+        runs += [(spec.genes, spec.problem(scenario=scenario)), baseline(spec, scenario)]
+    evaluations = evaluate(runner, spec.grid, runs)
+    rule, base = evaluations[0::2], evaluations[1::2]
+    return StepSweepResult(
+        **common_fields(spec),
+        step_heights=list(spec.step_heights),
+        step_time=spec.scenario.step_time,
+        success_rate=[float(e.success_rate[0]) for e in rule],
+        mean_recovery=[float(e.mean_recovery[0]) for e in rule],
+        baseline_success_rate=[float(e.success_rate[0]) for e in base],
+        baseline_mean_recovery=[float(e.mean_recovery[0]) for e in base],
+    )
+
+
+def batches(spec: AnalysisSpec) -> list[int]:
+    """Lanes per runner batch of :func:`run`: two maps per step height."""
+    return [spec.grid.size] * (2 * len(spec.step_heights))
+
+
+def figure(result: StepSweepResult) -> Figure:
+    """:func:`worker.plots.curves.step_sweep_figure` (Matplotlib imported here)."""
+    from worker.plots.curves import step_sweep_figure
+
+    return step_sweep_figure(result)
+
+
+def check_step_heights(heights: tuple[float, ...]) -> None:
+    """The option ``step_heights``: 1 to :data:`MAX_STEP_HEIGHTS` finite heights."""
+    if not 1 <= len(heights) <= MAX_STEP_HEIGHTS:
+        raise ValueError(f"step_sweep needs 1 to {MAX_STEP_HEIGHTS} step heights")
+    if not all(np.isfinite(heights)):
+        raise ValueError("step heights must be finite")
+
+
+ANALYSIS = Analysis(
+    AnalysisKind.STEP_SWEEP,
+    result=StepSweepResult,
+    run=run,
+    batches=batches,
+    figure=figure,
+    options={"step_heights": check_step_heights},
+)
