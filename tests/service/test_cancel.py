@@ -110,18 +110,19 @@ def test_an_hours_long_analysis_is_cancelled_within_seconds(
 
 
 def long_generation(seed: int) -> EvolutionSettings:
-    """Three generations of 50 genomes on 40 × 40 offline starts (t_max 100 s): several seconds
-    a generation."""
+    """Three generations of 200 genomes on 60 × 60 offline starts (t_max 100 s): 25 s a
+    generation on two quiet cores here (50 genomes on 40 × 40 took ~3 s and could end its
+    generation before the cancel was seen)."""
     return EvolutionSettings.from_dict(
         {
             "mode": "offline",
             "criterion": "success_rate",
             "generations": 3,
-            "population": 50,
+            "population": 200,
             "seed": seed,
             "grid": {
-                "angles": {"min": 20, "max": 90, "count": 40},
-                "stiffness": {"min": 2_000, "max": 80_000, "count": 40},
+                "angles": {"min": 20, "max": 90, "count": 60},
+                "stiffness": {"min": 2_000, "max": 80_000, "count": 60},
             },
             "scenario": {"t_max": 100},
         }
