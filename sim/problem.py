@@ -14,6 +14,7 @@ budget — use it as they are.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import NamedTuple
@@ -51,6 +52,14 @@ class Problem:
     body: Body = field(default_factory=Body)
     rules: Rules = field(default_factory=Rules)
     scenario: Scenario = field(default_factory=Scenario)
+
+    @property
+    def max_steps_per_lane(self) -> int:
+        """The most RK4 steps one lane can take: ``ceil(t_max / dt)`` per run, one run online,
+        up to ``rules.max_episodes`` offline (flights are exact; falls and the shortcut take
+        fewer)."""
+        per_run = math.ceil(self.scenario.t_max / self.scenario.dt)
+        return per_run * (self.rules.max_episodes if self.mode == Mode.OFFLINE else 1)
 
 
 def make_problem(

@@ -8,7 +8,8 @@ at most ``ceil(t_max / dt)`` of them. The budget of a job is
 - ``lanes``: every lane it runs — population × terrains × grid starts per generation, times the
   generations, plus the final stability map of an evolution (the best rule set and the
   non-adapting model); an analysis's batches (see :func:`analysis_budget`);
-- ``steps_per_lane``: ``ceil(t_max / dt)``, times ``max_episodes`` offline;
+- ``steps_per_lane``: ``sim.Problem.max_steps_per_lane``, ``ceil(t_max / dt)``, times
+  ``max_episodes`` offline;
 - ``lane_steps`` = lanes × steps_per_lane, the figure the service's limit applies to. Real runs
   cost far less (most lanes fall early, periodic gaits are skipped), but never more: a stance
   takes one step per dt of it and a partial last one, and the flights, which take none, are far
@@ -25,7 +26,6 @@ episodes): 8.0 × 10¹¹ and 8.0 × 10¹³ lane-steps.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import sim
@@ -58,19 +58,12 @@ class Budget:
         return self.lanes_per_call * BYTES_PER_LANE
 
 
-def steps_per_lane(problem: sim.Problem) -> int:
-    """The most RK4 steps one lane of ``problem`` can take: ``ceil(t_max / dt)`` per episode."""
-    per_run = math.ceil(problem.scenario.t_max / problem.scenario.dt)
-    episodes = problem.rules.max_episodes if problem.mode == sim.Mode.OFFLINE else 1
-    return per_run * episodes
-
-
 def _budget(batches: list[int], problem: sim.Problem) -> Budget:
     """The budget of lanes run as ``batches`` (lanes per kernel batch), all of ``problem``'s
     scenario and mode."""
     return Budget(
         lanes=sum(batches),
-        steps_per_lane=steps_per_lane(problem),
+        steps_per_lane=problem.max_steps_per_lane,
         lanes_per_call=min(max(batches), sim.LANES_PER_CALL),
     )
 

@@ -115,12 +115,10 @@ def evaluate_checked(
     most ``sim.LANES_PER_CALL``). Lanes are independent, so the split does not change the
     outcome.
     """
-    from worker.budget import steps_per_lane  # worker.budget imports worker.analyses, then this
-
     total = batch_lanes(len(genomes), problem, grid)
     table = sim.lane_range(len(genomes), grid, problem.scenario.terrains, range(total))
     order = np.random.default_rng(0).permutation(total)
-    first = int(SLOWEST_LANE_STEPS_PER_SECOND * call_seconds) // steps_per_lane(problem)
+    first = int(SLOWEST_LANE_STEPS_PER_SECOND * call_seconds) // problem.max_steps_per_lane
     size = max(1, min(sim.LANES_PER_CALL, first))
     parts, start = [], 0
     while start < total:

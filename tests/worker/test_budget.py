@@ -9,7 +9,7 @@ import pytest
 import sim
 from worker.analyses import AnalysisKind, AnalysisSpec
 from worker.analyses.trajectory import TRACE_RUNS
-from worker.budget import BYTES_PER_LANE, analysis_budget, evolution_budget, steps_per_lane
+from worker.budget import BYTES_PER_LANE, analysis_budget, evolution_budget
 from worker.settings import EvolutionSettings
 
 GENOME = (0, 1, 0, 0.93, 0.4, 0, 1, 1, 0.04, 0.72)
@@ -97,12 +97,12 @@ def _stance_steps(run: sim.Trajectory, dt: float) -> int:
 def test_the_steps_of_real_runs_are_within_the_bound(mode: str, dt: float) -> None:
     """Traced runs (each step of each stance counted, the shortcut off) from starts across the
     grid, the rule set of SPEC's fixture and the non-adapting model, slow and fast starts: none
-    takes more RK4 steps than :func:`steps_per_lane`, and the long ones take some."""
+    takes more RK4 steps than ``sim.Problem.max_steps_per_lane``, and the long ones take some."""
     most = 0.0
     for speed in (1.0, 5.0, 12.0):
         body = sim.Body(start_speed=speed)
         scenario = sim.Scenario(t_max=20.0, dt=dt)
-        bound = steps_per_lane(sim.Problem(mode=sim.Mode(mode), body=body, scenario=scenario))
+        bound = sim.Problem(mode=sim.Mode(mode), body=body, scenario=scenario).max_steps_per_lane
         for genome in (GENOME, None):
             for start in ((30, 5000), (60, 20_000), (70, 20_000), (85, 60_000)):
                 run = sim.trace(genome, start, mode, scenario=scenario, body=body)
