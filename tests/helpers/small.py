@@ -1,5 +1,5 @@
-"""The small problems the tests share: a 4 × 4 and a 3 × 3 grid, and quick evolution
-settings."""
+"""The small problems the tests share: a 4 × 4 and a 3 × 3 grid, quick evolution settings, and
+offline evolutions whose generations take a while (to kill or cancel a job inside one)."""
 
 from __future__ import annotations
 
@@ -30,3 +30,19 @@ SMALL_SETTINGS: dict[str, Any] = {
 def small_settings(**overrides: Any) -> EvolutionSettings:
     """:data:`SMALL_SETTINGS` with ``overrides``."""
     return EvolutionSettings(**{**SMALL_SETTINGS, **overrides})
+
+
+def slow_offline(*, seed: int, population: int, starts: int, generations: int) -> EvolutionSettings:
+    """Offline evolution settings whose generations take long: ``starts`` × ``starts`` starts
+    over SPEC's whole grid ranges (most lanes run many episodes of t_max 100 s)."""
+    return EvolutionSettings(
+        mode=sim.Mode.OFFLINE,
+        criterion="success_rate",
+        generations=generations,
+        population=population,
+        seed=seed,
+        grid=sim.Grid(
+            angles=sim.Axis(20.0, 90.0, starts), stiffness=sim.Axis(2_000.0, 80_000.0, starts)
+        ),
+        scenario=sim.Scenario(t_max=100.0),
+    )

@@ -16,6 +16,7 @@ from pathlib import Path
 
 import httpx
 import pytest
+from small import slow_offline
 from subprocesses import Processes, free_port, upgraded, wait_for
 
 from service.jobworker import JobWorker
@@ -110,23 +111,10 @@ def test_an_hours_long_analysis_is_cancelled_within_seconds(
 
 
 def long_generation(seed: int) -> EvolutionSettings:
-    """Three generations of 200 genomes on 60 × 60 offline starts (t_max 100 s): 25 s a
-    generation on two quiet cores here (50 genomes on 40 × 40 took ~3 s and could end its
-    generation before the cancel was seen)."""
-    return EvolutionSettings.from_dict(
-        {
-            "mode": "offline",
-            "criterion": "success_rate",
-            "generations": 3,
-            "population": 200,
-            "seed": seed,
-            "grid": {
-                "angles": {"min": 20, "max": 90, "count": 60},
-                "stiffness": {"min": 2_000, "max": 80_000, "count": 60},
-            },
-            "scenario": {"t_max": 100},
-        }
-    )
+    """Three generations of 200 genomes on 60 × 60 offline starts: 25 s a generation on two
+    quiet cores here (50 genomes on 40 × 40 took ~3 s and could end its generation before the
+    cancel was seen)."""
+    return slow_offline(seed=seed, population=200, starts=60, generations=3)
 
 
 def test_an_evolution_is_cancelled_within_its_generation(

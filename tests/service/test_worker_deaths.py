@@ -19,6 +19,7 @@ from pathlib import Path
 import pytest
 from crashing_cli import EXIT_STATUS
 from service_helpers import database_url_for
+from small import slow_offline
 from subprocesses import Processes, upgraded, wait_for
 
 from service.records import AttemptOutcome, JobStatus
@@ -42,22 +43,9 @@ LATEST_KILL = 0.6
 
 
 def first_generation_job(seed: int) -> EvolutionSettings:
-    """Two generations whose first takes a few seconds (offline, 20 × 20 starts over SPEC's
-    ranges, t_max 100 s, 16 genomes), so that a kill within 0.6 s of a claim lands in it."""
-    return EvolutionSettings.from_dict(
-        {
-            "mode": "offline",
-            "criterion": "success_rate",
-            "generations": 2,
-            "population": 16,
-            "seed": seed,
-            "grid": {
-                "angles": {"min": 20, "max": 90, "count": 20},
-                "stiffness": {"min": 2_000, "max": 80_000, "count": 20},
-            },
-            "scenario": {"t_max": 100},
-        }
-    )
+    """Two generations of 16 genomes on 20 × 20 offline starts, so that a kill within 0.6 s of
+    a claim lands in the first (the test checks that it did)."""
+    return slow_offline(seed=seed, population=16, starts=20, generations=2)
 
 
 @pytest.fixture(params=["sqlite", "postgresql"])
