@@ -19,17 +19,19 @@ from datetime import UTC, datetime
 from typing import Any
 
 from clients.reproduce.claims import claims
+from clients.reproduce.executors import Executor, LocalExecutor
 from clients.reproduce.experiments import Config, Timings, full_config, machine, quick_config
 from clients.reproduce.output import Output, default_output
 from clients.reproduce.protocol import Run, run_experiments
 from clients.reproduce.report import report
 from clients.reproduce.results import ClaimId, Reproduction
-from clients.reproduce.runs import ForeignCheckpointError, Limit, Log, StoppedError
+from clients.reproduce.runs import ForeignCheckpointError, Limit, Log, RunsFolder, StoppedError
 from worker.run import Workers
 
 __all__ = [
     "ClaimId",
     "Config",
+    "Executor",
     "ForeignCheckpointError",
     "Output",
     "Reproduction",
@@ -50,26 +52,35 @@ def reproduce(
     max_generations: int | None = None,
     commit: bool = False,
     log: Log = lambda line: None,
+    executor: Executor | None = None,
 ) -> Reproduction:
     """Run the protocol, write the figures, results.json and the report; the results.
 
-    max_generations: at most this many GA generations now (None: no limit); when they run out
-    :class:`StoppedError` is raised with every run checkpointed, and nothing else is written.
-    commit: git-commit each run's files as it goes (:class:`~clients.reproduce.runs.RunsFolder`).
+    executor: where the GA runs and analyses execute (:mod:`clients.reproduce.executors`;
+    default: a :class:`LocalExecutor` of ``workers``, ``max_generations`` and ``commit``, which
+    are its options only). max_generations: at most this many GA generations now (None: no
+    limit); when they run out :class:`StoppedError` is raised with every run checkpointed, and
+    nothing else is written. commit: git-commit each run's files as it goes
+    (:class:`~clients.reproduce.runs.RunsFolder`).
     """
     out.folder.mkdir(parents=True, exist_ok=True)
     out.report.parent.mkdir(parents=True, exist_ok=True)
+    if executor is None:
+        folder = RunsFolder(out.runs, commit=commit, log=log)
+        executor = LocalExecutor(Workers(workers), folder, Limit(max_generations))
+    elif max_generations is not None or commit:
+        raise ValueError("max_generations and commit are options of the local executor")
     timings = Timings()
     header: dict[str, Any] = {
         "setting": config.setting,
         "config": config.to_dict(),
         "date": datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC"),
         "machine": machine(),
-        "workers": str(Workers(workers)),
+        "workers": executor.label,
         "command": command,
     }
     start = time.perf_counter()
-    run = Run(Workers(workers), out, Limit(max_generations), commit, log)
+    run = Run(executor, out, log)
     parts = run_experiments(config, run, timings)
     total = {**timings.parts, "total": time.perf_counter() - start}
     results = Reproduction(**header, **parts, timings=total)

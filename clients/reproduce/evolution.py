@@ -1,4 +1,4 @@
-"""The GA runs of the protocol (through the runs folder, :mod:`clients.reproduce.runs`) and the
+"""The GA runs of the protocol (made by an executor, :mod:`clients.reproduce.executors`) and the
 paper's choice of rule sets from them: the top three per mode.
 
 The paper reports the best rule set of each GA run (Table 1: the six offline runs) and studies
@@ -15,23 +15,22 @@ from collections.abc import Sequence
 import numpy as np
 
 import sim
+from clients.reproduce.executors import Executor
 from clients.reproduce.output import Output
 from clients.reproduce.results import GARun, RunGeneration
-from clients.reproduce.runs import Limit, Log, RunsFolder, RunSpec
+from clients.reproduce.runs import Log, RunOutcome, RunSpec
 from worker import plots
 from worker.fitness import Criterion
 from worker.operators import rank
-from worker.run import Workers
 
 TOP = 3  # rule sets per mode, as the paper
 
 
-def ga_run(spec: RunSpec, folder: RunsFolder, workers: Workers, limit: Limit, out: Output) -> GARun:
-    """One GA run from the runs folder (finished, resumed or started), with its fitness figure."""
-    outcome = folder.run(spec, workers, limit)
+def ga_run(spec: RunSpec, outcome: RunOutcome, out: Output) -> GARun:
+    """The record of one finished GA run, with its fitness figure."""
     settings = spec.settings
     unit = settings.mode.recovery_unit
-    history = [RunGeneration(**dict(s), recovery_unit=unit) for s in outcome.state.history]
+    history = [RunGeneration(**dict(s), recovery_unit=unit) for s in outcome.history]
     terrain = _terrain(spec)
     title = f"Evolution — {settings.mode}, criterion {settings.criterion}, seed {settings.seed}"
     title += "" if terrain is None else f", terrain {', '.join(f'{h:g}' for h in terrain)} m"
@@ -58,13 +57,12 @@ def _terrain(spec: RunSpec) -> list[float] | None:
 
 
 def evolution_part(
-    specs: Sequence[RunSpec], folder: RunsFolder, workers: Workers, limit: Limit, out: Output,
-    log: Log,
-) -> list[GARun]:  # fmt: skip
-    """Every GA run of ``specs``, in order."""
+    specs: Sequence[RunSpec], executor: Executor, out: Output, log: Log
+) -> list[GARun]:
+    """Every GA run of ``specs`` (made by ``executor``), in order."""
     runs = []
     for spec in specs:
-        run = ga_run(spec, folder, workers, limit, out)
+        run = ga_run(spec, executor.run(spec), out)
         what = "done now" if run.generations_run else "finished before"
         log(f"{spec.name}: {what}, best {run.best.success_rate:.2f}% {run.best.mean_recovery:.2f}")
         runs.append(run)

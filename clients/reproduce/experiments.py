@@ -14,8 +14,9 @@ rule sets the GA runs found (:mod:`clients.reproduce.protocol` runs them in this
 | step sweep   | Fig. 15, 16         | the top three online rule sets vs non-adapting per height  |
 | robustness   | Fig. 16 (SPEC §7)   | online rules evolved on flat ground vs on a terrain set    |
 
-Every step is at half of ``t_max``. Grid evaluations go through ``runner_for(workers)`` and the
-GA through ``evaluator_for(settings, workers)``, so ``workers="ray"`` runs everything on Ray.
+Every step is at half of ``t_max``. Each analysis is an :class:`~worker.analyses.AnalysisSpec`
+handed to the executor's ``analyse`` (:mod:`clients.reproduce.executors`), which runs it here,
+on Ray or on a job service.
 """
 
 from __future__ import annotations
@@ -32,6 +33,7 @@ import numpy as np
 from pydantic import BaseModel
 
 import sim
+from clients.reproduce.executors import Analyse
 from clients.reproduce.output import Output
 from clients.reproduce.results import (
     AblationPart,
@@ -52,10 +54,8 @@ from worker.analyses import (
     AnalysisResult,
     AnalysisSpec,
     StabilityMapResult,
-    run_analysis,
 )
 from worker.fitness import Aggregate, Criterion
-from worker.runners import LaneRunner
 from worker.settings import EvolutionSettings
 
 MODES = (sim.Mode.OFFLINE, sim.Mode.ONLINE)
@@ -174,15 +174,15 @@ def machine() -> dict[str, Any]:
 # --- the experiments ------------------------------------------------------------------------
 
 
-def analysis(runner: LaneRunner, kind: AnalysisKind, **fields: Any) -> AnalysisResult:
+def analysis(analyse: Analyse, kind: AnalysisKind, **fields: Any) -> AnalysisResult:
     """Run one :class:`AnalysisSpec` of ``kind`` with ``fields``; its result."""
-    return run_analysis(AnalysisSpec(kind=kind, **fields), runner)
+    return analyse(AnalysisSpec(kind=kind, **fields))
 
 
 def figure(
     part: type[Part],
     config: Config,
-    runner: LaneRunner,
+    analyse: Analyse,
     out: Output,
     name: str,
     kind: AnalysisKind,
@@ -193,20 +193,20 @@ def figure(
     fields = {"grid": config.grid, "scenario": config.scenario(), **fields}
     if fields.get("genome") is not None:
         fields["genome"] = tuple(fields["genome"])
-    result = analysis(runner, kind, **fields)
+    result = analysis(analyse, kind, **fields)
     path = out.save(name, plots.analysis_plot(result))
     return part.model_validate({**dict(result), "figure": path})
 
 
-def baseline_part(config: Config, runner: LaneRunner, out: Output) -> BaselinePart:
+def baseline_part(config: Config, analyse: Analyse, out: Output) -> BaselinePart:
     """The non-adapting map on the config's grid, in offline units (recovery in episodes, as the
     paper's 97), and its figures on SPEC's grid at 100 s (``paper_grid``) when asked."""
     kind = AnalysisKind.STABILITY_MAP
     result = figure(
-        BaselinePart, config, runner, out, "baseline_map.png", kind, mode=sim.Mode.OFFLINE
+        BaselinePart, config, analyse, out, "baseline_map.png", kind, mode=sim.Mode.OFFLINE
     )
     if config.paper_baseline and not config.is_paper_scale:
-        paper = analysis(runner, AnalysisKind.STABILITY_MAP, mode=sim.Mode.OFFLINE)
+        paper = analysis(analyse, AnalysisKind.STABILITY_MAP, mode=sim.Mode.OFFLINE)
         assert isinstance(paper, StabilityMapResult)
         grid = PaperGrid(
             success_rate=paper.success_rate, mean_recovery=paper.mean_recovery, grid=paper.grid
@@ -227,13 +227,13 @@ def run_specs(config: Config) -> list[RunSpec]:
     ]
 
 
-def maps_part(config: Config, runner: LaneRunner, top: dict[str, list[GARun]], out: Output) -> Maps:
+def maps_part(config: Config, analyse: Analyse, top: dict[str, list[GARun]], out: Output) -> Maps:
     """The stability map (with the non-adapting region) of each mode's top rule sets, figures
     map_MODE_topN."""
     kind, maps = AnalysisKind.STABILITY_MAP, {}
     for mode, runs in top.items():
         maps[mode] = [
-            figure(MapPart, config, runner, out, f"map_{mode}_top{rank}.png", kind,
+            figure(MapPart, config, analyse, out, f"map_{mode}_top{rank}.png", kind,
                    mode=mode, genome=run.best.genome)
             for rank, run in enumerate(runs, start=1)
         ]  # fmt: skip
@@ -241,12 +241,12 @@ def maps_part(config: Config, runner: LaneRunner, top: dict[str, list[GARun]], o
 
 
 def ablation_part(
-    config: Config, runner: LaneRunner, genome: list[float], out: Output
+    config: Config, analyse: Analyse, genome: list[float], out: Output
 ) -> AblationPart:
     """The best online rule set with both halves, α only, k only and neither."""
     online = {"mode": sim.Mode.ONLINE, "genome": genome}
     kind = AnalysisKind.ABLATION
-    return figure(AblationPart, config, runner, out, "ablation_online.png", kind, **online)
+    return figure(AblationPart, config, analyse, out, "ablation_online.png", kind, **online)
 
 
 def trajectory_starts(best_map: StabilityMapResult) -> list[tuple[float, float]]:
@@ -263,7 +263,7 @@ def trajectory_starts(best_map: StabilityMapResult) -> list[tuple[float, float]]
 
 def trajectory_part(
     config: Config,
-    runner: LaneRunner,
+    analyse: Analyse,
     genome: list[float],
     best_map: StabilityMapResult,
     out: Output,
@@ -272,18 +272,18 @@ def trajectory_part(
     starts = tuple(trajectory_starts(best_map))
     online = {"mode": sim.Mode.ONLINE, "genome": genome, "starts": starts}
     kind, name = AnalysisKind.TRAJECTORY, "trajectory_online.png"
-    return figure(TrajectoryPart, config, runner, out, name, kind, **online)
+    return figure(TrajectoryPart, config, analyse, out, name, kind, **online)
 
 
 def step_part(
-    config: Config, runner: LaneRunner, genomes: dict[str, list[float]], out: Output
+    config: Config, analyse: Analyse, genomes: dict[str, list[float]], out: Output
 ) -> StepPart:
     """Offline and online best from :data:`PAPER_START` facing a step of :data:`PAPER_STEP` m
     at t_max / 2; one figure per mode and both stacked (step_2_5_offline_vs_online)."""
     parts: dict[str, TrajectoryPart] = {}
     for mode in MODES:
         parts[str(mode)] = figure(
-            TrajectoryPart, config, runner, out, f"step_2_5_{mode}.png",
+            TrajectoryPart, config, analyse, out, f"step_2_5_{mode}.png",
             AnalysisKind.TRAJECTORY, mode=mode, genome=genomes[str(mode)],
             scenario=config.scenario(PAPER_STEP), starts=(PAPER_START,),
         )  # fmt: skip
@@ -292,17 +292,17 @@ def step_part(
 
 
 def sweep_part(
-    config: Config, runner: LaneRunner, genome: list[float], out: Output, name: str
+    config: Config, analyse: Analyse, genome: list[float], out: Output, name: str
 ) -> SweepPart:
     """Success rate and mean recovery per step height, an online rule set vs none."""
     online = {"mode": sim.Mode.ONLINE, "genome": genome, "step_heights": config.step_heights}
-    return figure(SweepPart, config, runner, out, name, AnalysisKind.STEP_SWEEP, **online)
+    return figure(SweepPart, config, analyse, out, name, AnalysisKind.STEP_SWEEP, **online)
 
 
-def sweeps_part(config: Config, runner: LaneRunner, top: list[GARun], out: Output) -> Sweeps:
+def sweeps_part(config: Config, analyse: Analyse, top: list[GARun], out: Output) -> Sweeps:
     """The step sweep of each top online rule set and all of them on one figure."""
     parts = [
-        sweep_part(config, runner, run.best.genome, out, f"step_sweep_online_top{rank}.png")
+        sweep_part(config, analyse, run.best.genome, out, f"step_sweep_online_top{rank}.png")
         for rank, run in enumerate(top, start=1)
     ]
     labelled = [(f"online #{rank}", part) for rank, part in enumerate(parts, start=1)]

@@ -17,6 +17,7 @@ from dataclasses import replace
 import numpy as np
 
 import sim
+from clients.reproduce.executors import Analyse
 from clients.reproduce.experiments import Config, sweep_part
 from clients.reproduce.output import Output
 from clients.reproduce.results import GARun, Robustness, SweepPart
@@ -24,7 +25,6 @@ from clients.reproduce.runs import RunSpec, run_name
 from worker import plots
 from worker.fitness import Criterion
 from worker.operators import rank
-from worker.runners import LaneRunner
 from worker.settings import EvolutionSettings
 
 ONLINE, SUCCESS = sim.Mode.ONLINE, Criterion.SUCCESS_RATE
@@ -58,19 +58,19 @@ def best_run(runs: Sequence[GARun]) -> GARun:
 
 
 def robustness_part(
-    config: Config, runner: LaneRunner, runs: Sequence[GARun], missing: str, out: Output
+    config: Config, analyse: Analyse, runs: Sequence[GARun], missing: str, out: Output
 ) -> Robustness:
     """The step sweeps of the best flat-ground and the best terrain-set online rule set, and
     both on one figure with the non-adapting model."""
     assert config.terrain is not None
     flat = [r for r in runs if r.mode == ONLINE and r.criterion == SUCCESS and r.terrain is None]
     rough = [r for r in runs if r.terrain is not None]
-    flat_sweep = sweep_part(config, runner, best_run(flat).best.genome, out,
+    flat_sweep = sweep_part(config, analyse, best_run(flat).best.genome, out,
                             "robustness_flat.png")  # fmt: skip
     labelled: list[tuple[str, SweepPart]] = [("evolved on flat ground", flat_sweep)]
     rough_sweep = None
     if rough:
-        rough_sweep = sweep_part(config, runner, best_run(rough).best.genome, out,
+        rough_sweep = sweep_part(config, analyse, best_run(rough).best.genome, out,
                                  "robustness_rough.png")  # fmt: skip
         labelled.append((f"evolved on {_heights(config.terrain)} m ({config.aggregate})",
                          rough_sweep))  # fmt: skip

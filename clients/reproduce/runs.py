@@ -32,7 +32,7 @@ from typing import Any
 import sim
 from worker.fitness import Criterion
 from worker.ga import evolve
-from worker.results import BestRuleSet
+from worker.results import BestRuleSet, GenerationStats
 from worker.run import Workers, best_record, evaluator_for
 from worker.settings import EvolutionSettings
 from worker.state import GAState, load_checkpoint, save_checkpoint
@@ -96,10 +96,11 @@ class Limit:
 
 @dataclass(frozen=True)
 class RunOutcome:
-    """A finished run: its final state, its best rule set, the wall time this tool recorded
-    for it (s, over ``timed_generations``; None if none) and the generations evaluated now."""
+    """A finished run: every generation's statistics, its best rule set, the wall time
+    recorded for it (s, over ``timed_generations``; None if none) and the generations
+    evaluated now."""
 
-    state: GAState
+    history: tuple[GenerationStats, ...]
     best: BestRuleSet
     wall_s: float | None
     timed_generations: int
@@ -136,8 +137,9 @@ class RunsFolder:
         status, state = self.status(spec)
         wall_s, timed = self._time(spec)
         if status == RunStatus.FINISHED and state is not None:
-            self._write_best(spec, state)
-            return RunOutcome(state, best_record(spec.settings, state), wall_s, timed, 0)
+            best = best_record(spec.settings, state)
+            self._write_best(spec, best)
+            return RunOutcome(state.history, best, wall_s, timed, 0)
         limit.check()
         self.log(
             f"  {spec.name}: {status}, from generation {0 if state is None else state.generation}"
@@ -149,7 +151,7 @@ class RunsFolder:
                 done = load_checkpoint(self.file(spec, "ckpt"))[1].generation
                 self._commit(spec, f"to generation {done} (resumable)")
             raise
-        self._write_best(spec, outcome.state)
+        self._write_best(spec, outcome.best)
         self._commit(spec, f"finished ({spec.settings.generations} generations)")
         return outcome
 
@@ -184,7 +186,7 @@ class RunsFolder:
             final = evolve(settings, evaluator, state=state, on_generation=on_generation)
         best = best_record(settings, final)
         wall = round(record["wall_s"], 3)  # as NAME.time.json keeps it
-        return RunOutcome(final, best, wall, int(record["timed"]), int(record["run"]))
+        return RunOutcome(final.history, best, wall, int(record["timed"]), int(record["run"]))
 
     def _time(self, spec: RunSpec) -> tuple[float | None, int]:
         path = self.file(spec, "time")
@@ -197,12 +199,11 @@ class RunsFolder:
         text = json.dumps({"wall_s": round(wall_s, 3), "generations": generations}) + "\n"
         self.file(spec, "time").write_text(text)
 
-    def _write_best(self, spec: RunSpec, state: GAState) -> None:
+    def _write_best(self, spec: RunSpec, best: BestRuleSet) -> None:
         """``NAME.best.json`` of a finished run, when it is not there yet."""
         path = self.file(spec, "best")
         if not path.exists():
-            record = best_record(spec.settings, state)
-            path.write_text(json.dumps(record.model_dump(mode="json"), indent=2) + "\n")
+            write_best(path, best)
 
     def _commit(self, spec: RunSpec, what: str) -> None:
         """With ``commit``: git-commit the run's files (only those) in the folder's repository."""
@@ -219,6 +220,11 @@ class RunsFolder:
             commit = [*git, "commit", "--quiet", "-m", message, "--", *files]
             subprocess.run(commit, check=True, capture_output=True)
             self.log(f"  committed {spec.name} ({what})")
+
+
+def write_best(path: Path, best: BestRuleSet) -> None:
+    """A run's best rule set as ``slipevo evolve --out`` writes it."""
+    path.write_text(json.dumps(best.model_dump(mode="json"), indent=2) + "\n")
 
 
 def _check_same(
