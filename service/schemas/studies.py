@@ -1,0 +1,161 @@
+"""Schemas of the studies resource: ``StudyCreate`` (a named set of evolution jobs made from one
+request), ``StudyStatus``, ``StudyJobPublic``, ``StudyBudgetPublic``, ``StudyPublic`` and
+``StudiesPublic``.
+
+A study's jobs are the full factorial of its ``vary``: for every combination of the listed
+values, the ``base`` job request with each path set to its value. The order: ``vary``'s keys in
+the request's order, the first key slowest (as nested loops, the last key innermost); the
+replicate axis of ``replicates: N`` (``seed`` over N consecutive seeds from the base's) comes
+last, the fastest. Variant indices are 0-based in that order, so a group's replicates are
+contiguous. :mod:`service.studies` expands and checks a request.
+"""
+
+from __future__ import annotations
+
+from datetime import datetime
+from enum import StrEnum
+from typing import Annotated, Any
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from service.records import JobStatus
+from service.schemas.common import STRICT, Int, Line
+from service.schemas.jobs import MAX_NAME, BestSoFarPublic, JobCreate, ProgressPublic
+
+#: The path ``replicates`` varies, and the default replicate axis of a study's summary.
+SEED = "seed"
+#: The longest study name: its jobs are named ``"{name} #{index}"`` within a job name's limit.
+MAX_STUDY_NAME = MAX_NAME - 10
+#: The longest path of ``vary`` (a dotted field path of a job request).
+MAX_PATH = 100
+#: The most replicates one request may ask for (the variant-count setting bounds it further).
+MAX_REPLICATES = 100_000
+
+StudyName = Annotated[Line, Field(min_length=1, max_length=MAX_STUDY_NAME)]
+Path = Annotated[Line, Field(min_length=1, max_length=MAX_PATH)]
+Values = Annotated[list[Any], Field(min_length=1)]
+
+
+class StudyStatus(StrEnum):
+    """A study's state, derived from its jobs' states:
+
+    - ``queued``: every job queued;
+    - ``running``: any job running, or some finished and some queued;
+    - ``succeeded``: every job succeeded;
+    - ``failed``: every job finished and any failed;
+    - ``cancelled``: every job finished, any cancelled, none failed.
+    """
+
+    QUEUED = "queued"
+    RUNNING = "running"
+    SUCCEEDED = "succeeded"
+    FAILED = "failed"
+    CANCELLED = "cancelled"
+
+    @property
+    def finished(self) -> bool:
+        """True for the three final states."""
+        return self in (StudyStatus.SUCCEEDED, StudyStatus.FAILED, StudyStatus.CANCELLED)
+
+
+class StudyCreate(BaseModel):
+    """A request to run a study: the full factorial of ``vary`` over ``base``.
+
+    Order of the variants: ``vary``'s keys in the request's order, the first key slowest; the
+    replicate axis of ``replicates`` is the last, fastest-varying key. Variant index 0-based.
+    """
+
+    model_config = ConfigDict(**STRICT)
+
+    name: StudyName = Field(description="the study's name; its jobs are named 'NAME #INDEX'")
+    base: JobCreate = Field(description="the job request every variant starts from")
+    vary: dict[Path, Values] = Field(
+        default_factory=dict,
+        description=(
+            "dotted job-request field paths (seed, body.mass, scenario.step_heights, "
+            "grid.angles.count, …; every field but name) → the values each takes (a "
+            "non-empty list; a list-valued field varies over a list of lists). The study is "
+            "the full factorial, the first key slowest"
+        ),
+    )
+    replicates: Annotated[Int, Field(ge=1, le=MAX_REPLICATES)] | None = Field(
+        default=None,
+        description=(
+            "shorthand for varying seed over this many consecutive seeds from the base's, as "
+            "the last (fastest) axis; not together with seed in vary"
+        ),
+    )
+    replicate_over: Path = Field(
+        default=SEED,
+        description=(
+            "the varied path whose values are replicates of one group in the summary "
+            "(seed by default)"
+        ),
+    )
+
+    def normalised(self) -> dict[str, Any]:
+        """The request as stored (a study's ``request``): ``base`` as submitted (unset fields
+        left out), every other field with its default filled in."""
+        return {
+            "name": self.name,
+            "base": self.base.model_dump(mode="json", exclude_unset=True),
+            "vary": self.vary,
+            "replicates": self.replicates,
+            "replicate_over": self.replicate_over,
+        }
+
+
+class StudyJobPublic(BaseModel):
+    """One job of a study: its variant (index and values) and where it stands."""
+
+    index: int = Field(description="the variant's 0-based index in the study's order")
+    job_id: str
+    variant: dict[str, Any] = Field(
+        description="the variant's values: every varied path (the replicate axis included)"
+    )
+    status: JobStatus
+    progress: ProgressPublic
+    best: BestSoFarPublic | None
+
+
+class StudyBudgetPublic(BaseModel):
+    """The upper bound of a study's work: its jobs' budgets summed (:mod:`worker.budget`)."""
+
+    lane_steps: int = Field(
+        description="the jobs' lane-steps summed; SLIPEVO_MAX_STUDY_LANE_STEPS bounds it"
+    )
+    max_job_lane_steps: int = Field(
+        description="the largest one job's lane-steps; SLIPEVO_MAX_LANE_STEPS bounds it"
+    )
+
+
+class StudyPublic(BaseModel):
+    """A study: its request, its derived state and its jobs (by index)."""
+
+    id: str
+    name: str
+    status: StudyStatus
+    counts: dict[JobStatus, int] = Field(description="jobs per status, every status present")
+    variants: int = Field(description="the study's jobs, in all")
+    progress: ProgressPublic = Field(description="generations done and in all, over its jobs")
+    created_at: datetime
+    started_at: datetime | None = Field(description="when its first job started")
+    finished_at: datetime | None = Field(description="when its last job finished (all did)")
+    updated_at: datetime = Field(description="the latest change of the study or its jobs")
+    eta_seconds: float | None = Field(
+        description=(
+            "remaining generations × the pace so far (seconds of wall time per generation "
+            "since the first start); null before any generation, 0 once finished"
+        )
+    )
+    replicate_over: str
+    request: dict[str, Any] = Field(description="the request as stored (StudyCreate)")
+    budget: StudyBudgetPublic
+    jobs: list[StudyJobPublic] = Field(description="the study's jobs, by index")
+
+
+class StudiesPublic(BaseModel):
+    data: list[StudyPublic]
+    count: int = Field(description="studies that match the filters, on all pages")
+    offset: int
+    limit: int
