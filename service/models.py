@@ -22,9 +22,17 @@ kind's handler in :mod:`service.store.kinds`.
 - ``checkpoints``: the latest GA state of each evolution (``GAState.to_json``, exact floats);
 - ``genomes``: every distinct rule set an evolution evaluated, with its figures (``terrains`` as
   in ``generations``);
-- ``idempotency_keys``: ``Idempotency-Key`` header → the job it created.
+- ``idempotency_keys``: ``Idempotency-Key`` header → the job it created;
+- ``studies``: one row per study (a named set of evolution jobs made from one request):
+  ``seq`` (the creation order) and ``id``, ``name``, ``request`` (the normalised study request),
+  ``replicate_over``, ``variants`` (how many jobs it made), ``created_at``, and its own
+  ``idempotency_key`` and ``fingerprint`` (a study's key is not a job's). Its jobs are ordinary
+  ``jobs`` rows whose ``study_id`` names it, with the ``variant`` they run (JSON: path → value)
+  and its 0-based ``variant_index``; all three are NULL for a job outside a study. Nothing of
+  the queue reads them.
 
-Every table but ``jobs`` references ``jobs.id`` (``ON DELETE CASCADE``).
+Every table but ``jobs`` and ``studies`` references ``jobs.id`` (``ON DELETE CASCADE``);
+``jobs.study_id`` references ``studies.id``.
 """
 
 from __future__ import annotations
@@ -111,10 +119,14 @@ class JobRow(Base):
     started_at: Mapped[datetime | None] = mapped_column(UTCDateTime())
     finished_at: Mapped[datetime | None] = mapped_column(UTCDateTime())
     updated_at: Mapped[datetime] = mapped_column(UTCDateTime())
+    study_id: Mapped[str | None] = mapped_column(ForeignKey("studies.id"))
+    variant: Mapped[dict[str, Any] | None] = mapped_column(JSON)
+    variant_index: Mapped[int | None] = mapped_column(Integer)
 
     __table_args__ = (
         Index("ix_jobs_queue", "status", "priority", "seq"),
         Index("ix_jobs_kind", "kind", "seq"),
+        Index("ix_jobs_study", "study_id", "variant_index"),
     )
 
 
@@ -212,4 +224,20 @@ class IdempotencyKeyRow(Base):
     key: Mapped[str] = mapped_column(String(200), primary_key=True)
     fingerprint: Mapped[str] = mapped_column(String(64))  # sha256 of the request body
     job_id: Mapped[str] = mapped_column(ForeignKey("jobs.id", ondelete="CASCADE"))
+    created_at: Mapped[datetime] = mapped_column(UTCDateTime())
+
+
+class StudyRow(Base):
+    """A study (see the module)."""
+
+    __tablename__ = "studies"
+
+    seq: Mapped[int] = mapped_column(Integer, primary_key=True, autoincrement=True)
+    id: Mapped[str] = mapped_column(String(32), unique=True)
+    name: Mapped[str] = mapped_column(String(200))
+    request: Mapped[dict[str, Any]] = mapped_column(JSON)
+    replicate_over: Mapped[str] = mapped_column(String(100))
+    variants: Mapped[int] = mapped_column(Integer)
+    idempotency_key: Mapped[str | None] = mapped_column(String(200), unique=True)
+    fingerprint: Mapped[str | None] = mapped_column(String(64))  # sha256 of the request
     created_at: Mapped[datetime] = mapped_column(UTCDateTime())

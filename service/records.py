@@ -104,6 +104,8 @@ class Job:
 
     kind: a name of :data:`service.store.KINDS`. settings: the job's payload,
     ``EvolutionSettings.to_dict()`` for an evolution, ``AnalysisSpec.to_dict()`` for an analysis.
+    study_id, variant, variant_index: the study the job belongs to, its variant's values (path →
+    value, every path the study varies) and 0-based index; None for a job outside a study.
     """
 
     id: str
@@ -120,6 +122,9 @@ class Job:
     updated_at: datetime
     attempts: tuple[Attempt, ...]
     detail: Detail
+    study_id: str | None = None
+    variant: dict[str, Any] | None = None
+    variant_index: int | None = None
 
     @property
     def mode(self) -> str:

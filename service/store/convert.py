@@ -41,6 +41,9 @@ def job_of(row: JobRow, attempts: Sequence[AttemptRow], detail: Detail) -> Job:
         updated_at=row.updated_at,
         attempts=tuple(attempt_of(a) for a in attempts),
         detail=detail,
+        study_id=row.study_id,
+        variant=None if row.variant is None else dict(row.variant),
+        variant_index=row.variant_index,
     )
 
 
