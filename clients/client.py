@@ -28,7 +28,7 @@ import time
 from collections.abc import Callable, Mapping
 from pathlib import Path
 from types import TracebackType
-from typing import Any, TypeVar
+from typing import TYPE_CHECKING, Any, TypeVar
 
 import httpx
 from pydantic import BaseModel
@@ -47,7 +47,11 @@ from service.schemas.jobs import (
     JobPublic,
     JobsPublic,
 )
+from service.schemas.studies import StudiesPublic, StudyCreate, StudyPublic, StudyStatus
 from worker.plots import PlotFormat
+
+if TYPE_CHECKING:  # imported by study_summary until the summary schemas are in every tree
+    from service.schemas.summaries import StudySummaryPublic
 
 __all__ = ["DEFAULT_URL", "SlipevoClient", "SlipevoError"]
 
@@ -58,7 +62,7 @@ RETRYABLE = (httpx.ConnectError, httpx.ConnectTimeout, httpx.ReadError, httpx.Re
 _LOCATIONS = {"body", "query", "path", "header", "cookie"}
 
 Model = TypeVar("Model", bound=BaseModel)
-Queued = TypeVar("Queued", JobPublic, AnalysisPublic)
+Queued = TypeVar("Queued", JobPublic, AnalysisPublic, StudyPublic)
 
 
 class SlipevoError(Exception):
@@ -270,6 +274,115 @@ class SlipevoClient:
     def analysis_plot(self, analysis_id: str, format: PlotFormat | str = PlotFormat.PNG) -> bytes:
         """The figure of a succeeded analysis as PNG or SVG bytes."""
         return self._get(f"/v1/analyses/{analysis_id}/plot.{format}").content
+
+    # -- studies ------------------------------------------------------------------------------
+
+    def submit_study(
+        self,
+        study: StudyCreate | Mapping[str, Any] | None = None,
+        *,
+        idempotency_key: str | None = None,
+        **fields: Any,
+    ) -> StudyPublic:
+        """Create a study (a :class:`StudyCreate`, a mapping of its fields, or keyword fields:
+        name, base, vary, replicates, replicate_over): its jobs are queued at once, the full
+        factorial of ``vary`` over ``base`` (a job request's fields, as :meth:`submit` takes
+        them), ``replicates`` seeds fastest. The server checks every variant (422 naming it).
+
+        With ``idempotency_key`` the request is retried on connection errors and a repeat
+        returns the study it created first."""
+        return _parse(StudyPublic, self._create("/v1/studies", study, idempotency_key, fields))
+
+    def study(self, study_id: str) -> StudyPublic:
+        """A study: status, counts per job status, progress, ETA and its jobs by index."""
+        return _parse(StudyPublic, self._get(f"/v1/studies/{study_id}"))
+
+    def studies(
+        self,
+        status: StudyStatus | str | None = None,
+        name: str | None = None,
+        offset: int = 0,
+        limit: int = 50,
+    ) -> StudiesPublic:
+        """One page of studies, newest first, optionally of one status (and name)."""
+        params = _params(status=status, name=name, offset=offset, limit=limit)
+        return _parse(StudiesPublic, self._get("/v1/studies", params=params))
+
+    def wait_study(
+        self,
+        study_id: str,
+        on_change: Callable[[StudyPublic], None] | None = None,
+        *,
+        poll: float = WAIT_SECONDS,
+        timeout: float | None = None,
+    ) -> StudyPublic:
+        """Follow the study until every job has finished; return its final state.
+
+        A long-poll as :meth:`wait`: ``on_change`` is called with the study first and whenever
+        a job's status or generation changed. ``timeout`` (seconds) raises
+        :class:`SlipevoError` with status None."""
+        seen: list[tuple[object, ...]] = []
+
+        def changed(study: StudyPublic) -> None:
+            now = (study.status, *((j.status, j.progress.generation) for j in study.jobs))
+            if on_change is not None and now not in seen[-1:]:
+                on_change(study)
+            seen.append(now)
+
+        path = f"/v1/studies/{study_id}"
+        return self._follow(path, StudyPublic, changed, poll, timeout, "study")
+
+    def cancel_study(self, study_id: str) -> StudyPublic:
+        """Cancel every job of the study not yet finished (running ones stop after their
+        current generation)."""
+        return _parse(StudyPublic, self._request("POST", f"/v1/studies/{study_id}/cancel"))
+
+    def study_summary(self, study_id: str, reference: int | None = None) -> StudySummaryPublic:
+        """The study's results: groups of replicates with their statistics, each against the
+        reference group (``reference``: its index; the first by default), the best runs. A
+        study still running is summarised over its finished runs (``complete`` false)."""
+        from service.schemas.summaries import StudySummaryPublic
+
+        params = _params(reference=reference)
+        response = self._get(f"/v1/studies/{study_id}/summary", params=params)
+        return _parse(StudySummaryPublic, response)
+
+    def study_summary_text(
+        self, study_id: str, format: str = "csv", reference: int | None = None
+    ) -> str:
+        """The summary as the server sends it: CSV (one row per group), or indented JSON."""
+        if format not in ("csv", "json"):
+            raise ValueError(f"format must be 'csv' or 'json', got {format!r}")
+        params = _params(format=format, reference=reference)
+        response = self._get(f"/v1/studies/{study_id}/summary", params=params)
+        if format == "csv":
+            return response.text
+        return json.dumps(response.json(), indent=2) + "\n"
+
+    def study_plot(
+        self, study_id: str, name: str, format: PlotFormat | str = PlotFormat.PNG
+    ) -> bytes:
+        """A figure of the study (``curves``: every run's best so far per generation;
+        ``boxes``: one box per group) as PNG or SVG bytes."""
+        path = f"/v1/studies/{study_id}/plots/{name}"
+        return self._get(path, params={"format": str(format)}).content
+
+    def study_best_job(self, study_id: str) -> str:
+        """The id of the job of the study's best run (by the summary); SlipevoError (status
+        None) while no run has finished."""
+        best = self.study_summary(study_id).best
+        if best is None:
+            raise SlipevoError(None, f"study {study_id} has no finished run yet")
+        return best.job_id
+
+    def study_best(self, study_id: str) -> BestPublic:
+        """The study's best rule set: its best run's job's (as :meth:`best`, the format of
+        ``GET /v1/jobs/{id}/best``)."""
+        return self.best(self.study_best_job(study_id))
+
+    def study_best_text(self, study_id: str, format: BestFormat | str = BestFormat.JSON) -> str:
+        """The study's best rule set as :meth:`best_text` gives a job's (JSON or CSV)."""
+        return self.best_text(self.study_best_job(study_id), format)
 
     # -- genomes ------------------------------------------------------------------------------
 
