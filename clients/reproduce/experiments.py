@@ -26,7 +26,7 @@ import platform
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, fields
 from typing import Any, TypeVar
 
 import numpy as np
@@ -56,7 +56,7 @@ from worker.analyses import (
     StabilityMapResult,
 )
 from worker.fitness import Aggregate, Criterion
-from worker.settings import EvolutionSettings
+from worker.settings import EvolutionSettings, from_json_dict
 
 MODES = (sim.Mode.OFFLINE, sim.Mode.ONLINE)
 CRITERIA = (Criterion.SUCCESS_RATE, Criterion.RECOVERY_TIME)
@@ -115,6 +115,13 @@ class Config:
     def to_dict(self) -> dict[str, Any]:
         """A JSON-ready dict."""
         return asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> Config:
+        """The inverse of :meth:`to_dict` (``ValueError`` for a bad or unknown field)."""
+        if unknown := sorted(set(data) - {f.name for f in fields(cls)}):
+            raise ValueError(f"unknown fields: {', '.join(unknown)}")
+        return from_json_dict(cls, data)
 
 
 def quick_config(seeds: int = 1) -> Config:
