@@ -25,6 +25,18 @@ from worker.run import Workers, runner_for
 
 #: Runs one analysis; its result.
 Analyse = Callable[[AnalysisSpec], AnalysisResult]
+#: The first word of a job service executor's label (results.json's ``workers``).
+SERVICE = "service"
+
+
+def service_label(url: str) -> str:
+    """The label of the executor on the job service at ``url``."""
+    return f"{SERVICE} {url}"
+
+
+def on_service(label: str) -> bool:
+    """Whether ``label`` (results.json's ``workers``) is a job service's."""
+    return label.split(" ", 1)[0] == SERVICE
 
 
 class Executor(Protocol):

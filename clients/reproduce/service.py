@@ -25,7 +25,7 @@ from contextlib import AbstractContextManager, contextmanager, nullcontext
 from pathlib import Path
 
 from clients.client import SlipevoClient
-from clients.reproduce.executors import Analyse
+from clients.reproduce.executors import Analyse, service_label
 from clients.reproduce.requests import analysis_request, fingerprint, study_request
 from clients.reproduce.runs import Log, RunOutcome, RunSpec, write_best
 from service.records import JobStatus
@@ -79,7 +79,7 @@ class ServiceExecutor:
 
     @property
     def label(self) -> str:
-        return f"service {self.client.base_url}"
+        return service_label(self.client.base_url)
 
     def start(self, specs: Sequence[RunSpec]) -> None:
         """Submit (or find) the study of ``specs`` and follow it until all its jobs finished."""
