@@ -84,10 +84,14 @@ def test_a_job_request_leaves_the_defaults_out_and_gives_the_settings_back() -> 
         AnalysisSpec(kind=AnalysisKind.STABILITY_MAP, mode=sim.Mode.OFFLINE, grid=TINY_GRID),
         AnalysisSpec(kind=AnalysisKind.STABILITY_MAP, genome=GENOME, grid=TINY_GRID),
         AnalysisSpec(kind=AnalysisKind.ABLATION, genome=GENOME, scenario=sim.Scenario(t_max=3)),
-        AnalysisSpec(kind=AnalysisKind.TRAJECTORY, genome=GENOME, starts=(PAPER_START,),
-                     scenario=sim.Scenario(t_max=3.0, step_height=-2.5, step_time=1.5)),
+        AnalysisSpec(
+            kind=AnalysisKind.TRAJECTORY,
+            genome=GENOME,
+            starts=(PAPER_START,),
+            scenario=sim.Scenario(t_max=3.0, step_height=-2.5, step_time=1.5),
+        ),
         AnalysisSpec(kind=AnalysisKind.STEP_SWEEP, genome=GENOME, step_heights=(-0.5, 0.3)),
-    ],  # fmt: skip
+    ],
 )
 def test_an_analysis_request_is_the_spec(spec: AnalysisSpec) -> None:
     request = analysis_request(spec)

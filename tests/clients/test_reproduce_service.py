@@ -21,14 +21,14 @@ from typer.testing import CliRunner
 
 from clients.cli.main import app
 from clients.reproduce import Config, Reproduction
+from clients.reproduce.experiments import run_specs
 from clients.reproduce.report import report as make_report
 from clients.reproduce.robustness import rough_specs
-from clients.reproduce.experiments import run_specs
 
 #: The tiny setting of test_reproduce.py: 3 × 3 starts, 3 s runs, 4 genomes, 2 generations.
 TINY = Config(
-    "tiny", grid=TINY_GRID, t_max=3.0, population=4, generations=2, seeds=(1,), paper_baseline=False,
-    step_heights=(-2.5, -0.5, 0.0, 0.3),
+    "tiny", grid=TINY_GRID, t_max=3.0, population=4, generations=2, seeds=(1,),
+    paper_baseline=False, step_heights=(-2.5, -0.5, 0.0, 0.3),
 )  # fmt: skip
 #: What may differ between two reproductions of the same setting: when, where and how long.
 VOLATILE = {"date", "machine", "timings", "command", "workers", "claims", "runs"}
@@ -81,7 +81,9 @@ def local(config_file: Path, tmp_path_factory: pytest.TempPathFactory) -> dict[s
 
 
 @pytest.fixture(scope="module", params=["sqlite", "postgresql"])
-def service(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
+def service(
+    request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory
+) -> Iterator[str]:
     """``slipevo serve`` with two ``slipevo worker`` processes: the base URL."""
     folder = tmp_path_factory.mktemp(f"service-{request.param}")
     processes = processes_in(folder)
@@ -100,7 +102,9 @@ def _same(a: dict[str, Any], b: dict[str, Any]) -> None:
     assert {k: v for k, v in a.items() if k not in VOLATILE} == {
         k: v for k, v in b.items() if k not in VOLATILE
     }
-    runs = [[{k: v for k, v in r.items() if k not in RUN_VOLATILE} for r in x["runs"]] for x in (a, b)]
+    runs = [
+        [{k: v for k, v in r.items() if k not in RUN_VOLATILE} for r in x["runs"]] for x in (a, b)
+    ]
     assert runs[0] == runs[1] and len(runs[0]) == len(run_specs(TINY) + rough_specs(TINY))
     untimed = [[c for c in x["claims"] if not c["id"].startswith("timing.")] for x in (a, b)]
     assert untimed[0] == untimed[1] and len(untimed[0]) >= 15
@@ -124,7 +128,9 @@ def test_the_protocol_through_the_service_writes_the_local_results(
     assert remote["workers"] == f"service {service}"
     assert all(run["generations_run"] == TINY.generations for run in remote["runs"])
     # the report is the local one but for when, where and how long
-    assert make_report(Reproduction.model_validate({**remote, **{k: local[k] for k in VOLATILE}})) == make_report(Reproduction.model_validate(local))
+    assert make_report(
+        Reproduction.model_validate({**remote, **{k: local[k] for k in VOLATILE}})
+    ) == make_report(Reproduction.model_validate(local))
     assert (out / "REPRODUCTION.md").read_text() == make_report(Reproduction.model_validate(remote))
     record = json.loads((out / "runs" / "study.json").read_text())
     study = httpx.get(f"{service}/v1/studies/{record['study_id']}").json()
@@ -147,3 +153,38 @@ def test_the_protocol_through_the_service_writes_the_local_results(
     assert json.loads((tmp_path / "again" / "runs" / "study.json").read_text()) == record
     _same(remote, again)
     assert all(run["generations_run"] == 0 for run in again["runs"])
+
+
+@pytest.mark.parametrize(
+    ("options", "message"),
+    [
+        (["--url", "http://127.0.0.1:9", "--workers", "ray"], "--workers: only without --url"),
+        (["--url", "http://127.0.0.1:9", "--commit", "--max-generations", "3"],
+         "--max-generations, --commit: only without --url"),
+        (["--seeds", "2"], "--config takes the settings from its file"),
+    ],
+)  # fmt: skip
+def test_options_that_do_not_go_together_are_one_error_line(
+    config_file: Path, tmp_path: Path, options: list[str], message: str
+) -> None:
+    args = ["reproduce", "--config", str(config_file), "--out-dir", str(tmp_path), *options]
+    result = CliRunner().invoke(app, args)
+    assert result.exit_code == 2 and result.output.count("error:") == 1, result.output
+    assert message in result.output
+    assert not (tmp_path / "results.json").exists()
+
+
+def test_a_config_that_is_no_reproductions_is_one_error_line(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps({**TINY.to_dict(), "generation": 3}))
+    result = CliRunner().invoke(
+        app, ["reproduce", "--config", str(bad), "--out-dir", str(tmp_path)]
+    )
+    assert result.exit_code == 2 and "unknown fields: generation" in result.output
+
+
+def test_a_service_that_is_down_is_one_error_line(config_file: Path, tmp_path: Path) -> None:
+    args = ["reproduce", "--config", str(config_file), "--out-dir", str(tmp_path),
+            "--url", "http://127.0.0.1:9"]  # fmt: skip
+    result = CliRunner().invoke(app, args)
+    assert result.exit_code == 1 and result.output.startswith("error: cannot reach"), result.output
