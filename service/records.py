@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from datetime import datetime
 from enum import StrEnum
@@ -24,6 +25,43 @@ class JobStatus(StrEnum):
     def finished(self) -> bool:
         """True for the three final states."""
         return self in (JobStatus.SUCCEEDED, JobStatus.FAILED, JobStatus.CANCELLED)
+
+
+class StudyStatus(StrEnum):
+    """A study's state, derived from its jobs' states (:meth:`of`):
+
+    - ``queued``: every job queued;
+    - ``running``: any job running, or some finished and some queued;
+    - ``succeeded``: every job succeeded;
+    - ``failed``: every job finished and any failed;
+    - ``cancelled``: every job finished, any cancelled, none failed.
+    """
+
+    QUEUED = "queued"
+    RUNNING = "running"
+    SUCCEEDED = "succeeded"
+    FAILED = "failed"
+    CANCELLED = "cancelled"
+
+    @property
+    def finished(self) -> bool:
+        """True for the three final states."""
+        return self in (StudyStatus.SUCCEEDED, StudyStatus.FAILED, StudyStatus.CANCELLED)
+
+    @classmethod
+    def of(cls, counts: Mapping[JobStatus, int]) -> StudyStatus:
+        """The state of a study whose jobs are ``counts`` (jobs per state; at least one job)."""
+        total = sum(counts.values())
+        queued, running = counts.get(JobStatus.QUEUED, 0), counts.get(JobStatus.RUNNING, 0)
+        if queued == total:
+            return cls.QUEUED
+        if running or queued:
+            return cls.RUNNING
+        if counts.get(JobStatus.SUCCEEDED, 0) == total:
+            return cls.SUCCEEDED
+        if counts.get(JobStatus.FAILED, 0):
+            return cls.FAILED
+        return cls.CANCELLED
 
 
 #: The kind of an evolution job (SPEC §5). Every job kind is registered in
@@ -163,6 +201,47 @@ class JobVersion(NamedTuple):
     generations_done: int
     cancel_requested: bool
     kind: str
+
+
+@dataclass(frozen=True)
+class Study:
+    """A study as stored: its row and its jobs, by variant index.
+
+    request: the normalised study request (``StudyCreate``'s stored form); replicate_over: the
+    path whose values are replicates; variants: how many jobs it made."""
+
+    id: str
+    name: str
+    request: dict[str, Any]
+    replicate_over: str
+    variants: int
+    created_at: datetime
+    jobs: tuple[Job, ...]
+
+    @property
+    def counts(self) -> dict[JobStatus, int]:
+        """Its jobs per state, every state present (0 for none)."""
+        found = dict.fromkeys(JobStatus, 0)
+        for job in self.jobs:
+            found[job.status] += 1
+        return found
+
+    @property
+    def status(self) -> StudyStatus:
+        return StudyStatus.of(self.counts)
+
+
+class StudyVersion(NamedTuple):
+    """What changes whenever a study's public record does (its jobs' :class:`JobVersion`
+    fields, aggregated): its jobs' latest ``updated_at``, attempts and generations done summed,
+    cancel requests and jobs per state (in :class:`JobStatus` order)."""
+
+    jobs: int
+    updated_at: datetime
+    attempts: int
+    generations_done: int
+    cancel_requested: int
+    states: tuple[int, ...]
 
 
 @dataclass(frozen=True)

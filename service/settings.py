@@ -14,6 +14,11 @@ DATABASE_FILE = "slipevo.db"
 #: (8.0e13, :mod:`worker.budget`) and any of its analyses fit, ten of them (8.0e14) do not;
 #: a deployment that means to run more raises SLIPEVO_MAX_LANE_STEPS.
 MAX_LANE_STEPS = 1e14
+#: The default work budget of one study, lane-steps (its jobs' budgets summed): the paper's
+#: whole protocol (15 runs, about 1.2e15) fits eight times over.
+MAX_STUDY_LANE_STEPS = 1e16
+#: The default most jobs one study may make.
+MAX_STUDY_VARIANTS = 1000
 
 
 class ServiceSettings(BaseSettings):
@@ -32,7 +37,10 @@ class ServiceSettings(BaseSettings):
     poll_seconds: how often an idle worker looks for work.
     workers, ray_cpus: where a job worker evaluates (``local`` or ``ray``) and the CPUs of a
     local Ray cluster. max_lane_steps: the work budget's limit (:mod:`worker.budget`; the
-    default, :data:`MAX_LANE_STEPS`, is sized to the paper's own work). max_body_bytes: the
+    default, :data:`MAX_LANE_STEPS`, is sized to the paper's own work); max_study_lane_steps:
+    the limit of a study's jobs' budgets summed (:data:`MAX_STUDY_LANE_STEPS`); each of its jobs
+    is within max_lane_steps too. max_study_variants: the most jobs one study may make
+    (:data:`MAX_STUDY_VARIANTS`). max_body_bytes: the
     largest request body (413 above it). worker_nice: the CPU priority (``nice``, 0–19) a job
     worker lowers itself to at start, with its kernel threads and a local Ray it starts, so that
     an API on the same machine stays prompt while a job computes (0 leaves it as it is).
@@ -52,6 +60,8 @@ class ServiceSettings(BaseSettings):
     workers: Workers = Workers.RAY
     ray_cpus: int | None = Field(default=None, ge=1)
     max_lane_steps: float = Field(default=MAX_LANE_STEPS, gt=0)
+    max_study_lane_steps: float = Field(default=MAX_STUDY_LANE_STEPS, gt=0)
+    max_study_variants: int = Field(default=MAX_STUDY_VARIANTS, ge=1)
     max_body_bytes: int = Field(default=65_536, ge=1024)
     worker_nice: int = Field(default=19, ge=0, le=19)
 

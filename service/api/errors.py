@@ -8,8 +8,8 @@
   grows past the limit. (FastAPI's own ``max_body_size`` answers the first case in plain text,
   not in the documented JSON.)
 - 405: ``Allow`` names every method of the path (Starlette names only the first route's).
-- Store errors: unknown job 404, finished job 409, an idempotency key reused for another
-  request 422; an unknown id is named only when it is short and printable.
+- Store errors: unknown job or study 404, finished job or study 409, an idempotency key reused
+  for another request 422; an unknown id is named only when it is short and printable.
 """
 
 from __future__ import annotations
@@ -29,6 +29,8 @@ from service.store import (
     JobFinishedError,
     JobNotFoundError,
     StoreError,
+    StudyFinishedError,
+    StudyNotFoundError,
     is_job_id,
 )
 
@@ -86,6 +88,12 @@ def _store_detail(exc: StoreError) -> tuple[int, Any]:
         if is_job_id(given) or (given.isprintable() and len(given) <= MAX_ECHOED_ID):
             return status.HTTP_404_NOT_FOUND, f"no job has the id {given}"
         return status.HTTP_404_NOT_FOUND, "no job has this id (an id is 32 hexadecimal digits)"
+    if isinstance(exc, StudyNotFoundError):
+        if is_job_id(given) or (given.isprintable() and len(given) <= MAX_ECHOED_ID):
+            return status.HTTP_404_NOT_FOUND, f"no study has the id {given}"
+        return status.HTTP_404_NOT_FOUND, "no study has this id (an id is 32 hexadecimal digits)"
+    if isinstance(exc, StudyFinishedError):
+        return status.HTTP_409_CONFLICT, f"{given}: nothing left to cancel"
     if isinstance(exc, JobFinishedError):
         message = f"{given}: only queued or running jobs can be cancelled"
         return status.HTTP_409_CONFLICT, message

@@ -64,6 +64,10 @@ IdempotencyKeyHeader = Annotated[
     ),
 ]
 OffsetQuery = Annotated[int, Query(ge=0, le=MAX_OFFSET)]
+StudyQuery = Annotated[
+    str | None,
+    Query(max_length=64, description="only the jobs of the study with this id (/v1/studies)"),
+]
 LimitQuery = Annotated[int, Query(ge=1, le=200)]
 
 #: The CSV columns of ``GET /v1/jobs/{id}/best?format=csv`` (one header line, one row).
@@ -171,18 +175,24 @@ async def list_jobs(
     store: StoreDep,
     status: JobStatus | None = None,
     mode: sim.Mode | None = None,
+    study: StudyQuery = None,
     offset: OffsetQuery = 0,
     limit: LimitQuery = 50,
     wait: WaitQuery = 0.0,
     if_none_match: IfNoneMatchHeader = None,
 ) -> Response:
-    """Jobs, newest first, filtered by status and mode, one page at a time. With
+    """Jobs, newest first, filtered by status, mode and study, one page at a time. With
     ``If-None-Match`` the page's ETag: 304 while it is unchanged; ``wait`` holds the answer
     until it changes (a long-poll; the page is read again every second)."""
 
     def current() -> Rendered:
         jobs, count = store.list_jobs(
-            status=status, mode=mode, kinds=(EVOLUTION,), offset=offset, limit=limit
+            status=status,
+            mode=mode,
+            kinds=(EVOLUTION,),
+            study_id=study,
+            offset=offset,
+            limit=limit,
         )
         page = JobsPublic(
             data=[job_public(j) for j in jobs], count=count, offset=offset, limit=limit
@@ -304,23 +314,34 @@ def evolution_public(job: Job) -> JobPublic:
 
 
 def job_public(job: Job) -> JobPublic:
-    best = None
-    if job.best is not None:
-        best = BestSoFarPublic(
-            genome=job.best.genome,
-            success_rate=job.best.success_rate,
-            mean_recovery=job.best.mean_recovery,
-            generation=job.best.generation,
-        )
     return JobPublic(
         **queued_fields(job),
         priority=job.priority,
         mode=sim.Mode(job.mode),
         criterion=Criterion(job.criterion or ""),
-        progress=ProgressPublic(generation=job.generations_done, total=job.generations_total),
-        best=best,
+        progress=progress_public(job),
+        best=best_public(job),
         settings=EvolutionSettingsPublic.model_validate(job.settings),
         cancel_requested=job.cancel_requested,
+        study_id=job.study_id,
+        variant=job.variant,
+    )
+
+
+def progress_public(job: Job) -> ProgressPublic:
+    """An evolution's generations done and in all."""
+    return ProgressPublic(generation=job.generations_done, total=job.generations_total)
+
+
+def best_public(job: Job) -> BestSoFarPublic | None:
+    """An evolution's best rule set so far (None before its first generation)."""
+    if job.best is None:
+        return None
+    return BestSoFarPublic(
+        genome=job.best.genome,
+        success_rate=job.best.success_rate,
+        mean_recovery=job.best.mean_recovery,
+        generation=job.best.generation,
     )
 
 

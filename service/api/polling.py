@@ -221,18 +221,41 @@ async def record_response(
 ) -> Response:
     """The public record ``public(job)`` of a job or analysis: rendered once per version of the
     job, with its ETag, a 304 and a long-poll (see the module)."""
+    return await versioned_response(
+        request,
+        (public.__qualname__, job_id),
+        store,
+        lambda: store.job_version(job_id),
+        lambda: public(store.get_job(job_id)),
+        if_none_match=if_none_match,
+        wait=wait,
+    )
+
+
+async def versioned_response(
+    request: Request,
+    key: Hashable,
+    store: Store,
+    version_of: Callable[[], Hashable],
+    public: Callable[[], BaseModel],
+    *,
+    if_none_match: str | None,
+    wait: float,
+) -> Response:
+    """The public record ``public()`` of the resource ``key`` whose version ``version_of()``
+    reads (a job's, a study's): rendered once per version, with its ETag, a 304 and a
+    long-poll (see the module)."""
     renderings: Renderings = request.app.state.renderings
     shared: SharedReads = request.app.state.shared_reads
-    key = (public.__qualname__, job_id)
 
     def render(version: Hashable) -> Rendered:
-        return renderings.get(key, version, lambda: json_of(public(store.get_job(job_id))))
+        return renderings.get(key, version, lambda: json_of(public()))
 
     async def current() -> Rendered:
         if store.reads_are_local:  # an unchanged record costs no thread-pool hop
-            version: Hashable = store.job_version(job_id)
+            version: Hashable = version_of()
         else:
-            version = await shared.read(("version", job_id), lambda: store.job_version(job_id))
+            version = await shared.read(("version", key), version_of)
         found = renderings.cached(key, version)
         return found if found is not None else await run_in_threadpool(render, version)
 

@@ -23,7 +23,15 @@ from datetime import datetime
 from enum import StrEnum
 from typing import TYPE_CHECKING, Annotated, Any, ClassVar
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    StrictBool,
+    StrictFloat,
+    StrictInt,
+    model_validator,
+)
 
 import sim
 from service.records import AttemptOutcome, Generation, JobStatus
@@ -241,6 +249,14 @@ class QueuedPublic(BaseModel):
     budget: BudgetPublic
 
 
+#: A value a study varies a job request's field over: a JSON scalar (a number, a string such
+#: as a mode, a boolean, null) or a list of them (a list-valued field such as
+#: ``scenario.step_heights``), kept as given (an integer stays an integer); each variant's job
+#: request checks it (:mod:`service.schemas.studies`).
+VariantScalar = StrictBool | StrictInt | StrictFloat | Line | None
+VariantValue = VariantScalar | list[VariantScalar]
+
+
 class JobPublic(QueuedPublic):
     priority: int
     mode: sim.Mode
@@ -249,6 +265,13 @@ class JobPublic(QueuedPublic):
     best: BestSoFarPublic | None
     settings: EvolutionSettingsPublic
     cancel_requested: bool
+    #: Defaults for a client of a service from before studies (whose answers lack them).
+    study_id: str | None = Field(
+        default=None, description="the study that made this job (null: none, see /v1/studies)"
+    )
+    variant: dict[str, VariantValue] | None = Field(
+        default=None, description="its variant's values in its study (path → value), else null"
+    )
 
 
 class JobsPublic(BaseModel):

@@ -1,5 +1,6 @@
 """Schemas of the studies resource: ``StudyCreate`` (a named set of evolution jobs made from one
-request), ``StudyStatus``, ``StudyJobPublic``, ``StudyBudgetPublic``, ``StudyPublic`` and
+request), ``StudyStatus`` (declared with the records, :class:`service.records.StudyStatus`, as
+``JobStatus`` is), ``StudyJobPublic``, ``StudyBudgetPublic``, ``StudyPublic`` and
 ``StudiesPublic``.
 
 A study's jobs are the full factorial of its ``vary``: for every combination of the listed
@@ -13,14 +14,26 @@ contiguous. :mod:`service.studies` expands and checks a request.
 from __future__ import annotations
 
 from datetime import datetime
-from enum import StrEnum
 from typing import Annotated, Any
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    SerializationInfo,
+    SerializerFunctionWrapHandler,
+    field_serializer,
+)
 
-from service.records import JobStatus
+from service.records import JobStatus, StudyStatus
 from service.schemas.common import STRICT, Int, Line
-from service.schemas.jobs import MAX_NAME, BestSoFarPublic, JobCreate, ProgressPublic
+from service.schemas.jobs import (
+    MAX_NAME,
+    BestSoFarPublic,
+    JobCreate,
+    ProgressPublic,
+    VariantValue,
+)
 
 #: The path ``replicates`` varies, and the default replicate axis of a study's summary.
 SEED = "seed"
@@ -32,30 +45,9 @@ MAX_PATH = 100
 MAX_REPLICATES = 100_000
 
 StudyName = Annotated[Line, Field(min_length=1, max_length=MAX_STUDY_NAME)]
-Path = Annotated[Line, Field(min_length=1, max_length=MAX_PATH)]
-Values = Annotated[list[Any], Field(min_length=1)]
-
-
-class StudyStatus(StrEnum):
-    """A study's state, derived from its jobs' states:
-
-    - ``queued``: every job queued;
-    - ``running``: any job running, or some finished and some queued;
-    - ``succeeded``: every job succeeded;
-    - ``failed``: every job finished and any failed;
-    - ``cancelled``: every job finished, any cancelled, none failed.
-    """
-
-    QUEUED = "queued"
-    RUNNING = "running"
-    SUCCEEDED = "succeeded"
-    FAILED = "failed"
-    CANCELLED = "cancelled"
-
-    @property
-    def finished(self) -> bool:
-        """True for the three final states."""
-        return self in (StudyStatus.SUCCEEDED, StudyStatus.FAILED, StudyStatus.CANCELLED)
+#: (No text pattern: a key of ``vary`` names a known field or is refused as unknown.)
+Path = Annotated[str, Field(min_length=1, max_length=MAX_PATH)]
+Values = Annotated[list[VariantValue], Field(min_length=1)]
 
 
 class StudyCreate(BaseModel):
@@ -72,10 +64,10 @@ class StudyCreate(BaseModel):
     vary: dict[Path, Values] = Field(
         default_factory=dict,
         description=(
-            "dotted job-request field paths (seed, body.mass, scenario.step_heights, "
-            "grid.angles.count, …; every field but name) → the values each takes (a "
-            "non-empty list; a list-valued field varies over a list of lists). The study is "
-            "the full factorial, the first key slowest"
+            "dotted paths of a job request's fields (seed, criterion, body.mass, "
+            "scenario.step_heights, grid.angles.count, …: every field that holds a value, "
+            "but name) → the values each takes (a non-empty list; a list-valued field varies "
+            "over a list of lists). The study is the full factorial, the first key slowest"
         ),
     )
     replicates: Annotated[Int, Field(ge=1, le=MAX_REPLICATES)] | None = Field(
@@ -105,12 +97,25 @@ class StudyCreate(BaseModel):
         }
 
 
+class StudyRequestPublic(StudyCreate):
+    """A study's request as stored (:meth:`StudyCreate.normalised`): ``base`` as submitted,
+    the fields it left unset left out (they hold the job request's defaults)."""
+
+    # No return annotation: pydantic then documents the field's own schema (JobCreate).
+    @field_serializer("base", mode="wrap")
+    def _as_submitted(  # type: ignore[no-untyped-def]
+        self, base: JobCreate, handler: SerializerFunctionWrapHandler, info: SerializationInfo
+    ):
+        mode = "json" if info.mode_is_json() else "python"
+        return base.model_dump(mode=mode, exclude_unset=True)
+
+
 class StudyJobPublic(BaseModel):
     """One job of a study: its variant (index and values) and where it stands."""
 
     index: int = Field(description="the variant's 0-based index in the study's order")
     job_id: str
-    variant: dict[str, Any] = Field(
+    variant: dict[str, VariantValue] = Field(
         description="the variant's values: every varied path (the replicate axis included)"
     )
     status: JobStatus
@@ -149,7 +154,7 @@ class StudyPublic(BaseModel):
         )
     )
     replicate_over: str
-    request: dict[str, Any] = Field(description="the request as stored (StudyCreate)")
+    request: StudyRequestPublic = Field(description="the request as stored")
     budget: StudyBudgetPublic
     jobs: list[StudyJobPublic] = Field(description="the study's jobs, by index")
 

@@ -6,7 +6,8 @@ only the ``jobs`` table and reach a job kind's own table through its handler. Th
 (:mod:`~service.store.kinds`) are declared by :mod:`~service.store.evolutions` (also: record a
 generation) and :mod:`~service.store.analyses` and registered here, in :data:`KINDS`.
 :mod:`~service.store.results` reads what evolutions recorded (checkpoints, generations,
-genomes). All on :mod:`~service.store.base` (errors, sessions) and
+genomes); :mod:`~service.store.studies` creates studies with their jobs and reads them (the
+queue knows nothing of studies). All on :mod:`~service.store.base` (errors, sessions) and
 :mod:`~service.store.convert` (rows → records).
 
 Every method is one transaction. Writes on SQLite begin with ``BEGIN IMMEDIATE`` (see
@@ -36,6 +37,8 @@ from service.store.base import (
     JobNotFoundError,
     LeaseLostError,
     StoreError,
+    StudyFinishedError,
+    StudyNotFoundError,
     is_job_id,
     utcnow,
 )
@@ -44,6 +47,7 @@ from service.store.jobs import JobsMixin
 from service.store.kinds import Kinds
 from service.store.leases import LeasesMixin
 from service.store.results import ResultsMixin
+from service.store.studies import StudiesMixin, StudyJob
 
 __all__ = [
     "KINDS",
@@ -54,6 +58,9 @@ __all__ = [
     "LeaseLostError",
     "Store",
     "StoreError",
+    "StudyFinishedError",
+    "StudyJob",
+    "StudyNotFoundError",
     "is_job_id",
     "utcnow",
 ]
@@ -62,8 +69,9 @@ __all__ = [
 KINDS = Kinds(evolutions.KIND, *analyses.KINDS)
 
 
-class Store(JobsMixin, LeasesMixin, EvolutionsMixin, ResultsMixin):
-    """Jobs, their attempts, generations, checkpoints and genomes in one database."""
+class Store(JobsMixin, LeasesMixin, EvolutionsMixin, ResultsMixin, StudiesMixin):
+    """Jobs, their attempts, generations, checkpoints and genomes, and studies (sets of jobs),
+    in one database."""
 
     kinds = KINDS
 

@@ -37,6 +37,14 @@ class JobFinishedError(StoreError):
     """The job is already succeeded, failed or cancelled."""
 
 
+class StudyNotFoundError(StoreError):
+    """No study has this id."""
+
+
+class StudyFinishedError(StoreError):
+    """Every job of the study is already succeeded, failed or cancelled."""
+
+
 class IdempotencyConflictError(StoreError):
     """An idempotency key was used before with a different request."""
 

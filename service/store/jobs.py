@@ -64,7 +64,7 @@ class JobsMixin(StoreBase):
                             if earlier.fingerprint != fingerprint:
                                 raise IdempotencyConflictError(idempotency_key)
                             return self._job(tx, earlier.job_id), False
-                    row = _new_job_row(kind.name, payload, priority, name, self._now(tx))
+                    row = new_job_row(kind.name, payload, priority, name, self._now(tx))
                     tx.add(row)
                     tx.flush()
                     kind.table.create(tx, row.id, payload)
@@ -103,11 +103,17 @@ class JobsMixin(StoreBase):
         status: JobStatus | None = None,
         mode: str | None = None,
         kinds: Collection[str] | None = None,
+        study_id: str | None = None,
         offset: int = 0,
         limit: int = 50,
     ) -> tuple[list[Job], int]:
-        """A page of jobs (of ``kinds``, all when None), newest first, and how many match."""
+        """A page of jobs (of ``kinds``, all when None; of the study ``study_id`` when given),
+        newest first, and how many match."""
         where: list[ColumnElement[bool]] = []
+        if study_id is not None:
+            if not is_job_id(study_id):  # names no study (and PostgreSQL refuses a NUL)
+                return [], 0
+            where.append(JobRow.study_id == study_id)
         if kinds is not None:
             where.append(JobRow.kind.in_(list(kinds)))
         if status is not None:
@@ -141,15 +147,21 @@ class JobsMixin(StoreBase):
                 raise JobNotFoundError(job_id)
             if row.status.finished:
                 raise JobFinishedError(f"job {job_id} is {row.status}")
-            row.cancel_requested, row.updated_at = True, now
-            if row.status == JobStatus.QUEUED:
-                move(row, JobStatus.CANCELLED)
-                row.finished_at = now
+            cancel(row, now)
             tx.flush()
             return self._job(tx, job_id)
 
 
-def _new_job_row(
+def cancel(row: JobRow, now: datetime) -> None:
+    """Request that the unfinished job ``row`` be cancelled: a queued one is cancelled now, a
+    running one by its worker after its current generation."""
+    row.cancel_requested, row.updated_at = True, now
+    if row.status == JobStatus.QUEUED:
+        move(row, JobStatus.CANCELLED)
+        row.finished_at = now
+
+
+def new_job_row(
     kind: str, payload: Payload, priority: int, name: str | None, now: datetime
 ) -> JobRow:
     return JobRow(

@@ -1,0 +1,237 @@
+"""Studies: creating one with all its jobs (in one transaction, with its idempotency key),
+reading, listing and cancelling them.
+
+A study's jobs are ordinary jobs (``jobs`` rows of their kind, with their kind's row); only
+their ``study_id``, ``variant`` and ``variant_index`` say which study made them. The queue
+(claiming, leases, retries) never reads those columns.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from datetime import datetime
+from functools import cached_property
+from typing import Any
+
+from sqlalchemy import ColumnElement, Executable, bindparam, case, func, select
+from sqlalchemy.exc import IntegrityError
+from sqlalchemy.orm import Session
+
+from service.models import JobRow, StudyRow
+from service.records import JobStatus, Study, StudyStatus, StudyVersion
+from service.store.base import (
+    IdempotencyConflictError,
+    StoreBase,
+    StoreError,
+    StudyFinishedError,
+    StudyNotFoundError,
+    is_job_id,
+    new_job_id,
+)
+from service.store.jobs import cancel, new_job_row
+from service.store.kinds import Payload
+
+
+@dataclass(frozen=True)
+class StudyJob:
+    """One job a new study makes: its payload, priority, name, variant values and index."""
+
+    payload: Payload
+    priority: int
+    name: str
+    variant: dict[str, Any]
+    index: int
+
+
+class StudiesMixin(StoreBase):
+    """Creating, reading, listing and cancelling studies."""
+
+    @cached_property
+    def _study_version(self) -> Executable:
+        """The columns of a :class:`StudyVersion`, by study id: one aggregate query over its
+        jobs (the progress from each job's kind's table)."""
+        tables = self.kinds.tables()
+        done = case(*((JobRow.kind.in_(names), t.done()) for t, names in tables.items()), else_=0)
+        states = [func.sum(case((JobRow.status == s, 1), else_=0)) for s in JobStatus]
+        return select(
+            func.count(),
+            func.max(JobRow.updated_at),
+            func.sum(JobRow.attempts),
+            func.sum(done),
+            func.sum(case((JobRow.cancel_requested, 1), else_=0)),
+            *states,
+        ).where(JobRow.study_id == bindparam("study_id"))
+
+    def create_study(
+        self,
+        name: str,
+        request: dict[str, Any],
+        replicate_over: str,
+        jobs: Sequence[StudyJob],
+        *,
+        idempotency_key: str | None = None,
+        fingerprint: str = "",
+    ) -> tuple[Study, bool]:
+        """Create the study and queue all its ``jobs`` in one transaction (any failure creates
+        nothing); returns the study and whether it is new (False: the study the idempotency
+        key created earlier, :class:`IdempotencyConflictError` if for another request)."""
+        for _ in range(3):
+            try:
+                with self._writing() as tx:
+                    if idempotency_key is not None:
+                        earlier = tx.scalar(
+                            select(StudyRow).where(StudyRow.idempotency_key == idempotency_key)
+                        )
+                        if earlier is not None:
+                            if earlier.fingerprint != fingerprint:
+                                raise IdempotencyConflictError(idempotency_key)
+                            return self._study(tx, earlier.id), False
+                    now = self._now(tx)
+                    row = StudyRow(
+                        id=new_job_id(),
+                        name=name,
+                        request=request,
+                        replicate_over=replicate_over,
+                        variants=len(jobs),
+                        idempotency_key=idempotency_key,
+                        fingerprint=None if idempotency_key is None else fingerprint,
+                        created_at=now,
+                    )
+                    tx.add(row)
+                    tx.flush()
+                    self._add_jobs(tx, row.id, jobs, now)
+                    return self._study(tx, row.id), True
+            except IntegrityError:
+                if idempotency_key is None:
+                    raise
+                continue  # another request took the key first: read its study
+        raise StoreError(f"could not create a study for idempotency key {idempotency_key!r}")
+
+    def _add_jobs(
+        self, tx: Session, study_id: str, jobs: Sequence[StudyJob], now: datetime
+    ) -> None:
+        rows = []
+        for job in jobs:
+            kind = self.kinds.of(job.payload)
+            row = new_job_row(kind.name, job.payload, job.priority, job.name, now)
+            row.study_id, row.variant, row.variant_index = study_id, job.variant, job.index
+            rows.append((row, kind, job.payload))
+        tx.add_all([row for row, _, _ in rows])
+        tx.flush()
+        for row, kind, payload in rows:
+            kind.table.create(tx, row.id, payload)
+        tx.flush()
+
+    def get_study(self, study_id: str) -> Study:
+        """The study with its jobs, or :class:`StudyNotFoundError`."""
+        with self._reading() as tx:
+            return self._study(tx, study_id)
+
+    def study_version(self, study_id: str) -> StudyVersion:
+        """The study's version (one aggregate query; :class:`StudyNotFoundError` for none)."""
+        if not is_job_id(study_id):
+            raise StudyNotFoundError(study_id)
+        row = self._peek(self._study_version, study_id=study_id)
+        if row is None or not row[0]:  # a study has at least one job
+            raise StudyNotFoundError(study_id)
+        jobs, updated_at, attempts, done, cancels, *states = tuple(row)
+        return StudyVersion(
+            int(jobs),
+            updated_at,
+            int(attempts or 0),
+            int(done or 0),
+            int(cancels or 0),
+            tuple(int(n or 0) for n in states),
+        )
+
+    def list_studies(
+        self,
+        *,
+        status: StudyStatus | None = None,
+        name: str | None = None,
+        offset: int = 0,
+        limit: int = 20,
+    ) -> tuple[list[Study], int]:
+        """A page of studies, newest first, and how many match: ``status`` (derived from their
+        jobs, :meth:`StudyStatus.of`), ``name``: contained in the study's name, case aside."""
+        where: list[ColumnElement[bool]] = []
+        if name is not None:
+            where.append(func.lower(StudyRow.name).contains(name.lower(), autoescape=True))
+        with self._reading() as tx:
+            newest = select(StudyRow.id).where(*where).order_by(StudyRow.seq.desc())
+            if status is None:
+                count = tx.scalar(select(func.count()).select_from(StudyRow).where(*where)) or 0
+                ids = list(tx.scalars(newest.offset(offset).limit(limit)))
+            else:  # the state is derived: from the jobs' states of every candidate
+                states = self._states(tx, where)
+                matching = [i for i in tx.scalars(newest) if states.get(i) == status]
+                count, ids = len(matching), matching[offset : offset + limit]
+            return [self._study(tx, i) for i in ids], count
+
+    def _states(self, tx: Session, where: list[ColumnElement[bool]]) -> dict[str, StudyStatus]:
+        """The state of every study that matches ``where`` (one grouped query)."""
+        counts: dict[str, dict[JobStatus, int]] = {}
+        query = (
+            select(JobRow.study_id, JobRow.status, func.count())
+            .join(StudyRow, StudyRow.id == JobRow.study_id)
+            .where(*where)
+            .group_by(JobRow.study_id, JobRow.status)
+        )
+        for study_id, state, n in tx.execute(query):
+            counts.setdefault(str(study_id), {})[JobStatus(state)] = int(n)
+        return {study_id: StudyStatus.of(c) for study_id, c in counts.items()}
+
+    def cancel_study(self, study_id: str) -> Study:
+        """Request that every unfinished job of the study be cancelled (queued ones at once,
+        running ones after their current generation), in one transaction.
+
+        Raises :class:`StudyNotFoundError`, or :class:`StudyFinishedError` when every job of
+        the study is finished."""
+        if not is_job_id(study_id):
+            raise StudyNotFoundError(study_id)
+        with self._writing() as tx:
+            now = self._now(tx)
+            found = tx.scalar(select(StudyRow.id).where(StudyRow.id == study_id).with_for_update())
+            if found is None:
+                raise StudyNotFoundError(study_id)
+            rows = list(
+                tx.scalars(
+                    select(JobRow)
+                    .where(JobRow.study_id == study_id)
+                    .order_by(JobRow.seq)
+                    .with_for_update()
+                )
+            )
+            unfinished = [row for row in rows if not row.status.finished]
+            if not unfinished:
+                raise StudyFinishedError(f"study {study_id}: every job is finished")
+            for row in unfinished:
+                cancel(row, now)
+            tx.flush()
+            return self._study(tx, study_id)
+
+    def _study(self, tx: Session, study_id: str) -> Study:
+        if not is_job_id(study_id):
+            raise StudyNotFoundError(study_id)
+        query = select(StudyRow).where(StudyRow.id == study_id)
+        row = tx.scalar(query.execution_options(populate_existing=True))
+        if row is None:
+            raise StudyNotFoundError(study_id)
+        job_rows = list(
+            tx.scalars(
+                select(JobRow)
+                .where(JobRow.study_id == study_id)
+                .order_by(JobRow.variant_index)
+                .execution_options(populate_existing=True)
+            )
+        )
+        return Study(
+            id=row.id,
+            name=row.name,
+            request=dict(row.request),
+            replicate_over=row.replicate_over,
+            variants=row.variants,
+            created_at=row.created_at,
+            jobs=tuple(self._jobs(tx, job_rows)),
+        )
