@@ -7,11 +7,11 @@ service validates it, must give back exactly the settings (or spec) it was made 
 
 The study (:func:`study_request`) is derived from the runs' settings, whatever they are: its
 ``base`` is the first run's request; its ``vary`` the paths in which the runs' requests differ,
-as a list of factorials (a union, in order): each stretch of consecutive runs that differ in the
-same paths and are their full factorial (in the service's order, the first key slowest) is one
-object; a stretch that is not is one object per run. For the paper's protocol that is two:
-mode × criterion × seed on flat ground, then the terrain-set runs (online, success_rate, the
-terrain set, each seed).
+as a list of factorials (a union, in order; a single factorial is sent as the object itself):
+each stretch of consecutive runs that differ in the same paths and are their full factorial (in
+the service's order, the first key slowest) is one object; a stretch that is not is one object
+per run. For the paper's protocol that is two: mode × criterion × seed on flat ground, then the
+terrain-set runs (online, success_rate, the terrain set, each seed).
 """
 
 from __future__ import annotations
@@ -64,7 +64,7 @@ def study_request(name: str, runs: Sequence[EvolutionSettings]) -> dict[str, Any
             raise ValueError(f"a study cannot unset a field of its base: {request}")
         variants.append({p: request[p] for p in varied if p in request})
     vary = [factorial for group in _stretches(variants) for factorial in _factorials(group)]
-    study = {"name": name, "base": _unflatten(base), "vary": vary}
+    study = {"name": name, "base": _unflatten(base), "vary": vary[0] if len(vary) == 1 else vary}
     if expand(study) != [job_request(settings) for settings in runs]:  # the module's promise
         raise ValueError("the study's variants are not the runs")
     return study
@@ -74,8 +74,9 @@ def expand(study: dict[str, Any]) -> list[dict[str, Any]]:
     """The job requests of a study body made by :func:`study_request` (its union of
     factorials over its base, in the service's order), each with its defaults left out."""
     base = _flatten(study["base"])
+    vary = study["vary"]
     out = []
-    for factorial in study["vary"]:
+    for factorial in [vary] if isinstance(vary, dict) else vary:
         for values in itertools.product(*factorial.values()):
             request = _unflatten({**base, **dict(zip(factorial, values, strict=True))})
             out.append(job_request(JobCreate.model_validate(request).to_settings()))
