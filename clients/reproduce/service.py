@@ -94,6 +94,7 @@ class ServiceExecutor:
         self._write_study(study, specs)
         with self.progress() as on_change:
             final = self.client.wait_study(study.id, on_change)
+        self.log(f"study {final.id}: {final.status}")
         if final.status != StudyStatus.SUCCEEDED:
             raise ServiceRunError(_failure(final))
         for job, spec in zip(final.jobs, specs, strict=True):
