@@ -1,10 +1,12 @@
-"""The upgrade to the generic queue (revision 0004_generic_queue) keeps every job.
+"""The upgrades to the generic queue (revision 0004_generic_queue) and to studies
+(0005_studies) keep every job.
 
 A database written by the release at revision 0002 (``fixtures/release_0002.json``: its rows
 as that release's store and API wrote them, and its API answers; see ``make_release_0002.py``)
 is upgraded; then every answer about its jobs is the one that release gave, byte for byte (but
 for the figures per terrain that revision 0003_terrains added: one terrain, the record's own
-figures, for every job of the release), and
+figures, for every job of the release; and a job record's ``study_id`` and ``variant``, which
+0005_studies added: null, as none of them belongs to a study), and
 its queued job, and the running one whose worker is gone, are claimed and run to success by the
 job worker. A downgrade brings every row back as it was. On SQLite and PostgreSQL."""
 
@@ -54,10 +56,15 @@ TERRAIN_COLUMNS = (
 )
 
 
+#: The keys a job record gained with studies (revision 0005_studies): null for the release's.
+STUDY_KEYS = ("study_id", "variant")
+
+
 def as_released(body: str, kind: str) -> str:
     """An answer less what was added to it since the release — the figures per terrain, which
     for a job of the release (one terrain, flat ground in the fixture) must be one terrain with
-    the record's own figures — in a canonical form (JSON re-dumped, CSV re-joined)."""
+    the record's own figures, and a job record's study keys, which must be null — in a
+    canonical form (JSON re-dumped, CSV re-joined)."""
     if kind == "text/csv":
         rows = list(csv.DictReader(io.StringIO(body)))
         for row in rows:
@@ -68,6 +75,7 @@ def as_released(body: str, kind: str) -> str:
         return json.dumps([{k: v for k, v in r.items() if k not in TERRAIN_COLUMNS} for r in rows])
     data = json.loads(body)
     _drop_terrains(data)
+    _drop_study_keys(data)
     return json.dumps(data, sort_keys=True)
 
 
@@ -100,6 +108,19 @@ def _drop_terrains(data: Any) -> None:
             ]
         for value in data.values():
             _drop_terrains(value)
+
+
+def _drop_study_keys(data: Any) -> None:
+    """Remove the :data:`STUDY_KEYS` of every job record of ``data`` after checking they are
+    null (and present together: a job record has both)."""
+    if isinstance(data, list):
+        for item in data:
+            _drop_study_keys(item)
+    elif isinstance(data, dict):
+        if "study_id" in data or "variant" in data:
+            assert {key: data.pop(key) for key in STUDY_KEYS} == dict.fromkeys(STUDY_KEYS)
+        for value in data.values():
+            _drop_study_keys(value)
 
 
 def write_release(url: str) -> None:
@@ -180,6 +201,11 @@ def test_upgrade_keeps_every_answer_and_the_queued_job_runs(database_url: str) -
         assert resumed["attempts"][-1]["start_generation"] == 1  # from its checkpoint
         again = client.post("/v1/analyses", json={"kind": "stability_map", "job_id": ids["queued"]})
         assert again.status_code == 201
+        base = {"mode": "online", "criterion": "success_rate", "generations": 1}
+        study = client.post("/v1/studies", json={"name": "after", "base": base, "replicates": 2})
+        assert study.status_code == 201, study.text
+        listed = client.get("/v1/jobs", params={"study": study.json()["id"]}).json()
+        assert [job["variant"] for job in listed["data"]] == [{"seed": 1}, {"seed": 0}]
 
 
 def test_downgrade_brings_the_rows_back(database_url: str) -> None:
