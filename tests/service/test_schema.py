@@ -42,6 +42,10 @@ GRID = TINY_GRID
 #: in the schema; what it cannot state is arranged by the hooks (``schemathesis_hooks.py``: the
 #: job an analysis names, one request per idempotency key, axes in order) and the server's
 #: budget (:data:`NO_BUDGET`).
+#: A study is the exception: its variants combine values of many fields, and what a combination
+#: must satisfy (each variant's cross-field rules, the variant count, the summed budget) is not
+#: a rule of its JSON Schema, so a schema-valid study may be a 422 (its answer is still checked
+#: against the schema; tests/service/test_studies*.py check what is refused and why).
 #: A 401 is a failure everywhere (schemathesis's default accepts it as a positive answer): the
 #: run sends the token, so a refused token means the service or the run is wrong.
 CONFIG = """
@@ -51,6 +55,10 @@ expected-statuses = ["2xx", "3xx", "403", "404", "409", "429", "5xx"]
 [[operations]]
 include-name = ["POST /v1/jobs", "POST /v1/analyses"]
 checks.positive_data_acceptance.expected-statuses = ["2xx"]
+
+[[operations]]
+include-name = ["POST /v1/studies"]
+checks.positive_data_acceptance.expected-statuses = ["2xx", "422"]
 
 [[operations]]
 include-path-regex = "^/v1/jobs/\\\\{{job_id\\\\}}/(best|generations|plots)"
@@ -87,7 +95,11 @@ def test_schemathesis_finds_no_server_error_and_no_schema_violation(
         job, analysis = seed(url)
         config = tmp_path / "schemathesis.toml"
         config.write_text(CONFIG.format(job=job, analysis=analysis))
-        env = {"SLIPEVO_API_TOKEN": TOKEN, "SLIPEVO_MAX_LANE_STEPS": NO_BUDGET}
+        env = {
+            "SLIPEVO_API_TOKEN": TOKEN,
+            "SLIPEVO_MAX_LANE_STEPS": NO_BUDGET,
+            "SLIPEVO_MAX_STUDY_LANE_STEPS": NO_BUDGET,
+        }
         processes = Processes(tmp_path, env=env)
         try:
             run = _schemathesis(config, _serve(processes, url), tmp_path, job)
