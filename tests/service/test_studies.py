@@ -327,6 +327,32 @@ def test_an_idempotency_key_replays_its_study_or_refuses_another_request(
     assert client.post("/v1/jobs", json=BASE, headers={"Idempotency-Key": "k1"}).status_code == 201
 
 
+def test_concurrent_requests_with_one_key_make_one_study(url: str) -> None:
+    stores = [Store.open(url) for _ in range(4)]
+    settings = StudyCreate.model_validate(study()).base.to_settings()
+    jobs = [StudyJob(settings, 0, f"c #{i}", {"seed": i}, i) for i in range(3)]
+    found: list[tuple[str, bool]] = []
+    barrier = threading.Barrier(len(stores))
+
+    def submit(store: Store) -> None:
+        barrier.wait()
+        made, created = store.create_study("c", {}, "seed", jobs, idempotency_key="same")
+        found.append((made.id, created))
+
+    threads = [threading.Thread(target=submit, args=(store,)) for store in stores]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join()
+    try:
+        assert len({study_id for study_id, _ in found}) == 1 and len(found) == 4
+        assert sorted(created for _, created in found) == [False, False, False, True]
+        assert rows(stores[0]) == (1, 3, 3)
+    finally:
+        for store in stores:
+            store.close()
+
+
 def test_a_study_whose_last_job_fails_to_insert_creates_nothing(client: TestClient) -> None:
     """The database refuses the last job (its priority does not fit an integer column): the
     study and the jobs inserted before it are rolled back with it."""
