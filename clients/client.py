@@ -373,7 +373,7 @@ class SlipevoClient:
         best = self.study_summary(study_id).best
         if best is None:
             raise SlipevoError(None, f"study {study_id} has no finished run yet")
-        return best.job_id
+        return str(best.job_id)
 
     def study_best(self, study_id: str) -> BestPublic:
         """The study's best rule set: its best run's job's (as :meth:`best`, the format of

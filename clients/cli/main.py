@@ -31,6 +31,7 @@ from clients.cli import (
     reproduce,
     serve,
     status,
+    study,
     submit,
     watch,
 )
@@ -52,6 +53,7 @@ COMMANDS: tuple[ModuleType, ...] = (
     best,
     cancel,
     genomes,
+    study,
     reproduce,
 )
 

@@ -1,0 +1,204 @@
+"""``slipevo study submit``: create a study on the service — the base job of ``slipevo
+submit``'s options, the fields ``--vary`` lists (their full factorial, the first slowest) and
+``--replicates N`` seeds (the fastest axis).
+
+Prints the study's id on stdout (and how many jobs it queued on stderr); ``--wait`` then follows
+it as ``slipevo study watch`` does. ``--mode`` may be left out when ``--vary mode=…`` is given
+(the base then takes the first varied mode; every variant sets its own).
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Any
+
+import typer
+
+import sim
+from clients.cli.evolve import (
+    DEFAULTS,
+    AggregateOption,
+    CriterionOption,
+    GenerationsOption,
+    PopulationOption,
+    SeedOption,
+)
+from clients.cli.model import (
+    GA_KEYS,
+    MODEL_KEYS,
+    NO_MODEL_OPTIONS,
+    ModelOptions,
+    command_line,
+    explicit,
+)
+from clients.cli.model import model_options as with_model_options
+from clients.cli.remote import TokenOption, UrlOption, connect
+from clients.cli.scenario import NO_GRID_SCENARIO, GridScenario, grid_scenario_options
+from clients.cli.study.follow import follow
+from clients.cli.submit import JOB_PANEL
+from clients.cli.vary import VARY_METAVAR, parse_vary
+from clients.cli.watch import PollOption
+from clients.defaults import DEFAULT_URL, WAIT_SECONDS
+
+STUDY_PANEL = "Study"
+#: The path of the terrain set (exclusive with scenario.step_height in a job request).
+STEP_HEIGHTS = "scenario.step_heights"
+
+VaryOption = Annotated[
+    list[str] | None,
+    typer.Option(
+        "--vary",
+        metavar=VARY_METAVAR,
+        show_default=False,
+        help="Vary a job-request field over these values (repeatable; the study is the full "
+        "factorial, the first --vary slowest). Values are JSON where they parse, else strings: "
+        "--vary body.mass=70,80,90; --vary criterion=success_rate,recovery_time; a list in "
+        "brackets (quote it): --vary 'scenario.step_heights=null,[0,-0.5,-1,-2.5]' (flat vs "
+        "a terrain set).",
+        rich_help_panel=STUDY_PANEL,
+    ),
+]
+ReplicatesOption = Annotated[
+    int | None,
+    typer.Option(
+        "--replicates",
+        min=1,
+        help="Run every variant with this many consecutive seeds from --seed (the last, "
+        "fastest axis); not with --vary seed=….",
+        rich_help_panel=STUDY_PANEL,
+    ),
+]
+ReplicateOverOption = Annotated[
+    str | None,
+    typer.Option(
+        "--replicate-over",
+        metavar="PATH",
+        show_default=False,
+        help="The varied field whose values are replicates of one group in the summary "
+        "[default: seed].",
+        rich_help_panel=STUDY_PANEL,
+    ),
+]
+StudyNameOption = Annotated[
+    str,
+    typer.Option(
+        "--name",
+        help="The study's name (its jobs are named 'NAME #INDEX').",
+        rich_help_panel=STUDY_PANEL,
+    ),
+]
+ModeOption = Annotated[
+    sim.Mode | None,
+    typer.Option(
+        "--mode",
+        case_sensitive=False,
+        show_default=False,
+        help="When the rules learn: offline (between episodes) or online (at every apex); may "
+        "be left out with --vary mode=….",
+    ),
+]
+
+
+@with_model_options(MODEL_KEYS + GA_KEYS)
+@grid_scenario_options(exclude=("shortcut",))  # the service's choice (SPEC §6: exact)
+def submit(
+    ctx: typer.Context,
+    name: StudyNameOption,
+    mode: ModeOption = None,
+    criterion: CriterionOption = DEFAULTS.criterion,
+    generations: GenerationsOption = None,
+    population: PopulationOption = DEFAULTS.population,
+    seed: SeedOption = DEFAULTS.seed,
+    grid_scenario: GridScenario = NO_GRID_SCENARIO,
+    aggregate: AggregateOption = DEFAULTS.aggregate,
+    priority: Annotated[
+        int,
+        typer.Option(
+            "--priority", help="Higher runs first (every job).", rich_help_panel=JOB_PANEL
+        ),
+    ] = 0,
+    vary: VaryOption = None,
+    replicates: ReplicatesOption = None,
+    replicate_over: ReplicateOverOption = None,
+    idempotency_key: Annotated[
+        str | None,
+        typer.Option(
+            "--idempotency-key",
+            help="Submitting again with the same key returns the same study.",
+            rich_help_panel=STUDY_PANEL,
+        ),
+    ] = None,
+    wait: Annotated[
+        bool, typer.Option("--wait", help="Follow the study until it finishes (as study watch).")
+    ] = False,
+    poll: PollOption = WAIT_SECONDS,
+    url: UrlOption = DEFAULT_URL,
+    token: TokenOption = None,
+    model: ModelOptions = NO_MODEL_OPTIONS,
+) -> None:
+    """Create a study: a job per variant of the base job's options; print its id."""
+    varied = parse_vary(vary or [])
+    given = command_line(
+        ctx, criterion=criterion, population=population, seed=seed,
+        generations=DEFAULTS.generations if generations is None else generations,
+        **grid_scenario.command_values(), aggregate=aggregate,
+    )  # fmt: skip
+    step_height_given = explicit(ctx, "step_height") or "step_height" in model.file.get(
+        "scenario", {}
+    )
+    base = base_job(model.merged(given), mode, varied, step_height_given)
+    request = study_request(
+        name, {**base, "priority": priority}, varied, replicates, replicate_over
+    )
+    with connect(url, token) as client:
+        study = client.submit_study(request, idempotency_key=idempotency_key)
+        typer.echo(study.id)
+        typer.echo(f"study {study.id} ({study.name}): {study.variants} jobs queued", err=True)
+        if wait:
+            follow(client, study.id, poll)
+
+
+def base_job(
+    settings: dict[str, Any],
+    mode: sim.Mode | None,
+    varied: dict[str, list[Any]],
+    step_height_given: bool,
+) -> dict[str, Any]:
+    """The study's base job request: the options' settings and the mode (``--mode``, else the
+    first varied one); ``typer.BadParameter`` without either. A ``scenario.step_height`` that
+    only its option's default put there (not ``step_height_given`` by the option or the file)
+    is left out when the study varies the terrain set (the two are exclusive in a job
+    request)."""
+    if mode is None:
+        if "mode" not in varied:
+            raise typer.BadParameter(
+                "give --mode, or vary it (--vary mode=offline,online)", param_hint="'--mode'"
+            )
+        first = varied["mode"][0]
+        base: dict[str, Any] = {"mode": first, **settings}
+    else:
+        base = {"mode": mode.value, **settings}
+    scenario = base.get("scenario", {})
+    if STEP_HEIGHTS in varied and not step_height_given and "step_heights" not in scenario:
+        scenario.pop("step_height", None)
+    return base
+
+
+def study_request(
+    name: str,
+    base: dict[str, Any],
+    vary: dict[str, list[Any]],
+    replicates: int | None,
+    replicate_over: str | None,
+) -> dict[str, Any]:
+    """The ``POST /v1/studies`` body (unset parts left out: the service's defaults)."""
+    request: dict[str, Any] = {"name": name, "base": base, "vary": vary}
+    if replicates is not None:
+        request["replicates"] = replicates
+    if replicate_over is not None:
+        request["replicate_over"] = replicate_over
+    return request
+
+
+def register(app: typer.Typer) -> None:
+    """Add ``study submit`` to the app."""
+    app.command("submit")(submit)
