@@ -38,7 +38,11 @@ def _text(value: Any) -> Any:
 
 def parameters(command: str) -> list[dict[str, Any]]:
     """Every parameter of ``command`` as click sees it: flags, type, default, bounds, help."""
-    click_command = typer.main.get_command(app).commands[command]  # type: ignore[attr-defined]
+    return parameters_of(typer.main.get_command(app).commands[command])  # type: ignore[attr-defined]
+
+
+def parameters_of(click_command: Any) -> list[dict[str, Any]]:
+    """Every parameter of a click command (see :func:`parameters`)."""
     found = []
     for p in click_command.params:
         descriptor = getattr(p, "type_descriptor", None)

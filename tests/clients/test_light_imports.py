@@ -62,8 +62,10 @@ def test_imports_are_light(code: str) -> None:
 
 
 @pytest.mark.parametrize(
-    "args", [(), ("evolve",), ("submit",), ("evaluate",), ("analyze",), ("serve",), ("plot",)]
-)
+    "args",
+    [(), ("evolve",), ("submit",), ("evaluate",), ("analyze",), ("serve",), ("plot",),
+     ("study",), ("study", "submit"), ("study", "summary")],
+)  # fmt: skip
 def test_cli_help_is_light(args: tuple[str, ...]) -> None:
     assert heavy_modules(cli_help(*args)) == []
 
@@ -71,7 +73,8 @@ def test_cli_help_is_light(args: tuple[str, ...]) -> None:
 def test_cli_help_loads_no_http_client() -> None:
     """``--help`` shows the client's defaults (clients.defaults) without importing the client
     and httpx (which loads its own command line, click and rich, on import)."""
-    assert heavy_modules(cli_help("submit"), ("httpx", "clients.client")) == []
+    for args in (("submit",), ("study", "submit"), ("study", "summary")):
+        assert heavy_modules(cli_help(*args), ("httpx", "clients.client")) == [], args
 
 
 def test_the_api_app_builds_without_alembic() -> None:
