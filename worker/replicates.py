@@ -1,0 +1,153 @@
+"""Statistics over replicate runs: a sample's description, the difference of two samples' means
+with a bootstrap confidence interval, a two-sided Mann–Whitney U test, and a run's best-so-far
+curve.
+
+Every function is pure and takes 1-D float arrays (a list converts); a sample is the figures of
+a group's runs, one per replicate (success rates in %, recoveries in the runs' unit). SciPy is
+imported inside :func:`mann_whitney`, so importing this module loads NumPy only.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from worker.fitness import Criterion
+from worker.operators import rank
+
+
+@dataclass(frozen=True)
+class Described:
+    """A sample's mean, sample standard deviation (ddof = 1), median, min and max; every figure
+    None for an empty sample and ``sd`` None for fewer than two values."""
+
+    n: int
+    mean: float | None
+    sd: float | None
+    median: float | None
+    min: float | None
+    max: float | None
+
+
+@dataclass(frozen=True)
+class Difference:
+    """mean(values) − mean(reference) and its percentile bootstrap interval at ``confidence``."""
+
+    difference: float
+    ci_low: float
+    ci_high: float
+
+
+@dataclass(frozen=True)
+class MannWhitney:
+    """A two-sided Mann–Whitney U test of ``values`` against ``reference``: ``u`` is the U
+    statistic of ``values`` (the pairs in which its value is the larger, ties counting ½),
+    ``n`` and ``n_reference`` the sample sizes."""
+
+    u: float
+    p_value: float
+    n: int
+    n_reference: int
+
+
+def sample(values: Any) -> np.ndarray:
+    """``values`` as a 1-D float64 array; ValueError for another shape or a NaN."""
+    array = np.asarray(values, dtype=np.float64)
+    if array.ndim != 1:
+        raise ValueError(f"a sample is 1-D, got shape {array.shape}")
+    if np.isnan(array).any():
+        raise ValueError("a sample must not contain NaN")
+    return array
+
+
+def describe(values: Any) -> Described:
+    """Mean, sd (ddof = 1), median, min and max of ``values`` (n,)."""
+    array = sample(values)
+    n = len(array)
+    if n == 0:
+        return Described(n=0, mean=None, sd=None, median=None, min=None, max=None)
+    return Described(
+        n=n,
+        mean=float(np.mean(array)),
+        sd=float(np.std(array, ddof=1)) if n >= 2 else None,
+        median=float(np.median(array)),
+        min=float(np.min(array)),
+        max=float(np.max(array)),
+    )
+
+
+def bootstrap_difference(
+    values: Any, reference: Any, *, resamples: int, seed: int, confidence: float = 0.95
+) -> Difference:
+    """The difference of means mean(values) − mean(reference) and its percentile bootstrap
+    interval: ``resamples`` times, each sample is redrawn with replacement at its own size and
+    the difference of the redrawn means taken; the interval is the (1 − confidence)/2 and
+    (1 + confidence)/2 quantiles of those differences (NumPy's linear interpolation).
+
+    Draws: ``numpy.random.default_rng(seed)`` first draws every resample of ``values`` (indices,
+    shape (resamples, n)), then every resample of ``reference`` (resamples, n_reference), so
+    the interval is a function of the two samples and ``seed``. ValueError for an empty sample,
+    resamples < 1 or a confidence outside (0, 1).
+    """
+    a, b = sample(values), sample(reference)
+    if len(a) == 0 or len(b) == 0:
+        raise ValueError("both samples need at least one value")
+    if resamples < 1:
+        raise ValueError(f"resamples must be at least 1, got {resamples}")
+    if not 0.0 < confidence < 1.0:
+        raise ValueError(f"confidence must be in (0, 1), got {confidence}")
+    rng = np.random.default_rng(seed)
+    picks_a = rng.integers(0, len(a), size=(resamples, len(a)))
+    picks_b = rng.integers(0, len(b), size=(resamples, len(b)))
+    differences = a[picks_a].mean(axis=1) - b[picks_b].mean(axis=1)
+    tail = (1.0 - confidence) / 2.0
+    low, high = np.quantile(differences, [tail, 1.0 - tail])
+    return Difference(
+        difference=float(np.mean(a) - np.mean(b)), ci_low=float(low), ci_high=float(high)
+    )
+
+
+def mann_whitney(values: Any, reference: Any) -> MannWhitney:
+    """The two-sided Mann–Whitney U test of ``values`` against ``reference``
+    (:func:`scipy.stats.mannwhitneyu`, its default method: the exact distribution for small
+    samples without ties, the normal approximation with continuity correction otherwise).
+    Two samples of one and the same value (nothing to tell apart) have p = 1. ValueError for
+    an empty sample."""
+    from scipy.stats import mannwhitneyu
+
+    a, b = sample(values), sample(reference)
+    if len(a) == 0 or len(b) == 0:
+        raise ValueError("both samples need at least one value")
+    result = mannwhitneyu(a, b, alternative="two-sided")
+    return MannWhitney(
+        u=float(result.statistic), p_value=float(result.pvalue), n=len(a), n_reference=len(b)
+    )
+
+
+def best_index(success_rate: Any, mean_recovery: Any, *, criterion: Criterion | str) -> int:
+    """The index of the best of n figures (n,) under ``criterion``'s ordering
+    (:func:`worker.operators.rank`: exact comparisons, the first of equals); ValueError when
+    n = 0."""
+    success, recovery = sample(success_rate), sample(mean_recovery)
+    if len(success) == 0:
+        raise ValueError("no figures to choose a best from")
+    return int(rank(success, recovery, criterion=criterion)[0])
+
+
+def best_so_far(
+    success_rate: Any, mean_recovery: Any, *, criterion: Criterion | str
+) -> tuple[np.ndarray, np.ndarray]:
+    """Per generation, the figures of the best of that generation's and every earlier
+    generation's best (the incumbent on a full tie, as the genetic algorithm keeps it), from the
+    generations' bests' figures (G,); two arrays (G,)."""
+    success, recovery = sample(success_rate), sample(mean_recovery)
+    if success.shape != recovery.shape:
+        raise ValueError(f"figures of different lengths: {success.shape}, {recovery.shape}")
+    out_success, out_recovery = success.copy(), recovery.copy()
+    for g in range(1, len(success)):
+        pair = (out_success[g - 1 : g + 1], out_recovery[g - 1 : g + 1])
+        if best_index(*pair, criterion=criterion) == 0:
+            out_success[g], out_recovery[g] = out_success[g - 1], out_recovery[g - 1]
+    return out_success, out_recovery
