@@ -148,8 +148,8 @@ def loop_bootstrap(
 
 
 def test_bootstrap_against_a_loop_and_reproducible() -> None:
-    a = np.array([62.5, 68.75, 75.0, 56.25, 81.25])
-    b = np.array([50.0, 56.25, 62.5, 43.75])
+    a = np.array([62.51, 68.77, 75.03, 56.29, 81.2, 70.4])  # irregular: few equal resample means
+    b = np.array([50.06, 56.21, 62.57, 43.7, 51.9])
     result = bootstrap_difference(a, b, resamples=2000, seed=11)
     assert result.difference == pytest.approx(np.mean(a) - np.mean(b), rel=1e-15)
     low, high = loop_bootstrap(a, b, resamples=2000, seed=11, confidence=0.95)
