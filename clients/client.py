@@ -28,7 +28,7 @@ import time
 from collections.abc import Callable, Mapping
 from pathlib import Path
 from types import TracebackType
-from typing import TYPE_CHECKING, Any, TypeVar
+from typing import Any, TypeVar
 
 import httpx
 from pydantic import BaseModel
@@ -48,10 +48,8 @@ from service.schemas.jobs import (
     JobsPublic,
 )
 from service.schemas.studies import StudiesPublic, StudyCreate, StudyPublic, StudyStatus
+from service.schemas.summaries import StudyPlot, StudySummaryPublic, SummaryFormat
 from worker.plots import PlotFormat
-
-if TYPE_CHECKING:  # imported by study_summary until the summary schemas are in every tree
-    from service.schemas.summaries import StudySummaryPublic
 
 __all__ = ["DEFAULT_URL", "SlipevoClient", "SlipevoError"]
 
@@ -341,26 +339,28 @@ class SlipevoClient:
         """The study's results: groups of replicates with their statistics, each against the
         reference group (``reference``: its index; the first by default), the best runs. A
         study still running is summarised over its finished runs (``complete`` false)."""
-        from service.schemas.summaries import StudySummaryPublic
-
         params = _params(reference=reference)
         response = self._get(f"/v1/studies/{study_id}/summary", params=params)
         return _parse(StudySummaryPublic, response)
 
     def study_summary_text(
-        self, study_id: str, format: str = "csv", reference: int | None = None
+        self,
+        study_id: str,
+        format: SummaryFormat | str = SummaryFormat.CSV,
+        reference: int | None = None,
     ) -> str:
         """The summary as the server sends it: CSV (one row per group), or indented JSON."""
-        if format not in ("csv", "json"):
-            raise ValueError(f"format must be 'csv' or 'json', got {format!r}")
+        if format not in set(SummaryFormat):
+            choices = " or ".join(repr(f.value) for f in SummaryFormat)
+            raise ValueError(f"format must be {choices}, got {format!r}")
         params = _params(format=format, reference=reference)
         response = self._get(f"/v1/studies/{study_id}/summary", params=params)
-        if format == "csv":
+        if format == SummaryFormat.CSV:
             return response.text
         return json.dumps(response.json(), indent=2) + "\n"
 
     def study_plot(
-        self, study_id: str, name: str, format: PlotFormat | str = PlotFormat.PNG
+        self, study_id: str, name: StudyPlot | str, format: PlotFormat | str = PlotFormat.PNG
     ) -> bytes:
         """A figure of the study (``curves``: every run's best so far per generation;
         ``boxes``: one box per group) as PNG or SVG bytes."""
@@ -373,7 +373,7 @@ class SlipevoClient:
         best = self.study_summary(study_id).best
         if best is None:
             raise SlipevoError(None, f"study {study_id} has no finished run yet")
-        return str(best.job_id)
+        return best.job_id
 
     def study_best(self, study_id: str) -> BestPublic:
         """The study's best rule set: its best run's job's (as :meth:`best`, the format of

@@ -3,7 +3,6 @@ ID`` (the study's best rule set, in the format of ``slipevo best``)."""
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any
 
@@ -24,8 +23,11 @@ TABLE_WIDTH = 160
 
 
 def values_text(values: dict[str, Any]) -> str:
-    """A variant's values on one line: ``body.mass=80, scenario.step_heights=[0, -0.5]``."""
-    return ", ".join(f"{path}={json.dumps(value)}" for path, value in values.items()) or "(base)"
+    """A variant's values on one line: ``body.mass=80, scenario.step_heights=[0, -0.5]`` (as
+    the summary's CSV labels a group)."""
+    from service.summaries import group_label
+
+    return group_label(values)
 
 
 def describe(study: StudyPublic) -> list[str]:

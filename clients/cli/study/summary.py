@@ -11,7 +11,7 @@ finished runs); below it: the study's best run.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Annotated, Any
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 from rich.console import Console
@@ -24,12 +24,17 @@ from clients.cli.study.show import TABLE_WIDTH, values_text
 from clients.defaults import DEFAULT_URL
 
 if TYPE_CHECKING:
-    from service.schemas.summaries import StudySummaryPublic
+    from service.schemas.summaries import (
+        Comparison,
+        Described,
+        GroupPublic,
+        StudySummaryPublic,
+    )
 
 #: A figure not defined (no run finished, or sd of one run).
 MISSING = "–"
-#: The summary's figures: (field of a group, a run and a comparison; label; unit or None for the
-#: summary's recovery unit; digits shown).
+#: The summary's figures: (field of a group, a run and a comparison; label; unit, None for the
+#: group's recovery unit).
 FIGURES: tuple[tuple[str, str, str | None], ...] = (
     ("success_rate", "success rate", "%"),
     ("mean_recovery", "mean recovery", None),
@@ -51,21 +56,21 @@ def p_text(value: float | None) -> str:
     return MISSING if value is None else f"{value:.3g}"
 
 
-def mean_sd(stats: Any) -> str:
+def mean_sd(stats: Described) -> str:
     """``52.08 ± 3.61`` (the sd left out when undefined)."""
-    if stats is None or stats.mean is None:
+    if stats.mean is None:
         return MISSING
     return number(stats.mean) + ("" if stats.sd is None else f" ± {number(stats.sd)}")
 
 
-def span(stats: Any) -> str:
+def span(stats: Described) -> str:
     """``47.92–56.25`` (min–max)."""
-    if stats is None or stats.min is None:
+    if stats.min is None:
         return MISSING
     return f"{number(stats.min)}–{number(stats.max)}"
 
 
-def versus(comparison: Any) -> str:
+def versus(comparison: Comparison | None) -> str:
     """``+4.17 [-2.08, +10.42]``: the difference of means and its confidence interval."""
     if comparison is None or comparison.difference is None:
         return MISSING
@@ -77,54 +82,64 @@ def versus(comparison: Any) -> str:
 
 
 def header(summary: StudySummaryPublic) -> str:
-    """``study ID: 6/6 runs finished (complete)`` or the note of a study still running."""
-    state = (
-        "complete"
-        if summary.complete
-        else "complete: false — the statistics are over the runs finished so far"
-    )
-    done = f"{summary.runs_finished}/{summary.runs_total} runs finished"
-    return f"study {summary.study_id}: {done} ({state})"
+    """``study ID: 6/6 runs finished (complete)``, or the note of a study still running."""
+    done = f"study {summary.study_id}: {summary.runs_finished}/{summary.runs_total} runs"
+    if summary.complete:
+        return f"{done} finished (complete)"
+    return f"{done} finished so far (complete: false — the statistics are over these)"
 
 
 def legend(summary: StudySummaryPublic) -> str:
     """What Δ and p mean, with the reference group and the bootstrap's settings."""
     boot = summary.bootstrap
     return (
-        f"Δ: group mean − group {summary.reference}'s (the reference) with its "
+        f"Δ: the group's mean − group {summary.reference}'s (the reference), with its "
         f"{boot.confidence:.0%} bootstrap CI ({boot.resamples} resamples, seed {boot.seed}); "
-        f"p: two-sided Mann–Whitney U; replicates over {summary.replicate_over}"
+        f"p: two-sided Mann–Whitney U; n: runs finished of the group's; replicates over "
+        f"{summary.replicate_over}"
     )
+
+
+def group_rows(group: GroupPublic, reference: int) -> list[tuple[str, ...]]:
+    """The table's two rows of a group: one per figure (label and n on the first only)."""
+    label = f"{group.index}: {values_text(group.values)}"
+    if group.index == reference:
+        label += " (reference)"
+    rows = []
+    for field, name, unit in FIGURES:
+        stats: Described = getattr(group, field)
+        versus_reference = group.versus_reference
+        comparison = None if versus_reference is None else getattr(versus_reference, field)
+        best = None if group.best is None else getattr(group.best, field)
+        rows.append(
+            (
+                "" if rows else label,
+                "" if rows else f"{group.n}/{group.runs_total}",
+                f"{name} ({unit or group.recovery_unit})",
+                mean_sd(stats),
+                number(stats.median),
+                span(stats),
+                number(best),
+                "" if versus_reference is None else versus(comparison),
+                "" if versus_reference is None else p_text(comparison and comparison.p_value),
+            )
+        )
+    return rows
+
+
+#: The table's columns (left-aligned: the labels; right: the figures).
+COLUMNS = ("group", "n", "figure", "mean ± sd", "median", "min–max", "best",
+           "Δ vs reference [CI]", "p")  # fmt: skip
 
 
 def summary_table(summary: StudySummaryPublic) -> Table:
     """The table of :mod:`this module <clients.cli.study.summary>`."""
     table = Table(title=header(summary), caption=legend(summary), caption_justify="left")
-    for column in ("group", "n", "figure", "mean ± sd", "median", "min–max", "best",
-                   "Δ vs reference [CI]", "p"):  # fmt: skip
+    for column in COLUMNS:
         table.add_column(column, justify="left" if column in ("group", "figure") else "right")
     for group in summary.groups:
-        label = f"{group.index}: {values_text(group.values)}"
-        if group.index == summary.reference:
-            label += " (reference)"
-        for row, (field, name, unit) in enumerate(FIGURES):
-            stats = getattr(group, field)
-            comparison = (
-                None if group.versus_reference is None
-                else getattr(group.versus_reference, field)
-            )  # fmt: skip
-            best = None if group.best is None else getattr(group.best, field)
-            table.add_row(
-                label if row == 0 else "",
-                f"{group.n}/{group.runs_total}" if row == 0 else "",
-                f"{name} ({unit or summary.recovery_unit})",
-                mean_sd(stats),
-                number(None if stats is None else stats.median),
-                span(stats),
-                number(best),
-                versus(comparison) if group.versus_reference is not None else "",
-                p_text(None if comparison is None else comparison.p_value),
-            )
+        for row in group_rows(group, summary.reference):
+            table.add_row(*row)
         table.add_section()
     return table
 
@@ -134,12 +149,11 @@ def best_line(summary: StudySummaryPublic) -> str | None:
     run = summary.best
     if run is None:
         return None
-    group = next((g for g in summary.groups if any(r.job_id == run.job_id for r in g.runs)), None)
-    where = "" if group is None else f" of group {group.index}"
+    unit = summary.groups[run.group].recovery_unit
     return (
-        f"best run{where}: job {run.job_id} ({summary.replicate_over} {run.replicate}): "
-        f"success {run.success_rate:.2f}%, mean recovery {run.mean_recovery:.2f} "
-        f"{summary.recovery_unit} (generation {run.generation})"
+        f"best run: job {run.job_id} of group {run.group} ({summary.replicate_over} "
+        f"{run.replicate}): success {run.success_rate:.2f}%, mean recovery "
+        f"{run.mean_recovery:.2f} {unit} (generation {run.generation})"
     )
 
 
@@ -164,14 +178,19 @@ def summary(
     difference from the reference group with its CI and p-value."""
     if json_out and csv_out:
         fail("give --json or --csv, not both")
+    from service.schemas.summaries import SummaryFormat
+
     with connect(url, token) as client:
         if json_out or csv_out:
-            text = client.study_summary_text(study_id, "json" if json_out else "csv", reference)
+            format = SummaryFormat.JSON if json_out else SummaryFormat.CSV
+            text = client.study_summary_text(study_id, format, reference)
             typer.echo(text, nl=False)
             return
         result = client.study_summary(study_id, reference)
     out = Console(highlight=False, width=TABLE_WIDTH)
     out.print(summary_table(result))
+    if result.note:
+        out.print(f"note: {result.note}", markup=False)
     line = best_line(result)
     if line is not None:
         out.print(line + f"  (slipevo study best {result.study_id} -o best.json)", markup=False)
