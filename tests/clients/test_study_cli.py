@@ -3,8 +3,15 @@
 
 from __future__ import annotations
 
+import dataclasses
+import itertools
+import json
+import re
+import subprocess
+from pathlib import Path
 from typing import Any
 
+import httpx
 import pytest
 import typer
 from small import TINY_GRID
@@ -72,3 +79,240 @@ def test_mode_is_required_unless_varied() -> None:
     assert one_error_line(result) == (
         "error: Invalid value for '--mode': give --mode, or vary it (--vary mode=offline,online)"
     )
+
+
+# -- against a real server and job worker ---------------------------------------------------
+
+#: The study the tests follow: flat ground vs a terrain set (the robustness question), 2 seeds.
+TERRAINS = [None, [0.0, -0.5]]
+SEEDS = [5, 6]
+
+
+def api_get(url: str, path: str, **params: Any) -> Any:
+    """The JSON of ``GET url/path`` (checked 200)."""
+    response = httpx.get(f"{url}{path}", params=params, timeout=30)
+    assert response.status_code == 200, response.text
+    return response.json()
+
+
+def study_jobs(url: str, study_id: str) -> list[dict[str, Any]]:
+    """The study's jobs as ``GET /v1/jobs?study=ID`` lists them, by variant (the study's
+    order: its job list by index)."""
+    listed = api_get(url, "/v1/jobs", study=study_id, limit=200)
+    assert listed["count"] == len(listed["data"])
+    order = [j["job_id"] for j in api_get(url, f"/v1/studies/{study_id}")["jobs"]]
+    by_id = {job["id"]: job for job in listed["data"]}
+    assert sorted(by_id) == sorted(order)
+    return [by_id[job_id] for job_id in order]
+
+
+@pytest.fixture(scope="module")
+def waited(service_url: str) -> tuple[str, subprocess.CompletedProcess[str]]:
+    """A tiny study submitted with ``slipevo study submit --wait`` (it succeeded)."""
+    result = slipevo(
+        "study", "submit", "--name", "robust", *BASE_OPTIONS,
+        "--vary", "scenario.step_heights=null,[0,-0.5]", "--replicates", "2",
+        "--wait", "--poll", "0.1", url=service_url, timeout=300,
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    return result.stdout.splitlines()[0], result
+
+
+@pytest.fixture(scope="module")
+def study_id(waited: tuple[str, subprocess.CompletedProcess[str]]) -> str:
+    return waited[0]
+
+
+def test_submit_makes_a_job_per_variant(service_url: str, study_id: str) -> None:
+    """Checked on the API's job list filtered by study: the factorial of --vary (first
+    slowest) × the replicate seeds from --seed (fastest), each job the base with its values."""
+    jobs = study_jobs(service_url, study_id)
+    expected = [
+        {"scenario.step_heights": terrain, "seed": seed}
+        for terrain, seed in itertools.product(TERRAINS, SEEDS)
+    ]
+    assert [job["variant"] for job in jobs] == expected
+    for job, values in zip(jobs, expected, strict=True):
+        settings = job["settings"]
+        assert job["study_id"] == study_id and job["status"] == "succeeded"
+        assert settings["seed"] == values["seed"]
+        assert settings["scenario"]["step_heights"] == values["scenario.step_heights"]
+        assert (settings["population"], settings["generations"], settings["mode"]) == (
+            4, 2, "online"
+        )  # fmt: skip
+        assert settings["grid"]["angles"] == dataclasses.asdict(TINY_GRID.angles)
+        assert settings["scenario"]["t_max"] == 5
+
+
+def test_submit_wait_follows_to_the_end(
+    service_url: str, waited: tuple[str, subprocess.CompletedProcess[str]]
+) -> None:
+    study_id, result = waited
+    assert result.stderr.splitlines()[0] == f"study {study_id} (robust): 4 jobs queued"
+    progress = [
+        line for line in result.stderr.splitlines()[1:] if line.startswith(f"study {study_id} ")
+    ]
+    done = [int(re.search(r"generation (\d+)/8", line)[1]) for line in progress]  # type: ignore[index]
+    assert done == sorted(done) and done[0] < 8 and done[-1] == 8 and len(done) >= 3
+    assert progress[-1].startswith(
+        f"study {study_id} succeeded: 4/4 jobs finished (4 succeeded), 0 running, generation 8/8"
+    )
+    assert result.stdout.splitlines()[1] == (
+        f"study {study_id} succeeded: 4 jobs, 8 generations (slipevo study summary {study_id})"
+    )
+    assert api_get(service_url, f"/v1/studies/{study_id}")["status"] == "succeeded"
+
+
+def test_status_and_json(service_url: str, study_id: str) -> None:
+    result = slipevo("study", "status", study_id, url=service_url)
+    assert result.returncode == 0, result.stderr
+    assert f"study {study_id} (robust)" in result.stdout
+    assert "succeeded" in result.stdout and "4/4 finished: 4 succeeded" in result.stdout
+    for job in study_jobs(service_url, study_id):
+        assert job["id"] in result.stdout
+    as_json = json.loads(slipevo("study", "status", study_id, "--json", url=service_url).stdout)
+    assert as_json == api_get(service_url, f"/v1/studies/{study_id}")
+
+
+def test_watch_a_finished_study(service_url: str, study_id: str) -> None:
+    result = slipevo("study", "watch", study_id, url=service_url)
+    assert result.returncode == 0, result.stderr
+    assert f"study {study_id} succeeded" in result.stdout
+
+
+def test_list(service_url: str, study_id: str) -> None:
+    result = slipevo("study", "list", url=service_url)
+    assert result.returncode == 0, result.stderr
+    assert study_id in result.stdout and "robust" in result.stdout and "4/4" in result.stdout
+    assert study_id in slipevo("study", "list", "--status", "succeeded", url=service_url).stdout
+    assert study_id not in slipevo("study", "list", "--status", "queued", url=service_url).stdout
+
+
+def test_summary_json_and_csv_are_the_apis(service_url: str, study_id: str) -> None:
+    path = f"/v1/studies/{study_id}/summary"
+    as_json = slipevo("study", "summary", study_id, "--json", url=service_url)
+    assert as_json.returncode == 0, as_json.stderr
+    assert json.loads(as_json.stdout) == api_get(service_url, path)
+    other = slipevo("study", "summary", study_id, "--json", "--reference", "1", url=service_url)
+    assert json.loads(other.stdout) == api_get(service_url, path, reference=1)
+    assert json.loads(other.stdout)["reference"] == 1
+    as_csv = slipevo("study", "summary", study_id, "--csv", url=service_url)
+    expected = httpx.get(f"{service_url}{path}", params={"format": "csv"}).text
+    assert as_csv.returncode == 0 and as_csv.stdout == expected
+
+
+def figure_cells(described: dict[str, Any]) -> list[str]:
+    """A figure's cells in the table, from the API's numbers: mean ± sd, median, min–max."""
+    return [
+        f"{described['mean']:.2f} ± {described['sd']:.2f}",
+        f"{described['median']:.2f}",
+        f"{described['min']:.2f}–{described['max']:.2f}",
+    ]
+
+
+def test_summary_table_shows_the_apis_figures(service_url: str, study_id: str) -> None:
+    result = slipevo("study", "summary", study_id, "--reference", "1", url=service_url)
+    assert result.returncode == 0, result.stderr
+    summary = api_get(service_url, f"/v1/studies/{study_id}/summary", reference=1)
+    text = result.stdout
+    assert f"study {study_id}: 4/4 runs finished (complete)" in text
+    lines = text.splitlines()
+    flat, terrain = summary["groups"]
+    assert flat["values"] == {"scenario.step_heights": None}
+    rows = {
+        index: next(line for line in lines if line.startswith(f"│ {index}: ")) for index in (0, 1)
+    }
+    assert "scenario.step_heights=null" in rows[0] and "(reference)" in rows[1]
+    for group in (flat, terrain):
+        row = rows[group["index"]]
+        following = lines[lines.index(row) + 1]  # the mean recovery row
+        assert f"{group['n']}/{group['runs_total']}" in row
+        for cell in figure_cells(group["success_rate"]):
+            assert cell in row, (cell, row)
+        for cell in figure_cells(group["mean_recovery"]):
+            assert cell in following, (cell, following)
+        assert f"{group['best']['success_rate']:.2f}" in row
+    versus = flat["versus_reference"]["success_rate"]
+    assert (
+        f"{versus['difference']:+.2f} [{versus['ci_low']:+.2f}, {versus['ci_high']:+.2f}]"
+        in (rows[0])
+    )
+    assert f"{versus['p_value']:.3g}" in rows[0]
+    best = summary["best"]
+    assert f"best run: job {best['job_id']} of group {best['group']}" in text
+
+
+def test_best_writes_the_best_runs_best(service_url: str, study_id: str, tmp_path: Path) -> None:
+    """``study best -o`` writes the job best (``slipevo best``'s format) of the study's best
+    run: the highest success rate of the jobs' final bests (ties: the lower mean recovery)."""
+    out = tmp_path / "best.json"
+    result = slipevo("study", "best", study_id, "-o", str(out), url=service_url)
+    assert result.returncode == 0, result.stderr
+    written = json.loads(out.read_text())
+    bests = [job["best"] for job in study_jobs(service_url, study_id)]
+    top = max(bests, key=lambda b: (b["success_rate"], -b["mean_recovery"]))
+    assert (written["success_rate"], written["mean_recovery"]) == (
+        top["success_rate"], top["mean_recovery"]
+    )  # fmt: skip
+    assert written == api_get(service_url, f"/v1/jobs/{written['job_id']}/best")
+    job_best = tmp_path / "job.json"
+    slipevo("best", written["job_id"], "-o", str(job_best), url=service_url)
+    assert job_best.read_text() == out.read_text()  # byte for byte slipevo best's
+    as_csv = slipevo("study", "best", study_id, "--format", "csv", url=service_url)
+    expected = httpx.get(f"{service_url}/v1/jobs/{written['job_id']}/best?format=csv").text
+    assert as_csv.stdout == expected
+
+
+def test_cancel(service_url: str) -> None:
+    submitted = slipevo(
+        "study", "submit", "--name", "long", *BASE_OPTIONS, "--generations", "300",
+        "--vary", "body.mass=70,90", "--vary", "criterion=success_rate,recovery_time",
+        "--idempotency-key", "long-1", url=service_url,
+    )  # fmt: skip
+    assert submitted.returncode == 0, submitted.stderr
+    long_id = submitted.stdout.strip()
+    jobs = study_jobs(service_url, long_id)
+    assert [job["variant"] for job in jobs] == [
+        {"body.mass": mass, "criterion": criterion}
+        for mass, criterion in itertools.product([70, 90], ["success_rate", "recovery_time"])
+    ]
+    assert [job["settings"]["body"]["mass"] for job in jobs] == [70, 70, 90, 90]
+    again = slipevo(
+        "study", "submit", "--name", "long", *BASE_OPTIONS, "--generations", "300",
+        "--vary", "body.mass=70,90", "--vary", "criterion=success_rate,recovery_time",
+        "--idempotency-key", "long-1", url=service_url,
+    )  # fmt: skip
+    assert again.stdout.strip() == long_id  # the same study
+    result = slipevo("study", "cancel", long_id, url=service_url)
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.startswith(f"study {long_id} ")
+    watched = slipevo("study", "watch", long_id, "--poll", "0.1", url=service_url)
+    assert watched.returncode == 1 and "Traceback" not in watched.stderr
+    assert watched.stderr.splitlines()[-1] == f"error: study {long_id} cancelled (4 cancelled)"
+    assert {job["status"] for job in study_jobs(service_url, long_id)} == {"cancelled"}
+    summary = slipevo("study", "summary", long_id, url=service_url)
+    assert summary.returncode == 0, summary.stderr
+    assert "0/4 runs finished" in summary.stdout
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--vary", "body.weight=70,80"], "body.weight"),
+        (["--vary", "seed=1,2", "--replicates", "2"], "replicates"),
+        (["--vary", "body.mass=70,-1"], "body.mass"),
+    ],
+)
+def test_vary_the_service_refuses_is_one_line_exit_2(
+    service_url: str, args: list[str], message: str
+) -> None:
+    result = slipevo("study", "submit", "--name", "bad", *BASE_OPTIONS, *args, url=service_url)
+    assert result.returncode == 2, result.stderr
+    assert message in one_error_line(result)
+
+
+def test_unknown_study_is_one_line_exit_1(service_url: str) -> None:
+    for command in ("status", "watch", "summary", "best", "cancel"):
+        result = slipevo("study", command, "nope", url=service_url)
+        assert result.returncode == 1, command
+        assert "nope" in one_error_line(result)
