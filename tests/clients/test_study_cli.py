@@ -14,11 +14,17 @@ from typing import Any
 import httpx
 import pytest
 import typer
+from rich.console import Console
 from small import TINY_GRID
 from test_cli_options import parameters, parameters_of
 from test_cli_service import one_error_line, slipevo
 
+import sim
 from clients.cli.main import app
+from clients.cli.study.summary import best_line, summary_table
+from service.records import BestSoFar, JobStatus
+from service.summaries import StudyRun, summarise
+from worker.fitness import Criterion
 
 #: A tiny study's base job: TINY_GRID, t_max 5 s, population 4, 2 generations, online, seed 5.
 BASE_OPTIONS = [
@@ -78,6 +84,53 @@ def test_mode_is_required_unless_varied() -> None:
     assert result.returncode == 2
     assert one_error_line(result) == (
         "error: Invalid value for '--mode': give --mode, or vary it (--vary mode=offline,online)"
+    )
+
+
+def rendered(summary: Any) -> list[str]:
+    """The lines of the summary table on a 160-column console without colour."""
+    console = Console(width=160, color_system=None, record=True)
+    console.print(summary_table(summary))
+    return console.export_text().splitlines()
+
+
+def run(index: int, terrain: list[float] | None, seed: int, figures: tuple[float, float] | None
+        ) -> StudyRun:  # fmt: skip
+    """A run of the robustness study: succeeded with these (success %, recovery s), or still
+    running (None)."""
+    best = None if figures is None else BestSoFar([0.5] * 10, figures[0], figures[1], 1)
+    status = JobStatus.RUNNING if figures is None else JobStatus.SUCCEEDED
+    return StudyRun(index, f"job{index}", {"scenario.step_heights": terrain, "seed": seed},
+                    status, sim.Mode.ONLINE, Criterion.SUCCESS_RATE, best)  # fmt: skip
+
+
+def test_summary_table_of_fixed_figures() -> None:
+    """Hand-worked: flat 43.75, 50, 56.25 % → 50.00 ± 6.25 (median 50.00); the terrain set's
+    two finished runs 55, 61 % → 58.00 ± 4.24, Δ +8.00; its third run still running."""
+    terrain = [0.0, -0.5, -1.0, -2.5]
+    runs = [
+        run(0, None, 5, (50.0, 2.1)), run(1, None, 6, (56.25, 1.9)), run(2, None, 7, (43.75, 2.5)),
+        run(3, terrain, 5, (55.0, 2.0)), run(4, terrain, 6, (61.0, 1.8)), run(5, terrain, 7, None),
+    ]  # fmt: skip
+    summary = summarise("s1", runs, replicate_over="seed")
+    lines = rendered(summary)
+    assert "study s1: 5/6 runs finished so far (complete: false" in lines[0]
+    flat = next(line for line in lines if line.startswith("│ 0: "))
+    flat_recovery = lines[lines.index(flat) + 1]
+    assert "scenario.step_heights=null (reference)" in flat and "│ 3/3 │" in flat
+    assert "50.00 ± 6.25" in flat and "43.75–56.25" in flat and "│ 56.25 │" in flat
+    assert "mean recovery (seconds)" in flat_recovery and "2.17 ± 0.31" in flat_recovery
+    assert "2.10" in flat_recovery and "1.90–2.50" in flat_recovery
+    row = next(line for line in lines if line.startswith("│ 1: "))
+    assert "scenario.step_heights=[0.0, -0.5, -1.0, -2.5]" in row and "│ 2/3 │" in row
+    assert "58.00 ± 4.24" in row and "55.00–61.00" in row
+    versus = summary.groups[1].versus_reference.success_rate  # type: ignore[union-attr]
+    assert f"+8.00 [{versus.ci_low:+.2f}, {versus.ci_high:+.2f}]" in row
+    assert f"{versus.p_value:.3g}" in row
+    assert "Δ: the group's mean − group 0's (the reference)" in " ".join(lines)
+    assert best_line(summary) == (
+        "best run: job job4 of group 1 (seed 6): success 61.00%, mean recovery 1.80 seconds "
+        "(generation 1)"
     )
 
 

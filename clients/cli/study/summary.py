@@ -105,7 +105,7 @@ def group_rows(group: GroupPublic, reference: int) -> list[tuple[str, ...]]:
     label = f"{group.index}: {values_text(group.values)}"
     if group.index == reference:
         label += " (reference)"
-    rows = []
+    rows: list[tuple[str, ...]] = []
     for field, name, unit in FIGURES:
         stats: Described = getattr(group, field)
         versus_reference = group.versus_reference
