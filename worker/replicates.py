@@ -1,6 +1,6 @@
 """Statistics over replicate runs: a sample's description, the difference of two samples' means
-with a bootstrap confidence interval, a two-sided Mann–Whitney U test, and a run's best-so-far
-curve.
+with a bootstrap confidence interval, a two-sided Mann–Whitney U test, a run's best-so-far
+curve, and what a study's figures draw of its groups (:class:`GroupRuns`).
 
 Every function is pure and takes 1-D float arrays (a list converts); a sample is the figures of
 a group's runs, one per replicate (success rates in %, recoveries in the runs' unit). SciPy is
@@ -9,6 +9,7 @@ imported inside :func:`mann_whitney`, so importing this module loads NumPy only.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -16,6 +17,7 @@ import numpy as np
 
 from worker.fitness import Criterion
 from worker.operators import rank
+from worker.results import GenerationStats
 
 
 @dataclass(frozen=True)
@@ -151,3 +153,37 @@ def best_so_far(
         if best_index(*pair, criterion=criterion) == 0:
             out_success[g], out_recovery[g] = out_success[g - 1], out_recovery[g - 1]
     return out_success, out_recovery
+
+
+@dataclass(frozen=True, eq=False)
+class RunCurve:
+    """A run's best so far per recorded generation: ``generation`` (G,) ints from 0,
+    ``success_rate`` (G,) in %, ``mean_recovery`` (G,) in the run's unit."""
+
+    generation: np.ndarray
+    success_rate: np.ndarray
+    mean_recovery: np.ndarray
+
+    @classmethod
+    def of(cls, generations: Sequence[GenerationStats], criterion: Criterion | str) -> RunCurve:
+        """The curve of a run's recorded generations (in generation order) under its
+        criterion (:func:`best_so_far` of the generations' bests)."""
+        ordered = sorted(generations, key=lambda g: g.generation)
+        success, recovery = best_so_far(
+            [g.best_success_rate for g in ordered],
+            [g.best_mean_recovery for g in ordered],
+            criterion=criterion,
+        )
+        generation = np.array([g.generation for g in ordered], dtype=np.int64)
+        return cls(generation=generation, success_rate=success, mean_recovery=recovery)
+
+
+@dataclass(frozen=True, eq=False)
+class GroupRuns:
+    """One group of a study as its figures draw it: a label, its runs' curves, and its runs'
+    final figures (n,) (their best rule sets', in the runs' order)."""
+
+    label: str
+    curves: tuple[RunCurve, ...]
+    success_rate: np.ndarray
+    mean_recovery: np.ndarray

@@ -8,7 +8,8 @@ k in kN/m, step height and body position in metres, recovery in seconds (online)
 
 Modules, one per family of figures: :mod:`~worker.plots.maps` (stability map, ablation),
 :mod:`~worker.plots.curves` (step sweep, fitness per generation),
-:mod:`~worker.plots.trajectories` (α–k and body paths); :mod:`~worker.plots.common` holds the
+:mod:`~worker.plots.trajectories` (α–k and body paths), :mod:`~worker.plots.studies` (a
+study's runs by group); :mod:`~worker.plots.common` holds the
 size, colours and helpers they share.
 
 Importing this package loads no Matplotlib: :class:`PlotFormat` is declared here, the ``*_plot``
@@ -27,6 +28,7 @@ from typing import TYPE_CHECKING
 from sim.params import RecoveryUnit
 from worker.analyses import ANALYSES, AnalysisResult, StepSweepResult
 from worker.fitness import Criterion
+from worker.replicates import GroupRuns
 from worker.results import GenerationStats
 
 if TYPE_CHECKING:
@@ -46,6 +48,7 @@ if TYPE_CHECKING:
     )
     from worker.plots.curves import fitness_figure, step_sweep_figure, step_sweeps_figure
     from worker.plots.maps import ablation_figure, stability_map_figure
+    from worker.plots.studies import study_boxes_figure, study_curves_figure
     from worker.plots.trajectories import trajectory_figure
 
 
@@ -64,6 +67,7 @@ _DRAWING = {
     ),
     "worker.plots.curves": ("fitness_figure", "step_sweep_figure", "step_sweeps_figure"),
     "worker.plots.maps": ("ablation_figure", "stability_map_figure"),
+    "worker.plots.studies": ("study_boxes_figure", "study_curves_figure"),
     "worker.plots.trajectories": ("trajectory_figure",),
 }  # fmt: skip
 #: name -> the drawing module that defines it.
@@ -102,6 +106,9 @@ __all__ = [
     "step_sweep_figure",
     "step_sweeps_figure",
     "step_sweeps_plot",
+    "study_boxes_figure",
+    "study_curves_figure",
+    "study_plot",
     "trajectory_figure",
 ]
 
@@ -147,3 +154,24 @@ def step_sweeps_plot(
     from worker.plots.curves import step_sweeps_figure
 
     return render(step_sweeps_figure(labelled, title), fmt)
+
+
+def study_plot(
+    name: str,
+    groups: Sequence[GroupRuns],
+    *,
+    criterion: Criterion | str | None,
+    recovery_unit: RecoveryUnit | None,
+    title: str,
+    fmt: PlotFormat | str = PlotFormat.PNG,
+) -> bytes:
+    """A study's figure ``name`` (``curves``: :func:`study_curves_figure`, ``boxes``:
+    :func:`study_boxes_figure`) of ``groups``, rendered; ValueError for another name."""
+    from worker.plots.common import render
+    from worker.plots.studies import study_boxes_figure, study_curves_figure
+
+    builders = {"curves": study_curves_figure, "boxes": study_boxes_figure}
+    if name not in builders:
+        raise ValueError(f"unknown study figure {name!r}; expected one of {sorted(builders)}")
+    figure = builders[name](groups, criterion=criterion, recovery_unit=recovery_unit, title=title)
+    return render(figure, fmt)
