@@ -189,7 +189,7 @@ def test_submit_makes_a_job_per_variant(service_url: str, study_id: str) -> None
         settings = job["settings"]
         assert job["study_id"] == study_id and job["status"] == "succeeded"
         assert settings["seed"] == values["seed"]
-        assert settings["scenario"]["step_heights"] == values["scenario.step_heights"]
+        assert settings["scenario"].get("step_heights") == values["scenario.step_heights"]
         assert (settings["population"], settings["generations"], settings["mode"]) == (
             4, 2, "online"
         )  # fmt: skip

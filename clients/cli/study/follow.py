@@ -109,10 +109,9 @@ def follow(client: SlipevoClient, study_id: str, poll: float) -> StudyPublic:
         counts = ", ".join(f"{n} {s}" for s, n in study.counts.items() if n)
         typer.echo(f"error: study {study.id} {study.status} ({counts})", err=True)
         raise typer.Exit(API_ERROR)
-    Console(highlight=False).print(
+    typer.echo(
         f"study {study.id} succeeded: {study.variants} jobs, "
-        f"{study.progress.generation} generations (slipevo study summary {study.id})",
-        markup=False,
+        f"{study.progress.generation} generations (slipevo study summary {study.id})"
     )
     return study
 

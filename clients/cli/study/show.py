@@ -78,7 +78,7 @@ def status(
         return
     out = Console(highlight=False, width=TABLE_WIDTH)
     for line in describe(study):
-        out.print(line, markup=False)
+        out.print(line, markup=False, soft_wrap=True)
     out.print(jobs_table(study))
 
 
@@ -110,7 +110,7 @@ def list_studies(
         ),
     ] = None,
     offset: Annotated[int, typer.Option("--offset", min=0, help="Skip this many.")] = 0,
-    limit: Annotated[int, typer.Option("--limit", min=1, max=200, help="At most this many.")] = 50,
+    limit: Annotated[int, typer.Option("--limit", min=1, max=100, help="At most this many.")] = 20,
     url: UrlOption = DEFAULT_URL,
     token: TokenOption = None,
 ) -> None:

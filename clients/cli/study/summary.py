@@ -190,10 +190,11 @@ def summary(
     out = Console(highlight=False, width=TABLE_WIDTH)
     out.print(summary_table(result))
     if result.note:
-        out.print(f"note: {result.note}", markup=False)
+        out.print(f"note: {result.note}", markup=False, soft_wrap=True)
     line = best_line(result)
     if line is not None:
-        out.print(line + f"  (slipevo study best {result.study_id} -o best.json)", markup=False)
+        hint = f"  (slipevo study best {result.study_id} -o best.json)"
+        out.print(line + hint, markup=False, soft_wrap=True)
 
 
 def register(app: typer.Typer) -> None:
