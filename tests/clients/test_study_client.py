@@ -82,7 +82,7 @@ def test_study_and_studies(api: SlipevoClient, service_url: str, followed: Any) 
     assert api.study(final.id) == final
     raw = httpx.get(f"{service_url}/v1/studies/{final.id}").json()
     assert api.study(final.id).model_dump(mode="json") == raw
-    succeeded = api.studies(status="succeeded", limit=200)
+    succeeded = api.studies(status="succeeded", limit=100)
     assert final.id in [s.id for s in succeeded.data]
     assert all(s.status == StudyStatus.SUCCEEDED for s in succeeded.data)
     assert final.id not in [s.id for s in api.studies(status=StudyStatus.QUEUED).data]
@@ -95,7 +95,9 @@ def test_idempotent_submit(api: SlipevoClient, followed: Any) -> None:
     again = api.submit_study(final.request, idempotency_key="masses-1")
     assert again.id == final.id
     with pytest.raises(SlipevoError) as conflict:
-        api.submit_study({**final.request, "replicates": 3}, idempotency_key="masses-1")
+        api.submit_study(
+            {**final.request.model_dump(mode="json"), "replicates": 3}, idempotency_key="masses-1"
+        )
     assert conflict.value.status == 422 and "masses-1" in conflict.value.message
 
 
