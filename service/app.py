@@ -13,7 +13,17 @@ from contextlib import asynccontextmanager
 
 from fastapi import APIRouter, FastAPI
 
-from service.api import analyses, defaults, errors, genomes, health, jobs, plots, studies
+from service.api import (
+    analyses,
+    defaults,
+    errors,
+    genomes,
+    health,
+    jobs,
+    plots,
+    studies,
+    summaries,
+)
 from service.api.dashboard import include_dashboard
 from service.api.deps import TokenDep
 from service.api.health import WorkerProbe
@@ -61,6 +71,7 @@ def create_app(
     v1.include_router(plots.router)
     v1.include_router(analyses.router)
     v1.include_router(studies.router)
+    v1.include_router(summaries.router)
     v1.include_router(genomes.router)
     v1.include_router(defaults.router)
     app.include_router(v1)

@@ -19,12 +19,14 @@ from __future__ import annotations
 import csv
 import io
 import json
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
 import sim
-from service.records import BestSoFar, JobStatus
+from service.records import BestSoFar, Job, JobStatus
 from service.schemas.summaries import (
     BootstrapPublic,
     Comparison,
@@ -36,7 +38,15 @@ from service.schemas.summaries import (
 )
 from sim.params import RecoveryUnit
 from worker.fitness import Criterion
-from worker.replicates import best_index, bootstrap_difference, describe, mann_whitney
+from worker.replicates import (
+    GroupRuns,
+    RunCurve,
+    best_index,
+    bootstrap_difference,
+    describe,
+    mann_whitney,
+)
+from worker.results import GenerationStats
 
 #: The bootstrap of every summary: 10,000 resamples, seed 0, 95 % intervals.
 BOOTSTRAP = BootstrapPublic(resamples=10_000, seed=0, confidence=0.95)
@@ -63,6 +73,20 @@ class StudyRun:
     mode: sim.Mode
     criterion: Criterion
     best: BestSoFar | None
+
+    @classmethod
+    def of(cls, job: Job, index: int) -> StudyRun:
+        """The run of a stored job of a study (``index``: its variant's index, when the record
+        has none)."""
+        return cls(
+            index=job.variant_index if job.variant_index is not None else index,
+            job_id=job.id,
+            variant=job.variant or {},
+            status=job.status,
+            mode=sim.Mode(job.mode),
+            criterion=Criterion(job.criterion or Criterion.SUCCESS_RATE),
+            best=job.best,
+        )
 
     @property
     def finished_run(self) -> bool:
@@ -138,9 +162,7 @@ def summarise(
         group_public(g, None if g is base else base, bootstrap, replicate_over) for g in groups
     ]
     finished = [run for group in public for run in group.runs]
-    criteria = {g.criterion for g in groups}
-    criterion = criteria.pop() if len(criteria) == 1 else base.criterion
-    units = {g.recovery_unit for g in groups}
+    criterion = shared_criterion(groups) or base.criterion
     return StudySummaryPublic(
         study_id=study_id,
         complete=all(run.status.finished for run in runs),
@@ -150,10 +172,42 @@ def summarise(
         replicate_over=replicate_over,
         reference=reference,
         bootstrap=bootstrap,
-        recovery_unit=units.pop() if len(units) == 1 else None,
+        recovery_unit=shared_unit(groups),
         groups=public,
         best=best_run(finished, criterion),
     )
+
+
+def shared_criterion(groups: Sequence[Group]) -> Criterion | None:
+    """The criterion of every group, None when they differ."""
+    criteria = {group.criterion for group in groups}
+    return criteria.pop() if len(criteria) == 1 else None
+
+
+def shared_unit(groups: Sequence[Group]) -> RecoveryUnit | None:
+    """The recovery unit of every group, None when they differ."""
+    units = {group.recovery_unit for group in groups}
+    return units.pop() if len(units) == 1 else None
+
+
+def figure_groups(
+    groups: Sequence[Group], generations_of: Callable[[str], Sequence[GenerationStats]]
+) -> list[GroupRuns]:
+    """What a study's figures draw of its groups: each finished run's best-so-far curve (its
+    recorded generations, ``generations_of(job_id)``) and final figures, in variant order."""
+    drawn = []
+    for group in groups:
+        runs = group.finished
+        curves = tuple(RunCurve.of(generations_of(run.job_id), run.criterion) for run in runs)
+        drawn.append(
+            GroupRuns(
+                label=group_label(group.values),
+                curves=curves,
+                success_rate=np.array(group.figures("success_rate")),
+                mean_recovery=np.array(group.figures("mean_recovery")),
+            )
+        )
+    return drawn
 
 
 def note(runs: Sequence[StudyRun]) -> str | None:

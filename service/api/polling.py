@@ -96,14 +96,16 @@ class Renderings:
             return found
         with self._lock:
             key_lock = self._key_locks.setdefault(key, threading.Lock())
-        with key_lock:
-            found = self.cached(key, version)
-            if found is None:
-                content = render()
-                found = Rendered(version, content, etag_of(content))
-                self._store(key, found)
-        with self._lock:
-            self._key_locks.pop(key, None)
+        try:
+            with key_lock:
+                found = self.cached(key, version)
+                if found is None:
+                    content = render()
+                    found = Rendered(version, content, etag_of(content))
+                    self._store(key, found)
+        finally:  # a render that raises (e.g. a 422 of its input) leaves no lock behind
+            with self._lock:
+                self._key_locks.pop(key, None)
         return found
 
     def cached(self, key: Hashable, version: Hashable) -> Rendered | None:
