@@ -1,5 +1,5 @@
-"""Light processes: the client, the CLI's help and the API load neither Numba, Ray nor
-Matplotlib (issue 21 point 1).
+"""Light processes: the client, the CLI's help and the API load neither Numba, Ray, Matplotlib
+nor SciPy (issue 21 point 1).
 
 Each entry point runs in a fresh interpreter (the test process itself has loaded everything),
 which prints the heavy modules it ended up with. The processes that evaluate load the kernel
@@ -18,7 +18,7 @@ from live_service import TINY_JOB
 from subprocesses import upgraded
 
 #: The modules a light process must not load.
-HEAVY = ("numba", "ray", "matplotlib")
+HEAVY = ("numba", "ray", "matplotlib", "scipy")
 
 
 def heavy_modules(code: str, heavy: tuple[str, ...] = HEAVY) -> list[str]:
@@ -55,6 +55,7 @@ def cli_help(*args: str) -> str:
         "from clients.client import SlipevoClient",
         "import sim, sim.params, sim.settings, sim.genome, sim.problem",
         "import worker.settings, worker.budget, worker.analyses, worker.plots, worker.results",
+        "import worker.replicates, service.summaries, service.api.summaries",
     ],
 )
 def test_imports_are_light(code: str) -> None:
@@ -117,4 +118,4 @@ def test_the_check_sees_what_an_evaluating_process_loads() -> None:
         "grid = sim.Grid(sim.Axis(60, 70, 2), sim.Axis(2e4, 3e4, 2))\n"
         "sim.evaluate(None, 'online', grid=grid, scenario=sim.Scenario(t_max=1.0))\n"
     )
-    assert heavy_modules(code) == ["numba"]
+    assert heavy_modules(code) == ["numba", "scipy"]  # Numba loads SciPy (its LAPACK bindings)
