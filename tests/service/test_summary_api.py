@@ -186,6 +186,9 @@ def check_plots(client: TestClient, study_id: str) -> None:
         assert svg.status_code == 200 and svg.headers["content-type"] == "image/svg+xml"
         assert ET.fromstring(svg.content).tag == "{http://www.w3.org/2000/svg}svg"
         assert b"mean recovery (episodes)" in svg.content
+        for mass in MASSES:  # every group drawn (SVG keeps each text as a comment)
+            label = f"body.mass={mass}" + (" (median of 3)" if name == "curves" else "")
+            assert label.encode() in svg.content
     assert client.get(f"/v1/studies/{study_id}/plots/violin").status_code == 422
     assert client.get(f"/v1/studies/{study_id}/plots/curves?format=jpeg").status_code == 422
 

@@ -141,9 +141,14 @@ def study_boxes_figure(
     for ax, name in zip(axes, FIGURES, strict=True):
         filled = [(p, group) for p, group in zip(positions, groups, strict=True)
                   if len(getattr(group, name))]  # fmt: skip
-        boxes = ax.boxplot([getattr(group, name) for _, group in filled],
-                           positions=[p for p, _ in filled], widths=0.5, patch_artist=True,
-                           showfliers=False, medianprops={"color": "black", "gid": "median"})  # fmt: skip
+        boxes = ax.boxplot(
+            [getattr(group, name) for _, group in filled],
+            positions=[p for p, _ in filled],
+            widths=0.5,
+            patch_artist=True,
+            showfliers=False,
+            medianprops={"color": "black", "gid": "median"},
+        )
         for patch, (p, _) in zip(boxes["boxes"], filled, strict=True):
             patch.set_facecolor((*colors[p][:3], 0.3))
             patch.set_edgecolor(colors[p])
