@@ -106,9 +106,9 @@ def variable_paths() -> frozenset[str]:
     return frozenset(found - FIXED)
 
 
-def axes(study: StudyCreate) -> list[tuple[str, list[Any]]]:
-    """The study's axes in order, slowest first: ``vary``'s, then the replicate axis."""
-    found = list(study.vary.items())
+def axes(study: StudyCreate, factorial: dict[str, list[Any]]) -> list[tuple[str, list[Any]]]:
+    """A factorial's axes in order, slowest first: its own, then the replicate axis."""
+    found = list(factorial.items())
     if study.replicates is not None:
         first = study.base.to_settings().seed
         found.append((SEED, [first + r for r in range(study.replicates)]))
@@ -116,15 +116,19 @@ def axes(study: StudyCreate) -> list[tuple[str, list[Any]]]:
 
 
 def variant_count(study: StudyCreate) -> int:
-    """How many jobs the study makes (the product of its axes' lengths)."""
-    return math.prod(len(values) for _, values in axes(study))
+    """How many jobs the study makes (each factorial's product of its axes' lengths, summed)."""
+    return sum(
+        math.prod(len(values) for _, values in axes(study, factorial))
+        for factorial in study.factorials()
+    )
 
 
 def check_request(study: StudyCreate) -> list[Refusal]:
     """What is wrong with the request as a whole (before any variant is built)."""
     refusals: list[Refusal] = []
     known = variable_paths()
-    for path in study.vary:
+    factorials = study.factorials()
+    for path in dict.fromkeys(path for factorial in factorials for path in factorial):
         if path in FIXED:
             refusals.append(
                 Refusal(("body", "vary", path), f"{path} cannot vary: a study names its jobs")
@@ -137,18 +141,19 @@ def check_request(study: StudyCreate) -> list[Refusal]:
                     "(seed, body.mass, scenario.step_heights, grid.angles.count, …)",
                 )
             )
-    if study.replicates is not None and SEED in study.vary:
+    if study.replicates is not None and any(SEED in factorial for factorial in factorials):
         refusals.append(
             Refusal(
                 ("body", "replicates"),
                 "replicates varies seed: give seed in vary or replicates, not both",
             )
         )
-    if study.replicate_over != SEED and study.replicate_over not in study.vary:
+    if study.replicate_over != SEED and any(study.replicate_over not in f for f in factorials):
         refusals.append(
             Refusal(
                 ("body", "replicate_over"),
-                f"replicate_over names {study.replicate_over!r}, which vary does not vary",
+                f"replicate_over names {study.replicate_over!r}, which vary does not vary"
+                + ("" if isinstance(study.vary, dict) else " in each of its objects"),
             )
         )
     if study.replicates is not None and study.replicate_over != SEED:
@@ -194,6 +199,7 @@ def expand(study: StudyCreate, limits: Limits) -> list[Variant]:
             refusals.extend(refused.refusals)
             if len(refusals) >= MAX_REFUSALS:
                 break
+    refusals.extend(_duplicates(variants))
     if refusals:
         raise StudyRefusedError(refusals[:MAX_REFUSALS])
     total = sum(v.budget.lane_steps for v in variants)
@@ -215,10 +221,34 @@ def expand(study: StudyCreate, limits: Limits) -> list[Variant]:
 
 
 def combinations(study: StudyCreate) -> Iterator[dict[str, Any]]:
-    """Every variant's values (path → value), in the study's order: the first axis slowest."""
-    names = [path for path, _ in axes(study)]
-    for values in itertools.product(*(values for _, values in axes(study))):
-        yield dict(zip(names, values, strict=True))
+    """Every variant's values (path → value), in the study's order: factorial after factorial,
+    in each the first axis slowest."""
+    for factorial in study.factorials():
+        names = [path for path, _ in axes(study, factorial)]
+        for values in itertools.product(*(values for _, values in axes(study, factorial))):
+            yield dict(zip(names, values, strict=True))
+
+
+def _duplicates(variants: Sequence[Variant]) -> list[Refusal]:
+    """A refusal for each variant whose request an earlier one already makes (the union of
+    a list of factorials may repeat one)."""
+    first: dict[str, int] = {}
+    refusals = []
+    for v in variants:
+        request = json.dumps(v.request.model_dump(mode="json"), sort_keys=True)
+        if request in first:
+            label = f"variant {v.index} ({values_text(v.values)})"
+            refusals.append(
+                Refusal(
+                    ("body", "vary", v.index),
+                    f"{label}: the same job request as variant {first[request]}: a study runs "
+                    "each request once",
+                    ctx={"variant": v.index, "duplicates": first[request]},
+                )
+            )
+        else:
+            first[request] = v.index
+    return refusals
 
 
 def variant(

@@ -22,6 +22,9 @@ from pydantic import (
     Field,
     SerializationInfo,
     SerializerFunctionWrapHandler,
+    TypeAdapter,
+    ValidatorFunctionWrapHandler,
+    WrapValidator,
     field_serializer,
 )
 
@@ -48,6 +51,21 @@ StudyName = Annotated[Line, Field(min_length=1, max_length=MAX_STUDY_NAME)]
 #: (No text pattern: a key of ``vary`` names a known field or is refused as unknown.)
 Path = Annotated[str, Field(min_length=1, max_length=MAX_PATH)]
 Values = Annotated[list[VariantValue], Field(min_length=1)]
+#: One factorial of ``vary``: paths → the values each takes.
+Factorial = dict[Path, Values]
+Factorials = Annotated[list[Factorial], Field(min_length=1)]
+_FACTORIAL: TypeAdapter[Factorial] = TypeAdapter(Factorial, config=STRICT)
+_FACTORIALS: TypeAdapter[list[Factorial]] = TypeAdapter(Factorials, config=STRICT)
+
+
+def _one_or_a_list(value: Any, handler: ValidatorFunctionWrapHandler) -> Any:
+    """``vary`` as one factorial (an object) or a list of them; a bad value's error located in
+    it as it is, without the names of the union's members."""
+    return (_FACTORIALS if isinstance(value, list) else _FACTORIAL).validate_python(value)
+
+
+#: ``vary``: one factorial, or a list of them (their union).
+Vary = Annotated[Factorial | Factorials, WrapValidator(_one_or_a_list)]
 
 
 class StudyCreate(BaseModel):
@@ -55,19 +73,24 @@ class StudyCreate(BaseModel):
 
     Order of the variants: ``vary``'s keys in the request's order, the first key slowest; the
     replicate axis of ``replicates`` is the last, fastest-varying key. Variant index 0-based.
+    ``vary`` may be a list of such objects: the union of their factorials, each in that order
+    (``replicates`` the last axis of each), one after the other; a job's variant holds the
+    paths of its own object.
     """
 
     model_config = ConfigDict(**STRICT)
 
     name: StudyName = Field(description="the study's name; its jobs are named 'NAME #INDEX'")
     base: JobCreate = Field(description="the job request every variant starts from")
-    vary: dict[Path, Values] = Field(
+    vary: Vary = Field(
         default_factory=dict,
         description=(
             "dotted paths of a job request's fields (seed, criterion, body.mass, "
             "scenario.step_heights, grid.angles.count, …: every field that holds a value, "
             "but name) → the values each takes (a non-empty list; a list-valued field varies "
-            "over a list of lists). The study is the full factorial, the first key slowest"
+            "over a list of lists). The study is the full factorial, the first key slowest. "
+            "Or a non-empty list of such objects: the union of their factorials, in order "
+            "(their keys may differ; no two variants the same request)"
         ),
     )
     replicates: Annotated[Int, Field(ge=1, le=MAX_REPLICATES)] | None = Field(
@@ -84,6 +107,10 @@ class StudyCreate(BaseModel):
             "(seed by default)"
         ),
     )
+
+    def factorials(self) -> list[Factorial]:
+        """``vary`` as a list of factorials (an object is one), in order."""
+        return [self.vary] if isinstance(self.vary, dict) else list(self.vary)
 
     def normalised(self) -> dict[str, Any]:
         """The request as stored (a study's ``request``): ``base`` as submitted (unset fields
