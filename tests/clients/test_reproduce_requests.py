@@ -20,12 +20,17 @@ from clients.reproduce.requests import (
     study_request,
 )
 from clients.reproduce.robustness import rough_specs
+from service.api.studies import limits
 from service.schemas.analyses import AnalysisCreate
 from service.schemas.jobs import JobCreate
 from service.schemas.studies import StudyCreate
+from service.settings import ServiceSettings
+from service.studies import expand as expand_study
 from worker.analyses import AnalysisKind, AnalysisSpec
 from worker.settings import EvolutionSettings
 
+#: A service's default limits (the paper's protocol fits them).
+LIMITS = limits(ServiceSettings())
 GENOME = (1.0, 0.0, 1.0, 0.5, 0.2, 0.0, 1.0, 0.0, 0.4, 0.3)
 
 
@@ -33,7 +38,8 @@ GENOME = (1.0, 0.0, 1.0, 0.5, 0.2, 0.0, 1.0, 0.0, 0.4, 0.3)
 def test_the_protocol_is_one_study_of_two_factorials(config: Any) -> None:
     specs = run_specs(config) + rough_specs(config)
     study = study_request("protocol", [spec.settings for spec in specs])
-    StudyCreate.model_validate(study)  # the service's schema takes it
+    served = expand_study(StudyCreate.model_validate(study), LIMITS)  # the service's expansion
+    assert [v.settings for v in served] == [spec.settings for spec in specs]
     flat, rough = study["vary"]
     assert flat["mode"] == ["offline", "online"]
     assert flat["criterion"] == ["success_rate", "recovery_time"]
