@@ -117,41 +117,69 @@ def _counts(url: str) -> tuple[int, int]:
     return jobs, analyses
 
 
-def test_the_protocol_through_the_service_writes_the_local_results(
-    service: str, local: dict[str, Any], config_file: Path, tmp_path: Path
-) -> None:
-    out = tmp_path / "service"
+@pytest.fixture(scope="module")
+def remote(
+    service: str, config_file: Path, tmp_path_factory: pytest.TempPathFactory
+) -> tuple[Path, dict[str, Any]]:
+    """``slipevo reproduce --url`` of the tiny setting: its results folder and results.json."""
+    out = tmp_path_factory.mktemp("remote")
     start = time.perf_counter()
-    remote = _reproduce(config_file, out, "--url", service)
-    took = time.perf_counter() - start
-    _same(local, remote)
-    assert remote["workers"] == f"service {service}"
-    assert all(run["generations_run"] == TINY.generations for run in remote["runs"])
+    saved = _reproduce(config_file, out, "--url", service)
+    print(f"\nreproduce --url took {time.perf_counter() - start:.1f} s")
+    return out, saved
+
+
+def test_the_protocol_through_the_service_writes_the_local_results(
+    service: str, local: dict[str, Any], remote: tuple[Path, dict[str, Any]]
+) -> None:
+    out, results = remote
+    _same(local, results)
+    assert results["workers"] == f"service {service}"
+    assert all(run["generations_run"] == TINY.generations for run in results["runs"])
     # the report is the local one but for when, where and how long
-    assert make_report(
-        Reproduction.model_validate({**remote, **{k: local[k] for k in VOLATILE}})
-    ) == make_report(Reproduction.model_validate(local))
-    assert (out / "REPRODUCTION.md").read_text() == make_report(Reproduction.model_validate(remote))
+    timed = {k: local[k] for k in VOLATILE}
+    assert make_report(Reproduction.model_validate({**results, **timed})) == make_report(
+        Reproduction.model_validate(local)
+    )
+    assert (out / "REPRODUCTION.md").read_text() == make_report(
+        Reproduction.model_validate(results)
+    )
+    for run in results["runs"]:
+        best = json.loads((out / "runs" / f"{run['name']}.best.json").read_text())
+        assert best == run["best"]
+
+
+def test_the_runs_are_one_study_taken_by_both_workers(
+    service: str, remote: tuple[Path, dict[str, Any]]
+) -> None:
+    out, results = remote
     record = json.loads((out / "runs" / "study.json").read_text())
     study = httpx.get(f"{service}/v1/studies/{record['study_id']}").json()
-    assert study["status"] == "succeeded" and len(study["jobs"]) == len(remote["runs"])
-    assert isinstance(study["request"]["vary"], list) and len(study["request"]["vary"]) == 2
+    assert study["status"] == "succeeded" and len(study["jobs"]) == len(results["runs"])
+    assert record["jobs"] == {
+        r["name"]: j["job_id"] for r, j in zip(results["runs"], study["jobs"], strict=True)
+    }
+    flat, rough = study["request"]["vary"]  # mode × criterion, then the terrain-set run
+    assert flat == {"mode": ["offline", "online"], "criterion": ["success_rate", "recovery_time"]}
+    assert rough["scenario.step_heights"] == [list(TINY.terrain or ())]
     workers = set()
     for job in study["jobs"]:
         attempts = httpx.get(f"{service}/v1/jobs/{job['job_id']}").json()["attempts"]
         workers |= {a["worker_id"] for a in attempts}
-    assert len(workers) == 2, workers  # both job workers took the study's runs
-    for run in remote["runs"]:
-        best = json.loads((out / "runs" / f"{run['name']}.best.json").read_text())
-        assert best == run["best"]
-    print(f"reproduce --url took {took:.1f} s")
+    assert len(workers) == 2, workers
 
-    # again: the same study (and analyses) found and followed, nothing queued
+
+def test_a_second_invocation_follows_the_same_study_and_queues_nothing(
+    service: str, remote: tuple[Path, dict[str, Any]], config_file: Path, tmp_path: Path
+) -> None:
+    out, results = remote
     before = _counts(service)
-    again = _reproduce(config_file, tmp_path / "again", "--url", service)
+    again = _reproduce(config_file, tmp_path, "--url", service)
     assert _counts(service) == before
-    assert json.loads((tmp_path / "again" / "runs" / "study.json").read_text()) == record
-    _same(remote, again)
+    assert (tmp_path / "runs" / "study.json").read_text() == (
+        out / "runs" / "study.json"
+    ).read_text()
+    _same(results, again)
     assert all(run["generations_run"] == 0 for run in again["runs"])
 
 
