@@ -28,9 +28,9 @@ from clients.client import SlipevoClient
 from clients.reproduce.executors import Analyse, service_label
 from clients.reproduce.requests import analysis_request, fingerprint, study_request
 from clients.reproduce.runs import Log, RunOutcome, RunSpec, write_best
-from service.records import JobStatus
+from service.records import JobStatus, StudyStatus
 from service.schemas.jobs import JobPublic
-from service.schemas.studies import StudyPublic, StudyStatus
+from service.schemas.studies import StudyPublic
 from worker.analyses import AnalysisResult, AnalysisSpec
 from worker.results import BestRuleSet, GenerationStats
 from worker.settings import EvolutionSettings
