@@ -35,7 +35,7 @@ from pydantic import BaseModel
 from pydantic_core import to_jsonable_python
 
 from clients.defaults import DEFAULT_URL, WAIT_SECONDS
-from service.records import JobStatus
+from service.records import JobStatus, StudyStatus
 from service.schemas.analyses import AnalysesPublic, AnalysisCreate, AnalysisPublic
 from service.schemas.common import MAX_WAIT_SECONDS
 from service.schemas.genomes import GenomesPublic
@@ -47,7 +47,7 @@ from service.schemas.jobs import (
     JobPublic,
     JobsPublic,
 )
-from service.schemas.studies import StudiesPublic, StudyCreate, StudyPublic, StudyStatus
+from service.schemas.studies import StudiesPublic, StudyCreate, StudyPublic
 from service.schemas.summaries import StudyPlot, StudySummaryPublic, SummaryFormat
 from worker.plots import PlotFormat
 

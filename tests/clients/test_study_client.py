@@ -9,9 +9,9 @@ import pytest
 from live_service import TINY_JOB
 
 from clients.client import SlipevoClient, SlipevoError
-from service.records import JobStatus
+from service.records import JobStatus, StudyStatus
 from service.schemas.jobs import JobCreate
-from service.schemas.studies import StudyCreate, StudyPublic, StudyStatus
+from service.schemas.studies import StudyCreate, StudyPublic
 from service.schemas.summaries import StudySummaryPublic
 
 pytestmark = pytest.mark.slow

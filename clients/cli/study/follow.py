@@ -101,7 +101,7 @@ class StudyProgress:
 
 def follow(client: SlipevoClient, study_id: str, poll: float) -> StudyPublic:
     """Watch the study until it finishes; report its end; exit 1 unless every job succeeded."""
-    from service.schemas.studies import StudyStatus
+    from service.records import StudyStatus
 
     with StudyProgress() as view:
         study = client.wait_study(study_id, on_change=view.show, poll=poll)
