@@ -11,10 +11,10 @@ its final best rule set. Success rates in % of the starts, recoveries in ``recov
 from __future__ import annotations
 
 from enum import StrEnum
-from typing import Any
 
 from pydantic import BaseModel, Field
 
+from service.schemas.jobs import VariantValue
 from sim.params import RecoveryUnit
 from worker.fitness import Criterion
 
@@ -40,7 +40,9 @@ class RunPublic(BaseModel):
     job_id: str
     index: int = Field(description="the variant's 0-based index in the study")
     group: int = Field(description="the index of the run's group")
-    replicate: Any = Field(description="its value of the replicate axis (null if not varied)")
+    replicate: VariantValue = Field(
+        description="its value of the replicate axis (null if not varied)"
+    )
     success_rate: float = Field(description="% of the starts, of its best rule set")
     mean_recovery: float = Field(description="of its best rule set, in the group's unit")
     generation: int = Field(description="the generation its best was found in")
@@ -86,7 +88,7 @@ class GroupPublic(BaseModel):
     """One group: the variants that differ only in the replicate axis, and their runs."""
 
     index: int = Field(description="0-based, in the order of the groups' first variants")
-    values: dict[str, Any] = Field(
+    values: dict[str, VariantValue] = Field(
         description="its varied paths' values, the replicate axis left out"
     )
     n: int = Field(description="runs finished (succeeded)")

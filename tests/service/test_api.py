@@ -82,6 +82,8 @@ def test_openapi_lists_every_endpoint(client: TestClient) -> None:
         "/v1/studies",
         "/v1/studies/{study_id}",
         "/v1/studies/{study_id}/cancel",
+        "/v1/studies/{study_id}/summary",
+        "/v1/studies/{study_id}/plots/{name}",
         "/v1/genomes",
         "/v1/defaults",
         "/healthz",
