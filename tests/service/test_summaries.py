@@ -6,6 +6,8 @@ from __future__ import annotations
 import csv
 import io
 import json
+import re
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -219,3 +221,18 @@ def test_csv_one_row_per_group() -> None:
     assert float(heavy["success_rate_ci_high"]) == versus.success_rate.ci_high
     assert (heavy["best_job_id"], heavy["n"], heavy["n_reference"]) == ("job5", "3", "3")
     assert reference["success_rate_difference"] == "" and reference["n_reference"] == ""
+
+
+def test_the_readme_names_every_csv_column() -> None:
+    readme = (Path(__file__).parents[2] / "README.md").read_text()
+    section = readme[readme.index("**A study's summary**") :]
+    section = " ".join(section[: section.index("```")].split())  # the paragraph, one line
+    per_figure = {s for found in re.findall(r"`FIGURE_([a-z_|]+)`", section)
+                  for s in found.split("|")}  # fmt: skip
+    for column in CSV_COLUMNS:
+        figure = next((f for f in ("success_rate", "mean_recovery") if column.startswith(f"{f}_")),
+                      None)  # fmt: skip
+        if figure is None:
+            assert f"`{column}`" in section, column
+        else:
+            assert column.removeprefix(f"{figure}_") in per_figure, column
