@@ -42,7 +42,7 @@ from worker.replicates import (
     GroupRuns,
     RunCurve,
     best_index,
-    bootstrap_difference,
+    bootstrap_differences,
     describe,
     mann_whitney,
 )
@@ -274,45 +274,49 @@ def best_run(runs: Sequence[RunPublic], criterion: Criterion) -> RunPublic | Non
 
 
 def versus(group: Group, reference: Group, bootstrap: BootstrapPublic) -> VersusReference:
-    """The group's two figures against the reference's (recoveries only in the same unit)."""
-    same_unit = group.recovery_unit == reference.recovery_unit
+    """The group's two figures against the reference's (recoveries only in the same unit),
+    the bootstrap's resample indices drawn once for both."""
+    names = FIGURES if group.recovery_unit == reference.recovery_unit else FIGURES[:1]
+    found = comparisons(
+        [group.figures(name) for name in names],
+        [reference.figures(name) for name in names],
+        bootstrap,
+    )
     return VersusReference(
-        success_rate=comparison(
-            group.figures("success_rate"), reference.figures("success_rate"), bootstrap
-        ),
-        mean_recovery=comparison(
-            group.figures("mean_recovery"), reference.figures("mean_recovery"), bootstrap
-        )
-        if same_unit
-        else None,
+        success_rate=found[0], mean_recovery=found[1] if len(found) > 1 else None
     )
 
 
-def comparison(
-    values: Sequence[float], reference: Sequence[float], bootstrap: BootstrapPublic
-) -> Comparison:
-    """The difference of means with its bootstrap interval and the Mann–Whitney p; null
-    figures when either side has no value."""
-    n, n_reference = len(values), len(reference)
+def comparisons(
+    values: Sequence[Sequence[float]],
+    references: Sequence[Sequence[float]],
+    bootstrap: BootstrapPublic,
+) -> list[Comparison]:
+    """Per figure of the same two groups of runs, the difference of means with its bootstrap
+    interval and the Mann–Whitney p; null figures when either group has no run."""
+    n, n_reference = len(values[0]), len(references[0])
     if n == 0 or n_reference == 0:
-        return Comparison(difference=None, ci_low=None, ci_high=None, p_value=None, n=n,
-                          n_reference=n_reference)  # fmt: skip
-    interval = bootstrap_difference(
+        empty = Comparison(difference=None, ci_low=None, ci_high=None, p_value=None, n=n,
+                           n_reference=n_reference)  # fmt: skip
+        return [empty] * len(values)
+    intervals = bootstrap_differences(
         values,
-        reference,
+        references,
         resamples=bootstrap.resamples,
         seed=bootstrap.seed,
         confidence=bootstrap.confidence,
     )
-    test = mann_whitney(values, reference)
-    return Comparison(
-        difference=interval.difference,
-        ci_low=interval.ci_low,
-        ci_high=interval.ci_high,
-        p_value=test.p_value,
-        n=n,
-        n_reference=n_reference,
-    )
+    return [
+        Comparison(
+            difference=interval.difference,
+            ci_low=interval.ci_low,
+            ci_high=interval.ci_high,
+            p_value=mann_whitney(figure, reference).p_value,
+            n=n,
+            n_reference=n_reference,
+        )
+        for interval, figure, reference in zip(intervals, values, references, strict=True)
+    ]
 
 
 #: The described statistics, as :class:`Described` names them.

@@ -80,6 +80,10 @@ def describe(values: Any) -> Described:
     )
 
 
+#: How many indices a bootstrap draws at a time (its memory: 8 bytes each, and as many values).
+BOOTSTRAP_CHUNK = 1 << 20
+
+
 def bootstrap_difference(
     values: Any, reference: Any, *, resamples: int, seed: int, confidence: float = 0.95
 ) -> Difference:
@@ -89,26 +93,62 @@ def bootstrap_difference(
     (1 + confidence)/2 quantiles of those differences (NumPy's linear interpolation).
 
     Draws: ``numpy.random.default_rng(seed)`` first draws every resample of ``values`` (indices,
-    shape (resamples, n)), then every resample of ``reference`` (resamples, n_reference), so
-    the interval is a function of the two samples and ``seed``. ValueError for an empty sample,
-    resamples < 1 or a confidence outside (0, 1).
+    shape (resamples, n), row by row), then every resample of ``reference`` (resamples,
+    n_reference), so the interval is a function of the two samples and ``seed``. ValueError for
+    an empty sample, resamples < 1 or a confidence outside (0, 1).
     """
-    a, b = sample(values), sample(reference)
-    if len(a) == 0 or len(b) == 0:
+    (found,) = bootstrap_differences(
+        [values], [reference], resamples=resamples, seed=seed, confidence=confidence
+    )
+    return found
+
+
+def bootstrap_differences(
+    values: Sequence[Any],
+    references: Sequence[Any],
+    *,
+    resamples: int,
+    seed: int,
+    confidence: float = 0.95,
+) -> list[Difference]:
+    """:func:`bootstrap_difference` of each pair ``values[k]``, ``references[k]``: several
+    figures of the same two groups of runs (each ``values[k]`` of one length n, each
+    ``references[k]`` of one length n_reference). One draw of the resample indices serves
+    every pair, so each result equals :func:`bootstrap_difference` of its pair with ``seed``,
+    at the cost of one. The indices are drawn :data:`BOOTSTRAP_CHUNK` at a time (the same
+    stream as one draw), so memory stays bounded for large samples."""
+    a = np.stack([sample(v) for v in values])  # (F, n)
+    b = np.stack([sample(r) for r in references])  # (F, n_reference)
+    if a.shape[0] != b.shape[0]:
+        raise ValueError(f"{a.shape[0]} figures against {b.shape[0]} references")
+    if a.shape[1] == 0 or b.shape[1] == 0:
         raise ValueError("both samples need at least one value")
     if resamples < 1:
         raise ValueError(f"resamples must be at least 1, got {resamples}")
     if not 0.0 < confidence < 1.0:
         raise ValueError(f"confidence must be in (0, 1), got {confidence}")
     rng = np.random.default_rng(seed)
-    picks_a = rng.integers(0, len(a), size=(resamples, len(a)))
-    picks_b = rng.integers(0, len(b), size=(resamples, len(b)))
-    differences = a[picks_a].mean(axis=1) - b[picks_b].mean(axis=1)
+    differences = _resampled_means(rng, a, resamples) - _resampled_means(rng, b, resamples)
     tail = (1.0 - confidence) / 2.0
-    low, high = np.quantile(differences, [tail, 1.0 - tail])
-    return Difference(
-        difference=float(np.mean(a) - np.mean(b)), ci_low=float(low), ci_high=float(high)
-    )
+    low, high = np.quantile(differences, [tail, 1.0 - tail], axis=1)  # each (F,)
+    means = a.mean(axis=1) - b.mean(axis=1)
+    return [
+        Difference(difference=float(d), ci_low=float(lo), ci_high=float(hi))
+        for d, lo, hi in zip(means, low, high, strict=True)
+    ]
+
+
+def _resampled_means(rng: np.random.Generator, figures: np.ndarray, resamples: int) -> np.ndarray:
+    """The means of ``resamples`` resamples (with replacement, one set of indices for every
+    row) of each row of ``figures`` (F, n): shape (F, resamples)."""
+    n = figures.shape[1]
+    rows = max(1, BOOTSTRAP_CHUNK // n)
+    means = np.empty((figures.shape[0], resamples))
+    for start in range(0, resamples, rows):
+        stop = min(start + rows, resamples)
+        picks = rng.integers(0, n, size=(stop - start, n))
+        means[:, start:stop] = figures[:, picks].mean(axis=2)
+    return means
 
 
 def mann_whitney(values: Any, reference: Any) -> MannWhitney:

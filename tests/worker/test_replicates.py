@@ -9,10 +9,12 @@ import numpy as np
 import pytest
 from scipy import stats
 
+from worker import replicates
 from worker.replicates import (
     best_index,
     best_so_far,
     bootstrap_difference,
+    bootstrap_differences,
     describe,
     mann_whitney,
 )
@@ -197,3 +199,32 @@ def test_best_so_far_keeps_the_incumbent() -> None:
     assert recovery.tolist() == [3.0, 3.0, 4.0, 2.0]
     success, recovery = best_so_far([50.0, 40.0, 75.0], [3.0, 1.0, 4.0], criterion="recovery_time")
     assert (success.tolist(), recovery.tolist()) == ([50.0, 40.0, 40.0], [3.0, 1.0, 1.0])
+
+
+def test_several_figures_share_one_draw_and_equal_each_alone() -> None:
+    rng = np.random.default_rng(4)
+    success, recovery = rng.normal(60, 10, size=(2, 5))
+    ref_success, ref_recovery = rng.normal(55, 10, size=(2, 7))
+    both = bootstrap_differences(
+        [success, recovery], [ref_success, ref_recovery], resamples=3000, seed=9
+    )
+    alone = [
+        bootstrap_difference(success, ref_success, resamples=3000, seed=9),
+        bootstrap_difference(recovery, ref_recovery, resamples=3000, seed=9),
+    ]
+    assert both == alone
+    with pytest.raises(ValueError, match="figures"):
+        bootstrap_differences([success], [ref_success, ref_recovery], resamples=10, seed=0)
+
+
+def test_drawing_in_chunks_is_the_same_stream(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Large samples draw their indices a chunk at a time: the interval is the one drawn in
+    one go (the loop re-computation)."""
+    a = np.random.default_rng(5).normal(0.0, 1.0, size=13)
+    b = np.random.default_rng(6).normal(0.5, 1.0, size=11)
+    whole = bootstrap_difference(a, b, resamples=1000, seed=2)
+    monkeypatch.setattr(replicates, "BOOTSTRAP_CHUNK", 50)  # 3 or 4 resamples a chunk
+    chunked = bootstrap_difference(a, b, resamples=1000, seed=2)
+    assert chunked == whole
+    low, high = loop_bootstrap(a, b, resamples=1000, seed=2, confidence=0.95)
+    assert (chunked.ci_low, chunked.ci_high) == pytest.approx((low, high), abs=1e-12)
