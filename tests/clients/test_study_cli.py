@@ -35,7 +35,7 @@ BASE_OPTIONS = [
     "--t-max", "5",
 ]  # fmt: skip
 #: The options of ``study submit`` that differ from ``submit``'s of the same name, and its own.
-STUDY_OWN = {"name", "mode", "priority", "idempotency_key", "wait"}
+STUDY_OWN = {"name", "mode", "priority", "idempotency_key", "wait", "poll"}
 STUDY_ADDED = ["vary", "replicates", "replicate_over"]
 
 
@@ -176,6 +176,7 @@ def study_id(waited: tuple[str, subprocess.CompletedProcess[str]]) -> str:
     return waited[0]
 
 
+@pytest.mark.slow
 def test_submit_makes_a_job_per_variant(service_url: str, study_id: str) -> None:
     """Checked on the API's job list filtered by study: the factorial of --vary (first
     slowest) × the replicate seeds from --seed (fastest), each job the base with its values."""
@@ -197,6 +198,7 @@ def test_submit_makes_a_job_per_variant(service_url: str, study_id: str) -> None
         assert settings["scenario"]["t_max"] == 5
 
 
+@pytest.mark.slow
 def test_submit_wait_follows_to_the_end(
     service_url: str, waited: tuple[str, subprocess.CompletedProcess[str]]
 ) -> None:
@@ -216,6 +218,7 @@ def test_submit_wait_follows_to_the_end(
     assert api_get(service_url, f"/v1/studies/{study_id}")["status"] == "succeeded"
 
 
+@pytest.mark.slow
 def test_status_and_json(service_url: str, study_id: str) -> None:
     result = slipevo("study", "status", study_id, url=service_url)
     assert result.returncode == 0, result.stderr
@@ -227,12 +230,14 @@ def test_status_and_json(service_url: str, study_id: str) -> None:
     assert as_json == api_get(service_url, f"/v1/studies/{study_id}")
 
 
+@pytest.mark.slow
 def test_watch_a_finished_study(service_url: str, study_id: str) -> None:
     result = slipevo("study", "watch", study_id, url=service_url)
     assert result.returncode == 0, result.stderr
     assert f"study {study_id} succeeded" in result.stdout
 
 
+@pytest.mark.slow
 def test_list(service_url: str, study_id: str) -> None:
     result = slipevo("study", "list", url=service_url)
     assert result.returncode == 0, result.stderr
@@ -241,6 +246,7 @@ def test_list(service_url: str, study_id: str) -> None:
     assert study_id not in slipevo("study", "list", "--status", "queued", url=service_url).stdout
 
 
+@pytest.mark.slow
 def test_summary_json_and_csv_are_the_apis(service_url: str, study_id: str) -> None:
     path = f"/v1/studies/{study_id}/summary"
     as_json = slipevo("study", "summary", study_id, "--json", url=service_url)
@@ -263,6 +269,7 @@ def figure_cells(described: dict[str, Any]) -> list[str]:
     ]
 
 
+@pytest.mark.slow
 def test_summary_table_shows_the_apis_figures(service_url: str, study_id: str) -> None:
     result = slipevo("study", "summary", study_id, "--reference", "1", url=service_url)
     assert result.returncode == 0, result.stderr
@@ -295,6 +302,7 @@ def test_summary_table_shows_the_apis_figures(service_url: str, study_id: str) -
     assert f"best run: job {best['job_id']} of group {best['group']}" in text
 
 
+@pytest.mark.slow
 def test_best_writes_the_best_runs_best(service_url: str, study_id: str, tmp_path: Path) -> None:
     """``study best -o`` writes the job best (``slipevo best``'s format) of the study's best
     run: the highest success rate of the jobs' final bests (ties: the lower mean recovery)."""
@@ -316,6 +324,7 @@ def test_best_writes_the_best_runs_best(service_url: str, study_id: str, tmp_pat
     assert as_csv.stdout == expected
 
 
+@pytest.mark.slow
 def test_cancel(service_url: str) -> None:
     submitted = slipevo(
         "study", "submit", "--name", "long", *BASE_OPTIONS, "--generations", "300",
@@ -348,6 +357,7 @@ def test_cancel(service_url: str) -> None:
     assert "0/4 runs finished" in summary.stdout
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("args", "message"),
     [
@@ -364,6 +374,7 @@ def test_vary_the_service_refuses_is_one_line_exit_2(
     assert message in one_error_line(result)
 
 
+@pytest.mark.slow
 def test_unknown_study_is_one_line_exit_1(service_url: str) -> None:
     for command in ("status", "watch", "summary", "best", "cancel"):
         result = slipevo("study", command, "nope", url=service_url)

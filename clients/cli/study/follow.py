@@ -19,8 +19,8 @@ from rich.console import Console
 from rich.progress import BarColumn, Progress, TaskID, TextColumn, TimeRemainingColumn
 
 from clients.cli.remote import API_ERROR, TokenOption, UrlOption, connect
-from clients.cli.watch import PollOption
 from clients.defaults import DEFAULT_URL, WAIT_SECONDS
+from service.schemas.common import MAX_WAIT_SECONDS
 
 if TYPE_CHECKING:
     from clients.client import SlipevoClient
@@ -30,6 +30,16 @@ if TYPE_CHECKING:
 MAX_JOB_BARS = 24
 
 StudyIdArgument = Annotated[str, typer.Argument(metavar="ID", help="The study's id.")]
+PollOption = Annotated[
+    float,
+    typer.Option(
+        "--poll",
+        min=0.05,
+        max=MAX_WAIT_SECONDS,
+        help="The longest the service holds one look at the study (it answers as soon as a "
+        "job changes).",
+    ),
+]
 
 
 def finished_jobs(study: StudyPublic) -> int:

@@ -33,10 +33,9 @@ from clients.cli.model import (
 from clients.cli.model import model_options as with_model_options
 from clients.cli.remote import TokenOption, UrlOption, connect
 from clients.cli.scenario import NO_GRID_SCENARIO, GridScenario, grid_scenario_options
-from clients.cli.study.follow import follow
+from clients.cli.study.follow import PollOption, follow
 from clients.cli.submit import JOB_PANEL
 from clients.cli.vary import VARY_METAVAR, parse_vary
-from clients.cli.watch import PollOption
 from clients.defaults import DEFAULT_URL, WAIT_SECONDS
 
 STUDY_PANEL = "Study"
