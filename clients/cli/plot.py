@@ -2,6 +2,7 @@
 
 - ``slipevo plot job ID fitness|stability_map``: a job's figure, from the service;
 - ``slipevo plot analysis ID``: an analysis's figure, from the service;
+- ``slipevo plot study ID curves|boxes``: a study's figure, from the service;
 - ``slipevo plot file FILE``: drawn here from a file: a result of ``slipevo analyze -o``, or a
   checkpoint of ``slipevo evolve --checkpoint`` (its fitness curve).
 """
@@ -18,11 +19,12 @@ from clients.cli.errors import fail
 from clients.cli.remote import JobIdArgument, TokenOption, UrlOption, connect
 from clients.defaults import DEFAULT_URL
 from service.schemas.jobs import JobPlot
+from service.schemas.summaries import StudyPlot
 from worker.analyses import analysis_result
 from worker.results import GenerationStats
 
 plot_app = typer.Typer(
-    name="plot", help="Write a figure (PNG or SVG) of a job, an analysis or a file.",
+    name="plot", help="Write a figure (PNG or SVG) of a job, an analysis, a study or a file.",
     no_args_is_help=True,
 )  # fmt: skip
 
@@ -73,6 +75,21 @@ def analysis_figure(
         _save(path, client.analysis_plot(analysis_id, fmt))
 
 
+@plot_app.command("study")
+def study_figure(
+    study_id: Annotated[str, typer.Argument(metavar="ID", help="The study's id.")],
+    name: Annotated[StudyPlot, typer.Argument(case_sensitive=False, help="Which figure.")],
+    out: OutOption = None,
+    url: UrlOption = DEFAULT_URL,
+    token: TokenOption = None,
+) -> None:
+    """A study's figure of its finished runs: every run's best-so-far curve coloured by group
+    (curves), or one box per group with its runs as points (boxes)."""
+    path, fmt = _target(out, f"{study_id}-{name.value}")
+    with connect(url, token) as client:
+        _save(path, client.study_plot(study_id, name.value, fmt))
+
+
 @plot_app.command("file")
 def file_figure(
     source: Annotated[Path, typer.Argument(exists=True, dir_okay=False, metavar="FILE")],
@@ -101,5 +118,5 @@ def file_figure(
 
 
 def register(app: typer.Typer) -> None:
-    """Add ``plot`` (with its three sub-commands) to the app."""
+    """Add ``plot`` (with its four sub-commands) to the app."""
     app.add_typer(plot_app)

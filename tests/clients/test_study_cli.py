@@ -325,6 +325,18 @@ def test_best_writes_the_best_runs_best(service_url: str, study_id: str, tmp_pat
 
 
 @pytest.mark.slow
+def test_plot_a_studys_figures(service_url: str, study_id: str, tmp_path: Path) -> None:
+    curves, boxes = tmp_path / "curves.png", tmp_path / "boxes.svg"
+    result = slipevo("plot", "study", study_id, "curves", "-o", str(curves), url=service_url)
+    assert result.returncode == 0, result.stderr
+    served = httpx.get(f"{service_url}/v1/studies/{study_id}/plots/curves").content
+    assert curves.read_bytes() == served and served.startswith(b"\x89PNG\r\n\x1a\n")
+    result = slipevo("plot", "study", study_id, "boxes", "-o", str(boxes), url=service_url)
+    assert result.returncode == 0, result.stderr
+    assert boxes.read_text().lstrip().startswith("<?xml") and "<svg" in boxes.read_text()
+
+
+@pytest.mark.slow
 def test_cancel(service_url: str) -> None:
     submitted = slipevo(
         "study", "submit", "--name", "long", *BASE_OPTIONS, "--generations", "300",
@@ -355,6 +367,9 @@ def test_cancel(service_url: str) -> None:
     summary = slipevo("study", "summary", long_id, url=service_url)
     assert summary.returncode == 0, summary.stderr
     assert "0/4 runs finished" in summary.stdout
+    best = slipevo("study", "best", long_id, url=service_url)
+    assert best.returncode == 1
+    assert one_error_line(best) == f"error: study {long_id} has no finished run yet"
 
 
 @pytest.mark.slow
