@@ -1,12 +1,18 @@
-"""``SlipevoClient``'s study operations against a real ``slipevo serve`` and job worker."""
+"""``SlipevoClient``'s study operations against a real ``slipevo serve`` and job worker, on
+SQLite and on PostgreSQL (when ``SLIPEVO_TEST_POSTGRES_URL`` is set; each run in a schema of
+its own)."""
 
 from __future__ import annotations
 
+import os
+import uuid
+from collections.abc import Iterator
 from typing import Any
 
 import httpx
 import pytest
-from live_service import TINY_JOB
+from live_service import TINY_JOB, processes_in, start_service
+from sqlalchemy import create_engine, make_url, text
 
 from clients.client import SlipevoClient, SlipevoError
 from service.records import JobStatus, StudyStatus
@@ -18,6 +24,45 @@ pytestmark = pytest.mark.slow
 
 #: A tiny base job: TINY_JOB with population 4 (2 generations, a 4 × 4 grid, 10 s runs).
 BASE: dict[str, Any] = {**TINY_JOB, "population": 4, "scenario": {"t_max": 5}}
+
+
+@pytest.fixture(scope="module", params=["sqlite", "postgresql"])
+def service_url(
+    request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory
+) -> Iterator[str]:
+    """``slipevo serve`` and a local job worker on SQLite, or on a fresh PostgreSQL schema."""
+    folder = tmp_path_factory.mktemp(f"service-{request.param}")
+    if request.param == "sqlite":
+        database, drop = f"sqlite:///{folder / 'slipevo.db'}", None
+    else:
+        database, drop = postgres_schema()
+    processes = processes_in(folder)
+    try:
+        yield start_service(processes, database, "--workers", "local")
+    finally:
+        processes.stop_all()
+        if drop is not None:
+            drop()
+
+
+def postgres_schema() -> tuple[str, Any]:
+    """A URL on a new schema of the test PostgreSQL server and a function dropping it (the test
+    is skipped without ``SLIPEVO_TEST_POSTGRES_URL``)."""
+    base = os.environ.get("SLIPEVO_TEST_POSTGRES_URL")
+    if not base:
+        pytest.skip("SLIPEVO_TEST_POSTGRES_URL is not set: the PostgreSQL variant is skipped")
+    schema = f"slipevo_test_{uuid.uuid4().hex[:12]}"
+    admin = create_engine(base)
+    with admin.begin() as connection:
+        connection.execute(text(f'CREATE SCHEMA "{schema}"'))
+
+    def drop() -> None:
+        with admin.begin() as connection:
+            connection.execute(text(f'DROP SCHEMA IF EXISTS "{schema}" CASCADE'))
+        admin.dispose()
+
+    url = make_url(base).update_query_dict({"options": f"-csearch_path={schema}"})
+    return url.render_as_string(hide_password=False), drop
 
 
 @pytest.fixture(scope="module")
