@@ -1,5 +1,5 @@
-"""A study's jobs from its request (:func:`expand`) and its state from its jobs
-(:func:`eta_seconds`; its state: :meth:`service.records.StudyStatus.of`).
+"""A study's jobs from its request (:func:`expand`), and its ETA from its jobs
+(:func:`eta_seconds`; its state is :meth:`service.records.StudyStatus.of`).
 
 Expansion: the full factorial of ``vary`` in the request's key order, the first key slowest,
 then the replicate axis of ``replicates`` (``seed`` from the base's, one up per replicate) as
@@ -11,8 +11,9 @@ job limit; the jobs' budgets summed against the study limit. What is refused is 
 
 - a path that names no field of a job request that holds a value (``grid`` is refused,
   ``grid.angles.count`` taken), ``name`` (a study names its jobs), ``replicates`` with
-  ``seed`` in ``vary``, a ``replicate_over`` that is
-  not varied, a base with a ``name``: ``loc`` ``["body", "vary", PATH]`` (or the field);
+  ``seed`` in ``vary``, a ``replicate_over`` that is not varied (but ``seed``, the default:
+  then each group is one run), a base with a ``name``: ``loc`` ``["body", "vary", PATH]``
+  (or the field's);
 - more variants than ``SLIPEVO_MAX_STUDY_VARIANTS``: ``["body", "vary"]``, before any variant
   is built;
 - a variant the job request refuses: ``["body", "vary", INDEX, *the field's location in the

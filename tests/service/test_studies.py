@@ -461,6 +461,10 @@ def test_the_study_list_filters_and_pages(client: TestClient) -> None:
     )
     for bad in ({"status": "done"}, {"limit": 0}, {"limit": 101}, {"offset": -1}):
         assert client.get("/v1/studies", params=bad).status_code == 422
+    etag = client.get("/v1/studies").headers["etag"]
+    assert client.get("/v1/studies", headers={"If-None-Match": etag}).status_code == 304
+    client.post(f"/v1/studies/{first['id']}/cancel")
+    assert client.get("/v1/studies", headers={"If-None-Match": etag}).status_code == 200
 
 
 def test_the_job_list_filters_by_study(client: TestClient) -> None:
