@@ -156,3 +156,14 @@ def test_no_finished_run_and_unequal_lengths() -> None:
 def test_an_unknown_figure_is_refused() -> None:
     with pytest.raises(ValueError, match="violin"):
         plots.study_plot("violin", groups(), criterion=None, recovery_unit=None, title="x")
+
+
+def test_many_groups_are_drawn_by_index() -> None:
+    many = [GroupRuns(f"seed-free group {i}", groups()[0].curves, groups()[0].success_rate,
+                      groups()[0].mean_recovery) for i in range(30)]  # fmt: skip
+    curves = figure("curves", many)
+    assert curves.axes[0].get_legend() is None
+    assert "30 groups" in curves.get_suptitle()
+    ticks = [t.get_text() for t in figure("boxes", many).axes[0].get_xticklabels()]
+    assert len(ticks) == 30 and ticks[0] == "0" and "" in ticks and "group" not in "".join(ticks)
+    assert plots.render(curves).startswith(PNG_MAGIC)

@@ -31,6 +31,8 @@ from worker.replicates import GroupRuns, RunCurve
 FIGURES = ("success_rate", "mean_recovery")
 #: The width of a group's median curve and of a single run's curve (points).
 MEDIAN_WIDTH, RUN_WIDTH = 2.8, 0.9
+#: Up to this many groups are named (a legend, tick labels); beyond, by their index.
+MAX_NAMED = 12
 
 
 def group_colors(count: int) -> list[Any]:
@@ -115,7 +117,10 @@ def study_curves_figure(
         ax.xaxis.set_major_locator(MaxNLocator(integer=True))
         _mark_optimised(ax, labels[name], optimised(name, criterion))
     axes[0].set_ylim(-2, 102)
-    axes[0].legend(fontsize=7, loc="best")
+    if len(groups) <= MAX_NAMED:
+        axes[0].legend(fontsize=7, loc="best")
+    else:
+        figure.suptitle(f"{title} — {len(groups)} groups, coloured by index", fontsize=10)
     axes[1].set_xlabel("generation")
     return figure
 
@@ -137,7 +142,10 @@ def study_boxes_figure(
     labels = axis_labels(recovery_unit)
     colors = group_colors(len(groups))
     positions = np.arange(len(groups))
-    ticks = [textwrap.fill(group.label, 22) for group in groups]
+    if len(groups) <= MAX_NAMED:
+        ticks = [textwrap.fill(group.label, 22) for group in groups]
+    else:
+        ticks = [str(i) if i % max(1, len(groups) // MAX_NAMED) == 0 else "" for i in positions]
     for ax, name in zip(axes, FIGURES, strict=True):
         filled = [(p, group) for p, group in zip(positions, groups, strict=True)
                   if len(getattr(group, name))]  # fmt: skip
