@@ -3,11 +3,12 @@
 
 The summary (:func:`service.summaries.summarise`) groups the study's jobs over its replicate
 axis and compares every group with a reference group (``?reference=``, the first by default;
-422 for an index no group has). It is computed once per version of the study (its jobs'
-states, progress and attempts, :class:`service.records.StudyVersion`) and format, then served
-from :class:`service.api.polling.Renderings` with an ETag (304 when the client has it); a study
-still running is summarised over its finished runs (``complete: false``). The figures are drawn
-by :mod:`worker.plots` (Matplotlib and SciPy are imported on the first request that needs them).
+422 for an index no group has). It is computed once per state of the study's finished jobs
+(:func:`summary_version`: a running job's generations change nothing it shows) and format,
+then served from :class:`service.api.polling.Renderings` with an ETag (304 when the client has
+it); a study still running is summarised over its finished runs (``complete: false``). The
+figures are drawn by :mod:`worker.plots` (Matplotlib and SciPy are imported on the first
+request that needs them).
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ from service.api.polling import (
     in_threadpool,
     json_of,
 )
-from service.records import Study
+from service.records import JobStatus, Study, StudyVersion
 from service.schemas.common import responses
 from service.schemas.summaries import StudyPlot, StudySummaryPublic, SummaryFormat
 from service.store import Store
@@ -53,6 +54,14 @@ ReferenceQuery = Annotated[
 MEDIA_TYPES = {SummaryFormat.JSON: "application/json", SummaryFormat.CSV: "text/csv"}
 #: What each figure's title says after the study's name.
 TITLES = {StudyPlot.CURVES: "every run's best so far", StudyPlot.BOXES: "each group's runs"}
+
+
+def summary_version(version: StudyVersion) -> tuple[int, ...]:
+    """What a summary and the figures depend on of a study's version: its jobs in each final
+    state (a finished job never changes again; its best is final), so a generation of a
+    running job leaves them as they are."""
+    states = list(JobStatus)
+    return (version.jobs, *(version.states[states.index(s)] for s in states if s.finished))
 
 
 def runs_of(study: Study) -> list[StudyRun]:
@@ -96,7 +105,7 @@ async def get_summary(
     renderings: Renderings = request.app.state.renderings
 
     def current() -> Rendered:
-        version = store.study_version(study_id)
+        version = summary_version(store.study_version(study_id))
         return renderings.get(("summary", study_id, reference, format), version, draw)
 
     def draw() -> bytes:
@@ -136,7 +145,7 @@ async def study_plot_image(
     renderings: Renderings = request.app.state.renderings
 
     def current() -> Rendered:
-        version = store.study_version(study_id)
+        version = summary_version(store.study_version(study_id))
         return renderings.get(("study-plot", study_id, name, format), version, draw)
 
     def draw() -> bytes:

@@ -7,6 +7,7 @@ import csv
 import io
 import json
 import re
+from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
@@ -15,7 +16,8 @@ import pytest
 from scipy import stats
 
 import sim
-from service.records import BestSoFar, JobStatus
+from service.api.summaries import summary_version
+from service.records import BestSoFar, JobStatus, StudyVersion
 from service.schemas.summaries import BootstrapPublic
 from service.summaries import (
     BOOTSTRAP,
@@ -236,3 +238,16 @@ def test_the_readme_names_every_csv_column() -> None:
             assert f"`{column}`" in section, column
         else:
             assert column.removeprefix(f"{figure}_") in per_figure, column
+
+
+def test_the_summary_changes_only_with_its_finished_jobs() -> None:
+    """A running job's generations, heartbeats and a queued job starting leave the summary's
+    version as it is; a job finishing changes it."""
+    day = datetime(2026, 1, 1, tzinfo=UTC)
+    before = StudyVersion(jobs=4, updated_at=day, attempts=2, generations_done=3,
+                          cancel_requested=0, states=(2, 1, 1, 0, 0))  # fmt: skip
+    later = before._replace(updated_at=day.replace(day=2), attempts=3, generations_done=5,
+                            states=(1, 2, 1, 0, 0))  # fmt: skip
+    assert summary_version(later) == summary_version(before) == (4, 1, 0, 0)
+    for finished in ((1, 1, 2, 0, 0), (1, 1, 1, 1, 0), (1, 1, 1, 0, 1)):
+        assert summary_version(before._replace(states=finished)) != summary_version(before)
