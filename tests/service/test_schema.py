@@ -45,7 +45,8 @@ GRID = TINY_GRID
 #: A study is the exception: its variants combine values of many fields, and what a combination
 #: must satisfy (each variant's cross-field rules, the variant count, the summed budget) is not
 #: a rule of its JSON Schema, so a schema-valid study may be a 422 (its answer is still checked
-#: against the schema; tests/service/test_studies*.py check what is refused and why).
+#: against the schema; tests/service/test_studies*.py check what is refused and why). So is a
+#: summary's ``reference``: which group indices a study has is its data, not its schema's.
 #: A 401 is a failure everywhere (schemathesis's default accepts it as a positive answer): the
 #: run sends the token, so a refused token means the service or the run is wrong.
 CONFIG = """
@@ -57,7 +58,7 @@ include-name = ["POST /v1/jobs", "POST /v1/analyses"]
 checks.positive_data_acceptance.expected-statuses = ["2xx"]
 
 [[operations]]
-include-name = ["POST /v1/studies"]
+include-name = ["POST /v1/studies", "GET /v1/studies/{{study_id}}/summary"]
 checks.positive_data_acceptance.expected-statuses = ["2xx", "422"]
 
 [[operations]]
