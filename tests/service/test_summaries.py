@@ -251,3 +251,19 @@ def test_the_summary_changes_only_with_its_finished_jobs() -> None:
     assert summary_version(later) == summary_version(before) == (4, 1, 0, 0)
     for finished in ((1, 1, 2, 0, 0), (1, 1, 1, 1, 0), (1, 1, 1, 0, 1)):
         assert summary_version(before._replace(states=finished)) != summary_version(before)
+
+
+def test_groups_of_different_criteria_rank_the_study_best_by_the_reference() -> None:
+    figures = [(90.0, 5.0), (60.0, 1.0), (80.0, 4.0), (50.0, 2.0)]
+    runs = [
+        run(i, {"criterion": str(c), "seed": i % 2}, f, criterion=c)
+        for i, (c, f) in enumerate(
+            zip([Criterion.SUCCESS_RATE] * 2 + [Criterion.RECOVERY_TIME] * 2, figures, strict=True)
+        )
+    ]
+    by_success = summarise("s", runs, replicate_over="seed")
+    by_recovery = summarise("s", runs, replicate_over="seed", reference=1)
+    assert [g.criterion for g in by_success.groups] == ["success_rate", "recovery_time"]
+    assert [g.best.job_id for g in by_success.groups if g.best] == ["job0", "job3"]
+    assert by_success.best is not None and by_success.best.job_id == "job0"  # 90 %
+    assert by_recovery.best is not None and by_recovery.best.job_id == "job1"  # 1.0
