@@ -327,6 +327,32 @@ def test_an_idempotency_key_replays_its_study_or_refuses_another_request(
     assert client.post("/v1/jobs", json=BASE, headers={"Idempotency-Key": "k1"}).status_code == 201
 
 
+def test_concurrent_requests_with_one_key_make_one_study(url: str) -> None:
+    stores = [Store.open(url) for _ in range(4)]
+    settings = StudyCreate.model_validate(study()).base.to_settings()
+    jobs = [StudyJob(settings, 0, f"c #{i}", {"seed": i}, i) for i in range(3)]
+    found: list[tuple[str, bool]] = []
+    barrier = threading.Barrier(len(stores))
+
+    def submit(store: Store) -> None:
+        barrier.wait()
+        made, created = store.create_study("c", {}, "seed", jobs, idempotency_key="same")
+        found.append((made.id, created))
+
+    threads = [threading.Thread(target=submit, args=(store,)) for store in stores]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join()
+    try:
+        assert len({study_id for study_id, _ in found}) == 1 and len(found) == 4
+        assert sorted(created for _, created in found) == [False, False, False, True]
+        assert rows(stores[0]) == (1, 3, 3)
+    finally:
+        for store in stores:
+            store.close()
+
+
 def test_a_study_whose_last_job_fails_to_insert_creates_nothing(client: TestClient) -> None:
     """The database refuses the last job (its priority does not fit an integer column): the
     study and the jobs inserted before it are rolled back with it."""
@@ -435,6 +461,10 @@ def test_the_study_list_filters_and_pages(client: TestClient) -> None:
     )
     for bad in ({"status": "done"}, {"limit": 0}, {"limit": 101}, {"offset": -1}):
         assert client.get("/v1/studies", params=bad).status_code == 422
+    etag = client.get("/v1/studies").headers["etag"]
+    assert client.get("/v1/studies", headers={"If-None-Match": etag}).status_code == 304
+    client.post(f"/v1/studies/{first['id']}/cancel")
+    assert client.get("/v1/studies", headers={"If-None-Match": etag}).status_code == 200
 
 
 def test_the_job_list_filters_by_study(client: TestClient) -> None:
