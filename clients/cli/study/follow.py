@@ -20,6 +20,7 @@ from rich.progress import BarColumn, Progress, TaskID, TextColumn, TimeRemaining
 
 from clients.cli.remote import API_ERROR, TokenOption, UrlOption, connect
 from clients.defaults import DEFAULT_URL, WAIT_SECONDS
+from service.records import JobStatus, StudyStatus
 from service.schemas.common import MAX_WAIT_SECONDS
 
 if TYPE_CHECKING:
@@ -47,12 +48,19 @@ def finished_jobs(study: StudyPublic) -> int:
     return sum(count for status, count in study.counts.items() if status.finished)
 
 
+def counts_text(study: StudyPublic, finished_only: bool = False) -> str:
+    """``3 succeeded, 1 running`` (the statuses with jobs, in the statuses' order)."""
+    return ", ".join(
+        f"{count} {status}"
+        for status, count in study.counts.items()
+        if count and (status.finished or not finished_only)
+    )
+
+
 def progress_line(study: StudyPublic) -> str:
     """``study ID running: 3/12 jobs finished (3 succeeded), 2 running, generation 14/36``."""
-    counts = ", ".join(
-        f"{count} {status}" for status, count in study.counts.items() if count and status.finished
-    )
-    running = sum(count for status, count in study.counts.items() if status == "running")
+    counts = counts_text(study, finished_only=True)
+    running = study.counts.get(JobStatus.RUNNING, 0)
     return (
         f"study {study.id} {study.status}: {finished_jobs(study)}/{study.variants} jobs finished"
         + (f" ({counts})" if counts else "")
@@ -111,13 +119,10 @@ class StudyProgress:
 
 def follow(client: SlipevoClient, study_id: str, poll: float) -> StudyPublic:
     """Watch the study until it finishes; report its end; exit 1 unless every job succeeded."""
-    from service.records import StudyStatus
-
     with StudyProgress() as view:
         study = client.wait_study(study_id, on_change=view.show, poll=poll)
     if study.status != StudyStatus.SUCCEEDED:
-        counts = ", ".join(f"{n} {s}" for s, n in study.counts.items() if n)
-        typer.echo(f"error: study {study.id} {study.status} ({counts})", err=True)
+        typer.echo(f"error: study {study.id} {study.status} ({counts_text(study)})", err=True)
         raise typer.Exit(API_ERROR)
     typer.echo(
         f"study {study.id} succeeded: {study.variants} jobs, "

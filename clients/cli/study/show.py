@@ -11,7 +11,7 @@ from rich.console import Console
 from rich.table import Table
 
 from clients.cli.remote import TokenOption, UrlOption, connect
-from clients.cli.study.follow import StudyIdArgument, finished_jobs
+from clients.cli.study.follow import StudyIdArgument, counts_text, finished_jobs
 from clients.defaults import DEFAULT_URL
 from service.schemas.jobs import BestFormat
 
@@ -32,7 +32,7 @@ def values_text(values: dict[str, Any]) -> str:
 
 def describe(study: StudyPublic) -> list[str]:
     """The summary lines of ``slipevo study status``."""
-    counts = ", ".join(f"{count} {status}" for status, count in study.counts.items() if count)
+    counts = counts_text(study)
     lines = [
         f"study {study.id} ({study.name})",
         f"status      {study.status}",
@@ -126,7 +126,7 @@ def cancel(
     """Cancel every job of a study not yet finished (running ones after their generation)."""
     with connect(url, token) as client:
         study = client.cancel_study(study_id)
-    counts = ", ".join(f"{count} {status}" for status, count in study.counts.items() if count)
+    counts = counts_text(study)
     if study.status.finished:
         typer.echo(f"study {study.id} {study.status} ({counts})")
     else:
