@@ -36,7 +36,7 @@ BASE_OPTIONS = [
 ]  # fmt: skip
 #: The options of ``study submit`` that differ from ``submit``'s of the same name, and its own.
 STUDY_OWN = {"name", "mode", "priority", "idempotency_key", "wait", "poll"}
-STUDY_ADDED = ["vary", "replicates", "replicate_over"]
+STUDY_ADDED = ["vary", "vary_file", "replicates", "replicate_over"]
 
 
 def study_parameters(command: str) -> list[dict[str, Any]]:
@@ -74,6 +74,26 @@ def test_bad_vary_is_one_line_exit_2(vary: list[str], message: str) -> None:
     """Refused before any request (no server at the default URL is needed)."""
     args = [arg for text in vary for arg in ("--vary", text)]
     result = slipevo("study", "submit", "--name", "bad", *BASE_OPTIONS, *args)
+    assert result.returncode == 2, result.stderr
+    assert message in one_error_line(result)
+
+
+@pytest.mark.parametrize(
+    ("content", "extra", "message"),
+    [
+        ("{", [], "is not valid JSON"),
+        ("[1, 2]", [], "expected a JSON object of path → values, or a non-empty list of them"),
+        ("[]", [], "expected a JSON object"),
+        ('{"seed": [1]}', ["--vary", "seed=1"], "give --vary or --vary-file, not both"),
+    ],
+)
+def test_bad_vary_file_is_one_line_exit_2(
+    tmp_path: Path, content: str, extra: list[str], message: str
+) -> None:
+    path = tmp_path / "vary.json"
+    path.write_text(content)
+    result = slipevo("study", "submit", "--name", "bad", *BASE_OPTIONS, "--vary-file", str(path),
+                     *extra)  # fmt: skip
     assert result.returncode == 2, result.stderr
     assert message in one_error_line(result)
 
@@ -322,6 +342,26 @@ def test_best_writes_the_best_runs_best(service_url: str, study_id: str, tmp_pat
     as_csv = slipevo("study", "best", study_id, "--format", "csv", url=service_url)
     expected = httpx.get(f"{service_url}/v1/jobs/{written['job_id']}/best?format=csv").text
     assert as_csv.stdout == expected
+
+
+@pytest.mark.slow
+def test_vary_file(service_url: str, tmp_path: Path) -> None:
+    """``--vary-file``: the request's vary as JSON; ``--mode`` left out, as it is varied."""
+    path = tmp_path / "vary.json"
+    path.write_text(json.dumps({"mode": ["offline", "online"], "body.mass": [70, 90]}))
+    options = [o for o in BASE_OPTIONS if o not in ("--mode", "online")]
+    result = slipevo("study", "submit", "--name", "file", *options, "--generations", "300",
+                     "--vary-file", str(path), url=service_url)  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    study_id = result.stdout.strip()
+    jobs = study_jobs(service_url, study_id)
+    expected = [{"mode": m, "body.mass": b} for m, b in itertools.product(["offline", "online"],
+                                                                            [70, 90])]  # fmt: skip
+    assert [job["variant"] for job in jobs] == expected
+    assert [(j["settings"]["mode"], j["settings"]["body"]["mass"]) for j in jobs] == [
+        (v["mode"], v["body.mass"]) for v in expected
+    ]
+    assert slipevo("study", "cancel", study_id, url=service_url).returncode == 0
 
 
 @pytest.mark.slow

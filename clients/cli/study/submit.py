@@ -2,13 +2,16 @@
 submit``'s options, the fields ``--vary`` lists (their full factorial, the first slowest) and
 ``--replicates N`` seeds (the fastest axis).
 
-Prints the study's id on stdout (and how many jobs it queued on stderr); ``--wait`` then follows
-it as ``slipevo study watch`` does. ``--mode`` may be left out when ``--vary mode=…`` is given
-(the base then takes the first varied mode; every variant sets its own).
+``--vary-file FILE`` gives the request's ``vary`` as JSON instead (an object, or a list of
+objects: the union of their factorials). Prints the study's id on stdout (and how many jobs it
+queued on stderr); ``--wait`` then follows it as ``slipevo study watch`` does. ``--mode`` may be
+left out when the study varies it (the base then takes the first varied mode; every variant
+sets its own).
 """
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Annotated, Any
 
 import typer
@@ -53,6 +56,17 @@ VaryOption = Annotated[
         "--vary body.mass=70,80,90; --vary criterion=success_rate,recovery_time; a list in "
         "brackets (quote it): --vary 'scenario.step_heights=null,[0,-0.5,-1,-2.5]' (flat vs "
         "a terrain set).",
+        rich_help_panel=STUDY_PANEL,
+    ),
+]
+VaryFileOption = Annotated[
+    Path | None,
+    typer.Option(
+        "--vary-file",
+        dir_okay=False,
+        metavar="FILE",
+        help="The study's vary as JSON instead of --vary ('-' reads stdin): an object of path → "
+        "values, or a list of such objects (the union of their factorials, in order).",
         rich_help_panel=STUDY_PANEL,
     ),
 ]
@@ -116,6 +130,7 @@ def submit(
         ),
     ] = 0,
     vary: VaryOption = None,
+    vary_file: VaryFileOption = None,
     replicates: ReplicatesOption = None,
     replicate_over: ReplicateOverOption = None,
     idempotency_key: Annotated[
@@ -135,7 +150,7 @@ def submit(
     model: ModelOptions = NO_MODEL_OPTIONS,
 ) -> None:
     """Create a study: a job per variant of the base job's options; print its id."""
-    varied = parse_vary(vary or [])
+    varied = varied_of(vary or [], vary_file)
     given = command_line(
         ctx, criterion=criterion, population=population, seed=seed,
         generations=DEFAULTS.generations if generations is None else generations,
@@ -144,7 +159,7 @@ def submit(
     step_height_given = explicit(ctx, "step_height") or "step_height" in model.file.get(
         "scenario", {}
     )
-    base = base_job(model.merged(given), mode, varied, step_height_given)
+    base = base_job(model.merged(given), mode, factorials(varied), step_height_given)
     request = study_request(
         name, {**base, "priority": priority}, varied, replicates, replicate_over
     )
@@ -156,28 +171,57 @@ def submit(
             follow(client, study.id, poll)
 
 
+def varied_of(
+    vary: list[str], vary_file: Path | None
+) -> dict[str, list[Any]] | list[dict[str, Any]]:
+    """The request's ``vary``: of the ``--vary`` options, or the ``--vary-file``'s JSON (an
+    object or a list of objects, checked by the service); not both."""
+    if vary_file is None:
+        return parse_vary(vary)
+    if vary:
+        raise typer.BadParameter(
+            "give --vary or --vary-file, not both", param_hint="'--vary', '--vary-file'"
+        )
+    from clients.cli.inputs import read_json
+
+    data = read_json(vary_file, "'--vary-file'")
+    if isinstance(data, dict) or (
+        isinstance(data, list) and data and all(isinstance(item, dict) for item in data)
+    ):
+        return data
+    raise typer.BadParameter(
+        f"{vary_file}: expected a JSON object of path → values, or a non-empty list of them",
+        param_hint="'--vary-file'",
+    )
+
+
+def factorials(varied: dict[str, list[Any]] | list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The factorials of a ``vary``: the object itself, or each of a list's."""
+    return [varied] if isinstance(varied, dict) else varied
+
+
 def base_job(
     settings: dict[str, Any],
     mode: sim.Mode | None,
-    varied: dict[str, list[Any]],
+    varied: list[dict[str, Any]],
     step_height_given: bool,
 ) -> dict[str, Any]:
     """The study's base job request: the options' settings and the mode (``--mode``, else the
-    first varied one); ``typer.BadParameter`` without either. A ``scenario.step_height`` that
-    only its option's default put there (not ``step_height_given`` by the option or the file)
-    is left out when the study varies the terrain set (the two are exclusive in a job
-    request)."""
+    first mode of the first factorial, when every factorial varies it); ``typer.BadParameter``
+    without either. A ``scenario.step_height`` that only its option's default put there (not
+    ``step_height_given`` by the option or the file) is left out when the study varies the
+    terrain set (the two are exclusive in a job request)."""
     if mode is None:
-        if "mode" not in varied:
+        if not varied or not all(isinstance(f.get("mode"), list) and f["mode"] for f in varied):
             raise typer.BadParameter(
                 "give --mode, or vary it (--vary mode=offline,online)", param_hint="'--mode'"
             )
-        first = varied["mode"][0]
-        base: dict[str, Any] = {"mode": first, **settings}
+        base: dict[str, Any] = {"mode": varied[0]["mode"][0], **settings}
     else:
         base = {"mode": mode.value, **settings}
     scenario = base.get("scenario", {})
-    if STEP_HEIGHTS in varied and not step_height_given and "step_heights" not in scenario:
+    terrain_varied = any(STEP_HEIGHTS in factorial for factorial in varied)
+    if terrain_varied and not step_height_given and "step_heights" not in scenario:
         scenario.pop("step_height", None)
     return base
 
@@ -185,7 +229,7 @@ def base_job(
 def study_request(
     name: str,
     base: dict[str, Any],
-    vary: dict[str, list[Any]],
+    vary: dict[str, list[Any]] | list[dict[str, Any]],
     replicates: int | None,
     replicate_over: str | None,
 ) -> dict[str, Any]:
