@@ -2,8 +2,8 @@
 submit``'s options, the fields ``--vary`` lists (their full factorial, the first slowest) and
 ``--replicates N`` seeds (the fastest axis).
 
-``--vary-file FILE`` gives the request's ``vary`` as JSON instead (an object, or a list of
-objects: the union of their factorials). Prints the study's id on stdout (and how many jobs it
+``--vary-file FILE`` gives the request's ``vary`` as JSON instead, as ``POST /v1/studies``
+takes it (an object, or a list of objects; the service checks it). Prints the study's id on stdout (and how many jobs it
 queued on stderr); ``--wait`` then follows it as ``slipevo study watch`` does. ``--mode`` may be
 left out when the study varies it (the base then takes the first varied mode; every variant
 sets its own).
@@ -65,8 +65,8 @@ VaryFileOption = Annotated[
         "--vary-file",
         dir_okay=False,
         metavar="FILE",
-        help="The study's vary as JSON instead of --vary ('-' reads stdin): an object of path → "
-        "values, or a list of such objects (the union of their factorials, in order).",
+        help="The study's vary as JSON, as POST /v1/studies takes it, instead of --vary ('-' "
+        "reads stdin): an object of path → values (or a list of such objects).",
         rich_help_panel=STUDY_PANEL,
     ),
 ]
