@@ -3,10 +3,10 @@ submit``'s options, the fields ``--vary`` lists (their full factorial, the first
 ``--replicates N`` seeds (the fastest axis).
 
 ``--vary-file FILE`` gives the request's ``vary`` as JSON instead, as ``POST /v1/studies``
-takes it (an object, or a list of objects; the service checks it). Prints the study's id on stdout (and how many jobs it
-queued on stderr); ``--wait`` then follows it as ``slipevo study watch`` does. ``--mode`` may be
-left out when the study varies it (the base then takes the first varied mode; every variant
-sets its own).
+takes it (an object, or a list of objects; the service checks it). Prints the study's id on
+stdout (and how many jobs it queued on stderr); ``--wait`` then follows it as ``slipevo study
+watch`` does. ``--mode`` may be left out when the study varies it (the base then takes the first
+varied mode; every variant sets its own).
 """
 
 from __future__ import annotations
