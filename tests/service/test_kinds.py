@@ -30,6 +30,8 @@ from worker.settings import EvolutionSettings
 QUEUE_COLUMNS = {"seq", "id", "kind", "payload", "name", "status", "priority", "attempts",
                  "worker_id", "lease_expires_at", "not_before", "cancel_requested", "error",
                  "created_at", "started_at", "finished_at", "updated_at"}  # fmt: skip
+#: Which study made a job, and its variant: of every kind's job alike (the queue never reads them).
+STUDY_COLUMNS = {"study_id", "variant", "variant_index"}
 #: A value of each analysis option (``Analysis.options``) for the examples of its kind.
 OPTION_EXAMPLES: dict[str, Any] = {"step_heights": (0.1,), "starts": ((70.0, 20_000.0),)}
 SMALL = sim.Grid(sim.Axis(60, 80, 2), sim.Axis(10_000, 40_000, 3))
@@ -150,7 +152,8 @@ def test_each_kind_keeps_its_data_in_its_own_table(
     with pytest.raises(ValueError):
         store.create_job(sim.Grid())  # type: ignore[arg-type]
     with store.engine.connect() as connection:
-        assert {c["name"] for c in inspect(connection).get_columns("jobs")} == QUEUE_COLUMNS
+        columns = {c["name"] for c in inspect(connection).get_columns("jobs")}
+        assert columns == QUEUE_COLUMNS | STUDY_COLUMNS
         jobs = connection.execute(text("SELECT id, kind FROM jobs ORDER BY seq")).all()
         evolutions = connection.execute(text("SELECT job_id, mode, criterion FROM evolutions"))
         analyses = connection.execute(text("SELECT job_id, mode, result FROM analyses"))

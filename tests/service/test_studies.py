@@ -491,3 +491,15 @@ def test_the_queue_claims_study_jobs_as_any_job(client: TestClient) -> None:
     order = [c.job.id if c else None for c in claimed]
     assert order == [lone["id"], *(j["job_id"] for j in made["jobs"]), None]
     assert all(c is None or c.job.status == JobStatus.RUNNING for c in claimed)
+
+
+def test_nothing_of_the_queue_knows_studies() -> None:
+    """The state machine, claiming and leases are written without studies (a study's jobs are
+    queued, claimed and run as any job: the test above)."""
+    import inspect
+
+    from service import queue
+    from service.store import leases
+
+    for module in (queue, leases):
+        assert "stud" not in inspect.getsource(module).lower(), module.__name__
