@@ -229,6 +229,7 @@ def test_submit_wait_follows_to_the_end(
     ]
     done = [int(re.search(r"generation (\d+)/8", line)[1]) for line in progress]  # type: ignore[index]
     assert done == sorted(done) and done[0] < 8 and done[-1] == 8 and len(done) >= 3
+    assert any(re.search(r", ETA \d+ s", line) for line in progress[:-1])  # the service's
     assert progress[-1].startswith(
         f"study {study_id} succeeded: 4/4 jobs finished (4 succeeded), 0 running, generation 8/8"
     )

@@ -2,9 +2,10 @@
 ``slipevo study submit --wait``).
 
 On a terminal a progress bar shows the generations done of all the study's jobs, the jobs
-finished and the ETA, with one bar per job for a study of up to :data:`MAX_JOB_BARS` jobs;
-otherwise one line is printed on stderr whenever a job's status or generation changes. The exit
-status is 0 when every job succeeded and 1 when any failed or was cancelled.
+finished and the ETA (the service's, from the pace so far), with one bar per job for a study of
+up to :data:`MAX_JOB_BARS` jobs; otherwise one line is printed on stderr whenever a job's status
+or generation changes. The exit status is 0 when every job succeeded and 1 when any failed or
+was cancelled.
 
 The study is followed with long-polls (:meth:`clients.client.SlipevoClient.wait_study`).
 """
@@ -16,7 +17,7 @@ from typing import TYPE_CHECKING, Annotated
 
 import typer
 from rich.console import Console
-from rich.progress import BarColumn, Progress, TaskID, TextColumn, TimeRemainingColumn
+from rich.progress import BarColumn, Progress, TaskID, TextColumn
 
 from clients.cli.remote import API_ERROR, TokenOption, UrlOption, connect
 from clients.defaults import DEFAULT_URL, WAIT_SECONDS
@@ -58,14 +59,23 @@ def counts_text(study: StudyPublic, finished_only: bool = False) -> str:
 
 
 def progress_line(study: StudyPublic) -> str:
-    """``study ID running: 3/12 jobs finished (3 succeeded), 2 running, generation 14/36``."""
+    """``study ID running: 3/12 jobs finished (3 succeeded), 2 running, generation 14/36, ETA
+    42 s``."""
     counts = counts_text(study, finished_only=True)
     running = study.counts.get(JobStatus.RUNNING, 0)
     return (
         f"study {study.id} {study.status}: {finished_jobs(study)}/{study.variants} jobs finished"
         + (f" ({counts})" if counts else "")
         + f", {running} running, generation {study.progress.generation}/{study.progress.total}"
+        + eta_text(study)
     )
+
+
+def eta_text(study: StudyPublic) -> str:
+    """``, ETA 42 s`` (the service's, from the pace so far), or "" without one or once done."""
+    if study.eta_seconds is None or study.status.finished:
+        return ""
+    return f", ETA {study.eta_seconds:.0f} s"
 
 
 class StudyProgress:
@@ -82,7 +92,6 @@ class StudyProgress:
                 TextColumn("{task.description}"),
                 BarColumn(),
                 TextColumn("{task.completed}/{task.total} gen  {task.fields[state]}"),
-                TimeRemainingColumn(),
                 console=self.console,
             )
 
@@ -101,7 +110,7 @@ class StudyProgress:
             elapsed = time.perf_counter() - self.started
             self.console.print(f"{progress_line(study)}  ({elapsed:.1f} s)", markup=False)
             return
-        state = f"{finished_jobs(study)}/{study.variants} jobs finished"
+        state = f"{finished_jobs(study)}/{study.variants} jobs finished{eta_text(study)}"
         self._task("study", f"study {study.id}", study.progress.total,
                    study.progress.generation, state)  # fmt: skip
         if study.variants > MAX_JOB_BARS:
