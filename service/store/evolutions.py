@@ -31,7 +31,10 @@ class EvolutionTable(KindTable):
         return type(payload) is EvolutionSettings
 
     def create(self, tx: Session, job_id: str, payload: Payload) -> None:
-        settings = EvolutionSettings.from_dict(payload.to_dict())
+        if isinstance(payload, EvolutionSettings):  # (no JSON round trip: a study makes many)
+            settings = payload
+        else:
+            settings = EvolutionSettings.from_dict(payload.to_dict())
         tx.add(
             EvolutionRow(
                 job_id=job_id,

@@ -14,7 +14,7 @@ from datetime import datetime
 from functools import cached_property
 from typing import Any
 
-from sqlalchemy import ColumnElement, Executable, bindparam, case, func, select
+from sqlalchemy import ColumnElement, Executable, bindparam, case, func, insert, select
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
@@ -111,16 +111,18 @@ class StudiesMixin(StoreBase):
     def _add_jobs(
         self, tx: Session, study_id: str, jobs: Sequence[StudyJob], now: datetime
     ) -> None:
-        rows = []
-        for job in jobs:
-            kind = self.kinds.of(job.payload)
+        """Insert the study's jobs (one statement for their ``jobs`` rows), then each one's row
+        of its kind's table (its handler's :meth:`~service.store.kinds.KindTable.create`)."""
+        kinds = [self.kinds.of(job.payload) for job in jobs]
+        columns = [c.key for c in JobRow.__table__.columns if c.key != "seq"]
+        values: list[dict[str, Any]] = []
+        for job, kind in zip(jobs, kinds, strict=True):
             row = new_job_row(kind.name, job.payload, job.priority, job.name, now)
             row.study_id, row.variant, row.variant_index = study_id, job.variant, job.index
-            rows.append((row, kind, job.payload))
-        tx.add_all([row for row, _, _ in rows])
-        tx.flush()
-        for row, kind, payload in rows:
-            kind.table.create(tx, row.id, payload)
+            values.append({key: getattr(row, key) for key in columns})
+        tx.execute(insert(JobRow), values)
+        for job, kind, value in zip(jobs, kinds, values, strict=True):
+            kind.table.create(tx, value["id"], job.payload)
         tx.flush()
 
     def get_study(self, study_id: str) -> Study:
