@@ -302,7 +302,8 @@ class SlipevoClient:
         offset: int = 0,
         limit: int = 50,
     ) -> StudiesPublic:
-        """One page of studies, newest first, optionally of one status (and name)."""
+        """One page of studies, newest first, optionally of one status and with ``name`` in
+        their name (case aside)."""
         params = _params(status=status, name=name, offset=offset, limit=limit)
         return _parse(StudiesPublic, self._get("/v1/studies", params=params))
 

@@ -265,6 +265,8 @@ def test_list(service_url: str, study_id: str) -> None:
     assert study_id in result.stdout and "robust" in result.stdout and "4/4" in result.stdout
     assert study_id in slipevo("study", "list", "--status", "succeeded", url=service_url).stdout
     assert study_id not in slipevo("study", "list", "--status", "queued", url=service_url).stdout
+    assert study_id in slipevo("study", "list", "--name", "ROBU", url=service_url).stdout
+    assert study_id not in slipevo("study", "list", "--name", "other", url=service_url).stdout
 
 
 @pytest.mark.slow

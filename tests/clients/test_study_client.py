@@ -131,6 +131,8 @@ def test_study_and_studies(api: SlipevoClient, service_url: str, followed: Any) 
     assert final.id in [s.id for s in succeeded.data]
     assert all(s.status == StudyStatus.SUCCEEDED for s in succeeded.data)
     assert final.id not in [s.id for s in api.studies(status=StudyStatus.QUEUED).data]
+    assert final.id in [s.id for s in api.studies(name="MASS").data]
+    assert final.id not in [s.id for s in api.studies(name="long").data]
     page = api.studies(offset=0, limit=1)
     assert page.limit == 1 and len(page.data) == 1 and page.count >= 1
 

@@ -109,6 +109,10 @@ def list_studies(
             help="Only these.",
         ),
     ] = None,
+    name: Annotated[
+        str | None,
+        typer.Option("--name", help="Only studies whose name contains this (case aside)."),
+    ] = None,
     offset: Annotated[int, typer.Option("--offset", min=0, help="Skip this many.")] = 0,
     limit: Annotated[int, typer.Option("--limit", min=1, max=100, help="At most this many.")] = 20,
     url: UrlOption = DEFAULT_URL,
@@ -116,7 +120,7 @@ def list_studies(
 ) -> None:
     """List the service's studies, newest first."""
     with connect(url, token) as client:
-        page = client.studies(status=status, offset=offset, limit=limit)
+        page = client.studies(status=status, name=name, offset=offset, limit=limit)
     Console(width=TABLE_WIDTH).print(studies_table(page))
 
 
