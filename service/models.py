@@ -25,7 +25,8 @@ kind's handler in :mod:`service.store.kinds`.
 - ``idempotency_keys``: ``Idempotency-Key`` header → the job it created;
 - ``studies``: one row per study (a named set of evolution jobs made from one request):
   ``seq`` (the creation order) and ``id``, ``name``, ``request`` (the normalised study request),
-  ``replicate_over``, ``variants`` (how many jobs it made), ``created_at``, and its own
+  ``replicate_over``, ``variants`` (how many jobs it made), its work budget (``lane_steps``,
+  its jobs' summed, and ``max_job_lane_steps``, the largest job's), ``created_at``, and its own
   ``idempotency_key`` and ``fingerprint`` (a study's key is not a job's). Its jobs are ordinary
   ``jobs`` rows whose ``study_id`` names it, with the ``variant`` they run (JSON: path → value)
   and its 0-based ``variant_index``; all three are NULL for a job outside a study. Nothing of
@@ -42,6 +43,7 @@ from typing import Any
 
 from sqlalchemy import (
     JSON,
+    BigInteger,
     Boolean,
     DateTime,
     Enum,
@@ -238,6 +240,8 @@ class StudyRow(Base):
     request: Mapped[dict[str, Any]] = mapped_column(JSON)
     replicate_over: Mapped[str] = mapped_column(String(100))
     variants: Mapped[int] = mapped_column(Integer)
+    lane_steps: Mapped[int] = mapped_column(BigInteger)  # its jobs' work budgets summed
+    max_job_lane_steps: Mapped[int] = mapped_column(BigInteger)  # the largest of them
     idempotency_key: Mapped[str | None] = mapped_column(String(200), unique=True)
     fingerprint: Mapped[str | None] = mapped_column(String(64))  # sha256 of the request
     created_at: Mapped[datetime] = mapped_column(UTCDateTime())

@@ -204,31 +204,47 @@ class JobVersion(NamedTuple):
 
 
 @dataclass(frozen=True)
+class StudyTotals:
+    """A study's jobs taken together: their number per state (every state present),
+    generations done and in all, the generations its unfinished jobs have left, the first
+    start, the latest finish and the latest change of any of them."""
+
+    counts: dict[JobStatus, int]
+    generations_done: int
+    generations_total: int
+    generations_left: int
+    started_at: datetime | None
+    finished_at: datetime | None
+    updated_at: datetime
+
+    @property
+    def status(self) -> StudyStatus:
+        return StudyStatus.of(self.counts)
+
+
+@dataclass(frozen=True)
 class Study:
-    """A study as stored: its row and its jobs, by variant index.
+    """A study as stored: its row, its jobs taken together and (when read alone, not in a
+    listing, which leaves them out: ``()``) its jobs, by variant index.
 
     request: the normalised study request (``StudyCreate``'s stored form); replicate_over: the
-    path whose values are replicates; variants: how many jobs it made."""
+    path whose values are replicates; variants: how many jobs it made; lane_steps and
+    max_job_lane_steps: its work budget (its jobs' summed, the largest job's)."""
 
     id: str
     name: str
     request: dict[str, Any]
     replicate_over: str
     variants: int
+    lane_steps: int
+    max_job_lane_steps: int
     created_at: datetime
-    jobs: tuple[Job, ...]
-
-    @property
-    def counts(self) -> dict[JobStatus, int]:
-        """Its jobs per state, every state present (0 for none)."""
-        found = dict.fromkeys(JobStatus, 0)
-        for job in self.jobs:
-            found[job.status] += 1
-        return found
+    totals: StudyTotals
+    jobs: tuple[Job, ...] = ()
 
     @property
     def status(self) -> StudyStatus:
-        return StudyStatus.of(self.counts)
+        return self.totals.status
 
 
 class StudyVersion(NamedTuple):

@@ -30,13 +30,12 @@ import json
 import math
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
-from datetime import datetime
 from functools import cache
 from typing import Any, NamedTuple
 
 from pydantic import BaseModel, ValidationError
 
-from service.records import Job
+from service.records import StudyTotals
 from service.schemas.jobs import JobCreate
 from service.schemas.studies import SEED, StudyCreate
 from service.store import KINDS
@@ -47,6 +46,9 @@ from worker.settings import EvolutionSettings
 MAX_REFUSALS = 20
 #: A variant's values are named in a message up to this many characters.
 MAX_VALUES_TEXT = 120
+#: The largest study budget stored (``studies.lane_steps``, a 64-bit integer), whatever the
+#: setting says.
+MAX_STORED_LANE_STEPS = 2**63 - 1
 #: Job request fields a study cannot vary.
 FIXED = frozenset({"name"})
 
@@ -198,7 +200,7 @@ def expand(study: StudyCreate, limits: Limits) -> list[Variant]:
     if refusals:
         raise StudyRefusedError(refusals[:MAX_REFUSALS])
     total = sum(v.budget.lane_steps for v in variants)
-    if total > limits.max_study_lane_steps:
+    if total > min(limits.max_study_lane_steps, MAX_STORED_LANE_STEPS):
         largest = max(v.budget.lane_steps for v in variants)
         raise StudyRefusedError(
             [
@@ -299,24 +301,13 @@ def _refusal(index: int, label: str, error: Any) -> Refusal:
     )
 
 
-def eta_seconds(jobs: Sequence[Job]) -> float | None:
+def eta_seconds(totals: StudyTotals) -> float | None:
     """Seconds until the study's unfinished jobs are done at the pace so far: their
     generations left × (wall time from the first start to the latest change of a job) ÷
     generations done in all. None before any generation is done; 0 once every job finished."""
-    if all(job.status.finished for job in jobs):
+    if totals.status.finished:
         return 0.0
-    done = sum(job.generations_done for job in jobs)
-    starts = [job.started_at for job in jobs if job.started_at is not None]
-    if done == 0 or not starts:
+    if totals.generations_done == 0 or totals.started_at is None:
         return None
-    elapsed = (max(job.updated_at for job in jobs) - min(starts)).total_seconds()
-    left = sum(
-        job.generations_total - job.generations_done for job in jobs if not job.status.finished
-    )
-    return max(elapsed, 0.0) / done * left
-
-
-def latest(times: Sequence[datetime | None]) -> datetime | None:
-    """The latest of ``times`` that are set (None if none is)."""
-    given = [t for t in times if t is not None]
-    return max(given) if given else None
+    elapsed = (totals.updated_at - totals.started_at).total_seconds()
+    return max(elapsed, 0.0) / totals.generations_done * totals.generations_left

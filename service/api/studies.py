@@ -44,12 +44,13 @@ from service.schemas.studies import (
     StudyBudgetPublic,
     StudyCreate,
     StudyJobPublic,
+    StudyOverviewPublic,
     StudyPublic,
     StudyRequestPublic,
 )
 from service.settings import ServiceSettings
-from service.store import KINDS, StudyJob
-from service.studies import Limits, Refusal, StudyRefusedError, eta_seconds, expand, latest
+from service.store import StudyJob
+from service.studies import Limits, Refusal, StudyRefusedError, eta_seconds, expand
 
 router = APIRouter(prefix="/studies", tags=["studies"], route_class=JsonRoute)
 
@@ -152,14 +153,14 @@ async def list_studies(
     wait: WaitQuery = 0.0,
     if_none_match: IfNoneMatchHeader = None,
 ) -> Response:
-    """Studies, newest first, filtered by state and name, one page at a time (each with its
-    jobs). With ``If-None-Match`` the page's ETag: 304 while it is unchanged; ``wait`` holds
+    """Studies, newest first, filtered by state and name, one page at a time (each without
+    its jobs). With ``If-None-Match`` the page's ETag: 304 while it is unchanged; ``wait`` holds
     the answer until it changes (the page is read again every second)."""
 
     def current() -> Rendered:
         studies, count = store.list_studies(status=status, name=name, offset=offset, limit=limit)
         page = StudiesPublic(
-            data=[study_public(s) for s in studies], count=count, offset=offset, limit=limit
+            data=[overview_public(s) for s in studies], count=count, offset=offset, limit=limit
         )
         content = json_of(page)
         return Rendered(None, content, etag_of(content))
@@ -207,38 +208,41 @@ def cancel_study(study_id: str, store: StoreDep) -> StudyPublic:
     return study_public(store.cancel_study(study_id))
 
 
-def study_public(study: Study) -> StudyPublic:
-    """The public record of ``study``, derived from its jobs (see the module)."""
-    jobs = study.jobs
-    state = study.status
-    budgets = [KINDS.named(job.kind).budget_of(job.settings).lane_steps for job in jobs]
-    return StudyPublic(
+def overview_public(study: Study) -> StudyOverviewPublic:
+    """The public record of ``study`` without its jobs, derived from their totals."""
+    totals = study.totals
+    state = totals.status
+    return StudyOverviewPublic(
         id=study.id,
         name=study.name,
         status=state,
-        counts=study.counts,
+        counts=totals.counts,
         variants=study.variants,
-        progress=ProgressPublic(
-            generation=sum(job.generations_done for job in jobs),
-            total=sum(job.generations_total for job in jobs),
-        ),
+        progress=ProgressPublic(generation=totals.generations_done, total=totals.generations_total),
         created_at=study.created_at,
-        started_at=min((j.started_at for j in jobs if j.started_at is not None), default=None),
-        finished_at=latest([j.finished_at for j in jobs]) if state.finished else None,
-        updated_at=max([study.created_at, *(job.updated_at for job in jobs)]),
-        eta_seconds=eta_seconds(jobs),
+        started_at=totals.started_at,
+        finished_at=totals.finished_at if state.finished else None,
+        updated_at=max(study.created_at, totals.updated_at),
+        eta_seconds=eta_seconds(totals),
         replicate_over=study.replicate_over,
         request=StudyRequestPublic.model_validate(study.request),
-        budget=StudyBudgetPublic(lane_steps=sum(budgets), max_job_lane_steps=max(budgets)),
-        jobs=[
-            StudyJobPublic(
-                index=job.variant_index if job.variant_index is not None else i,
-                job_id=job.id,
-                variant=job.variant or {},
-                status=job.status,
-                progress=progress_public(job),
-                best=best_public(job),
-            )
-            for i, job in enumerate(jobs)
-        ],
+        budget=StudyBudgetPublic(
+            lane_steps=study.lane_steps, max_job_lane_steps=study.max_job_lane_steps
+        ),
     )
+
+
+def study_public(study: Study) -> StudyPublic:
+    """The public record of ``study``: :func:`overview_public` and each of its jobs."""
+    jobs = [
+        StudyJobPublic(
+            index=job.variant_index if job.variant_index is not None else i,
+            job_id=job.id,
+            variant=job.variant or {},
+            status=job.status,
+            progress=progress_public(job),
+            best=best_public(job),
+        )
+        for i, job in enumerate(study.jobs)
+    ]
+    return StudyPublic(**dict(overview_public(study)), jobs=jobs)

@@ -1,6 +1,7 @@
 """Schemas of the studies resource: ``StudyCreate`` (a named set of evolution jobs made from one
 request), ``StudyStatus`` (declared with the records, :class:`service.records.StudyStatus`, as
-``JobStatus`` is), ``StudyJobPublic``, ``StudyBudgetPublic``, ``StudyPublic`` and
+``JobStatus`` is), ``StudyRequestPublic``, ``StudyJobPublic``, ``StudyBudgetPublic``,
+``StudyOverviewPublic`` (a study in the list), ``StudyPublic`` (with its jobs) and
 ``StudiesPublic``.
 
 A study's jobs are the full factorial of its ``vary``: for every combination of the listed
@@ -134,8 +135,9 @@ class StudyBudgetPublic(BaseModel):
     )
 
 
-class StudyPublic(BaseModel):
-    """A study: its request, its derived state and its jobs (by index)."""
+class StudyOverviewPublic(BaseModel):
+    """A study as the study list shows it: its request and its state derived from its jobs'
+    (:class:`StudyPublic` adds the jobs themselves)."""
 
     id: str
     name: str
@@ -156,11 +158,19 @@ class StudyPublic(BaseModel):
     replicate_over: str
     request: StudyRequestPublic = Field(description="the request as stored")
     budget: StudyBudgetPublic
+
+
+class StudyPublic(StudyOverviewPublic):
+    """A study: its request, its state derived from its jobs' and its jobs (by index)."""
+
     jobs: list[StudyJobPublic] = Field(description="the study's jobs, by index")
 
 
 class StudiesPublic(BaseModel):
-    data: list[StudyPublic]
+    """A page of studies, newest first (each without its jobs: ``GET /v1/studies/{id}`` and
+    ``GET /v1/jobs?study=ID`` have them)."""
+
+    data: list[StudyOverviewPublic]
     count: int = Field(description="studies that match the filters, on all pages")
     offset: int
     limit: int

@@ -1,5 +1,7 @@
 """Studies: creating one with all its jobs (in one transaction, with its idempotency key),
-reading, listing and cancelling them.
+reading, listing and cancelling them. What a study shows of its jobs taken together (counts
+per state, generations, times: :class:`~service.records.StudyTotals`) is one grouped query,
+for one study or a page of them.
 
 A study's jobs are ordinary jobs (``jobs`` rows of their kind, with their kind's row); only
 their ``study_id``, ``variant`` and ``variant_index`` say which study made them. The queue
@@ -18,8 +20,8 @@ from sqlalchemy import ColumnElement, Executable, bindparam, case, func, insert,
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
-from service.models import JobRow, StudyRow
-from service.records import JobStatus, Study, StudyStatus, StudyVersion
+from service.models import EvolutionRow, JobRow, StudyRow
+from service.records import Job, JobStatus, Study, StudyStatus, StudyTotals, StudyVersion
 from service.store.base import (
     IdempotencyConflictError,
     StoreBase,
@@ -88,12 +90,15 @@ class StudiesMixin(StoreBase):
                                 raise IdempotencyConflictError(idempotency_key)
                             return self._study(tx, earlier.id), False
                     now = self._now(tx)
+                    budgets = [self.kinds.of(j.payload).budget(j.payload).lane_steps for j in jobs]
                     row = StudyRow(
                         id=new_job_id(),
                         name=name,
                         request=request,
                         replicate_over=replicate_over,
                         variants=len(jobs),
+                        lane_steps=sum(budgets),
+                        max_job_lane_steps=max(budgets),
                         idempotency_key=idempotency_key,
                         fingerprint=None if idempotency_key is None else fingerprint,
                         created_at=now,
@@ -165,24 +170,49 @@ class StudiesMixin(StoreBase):
             if status is None:
                 count = tx.scalar(select(func.count()).select_from(StudyRow).where(*where)) or 0
                 ids = list(tx.scalars(newest.offset(offset).limit(limit)))
-            else:  # the state is derived: from the jobs' states of every candidate
-                states = self._states(tx, where)
-                matching = [i for i in tx.scalars(newest) if states.get(i) == status]
+                totals = self._totals(tx, StudyRow.id.in_(ids))
+            else:  # the state is derived: from the jobs of every candidate
+                totals = self._totals(tx, *where)
+                matching = [i for i in tx.scalars(newest) if totals[i].status == status]
                 count, ids = len(matching), matching[offset : offset + limit]
-            return [self._study(tx, i) for i in ids], count
+            rows = {r.id: r for r in tx.scalars(select(StudyRow).where(StudyRow.id.in_(ids)))}
+            return [_study_of(rows[i], totals[i]) for i in ids], count
 
-    def _states(self, tx: Session, where: list[ColumnElement[bool]]) -> dict[str, StudyStatus]:
-        """The state of every study that matches ``where`` (one grouped query)."""
-        counts: dict[str, dict[JobStatus, int]] = {}
+    def _totals(self, tx: Session, *where: ColumnElement[bool]) -> dict[str, StudyTotals]:
+        """The totals of every study that matches ``where`` (one grouped query over their jobs
+        and their evolutions' generations: a study's jobs are evolutions)."""
+        unfinished = JobRow.status.in_([s for s in JobStatus if not s.finished])
+        left = EvolutionRow.generations_total - EvolutionRow.generations_done
         query = (
-            select(JobRow.study_id, JobRow.status, func.count())
+            select(
+                JobRow.study_id,
+                *(func.sum(case((JobRow.status == s, 1), else_=0)) for s in JobStatus),
+                func.sum(EvolutionRow.generations_done),
+                func.sum(EvolutionRow.generations_total),
+                func.sum(case((unfinished, left), else_=0)),
+                func.min(JobRow.started_at),
+                func.max(JobRow.finished_at),
+                func.max(JobRow.updated_at),
+            )
             .join(StudyRow, StudyRow.id == JobRow.study_id)
+            .join(EvolutionRow, EvolutionRow.job_id == JobRow.id)
             .where(*where)
-            .group_by(JobRow.study_id, JobRow.status)
+            .group_by(JobRow.study_id)
         )
-        for study_id, state, n in tx.execute(query):
-            counts.setdefault(str(study_id), {})[JobStatus(state)] = int(n)
-        return {study_id: StudyStatus.of(c) for study_id, c in counts.items()}
+        found = {}
+        states = len(JobStatus)
+        for study_id, *figures in tx.execute(query):
+            done, total, remaining, started, finished, updated = figures[states:]
+            found[str(study_id)] = StudyTotals(
+                counts={s: int(n or 0) for s, n in zip(JobStatus, figures[:states], strict=True)},
+                generations_done=int(done or 0),
+                generations_total=int(total or 0),
+                generations_left=int(remaining or 0),
+                started_at=started,
+                finished_at=finished,
+                updated_at=updated,
+            )
+        return found
 
     def cancel_study(self, study_id: str) -> Study:
         """Request that every unfinished job of the study be cancelled (queued ones at once,
@@ -214,6 +244,7 @@ class StudiesMixin(StoreBase):
             return self._study(tx, study_id)
 
     def _study(self, tx: Session, study_id: str) -> Study:
+        """The study ``study_id`` with its jobs."""
         if not is_job_id(study_id):
             raise StudyNotFoundError(study_id)
         query = select(StudyRow).where(StudyRow.id == study_id)
@@ -228,12 +259,20 @@ class StudiesMixin(StoreBase):
                 .execution_options(populate_existing=True)
             )
         )
-        return Study(
-            id=row.id,
-            name=row.name,
-            request=dict(row.request),
-            replicate_over=row.replicate_over,
-            variants=row.variants,
-            created_at=row.created_at,
-            jobs=tuple(self._jobs(tx, job_rows)),
-        )
+        totals = self._totals(tx, StudyRow.id == study_id)[study_id]
+        return _study_of(row, totals, tuple(self._jobs(tx, job_rows)))
+
+
+def _study_of(row: StudyRow, totals: StudyTotals, jobs: tuple[Job, ...] = ()) -> Study:
+    return Study(
+        id=row.id,
+        name=row.name,
+        request=dict(row.request),
+        replicate_over=row.replicate_over,
+        variants=row.variants,
+        lane_steps=row.lane_steps,
+        max_job_lane_steps=row.max_job_lane_steps,
+        created_at=row.created_at,
+        totals=totals,
+        jobs=jobs,
+    )

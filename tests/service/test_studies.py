@@ -454,11 +454,9 @@ def test_the_study_list_filters_and_pages(client: TestClient) -> None:
     assert ids(limit=1, offset=1) == ([second["id"]], 3)
     assert ids(status="queued", limit=1, offset=1) == ([first["id"]], 2)
     page = client.get("/v1/studies", params={"limit": 1}).json()
-    assert (
-        page["offset"] == 0
-        and page["limit"] == 1
-        and page["data"][0] == client.get(f"/v1/studies/{third['id']}").json()
-    )
+    alone = client.get(f"/v1/studies/{third['id']}").json()
+    assert page["offset"] == 0 and page["limit"] == 1
+    assert page["data"][0] == {k: v for k, v in alone.items() if k != "jobs"}  # all but its jobs
     for bad in ({"status": "done"}, {"limit": 0}, {"limit": 101}, {"offset": -1}):
         assert client.get("/v1/studies", params=bad).status_code == 422
     etag = client.get("/v1/studies").headers["etag"]

@@ -92,6 +92,8 @@ def test_eta_is_the_generations_left_at_the_pace_so_far(database_url: str) -> No
             assert worker.run_job(claim) == "succeeded"
         study = client.get(f"/v1/studies/{made['id']}").json()
         jobs = [client.get(f"/v1/jobs/{j['job_id']}").json() for j in study["jobs"]]
+        (listed,) = client.get("/v1/studies", params={"status": "running"}).json()["data"]
+    assert listed == {k: v for k, v in study.items() if k != "jobs"}
     assert [j["status"] for j in jobs] == ["succeeded", "succeeded", "queued", "queued"]
     assert study["status"] == "running" and study["progress"] == {"generation": 2, "total": 4}
     started = min(datetime.fromisoformat(j["started_at"]) for j in jobs[:2])

@@ -4,8 +4,9 @@ Revision ID: 0005_studies
 Revises: 0004_generic_queue
 Create Date: 2026-12-20 00:45:00
 
-A new table ``studies`` (its request, replicate axis, variant count, creation time and its own
-idempotency key and fingerprint) and three nullable columns of ``jobs``: ``study_id`` (indexed
+A new table ``studies`` (its request, replicate axis, variant count, work budget — its jobs'
+lane-steps summed and the largest —, creation time and its own idempotency key and
+fingerprint) and three nullable columns of ``jobs``: ``study_id`` (indexed
 with ``variant_index``, references ``studies.id``), ``variant`` (JSON: the variant's values by
 path) and ``variant_index`` (0-based). Jobs from before this revision hold NULL in all three:
 they belong to no study. The columns are only added (SQLite's ``ALTER TABLE ADD COLUMN``; its
@@ -35,6 +36,8 @@ def upgrade() -> None:
         sa.Column("request", sa.JSON(), nullable=False),
         sa.Column("replicate_over", sa.String(length=100), nullable=False),
         sa.Column("variants", sa.Integer(), nullable=False),
+        sa.Column("lane_steps", sa.BigInteger(), nullable=False),
+        sa.Column("max_job_lane_steps", sa.BigInteger(), nullable=False),
         sa.Column("idempotency_key", sa.String(length=200), nullable=True),
         sa.Column("fingerprint", sa.String(length=64), nullable=True),
         sa.Column("created_at", sa.DateTime(timezone=True), nullable=False),
