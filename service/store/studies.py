@@ -77,7 +77,10 @@ class StudiesMixin(StoreBase):
     ) -> tuple[Study, bool]:
         """Create the study and queue all its ``jobs`` in one transaction (any failure creates
         nothing); returns the study and whether it is new (False: the study the idempotency
-        key created earlier, :class:`IdempotencyConflictError` if for another request)."""
+        key created earlier, :class:`IdempotencyConflictError` if for another request). A study
+        has at least one job (``ValueError`` otherwise)."""
+        if not jobs:
+            raise ValueError("a study has at least one job")
         for _ in range(3):
             try:
                 with self._writing() as tx:
