@@ -26,7 +26,7 @@ from service.schemas.common import MAX_WAIT_SECONDS
 
 if TYPE_CHECKING:
     from clients.client import SlipevoClient
-    from service.schemas.studies import StudyPublic
+    from service.schemas.studies import StudyOverviewPublic, StudyPublic
 
 #: The most jobs shown with a bar each on a terminal (a larger study shows its total only).
 MAX_JOB_BARS = 24
@@ -44,12 +44,12 @@ PollOption = Annotated[
 ]
 
 
-def finished_jobs(study: StudyPublic) -> int:
+def finished_jobs(study: StudyOverviewPublic) -> int:
     """How many of the study's jobs have finished (succeeded, failed or cancelled)."""
     return sum(count for status, count in study.counts.items() if status.finished)
 
 
-def counts_text(study: StudyPublic, finished_only: bool = False) -> str:
+def counts_text(study: StudyOverviewPublic, finished_only: bool = False) -> str:
     """``3 succeeded, 1 running`` (the statuses with jobs, in the statuses' order)."""
     return ", ".join(
         f"{count} {status}"
