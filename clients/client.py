@@ -35,7 +35,7 @@ from pydantic import BaseModel
 from pydantic_core import to_jsonable_python
 
 from clients.defaults import DEFAULT_URL, WAIT_SECONDS
-from service.records import JobStatus
+from service.records import JobStatus, StudyStatus
 from service.schemas.analyses import AnalysesPublic, AnalysisCreate, AnalysisPublic
 from service.schemas.common import MAX_WAIT_SECONDS
 from service.schemas.genomes import GenomesPublic
@@ -47,7 +47,7 @@ from service.schemas.jobs import (
     JobPublic,
     JobsPublic,
 )
-from service.schemas.studies import StudiesPublic, StudyCreate, StudyPublic, StudyStatus
+from service.schemas.studies import StudiesPublic, StudyCreate, StudyPublic
 from service.schemas.summaries import StudyPlot, StudySummaryPublic, SummaryFormat
 from worker.plots import PlotFormat
 
@@ -302,7 +302,8 @@ class SlipevoClient:
         offset: int = 0,
         limit: int = 50,
     ) -> StudiesPublic:
-        """One page of studies, newest first, optionally of one status (and name)."""
+        """One page of studies, newest first, optionally of one status and with ``name`` in
+        their name (case aside)."""
         params = _params(status=status, name=name, offset=offset, limit=limit)
         return _parse(StudiesPublic, self._get("/v1/studies", params=params))
 

@@ -35,8 +35,8 @@ BASE_OPTIONS = [
     "--t-max", "5",
 ]  # fmt: skip
 #: The options of ``study submit`` that differ from ``submit``'s of the same name, and its own.
-STUDY_OWN = {"name", "mode", "priority", "idempotency_key", "wait"}
-STUDY_ADDED = ["vary", "replicates", "replicate_over"]
+STUDY_OWN = {"name", "mode", "priority", "idempotency_key", "wait", "poll"}
+STUDY_ADDED = ["vary", "vary_file", "replicates", "replicate_over"]
 
 
 def study_parameters(command: str) -> list[dict[str, Any]]:
@@ -74,6 +74,26 @@ def test_bad_vary_is_one_line_exit_2(vary: list[str], message: str) -> None:
     """Refused before any request (no server at the default URL is needed)."""
     args = [arg for text in vary for arg in ("--vary", text)]
     result = slipevo("study", "submit", "--name", "bad", *BASE_OPTIONS, *args)
+    assert result.returncode == 2, result.stderr
+    assert message in one_error_line(result)
+
+
+@pytest.mark.parametrize(
+    ("content", "extra", "message"),
+    [
+        ("{", [], "is not valid JSON"),
+        ("[1, 2]", [], "expected a JSON object of path → values, or a non-empty list of them"),
+        ("[]", [], "expected a JSON object"),
+        ('{"seed": [1]}', ["--vary", "seed=1"], "give --vary or --vary-file, not both"),
+    ],
+)
+def test_bad_vary_file_is_one_line_exit_2(
+    tmp_path: Path, content: str, extra: list[str], message: str
+) -> None:
+    path = tmp_path / "vary.json"
+    path.write_text(content)
+    result = slipevo("study", "submit", "--name", "bad", *BASE_OPTIONS, "--vary-file", str(path),
+                     *extra)  # fmt: skip
     assert result.returncode == 2, result.stderr
     assert message in one_error_line(result)
 
@@ -176,6 +196,7 @@ def study_id(waited: tuple[str, subprocess.CompletedProcess[str]]) -> str:
     return waited[0]
 
 
+@pytest.mark.slow
 def test_submit_makes_a_job_per_variant(service_url: str, study_id: str) -> None:
     """Checked on the API's job list filtered by study: the factorial of --vary (first
     slowest) × the replicate seeds from --seed (fastest), each job the base with its values."""
@@ -197,6 +218,7 @@ def test_submit_makes_a_job_per_variant(service_url: str, study_id: str) -> None
         assert settings["scenario"]["t_max"] == 5
 
 
+@pytest.mark.slow
 def test_submit_wait_follows_to_the_end(
     service_url: str, waited: tuple[str, subprocess.CompletedProcess[str]]
 ) -> None:
@@ -207,6 +229,7 @@ def test_submit_wait_follows_to_the_end(
     ]
     done = [int(re.search(r"generation (\d+)/8", line)[1]) for line in progress]  # type: ignore[index]
     assert done == sorted(done) and done[0] < 8 and done[-1] == 8 and len(done) >= 3
+    assert any(re.search(r", ETA \d+ s", line) for line in progress[:-1])  # the service's
     assert progress[-1].startswith(
         f"study {study_id} succeeded: 4/4 jobs finished (4 succeeded), 0 running, generation 8/8"
     )
@@ -216,6 +239,7 @@ def test_submit_wait_follows_to_the_end(
     assert api_get(service_url, f"/v1/studies/{study_id}")["status"] == "succeeded"
 
 
+@pytest.mark.slow
 def test_status_and_json(service_url: str, study_id: str) -> None:
     result = slipevo("study", "status", study_id, url=service_url)
     assert result.returncode == 0, result.stderr
@@ -227,20 +251,25 @@ def test_status_and_json(service_url: str, study_id: str) -> None:
     assert as_json == api_get(service_url, f"/v1/studies/{study_id}")
 
 
+@pytest.mark.slow
 def test_watch_a_finished_study(service_url: str, study_id: str) -> None:
     result = slipevo("study", "watch", study_id, url=service_url)
     assert result.returncode == 0, result.stderr
     assert f"study {study_id} succeeded" in result.stdout
 
 
+@pytest.mark.slow
 def test_list(service_url: str, study_id: str) -> None:
     result = slipevo("study", "list", url=service_url)
     assert result.returncode == 0, result.stderr
     assert study_id in result.stdout and "robust" in result.stdout and "4/4" in result.stdout
     assert study_id in slipevo("study", "list", "--status", "succeeded", url=service_url).stdout
     assert study_id not in slipevo("study", "list", "--status", "queued", url=service_url).stdout
+    assert study_id in slipevo("study", "list", "--name", "ROBU", url=service_url).stdout
+    assert study_id not in slipevo("study", "list", "--name", "other", url=service_url).stdout
 
 
+@pytest.mark.slow
 def test_summary_json_and_csv_are_the_apis(service_url: str, study_id: str) -> None:
     path = f"/v1/studies/{study_id}/summary"
     as_json = slipevo("study", "summary", study_id, "--json", url=service_url)
@@ -263,6 +292,7 @@ def figure_cells(described: dict[str, Any]) -> list[str]:
     ]
 
 
+@pytest.mark.slow
 def test_summary_table_shows_the_apis_figures(service_url: str, study_id: str) -> None:
     result = slipevo("study", "summary", study_id, "--reference", "1", url=service_url)
     assert result.returncode == 0, result.stderr
@@ -295,6 +325,7 @@ def test_summary_table_shows_the_apis_figures(service_url: str, study_id: str) -
     assert f"best run: job {best['job_id']} of group {best['group']}" in text
 
 
+@pytest.mark.slow
 def test_best_writes_the_best_runs_best(service_url: str, study_id: str, tmp_path: Path) -> None:
     """``study best -o`` writes the job best (``slipevo best``'s format) of the study's best
     run: the highest success rate of the jobs' final bests (ties: the lower mean recovery)."""
@@ -316,6 +347,39 @@ def test_best_writes_the_best_runs_best(service_url: str, study_id: str, tmp_pat
     assert as_csv.stdout == expected
 
 
+@pytest.mark.slow
+def test_vary_file(service_url: str, tmp_path: Path) -> None:
+    """``--vary-file``: the request's vary as JSON; ``--mode`` left out, as it is varied."""
+    path = tmp_path / "vary.json"
+    path.write_text(json.dumps({"mode": ["offline", "online"], "body.mass": [70, 90]}))
+    options = [o for o in BASE_OPTIONS if o not in ("--mode", "online")]
+    result = slipevo("study", "submit", "--name", "file", *options, "--generations", "300",
+                     "--vary-file", str(path), url=service_url)  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    study_id = result.stdout.strip()
+    jobs = study_jobs(service_url, study_id)
+    expected = [{"mode": m, "body.mass": b} for m, b in itertools.product(["offline", "online"],
+                                                                            [70, 90])]  # fmt: skip
+    assert [job["variant"] for job in jobs] == expected
+    assert [(j["settings"]["mode"], j["settings"]["body"]["mass"]) for j in jobs] == [
+        (v["mode"], v["body.mass"]) for v in expected
+    ]
+    assert slipevo("study", "cancel", study_id, url=service_url).returncode == 0
+
+
+@pytest.mark.slow
+def test_plot_a_studys_figures(service_url: str, study_id: str, tmp_path: Path) -> None:
+    curves, boxes = tmp_path / "curves.png", tmp_path / "boxes.svg"
+    result = slipevo("plot", "study", study_id, "curves", "-o", str(curves), url=service_url)
+    assert result.returncode == 0, result.stderr
+    served = httpx.get(f"{service_url}/v1/studies/{study_id}/plots/curves").content
+    assert curves.read_bytes() == served and served.startswith(b"\x89PNG\r\n\x1a\n")
+    result = slipevo("plot", "study", study_id, "boxes", "-o", str(boxes), url=service_url)
+    assert result.returncode == 0, result.stderr
+    assert boxes.read_text().lstrip().startswith("<?xml") and "<svg" in boxes.read_text()
+
+
+@pytest.mark.slow
 def test_cancel(service_url: str) -> None:
     submitted = slipevo(
         "study", "submit", "--name", "long", *BASE_OPTIONS, "--generations", "300",
@@ -346,8 +410,12 @@ def test_cancel(service_url: str) -> None:
     summary = slipevo("study", "summary", long_id, url=service_url)
     assert summary.returncode == 0, summary.stderr
     assert "0/4 runs finished" in summary.stdout
+    best = slipevo("study", "best", long_id, url=service_url)
+    assert best.returncode == 1
+    assert one_error_line(best) == f"error: study {long_id} has no finished run yet"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("args", "message"),
     [
@@ -364,6 +432,7 @@ def test_vary_the_service_refuses_is_one_line_exit_2(
     assert message in one_error_line(result)
 
 
+@pytest.mark.slow
 def test_unknown_study_is_one_line_exit_1(service_url: str) -> None:
     for command in ("status", "watch", "summary", "best", "cancel"):
         result = slipevo("study", command, "nope", url=service_url)

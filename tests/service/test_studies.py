@@ -454,13 +454,15 @@ def test_the_study_list_filters_and_pages(client: TestClient) -> None:
     assert ids(limit=1, offset=1) == ([second["id"]], 3)
     assert ids(status="queued", limit=1, offset=1) == ([first["id"]], 2)
     page = client.get("/v1/studies", params={"limit": 1}).json()
-    assert (
-        page["offset"] == 0
-        and page["limit"] == 1
-        and page["data"][0] == client.get(f"/v1/studies/{third['id']}").json()
-    )
+    alone = client.get(f"/v1/studies/{third['id']}").json()
+    assert page["offset"] == 0 and page["limit"] == 1
+    assert page["data"][0] == {k: v for k, v in alone.items() if k != "jobs"}  # all but its jobs
     for bad in ({"status": "done"}, {"limit": 0}, {"limit": 101}, {"offset": -1}):
         assert client.get("/v1/studies", params=bad).status_code == 422
+    etag = client.get("/v1/studies").headers["etag"]
+    assert client.get("/v1/studies", headers={"If-None-Match": etag}).status_code == 304
+    client.post(f"/v1/studies/{first['id']}/cancel")
+    assert client.get("/v1/studies", headers={"If-None-Match": etag}).status_code == 200
 
 
 def test_the_job_list_filters_by_study(client: TestClient) -> None:
@@ -487,3 +489,15 @@ def test_the_queue_claims_study_jobs_as_any_job(client: TestClient) -> None:
     order = [c.job.id if c else None for c in claimed]
     assert order == [lone["id"], *(j["job_id"] for j in made["jobs"]), None]
     assert all(c is None or c.job.status == JobStatus.RUNNING for c in claimed)
+
+
+def test_nothing_of_the_queue_knows_studies() -> None:
+    """The state machine, claiming and leases are written without studies (a study's jobs are
+    queued, claimed and run as any job: the test above)."""
+    import inspect
+
+    from service import queue
+    from service.store import leases
+
+    for module in (queue, leases):
+        assert "stud" not in inspect.getsource(module).lower(), module.__name__

@@ -6,6 +6,9 @@ from __future__ import annotations
 import csv
 import io
 import json
+import re
+from datetime import UTC, datetime
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -13,7 +16,8 @@ import pytest
 from scipy import stats
 
 import sim
-from service.records import BestSoFar, JobStatus
+from service.api.summaries import summary_version
+from service.records import BestSoFar, JobStatus, StudyVersion
 from service.schemas.summaries import BootstrapPublic
 from service.summaries import (
     BOOTSTRAP,
@@ -219,3 +223,47 @@ def test_csv_one_row_per_group() -> None:
     assert float(heavy["success_rate_ci_high"]) == versus.success_rate.ci_high
     assert (heavy["best_job_id"], heavy["n"], heavy["n_reference"]) == ("job5", "3", "3")
     assert reference["success_rate_difference"] == "" and reference["n_reference"] == ""
+
+
+def test_the_readme_names_every_csv_column() -> None:
+    readme = (Path(__file__).parents[2] / "README.md").read_text()
+    section = readme[readme.index("**A study's summary**") :]
+    section = " ".join(section[: section.index("```")].split())  # the paragraph, one line
+    per_figure = {s for found in re.findall(r"`FIGURE_([a-z_|]+)`", section)
+                  for s in found.split("|")}  # fmt: skip
+    for column in CSV_COLUMNS:
+        figure = next((f for f in ("success_rate", "mean_recovery") if column.startswith(f"{f}_")),
+                      None)  # fmt: skip
+        if figure is None:
+            assert f"`{column}`" in section, column
+        else:
+            assert column.removeprefix(f"{figure}_") in per_figure, column
+
+
+def test_the_summary_changes_only_with_its_finished_jobs() -> None:
+    """A running job's generations, heartbeats and a queued job starting leave the summary's
+    version as it is; a job finishing changes it."""
+    day = datetime(2026, 1, 1, tzinfo=UTC)
+    before = StudyVersion(jobs=4, updated_at=day, attempts=2, generations_done=3,
+                          cancel_requested=0, states=(2, 1, 1, 0, 0))  # fmt: skip
+    later = before._replace(updated_at=day.replace(day=2), attempts=3, generations_done=5,
+                            states=(1, 2, 1, 0, 0))  # fmt: skip
+    assert summary_version(later) == summary_version(before) == (4, 1, 0, 0)
+    for finished in ((1, 1, 2, 0, 0), (1, 1, 1, 1, 0), (1, 1, 1, 0, 1)):
+        assert summary_version(before._replace(states=finished)) != summary_version(before)
+
+
+def test_groups_of_different_criteria_rank_the_study_best_by_the_reference() -> None:
+    figures = [(90.0, 5.0), (60.0, 1.0), (80.0, 4.0), (50.0, 2.0)]
+    runs = [
+        run(i, {"criterion": str(c), "seed": i % 2}, f, criterion=c)
+        for i, (c, f) in enumerate(
+            zip([Criterion.SUCCESS_RATE] * 2 + [Criterion.RECOVERY_TIME] * 2, figures, strict=True)
+        )
+    ]
+    by_success = summarise("s", runs, replicate_over="seed")
+    by_recovery = summarise("s", runs, replicate_over="seed", reference=1)
+    assert [g.criterion for g in by_success.groups] == ["success_rate", "recovery_time"]
+    assert [g.best.job_id for g in by_success.groups if g.best] == ["job0", "job3"]
+    assert by_success.best is not None and by_success.best.job_id == "job0"  # 90 %
+    assert by_recovery.best is not None and by_recovery.best.job_id == "job1"  # 1.0

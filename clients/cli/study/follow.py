@@ -2,9 +2,10 @@
 ``slipevo study submit --wait``).
 
 On a terminal a progress bar shows the generations done of all the study's jobs, the jobs
-finished and the ETA, with one bar per job for a study of up to :data:`MAX_JOB_BARS` jobs;
-otherwise one line is printed on stderr whenever a job's status or generation changes. The exit
-status is 0 when every job succeeded and 1 when any failed or was cancelled.
+finished and the ETA (the service's, from the pace so far), with one bar per job for a study of
+up to :data:`MAX_JOB_BARS` jobs; otherwise one line is printed on stderr whenever a job's status
+or generation changes. The exit status is 0 when every job succeeded and 1 when any failed or
+was cancelled.
 
 The study is followed with long-polls (:meth:`clients.client.SlipevoClient.wait_study`).
 """
@@ -16,38 +17,65 @@ from typing import TYPE_CHECKING, Annotated
 
 import typer
 from rich.console import Console
-from rich.progress import BarColumn, Progress, TaskID, TextColumn, TimeRemainingColumn
+from rich.progress import BarColumn, Progress, TaskID, TextColumn
 
 from clients.cli.remote import API_ERROR, TokenOption, UrlOption, connect
-from clients.cli.watch import PollOption
 from clients.defaults import DEFAULT_URL, WAIT_SECONDS
+from service.records import JobStatus, StudyStatus
+from service.schemas.common import MAX_WAIT_SECONDS
 
 if TYPE_CHECKING:
     from clients.client import SlipevoClient
-    from service.schemas.studies import StudyPublic
+    from service.schemas.studies import StudyOverviewPublic, StudyPublic
 
 #: The most jobs shown with a bar each on a terminal (a larger study shows its total only).
 MAX_JOB_BARS = 24
 
 StudyIdArgument = Annotated[str, typer.Argument(metavar="ID", help="The study's id.")]
+PollOption = Annotated[
+    float,
+    typer.Option(
+        "--poll",
+        min=0.05,
+        max=MAX_WAIT_SECONDS,
+        help="The longest the service holds one look at the study (it answers as soon as a "
+        "job changes).",
+    ),
+]
 
 
-def finished_jobs(study: StudyPublic) -> int:
+def finished_jobs(study: StudyOverviewPublic) -> int:
     """How many of the study's jobs have finished (succeeded, failed or cancelled)."""
     return sum(count for status, count in study.counts.items() if status.finished)
 
 
-def progress_line(study: StudyPublic) -> str:
-    """``study ID running: 3/12 jobs finished (3 succeeded), 2 running, generation 14/36``."""
-    counts = ", ".join(
-        f"{count} {status}" for status, count in study.counts.items() if count and status.finished
+def counts_text(study: StudyOverviewPublic, finished_only: bool = False) -> str:
+    """``3 succeeded, 1 running`` (the statuses with jobs, in the statuses' order)."""
+    return ", ".join(
+        f"{count} {status}"
+        for status, count in study.counts.items()
+        if count and (status.finished or not finished_only)
     )
-    running = sum(count for status, count in study.counts.items() if status == "running")
+
+
+def progress_line(study: StudyPublic) -> str:
+    """``study ID running: 3/12 jobs finished (3 succeeded), 2 running, generation 14/36, ETA
+    42 s``."""
+    counts = counts_text(study, finished_only=True)
+    running = study.counts.get(JobStatus.RUNNING, 0)
     return (
         f"study {study.id} {study.status}: {finished_jobs(study)}/{study.variants} jobs finished"
         + (f" ({counts})" if counts else "")
         + f", {running} running, generation {study.progress.generation}/{study.progress.total}"
+        + eta_text(study)
     )
+
+
+def eta_text(study: StudyPublic) -> str:
+    """``, ETA 42 s`` (the service's, from the pace so far), or "" without one or once done."""
+    if study.eta_seconds is None or study.status.finished:
+        return ""
+    return f", ETA {study.eta_seconds:.0f} s"
 
 
 class StudyProgress:
@@ -64,7 +92,6 @@ class StudyProgress:
                 TextColumn("{task.description}"),
                 BarColumn(),
                 TextColumn("{task.completed}/{task.total} gen  {task.fields[state]}"),
-                TimeRemainingColumn(),
                 console=self.console,
             )
 
@@ -83,7 +110,7 @@ class StudyProgress:
             elapsed = time.perf_counter() - self.started
             self.console.print(f"{progress_line(study)}  ({elapsed:.1f} s)", markup=False)
             return
-        state = f"{finished_jobs(study)}/{study.variants} jobs finished"
+        state = f"{finished_jobs(study)}/{study.variants} jobs finished{eta_text(study)}"
         self._task("study", f"study {study.id}", study.progress.total,
                    study.progress.generation, state)  # fmt: skip
         if study.variants > MAX_JOB_BARS:
@@ -101,13 +128,10 @@ class StudyProgress:
 
 def follow(client: SlipevoClient, study_id: str, poll: float) -> StudyPublic:
     """Watch the study until it finishes; report its end; exit 1 unless every job succeeded."""
-    from service.schemas.studies import StudyStatus
-
     with StudyProgress() as view:
         study = client.wait_study(study_id, on_change=view.show, poll=poll)
     if study.status != StudyStatus.SUCCEEDED:
-        counts = ", ".join(f"{n} {s}" for s, n in study.counts.items() if n)
-        typer.echo(f"error: study {study.id} {study.status} ({counts})", err=True)
+        typer.echo(f"error: study {study.id} {study.status} ({counts_text(study)})", err=True)
         raise typer.Exit(API_ERROR)
     typer.echo(
         f"study {study.id} succeeded: {study.variants} jobs, "
