@@ -3,7 +3,10 @@
 
 Expansion: the full factorial of ``vary`` in the request's key order, the first key slowest,
 then the replicate axis of ``replicates`` (``seed`` from the base's, one up per replicate) as
-the fastest; variant indices 0-based in that order (see :mod:`service.schemas.studies`). Each
+the fastest; a ``vary`` that is a list of such objects is the union of their factorials, one
+after the other in the list's order (``replicates`` the last axis of each, a variant's values the
+paths of its own object); variant indices 0-based in that order (see
+:mod:`service.schemas.studies`). Each
 variant is the base as submitted (fields it left unset stay unset) with each varied path set,
 validated as ``POST /v1/jobs`` validates a job request and its work budget checked against the
 job limit; the jobs' budgets summed against the study limit. What is refused is said as
@@ -19,6 +22,8 @@ job limit; the jobs' budgets summed against the study limit. What is refused is 
 - a variant the job request refuses: ``["body", "vary", INDEX, *the field's location in the
   job request]``, the message ``variant INDEX (PATH=VALUE, …): FIELD: REASON``, ``ctx``
   ``{"variant": INDEX}``;
+- a variant whose job request an earlier variant of the union already makes:
+  ``["body", "vary", INDEX]``, ``ctx`` ``{"variant": INDEX, "duplicates": EARLIER}``;
 - a study whose budget exceeds ``SLIPEVO_MAX_STUDY_LANE_STEPS``: ``["body"]``, ``ctx`` with
   both figures, as the job limit's 422.
 """
