@@ -213,7 +213,7 @@ def _on_service(
     from clients.reproduce.service import ServiceExecutor, ServiceRunError
 
     with connect(url, token) as client:
-        name = f"slipevo reproduce {config.setting} ({len(config.seeds)} seeds)"
+        name = f"slipevo reproduce {config.setting}, seeds {', '.join(map(str, config.seeds))}"
         executor = ServiceExecutor(client, name, out.runs, progress=_study_progress, log=log)
         try:
             return reproduce(config, out, command=command, log=log, executor=executor)
