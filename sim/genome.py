@@ -19,9 +19,10 @@ Imports no kernel (no Numba): validating, parsing and rendering a rule set is li
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
 
-import numpy as np
+if TYPE_CHECKING:
+    import numpy as np
 
 N_GENES = 10
 BINARY_GENES = (0, 1, 2, 5, 6, 7)
@@ -29,9 +30,10 @@ REAL_GENES = (3, 4, 8, 9)
 AMOUNT_MIN, AMOUNT_MAX = 0.01, 0.99
 ANGLE, STIFFNESS = 0, 5  # offset of each parameter's five genes
 
-#: The genome of the non-adapting model (SPEC §4): valid, but only ever used with adaptation
+#: The genes of the non-adapting model (SPEC §4): valid, but only ever used with adaptation
 #: switched off (``adapt="none"``); the command line calls the model ``baseline``.
-BASELINE = np.array([0, 0, 0, 0.01, 0.01, 0, 0, 0, 0.01, 0.01], dtype=float)
+#: :data:`BASELINE` is them as an array, shape (10,).
+BASELINE_GENES = (0.0, 0.0, 0.0, 0.01, 0.01, 0.0, 0.0, 0.0, 0.01, 0.01)
 #: How the non-adapting model is written where a rule set's rendering would be.
 NON_ADAPTING = "non-adapting (fixed angle and stiffness)"
 
@@ -45,6 +47,8 @@ def validate(genomes: object) -> np.ndarray:
 
     Accepts one genome (shape (10,)) or many (shape (n, 10)); the result is always 2-D.
     """
+    import numpy as np
+
     try:
         arr = np.array(genomes, dtype=float)
     except (TypeError, ValueError):
@@ -124,3 +128,18 @@ def render(genome: np.ndarray) -> str:
         )
 
     return f"{part('angle', angle_rule(genome))}; {part('stiffness', stiffness_rule(genome))}"
+
+
+if TYPE_CHECKING:
+    BASELINE: np.ndarray
+else:
+
+    def __getattr__(name: str) -> Any:
+        """``BASELINE``, the array of :data:`BASELINE_GENES`, made on first use (so that
+        importing this module loads no NumPy) and kept."""
+        if name != "BASELINE":
+            raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+        import numpy as np
+
+        globals()["BASELINE"] = baseline = np.array(BASELINE_GENES, dtype=float)
+        return baseline

@@ -14,11 +14,12 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass, field
 from enum import StrEnum
-from typing import Annotated, Literal
-
-import numpy as np
+from typing import TYPE_CHECKING, Annotated, Literal
 
 from sim.settings import CONFIG, Interval, Setting, check
+
+if TYPE_CHECKING:
+    import numpy as np
 
 #: The longest time a request may simulate, s (10 × SPEC's 100 s).
 MAX_TIME = 1000.0
@@ -233,6 +234,8 @@ class Axis:
 
     def values(self) -> np.ndarray:
         """The axis values, shape (count,)."""
+        import numpy as np
+
         if self.count == 1:
             return np.array([float(self.min)])
         return np.linspace(self.min, self.max, self.count)
@@ -274,5 +277,7 @@ class Grid:
 
     def starts(self) -> tuple[np.ndarray, np.ndarray]:
         """Start angle (deg) and stiffness (N/m) of every cell, each shape (size,), angle-major."""
+        import numpy as np
+
         alpha, k = np.meshgrid(self.angles.values(), self.stiffness.values(), indexing="ij")
         return alpha.ravel(), k.ravel()

@@ -17,11 +17,12 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import NamedTuple
-
-import numpy as np
+from typing import TYPE_CHECKING, NamedTuple
 
 from sim.params import Adapt, Body, Grid, Mode, Rules, Scenario
+
+if TYPE_CHECKING:
+    import numpy as np
 
 #: The most lanes one kernel call holds (its inputs and outcome rows, about 100 bytes a lane).
 LANES_PER_CALL = 1 << 16
@@ -95,6 +96,8 @@ def lane_range(n_genomes: int, grid: Grid, terrains: Sequence[float], which: ran
     """The lanes ``which`` (e.g. ``range(c, n, C)``) of the n_genomes·T·S lanes over
     ``terrains`` × the grid's starts (genome × terrain × start order), each column shape
     (len(which),), without the others."""
+    import numpy as np
+
     total = lane_count(n_genomes, grid, terrains)
     index = np.arange(which.start, which.stop, which.step, dtype=np.int64)
     if index.size and not 0 <= index.min() <= index.max() < total:

@@ -5,8 +5,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from enum import StrEnum
+from typing import TYPE_CHECKING
 
-import numpy as np
+if TYPE_CHECKING:
+    import numpy as np
 
 
 class Criterion(StrEnum):
@@ -80,6 +82,8 @@ class Fitness:
 
     def equals(self, other: Fitness) -> bool:
         """Bit-for-bit equality of every array (NaN never occurs in a fitness)."""
+        import numpy as np
+
         mine, theirs = self.per_terrain(), other.per_terrain()
         return (
             np.array_equal(self.success_rate, other.success_rate)
@@ -95,6 +99,8 @@ class Fitness:
         rate). One terrain: unchanged either way."""
         if Aggregate(aggregate) is Aggregate.MEAN or self.terrain_count == 1:
             return self
+        import numpy as np
+
         success, recovery = self.per_terrain()
         worst = worst_terrain(success, recovery, criterion=criterion)
         rows = np.arange(len(self))
@@ -107,6 +113,8 @@ def worst_terrain(
     """Per genome, the index of its worst terrain, shape (n,), from figures of shape (n, T):
     the last under the criterion's ordering (:func:`worker.operators.rank`); of equal terrains
     the first."""
+    import numpy as np
+
     if Criterion(criterion) is Criterion.SUCCESS_RATE:
         order = np.lexsort((-mean_recovery, success_rate), axis=-1)
     else:
@@ -116,6 +124,8 @@ def worst_terrain(
 
 
 def _frozen(values: np.ndarray | None) -> np.ndarray:
+    import numpy as np
+
     arr = np.array(values, dtype=np.float64, copy=True)
     arr.flags.writeable = False
     return arr

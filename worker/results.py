@@ -21,9 +21,9 @@ lists of shape A × K: row i is ``grid.angles[i]``, column j ``grid.stiffness[j]
 
 from __future__ import annotations
 
-from typing import Annotated, Any
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Annotated, Any
 
-import numpy as np
 from pydantic import (
     BaseModel,
     ConfigDict,
@@ -33,7 +33,11 @@ from pydantic import (
 import sim
 from sim.genome import N_GENES
 from sim.params import RecoveryUnit
-from worker.fitness import Fitness
+
+if TYPE_CHECKING:
+    import numpy as np
+
+    from worker.fitness import Fitness
 
 #: A per-start map of flags, A × K.
 BoolMap = list[list[bool]]
@@ -64,7 +68,9 @@ Terrains = list[TerrainFigures]
 
 
 def terrain_figures(
-    step_heights: tuple[float, ...], success_rate: np.ndarray, mean_recovery: np.ndarray
+    step_heights: tuple[float, ...],
+    success_rate: np.ndarray | Sequence[float],
+    mean_recovery: np.ndarray | Sequence[float],
 ) -> Terrains:
     """One :class:`TerrainFigures` per step height (m) from figures of shape (T,)."""
     if not len(step_heights) == len(success_rate) == len(mean_recovery):
@@ -83,7 +89,7 @@ def single_terrain(scenario: sim.Scenario, success_rate: float, mean_recovery: f
     the run's). A terrain set's records always carry their own."""
     if scenario.is_terrain_set:
         raise ValueError("a terrain set's per-terrain figures cannot be derived")
-    return terrain_figures(scenario.terrains, np.array([success_rate]), np.array([mean_recovery]))
+    return terrain_figures(scenario.terrains, [success_rate], [mean_recovery])
 
 
 class GenerationStats(Result):
@@ -118,6 +124,8 @@ class GenerationStats(Result):
     ) -> GenerationStats:
         """The summary of ``genomes`` (n, 10) with ``fitness``; ``best`` is the best's index;
         ``step_heights``: the scenario's terrains (m), None to record no per-terrain figures."""
+        import numpy as np
+
         per_success, per_recovery = fitness.per_terrain()
         terrains = (
             None

@@ -30,9 +30,12 @@ kind's name in :class:`AnalysisKind`, its result model in :data:`AnalysisResult`
 from __future__ import annotations
 
 from enum import StrEnum
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
 from pydantic import Field, TypeAdapter
+
+if TYPE_CHECKING:
+    from worker.runners import LaneRunner
 
 
 class AnalysisKind(StrEnum):
@@ -58,7 +61,6 @@ from worker.analyses.spec import (  # noqa: E402
 from worker.analyses.stability_map import StabilityMapResult  # noqa: E402
 from worker.analyses.step_sweep import StepSweepResult  # noqa: E402
 from worker.analyses.trajectory import TrajectoryResult, TrajectoryRun  # noqa: E402
-from worker.runners import LaneRunner  # noqa: E402
 
 __all__ = [
     "ANALYSES",

@@ -18,10 +18,11 @@ from worker.analyses.spec import (
     map_fields,
 )
 from worker.results import BoolMap, FloatMap, Result
-from worker.runners import LaneRunner
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
+
+    from worker.runners import LaneRunner
 
 ABLATION_VARIANTS = (sim.Adapt.BOTH, sim.Adapt.ANGLE, sim.Adapt.STIFFNESS, sim.Adapt.NONE)
 

@@ -19,7 +19,6 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Generic, TypeVar
 
-import numpy as np
 from pydantic import Field, SerializerFunctionWrapHandler, field_serializer
 
 import sim
@@ -28,11 +27,13 @@ from sim.params import RecoveryUnit
 from sim.settings import CONFIG, omit_defaults
 from worker.analyses import AnalysisKind
 from worker.results import Genes, Result
-from worker.runners import LaneRunner
 from worker.settings import from_json_dict, to_json_dict
 
 if TYPE_CHECKING:
+    import numpy as np
     from matplotlib.figure import Figure
+
+    from worker.runners import LaneRunner
 
 NON_ADAPTING = gn.NON_ADAPTING
 

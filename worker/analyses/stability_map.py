@@ -19,10 +19,11 @@ from worker.analyses.spec import (
     map_fields,
 )
 from worker.results import BoolMap, FloatMap
-from worker.runners import LaneRunner
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
+
+    from worker.runners import LaneRunner
 
 
 class StabilityMapResult(AnalysisResultBase):

@@ -3,10 +3,10 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 from typing import TYPE_CHECKING, Literal
 
-import numpy as np
 from pydantic import Field
 
 from worker.analyses import AnalysisKind
@@ -18,10 +18,11 @@ from worker.analyses.spec import (
     common_fields,
     evaluate,
 )
-from worker.runners import LaneRunner
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
+
+    from worker.runners import LaneRunner
 
 MAX_STEP_HEIGHTS = 40
 
@@ -73,7 +74,7 @@ def check_step_heights(heights: tuple[float, ...]) -> None:
     """The option ``step_heights``: 1 to :data:`MAX_STEP_HEIGHTS` finite heights."""
     if not 1 <= len(heights) <= MAX_STEP_HEIGHTS:
         raise ValueError(f"step_sweep needs 1 to {MAX_STEP_HEIGHTS} step heights")
-    if not all(np.isfinite(heights)):
+    if not all(math.isfinite(h) for h in heights):
         raise ValueError("step heights must be finite")
 
 

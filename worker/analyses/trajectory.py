@@ -10,7 +10,6 @@ from __future__ import annotations
 from dataclasses import replace
 from typing import TYPE_CHECKING, Literal
 
-import numpy as np
 from pydantic import Field
 
 import sim
@@ -25,10 +24,12 @@ from worker.analyses.spec import (
     evaluate,
 )
 from worker.results import BoolMap, Result
-from worker.runners import LaneRunner
 
 if TYPE_CHECKING:
+    import numpy as np
     from matplotlib.figure import Figure
+
+    from worker.runners import LaneRunner
 
 MAX_STARTS = 12
 MAX_APEX_POINTS = 5_000  # per run: longer apex series are thinned evenly (ends kept)
@@ -117,6 +118,8 @@ def _trace(
 
 def _thin(n: int, most: int) -> np.ndarray:
     """Indices of at most ``most`` of n points, evenly spread, both ends kept."""
+    import numpy as np
+
     if n <= most:
         return np.arange(n)
     return np.unique(np.linspace(0, n - 1, most).round().astype(int))
