@@ -35,18 +35,10 @@ from pydantic import BaseModel
 from pydantic_core import to_jsonable_python
 
 from clients.defaults import DEFAULT_URL, WAIT_SECONDS
-from service.records import JobStatus
+from service.choices import MAX_WAIT_SECONDS, BestFormat, JobStatus
 from service.schemas.analyses import AnalysesPublic, AnalysisCreate, AnalysisPublic
-from service.schemas.common import MAX_WAIT_SECONDS
 from service.schemas.genomes import GenomesPublic
-from service.schemas.jobs import (
-    BestFormat,
-    BestPublic,
-    GenerationsPublic,
-    JobCreate,
-    JobPublic,
-    JobsPublic,
-)
+from service.schemas.jobs import BestPublic, GenerationsPublic, JobCreate, JobPublic, JobsPublic
 from worker.plots import PlotFormat
 
 __all__ = ["DEFAULT_URL", "SlipevoClient", "SlipevoError"]

@@ -7,24 +7,9 @@ from datetime import datetime
 from enum import StrEnum
 from typing import Any, NamedTuple
 
+from service.choices import JobStatus as JobStatus  # declared there for light processes
 from worker.analyses import AnalysisKind
 from worker.results import GenerationStats, TerrainFigures
-
-
-class JobStatus(StrEnum):
-    """A job's place in the queue: ``queued → running → succeeded | failed | cancelled``."""
-
-    QUEUED = "queued"
-    RUNNING = "running"
-    SUCCEEDED = "succeeded"
-    FAILED = "failed"
-    CANCELLED = "cancelled"
-
-    @property
-    def finished(self) -> bool:
-        """True for the three final states."""
-        return self in (JobStatus.SUCCEEDED, JobStatus.FAILED, JobStatus.CANCELLED)
-
 
 #: The kind of an evolution job (SPEC §5). Every job kind is registered in
 #: :data:`service.store.KINDS` (see :mod:`service.store.kinds`).

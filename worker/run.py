@@ -13,13 +13,16 @@ from __future__ import annotations
 from collections.abc import Iterator
 from contextlib import contextmanager
 from enum import StrEnum
+from typing import TYPE_CHECKING
 
 from sim import genome as gn
-from worker.evaluators import CachingEvaluator, Evaluator, LocalEvaluator, RayEvaluator
-from worker.results import BestRuleSet, single_terrain
-from worker.runners import Check, LaneRunner, LocalRunner, RayRunner
-from worker.settings import EvolutionSettings
-from worker.state import GAState
+
+if TYPE_CHECKING:  # imported by the functions that use them: Workers is an option's type
+    from worker.evaluators import Evaluator
+    from worker.results import BestRuleSet
+    from worker.runners import Check, LaneRunner
+    from worker.settings import EvolutionSettings
+    from worker.state import GAState
 
 
 class Workers(StrEnum):
@@ -40,6 +43,8 @@ def evaluator_for(
     """A caching evaluator for ``settings`` on ``workers``; a Ray cluster it started is stopped
     on exit. ``ray_cpus`` sizes a local Ray cluster (ignored when connecting to one); ``check``
     is called between kernel calls (:mod:`worker.runners`: it raises to stop the run)."""
+    from worker.evaluators import CachingEvaluator, LocalEvaluator, RayEvaluator
+
     problem, grid = settings.problem(), settings.grid
     if Workers(workers) == Workers.LOCAL:
         yield CachingEvaluator(LocalEvaluator(problem, grid, check))
@@ -54,6 +59,8 @@ def runner_for(
 ) -> Iterator[LaneRunner]:
     """A lane runner on ``workers`` (for analyses); a Ray cluster it started is stopped on exit.
     ``check`` is called between kernel calls (it raises to stop the run)."""
+    from worker.runners import LocalRunner, RayRunner
+
     if Workers(workers) == Workers.LOCAL:
         yield LocalRunner(check)
         return
@@ -63,6 +70,8 @@ def runner_for(
 
 def best_record(settings: EvolutionSettings, state: GAState) -> BestRuleSet:
     """The best rule set of a run: genes, rendering, figures (also per terrain), settings."""
+    from worker.results import BestRuleSet, single_terrain
+
     if state.best is None:
         raise ValueError("the run has not evaluated any generation yet")
     best = state.best

@@ -9,13 +9,14 @@ reads the same declarations.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Annotated, Any, TypeVar
-
-from pydantic import TypeAdapter
+from typing import TYPE_CHECKING, Annotated, Any, TypeVar
 
 import sim
 from sim.settings import CONFIG, Interval, Setting, check, omit_defaults
 from worker.fitness import Aggregate, Criterion
+
+if TYPE_CHECKING:
+    from pydantic import TypeAdapter
 
 MIN_POPULATION = 4  # the smallest population for which every part of a generation is non-empty
 
@@ -94,6 +95,10 @@ _ADAPTERS: dict[type, TypeAdapter[Any]] = {}
 
 
 def _adapter(cls: type[T]) -> TypeAdapter[T]:
+    """The pydantic adapter of ``cls``, made on first use (pydantic's schema machinery is
+    imported then: the CLI's options read the dataclasses alone)."""
+    from pydantic import TypeAdapter
+
     if cls not in _ADAPTERS:
         _ADAPTERS[cls] = TypeAdapter(cls)
     return _ADAPTERS[cls]

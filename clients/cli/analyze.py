@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 from pydantic import ValidationError
@@ -28,9 +28,11 @@ from clients.cli.model import model_options as with_model_options
 from clients.cli.remote import TokenOption, UrlOption, connect
 from clients.cli.scenario import NO_GRID_SCENARIO, GridScenario, grid_scenario_options
 from clients.defaults import DEFAULT_URL
-from service.schemas.analyses import AnalysisCreate
-from worker.analyses import AnalysisKind, AnalysisResult, AnalysisSpec, run_analysis
-from worker.run import Workers, runner_for
+from worker.analyses import AnalysisKind
+from worker.run import Workers
+
+if TYPE_CHECKING:  # imported by the functions that use them (the options need none)
+    from worker.analyses import AnalysisResult, AnalysisSpec
 
 KIND_PANEL = "Options of the kind"
 
@@ -140,6 +142,9 @@ def _request(
 
 def _here(request: dict[str, Any], workers: Workers) -> AnalysisResult:
     """Run the request here, after the checks and conversion the service makes."""
+    from worker.analyses import run_analysis
+    from worker.run import runner_for
+
     with runner_for(workers) as runner:
         return run_analysis(local_spec(request), runner)
 
@@ -147,6 +152,8 @@ def _here(request: dict[str, Any], workers: Workers) -> AnalysisResult:
 def local_spec(request: dict[str, Any]) -> AnalysisSpec:
     """The spec of a ``POST /v1/analyses`` body without ``job_id``, as the service makes it
     (:meth:`AnalysisCreate.to_spec`), or ``typer.BadParameter`` naming the field and reason."""
+    from service.schemas.analyses import AnalysisCreate
+
     try:
         return AnalysisCreate.model_validate(request).to_spec()
     except ValidationError as exc:

@@ -9,7 +9,7 @@ import typer
 
 from clients.cli.remote import JobIdArgument, TokenOption, UrlOption, connect
 from clients.defaults import DEFAULT_URL
-from service.schemas.jobs import BestFormat
+from service.choices import BestFormat
 
 
 def best(

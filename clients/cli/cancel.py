@@ -6,7 +6,7 @@ import typer
 
 from clients.cli.remote import JobIdArgument, TokenOption, UrlOption, connect
 from clients.defaults import DEFAULT_URL
-from service.records import JobStatus
+from service.choices import JobStatus
 
 
 def cancel(job_id: JobIdArgument, url: UrlOption = DEFAULT_URL, token: TokenOption = None) -> None:

@@ -9,7 +9,7 @@ from rich.console import Console
 from rich.text import Text
 
 import sim
-from clients.cli import options, render, summary
+from clients.cli import options
 from clients.cli.inputs import GenomeOption, GenomesFileOption, genomes_from_options
 from clients.cli.model import NO_MODEL_OPTIONS, ModelOptions, build_settings, command_line
 from clients.cli.model import model_options as with_model_options
@@ -35,6 +35,8 @@ def evaluate(
     start angle, a column per start stiffness, successful starts shaded by their recovery,
     failed starts grey.
     """
+    from clients.cli import render, summary  # NumPy: only for a command that evaluates
+
     genomes = genomes_from_options(genome, genomes_file)
     given = command_line(ctx, **grid_scenario.command_values())  # names a bad option
     settings = build_settings({**model.merged(given), "mode": mode.value})

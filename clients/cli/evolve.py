@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 from rich.console import Console
@@ -30,11 +30,12 @@ from clients.cli.progress import GenerationProgress, figures_text
 from clients.cli.scenario import NO_GRID_SCENARIO, GridScenario, grid_scenario_options
 from sim.settings import Interval, settings_of
 from worker.fitness import Aggregate, Criterion
-from worker.ga import evolve as run_ga
-from worker.results import BestRuleSet
-from worker.run import Workers, best_record, evaluator_for
+from worker.run import Workers
 from worker.settings import EvolutionSettings
-from worker.state import GAState, load_checkpoint, save_checkpoint
+
+if TYPE_CHECKING:  # the run's modules are imported by the command (the options need none)
+    from worker.results import BestRuleSet
+    from worker.state import GAState
 
 GA_PANEL = "Genetic algorithm (SPEC §5)"
 #: The defaults of the GA options (the settings' own, :class:`EvolutionSettings`).
@@ -136,6 +137,10 @@ def evolve(
     model: ModelOptions = NO_MODEL_OPTIONS,
 ) -> None:
     """Evolve rule sets with the genetic algorithm and report the best one."""
+    from worker.ga import evolve as run_ga
+    from worker.run import best_record, evaluator_for
+    from worker.state import save_checkpoint
+
     state: GAState | None = None
     if resume is not None:
         if model.any:
@@ -170,6 +175,8 @@ def evolve(
 
 
 def _load(path: Path) -> tuple[EvolutionSettings, GAState]:
+    from worker.state import load_checkpoint
+
     try:
         return load_checkpoint(path)
     except (ValueError, KeyError, TypeError) as exc:

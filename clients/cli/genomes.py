@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 from rich.console import Console
@@ -12,8 +12,10 @@ import sim
 from clients.cli.evolve import CriterionOption
 from clients.cli.remote import TokenOption, UrlOption, connect
 from clients.defaults import DEFAULT_URL
-from service.schemas.genomes import GenomesPublic
 from worker.fitness import Criterion
+
+if TYPE_CHECKING:
+    from service.schemas.genomes import GenomesPublic
 
 
 def genomes_table(found: GenomesPublic) -> Table:

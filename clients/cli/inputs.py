@@ -4,16 +4,20 @@
 Every bad input raises ``typer.BadParameter`` naming the option and, in a file, the genome.
 """
 
+from __future__ import annotations
+
 import json
 import sys
 from pathlib import Path
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
-import numpy as np
 import typer
 
 import sim
 from clients.cli.errors import UsageError
+
+if TYPE_CHECKING:
+    import numpy as np
 
 BASELINE_WORD = "baseline"
 
@@ -76,6 +80,8 @@ def read_json(path: Path, hint: str) -> Any:
 
 def load_genomes(path: Path) -> np.ndarray:
     """Genomes of shape (n, 10) from a JSON file (``-`` is stdin)."""
+    import numpy as np
+
     hint = "'--genomes-file'"
     data = read_json(path, hint)
     expected = f"expected a JSON list of genomes, each a list of {sim.genome.N_GENES} numbers"

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 from rich.console import Console
@@ -11,8 +11,10 @@ from rich.table import Table
 import sim
 from clients.cli.remote import TokenOption, UrlOption, connect
 from clients.defaults import DEFAULT_URL
-from service.records import JobStatus
-from service.schemas.jobs import JobsPublic
+from service.choices import JobStatus
+
+if TYPE_CHECKING:
+    from service.schemas.jobs import JobsPublic
 
 
 def jobs_table(page: JobsPublic) -> Table:

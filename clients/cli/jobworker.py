@@ -21,11 +21,11 @@ from pydantic import ValidationError
 
 from clients.cli.errors import fail
 from clients.cli.schema import require_schema
-from service.settings import ServiceSettings
 from worker.run import Workers
 
 if TYPE_CHECKING:
     from service.jobworker import JobWorker
+    from service.settings import ServiceSettings  # pydantic-settings: only for a command
 
 SERVICE_PANEL = "Service (default: the SLIPEVO_* environment variables)"
 
@@ -68,6 +68,8 @@ RayCpusOption = Annotated[
 def service_settings(**overrides: Any) -> ServiceSettings:
     """The environment's settings with the options that were given; a bad one ends the
     command with one line naming its variable (exit status 2)."""
+    from service.settings import ServiceSettings
+
     try:
         return ServiceSettings(**{k: v for k, v in overrides.items() if v is not None})
     except ValidationError as exc:

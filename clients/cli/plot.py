@@ -17,9 +17,7 @@ import typer
 from clients.cli.errors import fail
 from clients.cli.remote import JobIdArgument, TokenOption, UrlOption, connect
 from clients.defaults import DEFAULT_URL
-from service.schemas.jobs import JobPlot
-from worker.analyses import analysis_result
-from worker.results import GenerationStats
+from service.choices import JobPlot
 
 plot_app = typer.Typer(
     name="plot", help="Write a figure (PNG or SVG) of a job, an analysis or a file.",
@@ -79,7 +77,9 @@ def file_figure(
     out: OutOption = None,
 ) -> None:
     """The figure of an analysis result or of a checkpoint's generations, drawn here."""
+    from worker.analyses import analysis_result
     from worker.plots import analysis_plot, fitness_plot  # Matplotlib: only when drawing here
+    from worker.results import GenerationStats
 
     path, fmt = _target(out, source.stem)
     try:

@@ -21,7 +21,7 @@ import signal
 import subprocess
 import sys
 from types import FrameType
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 
@@ -35,7 +35,9 @@ from clients.cli.jobworker import (
     service_settings,
 )
 from clients.cli.schema import require_schema
-from service.settings import ServiceSettings
+
+if TYPE_CHECKING:
+    from service.settings import ServiceSettings
 
 log = logging.getLogger("slipevo.serve")
 #: Seconds the server waits for open requests (a long-poll holds one up to a minute) on stop.

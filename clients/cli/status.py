@@ -2,14 +2,16 @@
 
 from __future__ import annotations
 
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 from rich.console import Console
 
 from clients.cli.remote import JobIdArgument, TokenOption, UrlOption, connect
 from clients.defaults import DEFAULT_URL
-from service.schemas.jobs import JobPublic
+
+if TYPE_CHECKING:
+    from service.schemas.jobs import JobPublic
 
 
 def describe(job: JobPublic) -> list[str]:

@@ -19,12 +19,11 @@ from rich.console import Console
 from clients.cli.progress import GenerationProgress, figures_text
 from clients.cli.remote import API_ERROR, JobIdArgument, TokenOption, UrlOption, connect
 from clients.defaults import DEFAULT_URL, WAIT_SECONDS
-from service.records import JobStatus
-from service.schemas.common import MAX_WAIT_SECONDS
-from service.schemas.jobs import JobPublic
+from service.choices import MAX_WAIT_SECONDS, JobStatus
 
 if TYPE_CHECKING:
     from clients.client import SlipevoClient
+    from service.schemas.jobs import JobPublic
 
 PollOption = Annotated[
     float,

@@ -29,13 +29,13 @@ from service.api.polling import (
     json_of,
     record_response,
 )
+from service.choices import BestFormat
 from service.records import EVOLUTION, Generation, Job, JobStatus
 from service.schemas.analyses import AnalysisCreate
 from service.schemas.common import KEY_PATTERN, MAX_OFFSET, Responses, responses
 from service.schemas.fingerprint import fingerprint
 from service.schemas.jobs import (
     AttemptPublic,
-    BestFormat,
     BestPublic,
     BestSoFarPublic,
     BudgetPublic,

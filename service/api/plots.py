@@ -26,9 +26,9 @@ from service.api.polling import (
     conditional,
     in_threadpool,
 )
+from service.choices import JobPlot
 from service.records import EVOLUTION, JobStatus
 from service.schemas.common import Responses, responses
-from service.schemas.jobs import JobPlot
 from service.store import JobNotFoundError
 from worker.analyses import analysis_result
 from worker.plots import PlotFormat, analysis_plot, fitness_plot

@@ -32,8 +32,9 @@ from fastapi import Header, Query, Request, Response, status
 from pydantic import BaseModel
 from starlette.concurrency import run_in_threadpool
 
+from service.choices import MAX_WAIT_SECONDS
 from service.records import Job
-from service.schemas.common import MAX_WAIT_SECONDS, Responses
+from service.schemas.common import Responses
 from service.store import Store
 
 #: How often a held read looks at the job again, seconds.

@@ -26,8 +26,6 @@ MAX_OFFSET = 2**31 - 1
 LINE_PATTERN = r"^[^\x00-\x1f\x7f]*$"
 #: An idempotency key: 1 to 200 visible ASCII characters.
 KEY_PATTERN = r"^[!-~]{1,200}$"
-#: The longest the service holds a read until the resource changes (``?wait=``), seconds.
-MAX_WAIT_SECONDS = 60.0
 
 
 def json_number(value: Any) -> Any:

@@ -1,7 +1,8 @@
 """Schemas of the jobs resource: ``JobCreate`` (with its limits), ``QueuedPublic`` (the fields
 an analysis shares), ``JobPublic``, ``JobsPublic``,
-``GenerationPublic``, ``GenerationsPublic`` and ``BestPublic``; and the choices ``BestFormat``
-(of ``GET /jobs/{id}/best``) and ``JobPlot`` (the figures of ``GET /jobs/{id}/plots/{name}``).
+``GenerationPublic``, ``GenerationsPublic`` and ``BestPublic``. The choices ``BestFormat`` (of
+``GET /jobs/{id}/best``) and ``JobPlot`` (the figures of ``GET /jobs/{id}/plots/{name}``) are
+declared in :mod:`service.choices`.
 
 ``JobCreate``, ``GridIn``, ``ScenarioIn``, ``BodyIn`` and ``RulesIn`` are derived from the
 settings dataclasses (:class:`worker.settings.EvolutionSettings`, :class:`sim.Grid`,
@@ -20,7 +21,6 @@ their defaults keeps its idempotency fingerprint (:mod:`service.schemas.fingerpr
 from __future__ import annotations
 
 from datetime import datetime
-from enum import StrEnum
 from typing import TYPE_CHECKING, Annotated, Any, ClassVar
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
@@ -38,21 +38,6 @@ from worker.settings import EvolutionSettings
 
 MAX_PRIORITY = 1000
 MAX_NAME = 200
-
-
-class BestFormat(StrEnum):
-    """How ``GET /jobs/{id}/best`` answers: JSON, or CSV (one row per rule set)."""
-
-    JSON = "json"
-    CSV = "csv"
-
-
-class JobPlot(StrEnum):
-    """The figures of a job (``GET /jobs/{id}/plots/{name}``): its fitness over the
-    generations, or the stability map of its best rule set."""
-
-    FITNESS = "fitness"
-    STABILITY_MAP = "stability_map"
 
 
 #: What a queued request has besides its settings: a priority (higher runs first) and a name.

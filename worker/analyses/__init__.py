@@ -20,22 +20,21 @@ Each kind is one module (:mod:`~worker.analyses.stability_map`,
 :mod:`~worker.analyses.step_sweep`, :mod:`~worker.analyses.ablation`,
 :mod:`~worker.analyses.trajectory`): its result model, its run, its work budget (the lanes of its
 runner batches), its figure and the spec options only it takes, declared as its ``ANALYSIS`` (an
-:class:`~worker.analyses.spec.Analysis`). This module is the one place they are registered: the
-kind's name in :class:`AnalysisKind`, its result model in :data:`AnalysisResult` and its
-``ANALYSIS`` in :data:`ANALYSES`. The service makes one job kind of each
-(:mod:`service.store.analyses`) and its request's option rules follow the options
-(:mod:`service.schemas.analyses`).
+:class:`~worker.analyses.spec.Analysis`). A kind is registered in two places, side by side:
+its name in :class:`AnalysisKind` (here) and its module in :mod:`worker.analyses.registry`
+(its result model in :data:`AnalysisResult`, its ``ANALYSIS`` in :data:`ANALYSES`). The
+service makes one job kind of each (:mod:`service.store.analyses`) and its request's option
+rules follow the options (:mod:`service.schemas.analyses`).
+
+Importing this package defines :class:`AnalysisKind` only (the CLI's options need no more);
+every other name is imported from its module when first used (PEP 562).
 """
 
 from __future__ import annotations
 
+import importlib
 from enum import StrEnum
-from typing import TYPE_CHECKING, Annotated, Any
-
-from pydantic import Field, TypeAdapter
-
-if TYPE_CHECKING:
-    from worker.runners import LaneRunner
+from typing import TYPE_CHECKING
 
 
 class AnalysisKind(StrEnum):
@@ -47,20 +46,59 @@ class AnalysisKind(StrEnum):
     TRAJECTORY = "trajectory"
 
 
-# The kinds' modules name their kind with AnalysisKind (above), so they are imported after it.
-from worker.analyses import ablation, stability_map, step_sweep, trajectory  # noqa: E402
-from worker.analyses.ablation import AblationResult, AblationVariant  # noqa: E402
-from worker.analyses.spec import (  # noqa: E402
-    NON_ADAPTING,
-    Analysis,
-    AnalysisResultBase,
-    AnalysisSpec,
-    GridValues,
-    analysed_scenario,
-)
-from worker.analyses.stability_map import StabilityMapResult  # noqa: E402
-from worker.analyses.step_sweep import StepSweepResult  # noqa: E402
-from worker.analyses.trajectory import TrajectoryResult, TrajectoryRun  # noqa: E402
+if TYPE_CHECKING:
+    from worker.analyses.ablation import AblationResult, AblationVariant
+    from worker.analyses.registry import (
+        ANALYSES,
+        ANALYSIS_RESULT,
+        AnalysisResult,
+        analysis_result,
+        run_analysis,
+    )
+    from worker.analyses.spec import (
+        NON_ADAPTING,
+        Analysis,
+        AnalysisResultBase,
+        AnalysisSpec,
+        GridValues,
+        analysed_scenario,
+    )
+    from worker.analyses.stability_map import StabilityMapResult
+    from worker.analyses.step_sweep import StepSweepResult
+    from worker.analyses.trajectory import TrajectoryResult, TrajectoryRun
+
+#: The names imported from their modules when first used: module -> names.
+_MODULES = {
+    "worker.analyses.registry": (
+        "ANALYSES", "ANALYSIS_RESULT", "AnalysisResult", "analysis_result", "run_analysis",
+    ),
+    "worker.analyses.spec": (
+        "NON_ADAPTING", "Analysis", "AnalysisResultBase", "AnalysisSpec", "GridValues",
+        "analysed_scenario",
+    ),
+    "worker.analyses.ablation": ("AblationResult", "AblationVariant"),
+    "worker.analyses.stability_map": ("StabilityMapResult",),
+    "worker.analyses.step_sweep": ("StepSweepResult",),
+    "worker.analyses.trajectory": ("TrajectoryResult", "TrajectoryRun"),
+}  # fmt: skip
+#: name -> the module that defines it.
+LAZY_NAMES = {name: module for module, names in _MODULES.items() for name in names}
+
+if not TYPE_CHECKING:  # hidden from mypy, which would otherwise type every unknown name
+
+    def __getattr__(name: str) -> object:
+        """A name of :data:`LAZY_NAMES`, imported from its module on first use and kept."""
+        module = LAZY_NAMES.get(name)
+        if module is None:
+            raise AttributeError(f"module 'worker.analyses' has no attribute {name!r}")
+        value = getattr(importlib.import_module(module), name)
+        globals()[name] = value
+        return value
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *LAZY_NAMES})
+
 
 __all__ = [
     "ANALYSES",
@@ -82,31 +120,3 @@ __all__ = [
     "analysis_result",
     "run_analysis",
 ]
-
-#: The result of one analysis, by its ``kind``.
-AnalysisResult = Annotated[
-    StabilityMapResult | StepSweepResult | AblationResult | TrajectoryResult,
-    Field(discriminator="kind"),
-]
-#: Parses and dumps :data:`AnalysisResult` (e.g. ``ANALYSIS_RESULT.validate_python(stored)``).
-ANALYSIS_RESULT: TypeAdapter[AnalysisResult] = TypeAdapter(AnalysisResult)
-
-#: Every analysis kind, declared once in its module: the one registry the runs, budgets,
-#: figures, the spec's options and the service's job kinds read (one entry per
-#: :class:`AnalysisKind`, in its order).
-ANALYSES: dict[AnalysisKind, Analysis[Any]] = {
-    module.ANALYSIS.kind: module.ANALYSIS
-    for module in (stability_map, step_sweep, ablation, trajectory)
-}
-
-
-def analysis_result(data: Any) -> AnalysisResult:
-    """``data`` (a stored or written result, or a model) as its typed result; pydantic's
-    ValidationError (a ValueError) when it is not one."""
-    return ANALYSIS_RESULT.validate_python(data)
-
-
-def run_analysis(spec: AnalysisSpec, runner: LaneRunner) -> AnalysisResult:
-    """Run ``spec``; its result (see the module docstring)."""
-    result: AnalysisResult = ANALYSES[spec.kind].run(spec, runner)
-    return result

@@ -11,10 +11,10 @@ Modules, one per family of figures: :mod:`~worker.plots.maps` (stability map, ab
 :mod:`~worker.plots.trajectories` (α–k and body paths); :mod:`~worker.plots.common` holds the
 size, colours and helpers they share.
 
-Importing this package loads no Matplotlib: :class:`PlotFormat` is declared here, the ``*_plot``
-functions import the drawing modules when called, and the figure builders and constants of the
-modules are imported on first use (PEP 562). So the API process loads Matplotlib only for its
-first figure request.
+Importing this package loads no Matplotlib (nor the results it draws): :class:`PlotFormat` is
+declared here, the ``*_plot`` functions import the drawing modules when called, and the figure
+builders and constants of the modules are imported on first use (PEP 562). So the API process
+loads Matplotlib only for its first figure request.
 """
 
 from __future__ import annotations
@@ -24,14 +24,12 @@ from collections.abc import Sequence
 from enum import StrEnum
 from typing import TYPE_CHECKING
 
-from sim.params import RecoveryUnit
-from worker.analyses import ANALYSES, AnalysisResult, StepSweepResult
-from worker.fitness import Criterion
-from worker.results import GenerationStats
-
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
+    from sim.params import RecoveryUnit
+    from worker.analyses import AnalysisResult, StepSweepResult
+    from worker.fitness import Criterion
     from worker.plots.common import (
         BASELINE_EDGE_COLOR,
         DPI,
@@ -47,6 +45,7 @@ if TYPE_CHECKING:
     from worker.plots.curves import fitness_figure, step_sweep_figure, step_sweeps_figure
     from worker.plots.maps import ablation_figure, stability_map_figure
     from worker.plots.trajectories import trajectory_figure
+    from worker.results import GenerationStats
 
 
 class PlotFormat(StrEnum):
@@ -108,6 +107,8 @@ __all__ = [
 
 def analysis_figure(result: AnalysisResult) -> Figure:
     """The figure of an analysis result: its kind's (:data:`worker.analyses.ANALYSES`)."""
+    from worker.analyses import ANALYSES
+
     figure: Figure = ANALYSES[result.kind].figure(result)
     return figure
 
