@@ -19,6 +19,7 @@ Imports no kernel (no Numba): validating, parsing and rendering a rule set is li
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any, NamedTuple
 
 if TYPE_CHECKING:
@@ -100,22 +101,22 @@ class ParameterRule(NamedTuple):
     fall_amount: float
 
 
-def angle_rule(genome: np.ndarray) -> ParameterRule:
+def angle_rule(genome: np.ndarray | Sequence[float]) -> ParameterRule:
     """Genes 1–5 of one genome, shape (10,)."""
     return _rule(genome, ANGLE)
 
 
-def stiffness_rule(genome: np.ndarray) -> ParameterRule:
+def stiffness_rule(genome: np.ndarray | Sequence[float]) -> ParameterRule:
     """Genes 6–10 of one genome, shape (10,)."""
     return _rule(genome, STIFFNESS)
 
 
-def _rule(genome: np.ndarray, offset: int) -> ParameterRule:
+def _rule(genome: np.ndarray | Sequence[float], offset: int) -> ParameterRule:
     g = validate(genome)[0, offset : offset + 5]
     return ParameterRule(bool(g[0]), bool(g[1]), bool(g[2]), float(g[3]), float(g[4]))
 
 
-def render(genome: np.ndarray) -> str:
+def render(genome: np.ndarray | Sequence[float]) -> str:
     """Readable form, e.g. 'angle: Decrease, rise Unfixed 0.10, fall Unfixed 0.42; stiffness: …'."""
 
     def part(name: str, rule: ParameterRule) -> str:

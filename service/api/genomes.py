@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from typing import Annotated
 
-import numpy as np
 from fastapi import APIRouter, Query
 
 import sim
@@ -29,7 +28,7 @@ def best_genomes(
             job_id=g.job_id,
             mode=sim.Mode(g.mode),
             genome=g.genome,
-            rendering=sim.genome.render(np.asarray(g.genome)),
+            rendering=sim.genome.render(g.genome),
             success_rate=g.success_rate,
             mean_recovery=g.mean_recovery,
             recovery_unit=sim.Mode(g.mode).recovery_unit,

@@ -5,7 +5,7 @@ transaction: its statistics, checkpoint and genomes."""
 from __future__ import annotations
 
 from datetime import timedelta
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from sqlalchemy import ColumnElement, select, update
 from sqlalchemy.dialects.postgresql import insert as pg_insert
@@ -19,7 +19,9 @@ from service.store.kinds import JobKind, KindTable, Payload, Run
 from worker.budget import evolution_budget
 from worker.results import terrain_figures
 from worker.settings import EvolutionSettings
-from worker.state import GAState
+
+if TYPE_CHECKING:
+    from worker.state import GAState  # NumPy: not for an API at idle
 
 
 class EvolutionTable(KindTable):

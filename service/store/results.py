@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 from sqlalchemy import select
 
 from service.models import CheckpointRow, EvolutionRow, GenerationRow, GenomeRow, JobRow
@@ -9,7 +11,9 @@ from service.records import Generation, GenomeResult
 from service.store.base import JobNotFoundError, StoreBase, is_job_id
 from service.store.convert import generation_of, genome_of
 from worker.fitness import Criterion
-from worker.state import GAState
+
+if TYPE_CHECKING:
+    from worker.state import GAState
 
 
 class ResultsMixin(StoreBase):
@@ -17,6 +21,8 @@ class ResultsMixin(StoreBase):
 
     def latest_checkpoint(self, job_id: str) -> GAState | None:
         """The job's GA state after its last recorded generation (None before the first)."""
+        from worker.state import GAState  # NumPy: only for a checkpoint read
+
         if not is_job_id(job_id):
             return None
         with self._reading() as tx:
