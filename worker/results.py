@@ -49,9 +49,10 @@ Genes = Annotated[list[float], Field(min_length=N_GENES, max_length=N_GENES)]
 
 class Result(BaseModel):
     """What every result model shares: frozen (fields it does not name are ignored, so that a
-    reader keeps working when a writer adds fields)."""
+    reader keeps working when a writer adds fields); its validator and serializer are built
+    when first used (the client imports every result model and parses a few)."""
 
-    model_config = ConfigDict(frozen=True)
+    model_config = ConfigDict(frozen=True, defer_build=True)
 
 
 class TerrainFigures(Result):

@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING, Annotated, Any, ClassVar, Literal, Self
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, StrictBool, model_validator
 
 import sim
-from service.schemas.common import STRICT, Float, Line, json_number
+from service.schemas.common import STRICT, Float, Line, PublicModel, json_number
 from service.schemas.jobs import (
     MAX_NAME,
     BodyIn,
@@ -201,7 +201,7 @@ class AnalysisPublic(AnalysisSummary):
     result: AnalysisResult | None = Field(description="null until the analysis has succeeded")
 
 
-class AnalysesPublic(BaseModel):
+class AnalysesPublic(PublicModel):
     data: list[AnalysisSummary]
     count: int = Field(description="analyses that match the filters, on all pages")
     offset: int

@@ -18,8 +18,12 @@ from typing import Annotated, Any
 
 from pydantic import BaseModel, ConfigDict, Field, StrictFloat, StrictInt
 
+#: Every schema's validator and serializer are built when the model is first used, not when its
+#: module is imported: the client imports every schema and uses a few (the API builds those of
+#: its routes when it starts).
+DEFERRED = ConfigDict(defer_build=True)
 #: Request models: unknown fields and non-finite numbers are refused.
-STRICT = ConfigDict(extra="forbid", allow_inf_nan=False)
+STRICT = ConfigDict(**DEFERRED, extra="forbid", allow_inf_nan=False)
 #: The largest page offset (every backend's 32-bit integer; far beyond any real listing).
 MAX_OFFSET = 2**31 - 1
 #: One line of text: no C0 control character (NUL included) and no DEL.
@@ -43,13 +47,19 @@ Float = StrictFloat
 Line = Annotated[str, Field(pattern=LINE_PATTERN)]
 
 
-class ErrorPublic(BaseModel):
+class PublicModel(BaseModel):
+    """A response model (built when first used, :data:`DEFERRED`)."""
+
+    model_config = DEFERRED
+
+
+class ErrorPublic(PublicModel):
     """An error with one message."""
 
     detail: str
 
 
-class FieldErrorPublic(BaseModel):
+class FieldErrorPublic(PublicModel):
     """One reason a request was refused: where (``loc``, e.g. ``["body", "scenario", "dt"]``),
     what (``type``), why (``msg``); ``ctx`` holds figures some errors name (e.g. the work
     budget's estimate and limit)."""
@@ -60,7 +70,7 @@ class FieldErrorPublic(BaseModel):
     ctx: dict[str, Any] | None = None
 
 
-class ValidationErrorPublic(BaseModel):
+class ValidationErrorPublic(PublicModel):
     """A request refused as invalid (HTTP 422): every reason found (at most a few dozen)."""
 
     detail: list[FieldErrorPublic]

@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
-from pydantic import BaseModel, Field
+from pydantic import Field
 
 import sim
+from service.schemas.common import PublicModel
 from worker.results import TerrainFigures
 
 
-class GenomePublic(BaseModel):
+class GenomePublic(PublicModel):
     job_id: str
     mode: sim.Mode
     genome: list[float]
@@ -23,6 +24,6 @@ class GenomePublic(BaseModel):
     )
 
 
-class GenomesPublic(BaseModel):
+class GenomesPublic(PublicModel):
     data: list[GenomePublic]
     count: int

@@ -23,11 +23,11 @@ from __future__ import annotations
 from datetime import datetime
 from typing import TYPE_CHECKING, Annotated, Any, ClassVar
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import ConfigDict, Field, model_validator
 
 import sim
 from service.records import AttemptOutcome, Generation, JobStatus
-from service.schemas.common import STRICT, Int, Line
+from service.schemas.common import STRICT, Int, Line, PublicModel
 from service.schemas.settings import SettingsIn, request_model
 from service.schemas.stored import EvolutionSettingsPublic
 from sim.settings import settings_of
@@ -172,7 +172,7 @@ else:
     )  # fmt: skip
 
 
-class AttemptPublic(BaseModel):
+class AttemptPublic(PublicModel):
     number: int
     worker_id: str
     outcome: AttemptOutcome
@@ -183,19 +183,19 @@ class AttemptPublic(BaseModel):
     error: str | None
 
 
-class ProgressPublic(BaseModel):
+class ProgressPublic(PublicModel):
     generation: int = Field(description="generations evaluated and recorded so far")
     total: int = Field(description="generations the job evaluates in all")
 
 
-class BestSoFarPublic(BaseModel):
+class BestSoFarPublic(PublicModel):
     genome: list[float]
     success_rate: float
     mean_recovery: float
     generation: int
 
 
-class BudgetPublic(BaseModel):
+class BudgetPublic(PublicModel):
     """The upper bound of a job's work (:mod:`worker.budget`), from its settings."""
 
     lanes: int = Field(description="runs of one rule set from one start, in all")
@@ -210,7 +210,7 @@ class BudgetPublic(BaseModel):
         return cls.model_validate(budget, from_attributes=True)
 
 
-class QueuedPublic(BaseModel):
+class QueuedPublic(PublicModel):
     """What every queued thing has (evolution jobs and analyses): identity, status, times and
     the work budget."""
 
@@ -236,7 +236,7 @@ class JobPublic(QueuedPublic):
     cancel_requested: bool
 
 
-class JobsPublic(BaseModel):
+class JobsPublic(PublicModel):
     data: list[JobPublic]
     count: int = Field(description="jobs that match the filters, on all pages")
     offset: int
@@ -248,7 +248,7 @@ class GenerationPublic(Generation):
     attempt that recorded it and when (the store's record as it is)."""
 
 
-class GenerationsPublic(BaseModel):
+class GenerationsPublic(PublicModel):
     job_id: str
     data: list[GenerationPublic]
     count: int

@@ -33,7 +33,7 @@ from worker.settings import EvolutionSettings, to_json_dict
 class StoredModel(BaseModel):
     """The JSON form of a settings dataclass as stored: typed fields, only those given."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, defer_build=True)
 
     # No return annotation: pydantic then documents the model's own fields (not "any").
     @model_serializer(mode="wrap")

@@ -74,10 +74,45 @@ def test_cli_help_loads_no_http_client() -> None:
     assert heavy_modules(cli_help("submit"), ("httpx", "clients.client")) == []
 
 
-def test_the_api_app_builds_without_alembic() -> None:
-    """Alembic is imported by the schema check when the store opens, not to build the app."""
+#: What ``--help`` needs none of: NumPy, the modules that declare pydantic models (the
+#: schemas, the store's records, the results, the analyses' specs and registry, the service's
+#: settings and pydantic-settings), the lane runners and the GA. (Typer itself imports
+#: pydantic's TypeAdapter to show a command's options.)
+NOT_FOR_HELP = (
+    "numpy",
+    "pydantic_settings",
+    "service.schemas",
+    "service.records",
+    "service.settings",
+    "worker.analyses.spec",
+    "worker.analyses.registry",
+    "worker.results",
+    "worker.runners",
+    "worker.ga",
+)
+
+
+@pytest.mark.parametrize(
+    "args", [(), ("evolve",), ("analyze",), ("watch",), ("jobs",), ("best",), ("plot", "file")]
+)
+def test_cli_help_builds_no_model(args: tuple[str, ...]) -> None:
+    """The options are built from the settings dataclasses and light enums
+    (:mod:`service.choices`, ``AnalysisKind``, ``Workers``); a command imports the schemas,
+    NumPy and the run modules when it runs."""
+    assert heavy_modules(cli_help(*args), NOT_FOR_HELP) == []
+
+
+def test_the_client_loads_no_numpy_and_no_runs() -> None:
+    """The client's typed results are the declarations alone: no NumPy, no lane runner."""
+    code = "import clients.client"
+    assert heavy_modules(code, ("numpy", "worker.runners", "worker.evaluators")) == []
+
+
+def test_the_api_app_builds_without_alembic_and_numpy() -> None:
+    """Alembic is imported by the schema check when the store opens, not to build the app;
+    NumPy by the requests that compute (a genome's validation, a checkpoint), not at idle."""
     code = "from service.app import create_app\ncreate_app()"
-    assert heavy_modules(code, ("alembic",)) == []
+    assert heavy_modules(code, ("alembic", "numpy", "worker.state")) == []
 
 
 def test_api_is_light_at_idle_and_while_it_takes_jobs(tmp_path: Path) -> None:

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Annotated, Any
 
-from pydantic import Field, TypeAdapter
+from pydantic import ConfigDict, Field, TypeAdapter
 
 from worker.analyses import AnalysisKind, ablation, stability_map, step_sweep, trajectory
 from worker.analyses.ablation import AblationResult
@@ -27,7 +27,9 @@ AnalysisResult = Annotated[
     Field(discriminator="kind"),
 ]
 #: Parses and dumps :data:`AnalysisResult` (e.g. ``ANALYSIS_RESULT.validate_python(stored)``).
-ANALYSIS_RESULT: TypeAdapter[AnalysisResult] = TypeAdapter(AnalysisResult)
+ANALYSIS_RESULT: TypeAdapter[AnalysisResult] = TypeAdapter(
+    AnalysisResult, config=ConfigDict(defer_build=True)
+)
 
 #: Every analysis kind, declared once in its module: one entry per :class:`AnalysisKind`, in
 #: its order.
