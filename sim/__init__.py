@@ -16,8 +16,10 @@ Imports nothing from the other slipevo packages. Public API:
 Importing ``sim`` (or any of its declarations: :mod:`sim.params`, :mod:`sim.settings`,
 :mod:`sim.genome`, :mod:`sim.problem`) loads no kernel: the names that run it
 (:data:`KERNEL_NAMES`) are imported from their modules when first used (PEP 562), and only
-then is Numba loaded (and the compiled code taken from its cache). So the client, the CLI's
-``--help`` and the API stay light; the processes that evaluate load the kernel on first use.
+then is Numba loaded (and the compiled code taken from its cache). The declarations import
+NumPy in the functions that compute with it (an axis's values, a genome's validation, the
+lanes), so importing them loads no NumPy either. So the client, the CLI's ``--help`` and the
+API stay light; the processes that evaluate load the kernel on first use.
 """
 
 from __future__ import annotations

@@ -9,8 +9,9 @@ options need; the heavy stacks are imported by the command that uses them: Matpl
 figure is drawn here, SQLAlchemy and Alembic by the commands that open a database, FastAPI and
 uvicorn by ``serve``, the store and Ray by ``worker``, the client and httpx by the commands
 that talk to the service (:func:`clients.cli.remote.connect`; their defaults come from
-:mod:`clients.defaults`). What ``slipevo --help`` still loads is measured in BENCHMARKS.md
-("Light processes").
+:mod:`clients.defaults`), the schemas, NumPy, the GA and the lane runners by the commands that
+run (the options name light enums: :mod:`service.choices`, ``AnalysisKind``, ``Workers``).
+What ``slipevo --help`` still loads is measured in BENCHMARKS.md ("Light processes").
 """
 
 from types import ModuleType
