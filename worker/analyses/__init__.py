@@ -20,9 +20,9 @@ Each kind is one module (:mod:`~worker.analyses.stability_map`,
 :mod:`~worker.analyses.step_sweep`, :mod:`~worker.analyses.ablation`,
 :mod:`~worker.analyses.trajectory`): its result model, its run, its work budget (the lanes of its
 runner batches), its figure and the spec options only it takes, declared as its ``ANALYSIS`` (an
-:class:`~worker.analyses.spec.Analysis`). A kind is registered in two places, side by side:
-its name in :class:`AnalysisKind` (here) and its module in :mod:`worker.analyses.registry`
-(its result model in :data:`AnalysisResult`, its ``ANALYSIS`` in :data:`ANALYSES`). The
+:class:`~worker.analyses.spec.Analysis`). A kind is registered by its name in
+:class:`AnalysisKind` (here) and its module in :mod:`worker.analyses.registry` (its result
+model in :data:`AnalysisResult`, its ``ANALYSIS`` in :data:`ANALYSES`). The
 service makes one job kind of each (:mod:`service.store.analyses`) and its request's option
 rules follow the options (:mod:`service.schemas.analyses`).
 
