@@ -24,10 +24,10 @@ API stay light; the processes that evaluate load the kernel on first use.
 
 from __future__ import annotations
 
-import importlib
 from typing import TYPE_CHECKING
 
 from sim import genome
+from sim.lazy import lazy_names
 from sim.params import Adapt, Axis, Body, Grid, Mode, Rules, Scenario
 from sim.problem import (
     LANES_PER_CALL,
@@ -59,19 +59,7 @@ KERNEL_NAMES = {
 }
 
 if not TYPE_CHECKING:  # hidden from mypy, which would otherwise type every unknown name
-
-    def __getattr__(name: str) -> object:
-        """A kernel name (:data:`KERNEL_NAMES`), imported on first use and kept."""
-        module = KERNEL_NAMES.get(name)
-        if module is None:
-            raise AttributeError(f"module 'sim' has no attribute {name!r}")
-        value = getattr(importlib.import_module(module), name)
-        globals()[name] = value
-        return value
-
-
-def __dir__() -> list[str]:
-    return sorted({*globals(), *KERNEL_NAMES})
+    __getattr__, __dir__ = lazy_names(__name__, KERNEL_NAMES)
 
 
 __all__ = [

@@ -32,9 +32,10 @@ every other name is imported from its module when first used (PEP 562).
 
 from __future__ import annotations
 
-import importlib
 from enum import StrEnum
 from typing import TYPE_CHECKING
+
+from sim.lazy import lazy_names
 
 
 class AnalysisKind(StrEnum):
@@ -85,19 +86,7 @@ _MODULES = {
 LAZY_NAMES = {name: module for module, names in _MODULES.items() for name in names}
 
 if not TYPE_CHECKING:  # hidden from mypy, which would otherwise type every unknown name
-
-    def __getattr__(name: str) -> object:
-        """A name of :data:`LAZY_NAMES`, imported from its module on first use and kept."""
-        module = LAZY_NAMES.get(name)
-        if module is None:
-            raise AttributeError(f"module 'worker.analyses' has no attribute {name!r}")
-        value = getattr(importlib.import_module(module), name)
-        globals()[name] = value
-        return value
-
-
-def __dir__() -> list[str]:
-    return sorted({*globals(), *LAZY_NAMES})
+    __getattr__, __dir__ = lazy_names(__name__, LAZY_NAMES)
 
 
 __all__ = [

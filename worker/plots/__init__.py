@@ -19,10 +19,11 @@ loads Matplotlib only for its first figure request.
 
 from __future__ import annotations
 
-import importlib
 from collections.abc import Sequence
 from enum import StrEnum
 from typing import TYPE_CHECKING
+
+from sim.lazy import lazy_names
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -69,15 +70,7 @@ _DRAWING = {
 DRAWING_NAMES = {name: module for module, names in _DRAWING.items() for name in names}
 
 if not TYPE_CHECKING:  # hidden from mypy, which would otherwise type every unknown name
-
-    def __getattr__(name: str) -> object:
-        """A name of the drawing modules (:data:`DRAWING_NAMES`), imported on first use."""
-        module = DRAWING_NAMES.get(name)
-        if module is None:
-            raise AttributeError(f"module 'worker.plots' has no attribute {name!r}")
-        value = getattr(importlib.import_module(module), name)
-        globals()[name] = value
-        return value
+    __getattr__, __dir__ = lazy_names(__name__, DRAWING_NAMES)
 
 
 __all__ = [
