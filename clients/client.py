@@ -35,12 +35,17 @@ from pydantic import BaseModel
 from pydantic_core import to_jsonable_python
 
 from clients.defaults import DEFAULT_URL, WAIT_SECONDS
-from service.records import JobStatus, StudyStatus
+from service.choices import (
+    MAX_WAIT_SECONDS,
+    BestFormat,
+    JobStatus,
+    StudyPlot,
+    StudyStatus,
+    SummaryFormat,
+)
 from service.schemas.analyses import AnalysesPublic, AnalysisCreate, AnalysisPublic
-from service.schemas.common import MAX_WAIT_SECONDS
 from service.schemas.genomes import GenomesPublic
 from service.schemas.jobs import (
-    BestFormat,
     BestPublic,
     GenerationsPublic,
     JobCreate,
@@ -48,7 +53,7 @@ from service.schemas.jobs import (
     JobsPublic,
 )
 from service.schemas.studies import StudiesPublic, StudyCreate, StudyPublic
-from service.schemas.summaries import StudyPlot, StudySummaryPublic, SummaryFormat
+from service.schemas.summaries import StudySummaryPublic
 from worker.plots import PlotFormat
 
 __all__ = ["DEFAULT_URL", "SlipevoClient", "SlipevoError"]

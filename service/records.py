@@ -2,67 +2,15 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from dataclasses import dataclass
 from datetime import datetime
 from enum import StrEnum
 from typing import Any, NamedTuple
 
+from service.choices import JobStatus as JobStatus  # declared there for light processes
+from service.choices import StudyStatus as StudyStatus
 from worker.analyses import AnalysisKind
 from worker.results import GenerationStats, TerrainFigures
-
-
-class JobStatus(StrEnum):
-    """A job's place in the queue: ``queued → running → succeeded | failed | cancelled``."""
-
-    QUEUED = "queued"
-    RUNNING = "running"
-    SUCCEEDED = "succeeded"
-    FAILED = "failed"
-    CANCELLED = "cancelled"
-
-    @property
-    def finished(self) -> bool:
-        """True for the three final states."""
-        return self in (JobStatus.SUCCEEDED, JobStatus.FAILED, JobStatus.CANCELLED)
-
-
-class StudyStatus(StrEnum):
-    """A study's state, derived from its jobs' states (:meth:`of`):
-
-    - ``queued``: every job queued;
-    - ``running``: any job running, or some finished and some queued;
-    - ``succeeded``: every job succeeded;
-    - ``failed``: every job finished and any failed;
-    - ``cancelled``: every job finished, any cancelled, none failed.
-    """
-
-    QUEUED = "queued"
-    RUNNING = "running"
-    SUCCEEDED = "succeeded"
-    FAILED = "failed"
-    CANCELLED = "cancelled"
-
-    @property
-    def finished(self) -> bool:
-        """True for the three final states."""
-        return self in (StudyStatus.SUCCEEDED, StudyStatus.FAILED, StudyStatus.CANCELLED)
-
-    @classmethod
-    def of(cls, counts: Mapping[JobStatus, int]) -> StudyStatus:
-        """The state of a study whose jobs are ``counts`` (jobs per state; at least one job)."""
-        total = sum(counts.values())
-        queued, running = counts.get(JobStatus.QUEUED, 0), counts.get(JobStatus.RUNNING, 0)
-        if queued == total:
-            return cls.QUEUED
-        if running or queued:
-            return cls.RUNNING
-        if counts.get(JobStatus.SUCCEEDED, 0) == total:
-            return cls.SUCCEEDED
-        if counts.get(JobStatus.FAILED, 0):
-            return cls.FAILED
-        return cls.CANCELLED
-
 
 #: The kind of an evolution job (SPEC §5). Every job kind is registered in
 #: :data:`service.store.KINDS` (see :mod:`service.store.kinds`).

@@ -18,10 +18,7 @@ import typer
 from clients.cli.errors import fail
 from clients.cli.remote import JobIdArgument, TokenOption, UrlOption, connect
 from clients.defaults import DEFAULT_URL
-from service.schemas.jobs import JobPlot
-from service.schemas.summaries import StudyPlot
-from worker.analyses import analysis_result
-from worker.results import GenerationStats
+from service.choices import JobPlot, StudyPlot
 
 plot_app = typer.Typer(
     name="plot", help="Write a figure (PNG or SVG) of a job, an analysis, a study or a file.",
@@ -96,7 +93,9 @@ def file_figure(
     out: OutOption = None,
 ) -> None:
     """The figure of an analysis result or of a checkpoint's generations, drawn here."""
+    from worker.analyses import analysis_result
     from worker.plots import analysis_plot, fitness_plot  # Matplotlib: only when drawing here
+    from worker.results import GenerationStats
 
     path, fmt = _target(out, source.stem)
     try:

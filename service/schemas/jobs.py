@@ -1,7 +1,8 @@
 """Schemas of the jobs resource: ``JobCreate`` (with its limits), ``QueuedPublic`` (the fields
 an analysis shares), ``JobPublic``, ``JobsPublic``,
-``GenerationPublic``, ``GenerationsPublic`` and ``BestPublic``; and the choices ``BestFormat``
-(of ``GET /jobs/{id}/best``) and ``JobPlot`` (the figures of ``GET /jobs/{id}/plots/{name}``).
+``GenerationPublic``, ``GenerationsPublic`` and ``BestPublic``. The choices ``BestFormat`` (of
+``GET /jobs/{id}/best``) and ``JobPlot`` (the figures of ``GET /jobs/{id}/plots/{name}``) are
+declared in :mod:`service.choices`.
 
 ``JobCreate``, ``GridIn``, ``ScenarioIn``, ``BodyIn`` and ``RulesIn`` are derived from the
 settings dataclasses (:class:`worker.settings.EvolutionSettings`, :class:`sim.Grid`,
@@ -20,11 +21,9 @@ their defaults keeps its idempotency fingerprint (:mod:`service.schemas.fingerpr
 from __future__ import annotations
 
 from datetime import datetime
-from enum import StrEnum
 from typing import TYPE_CHECKING, Annotated, Any, ClassVar
 
 from pydantic import (
-    BaseModel,
     ConfigDict,
     Field,
     StrictBool,
@@ -35,7 +34,7 @@ from pydantic import (
 
 import sim
 from service.records import AttemptOutcome, Generation, JobStatus
-from service.schemas.common import STRICT, Int, Line
+from service.schemas.common import STRICT, Int, Line, PublicModel
 from service.schemas.settings import SettingsIn, request_model
 from service.schemas.stored import EvolutionSettingsPublic
 from sim.settings import settings_of
@@ -46,21 +45,6 @@ from worker.settings import EvolutionSettings
 
 MAX_PRIORITY = 1000
 MAX_NAME = 200
-
-
-class BestFormat(StrEnum):
-    """How ``GET /jobs/{id}/best`` answers: JSON, or CSV (one row per rule set)."""
-
-    JSON = "json"
-    CSV = "csv"
-
-
-class JobPlot(StrEnum):
-    """The figures of a job (``GET /jobs/{id}/plots/{name}``): its fitness over the
-    generations, or the stability map of its best rule set."""
-
-    FITNESS = "fitness"
-    STABILITY_MAP = "stability_map"
 
 
 #: What a queued request has besides its settings: a priority (higher runs first) and a name.
@@ -195,7 +179,7 @@ else:
     )  # fmt: skip
 
 
-class AttemptPublic(BaseModel):
+class AttemptPublic(PublicModel):
     number: int
     worker_id: str
     outcome: AttemptOutcome
@@ -206,19 +190,19 @@ class AttemptPublic(BaseModel):
     error: str | None
 
 
-class ProgressPublic(BaseModel):
+class ProgressPublic(PublicModel):
     generation: int = Field(description="generations evaluated and recorded so far")
     total: int = Field(description="generations the job evaluates in all")
 
 
-class BestSoFarPublic(BaseModel):
+class BestSoFarPublic(PublicModel):
     genome: list[float]
     success_rate: float
     mean_recovery: float
     generation: int
 
 
-class BudgetPublic(BaseModel):
+class BudgetPublic(PublicModel):
     """The upper bound of a job's work (:mod:`worker.budget`), from its settings."""
 
     lanes: int = Field(description="runs of one rule set from one start, in all")
@@ -233,7 +217,7 @@ class BudgetPublic(BaseModel):
         return cls.model_validate(budget, from_attributes=True)
 
 
-class QueuedPublic(BaseModel):
+class QueuedPublic(PublicModel):
     """What every queued thing has (evolution jobs and analyses): identity, status, times and
     the work budget."""
 
@@ -274,7 +258,7 @@ class JobPublic(QueuedPublic):
     )
 
 
-class JobsPublic(BaseModel):
+class JobsPublic(PublicModel):
     data: list[JobPublic]
     count: int = Field(description="jobs that match the filters, on all pages")
     offset: int
@@ -286,7 +270,7 @@ class GenerationPublic(Generation):
     attempt that recorded it and when (the store's record as it is)."""
 
 
-class GenerationsPublic(BaseModel):
+class GenerationsPublic(PublicModel):
     job_id: str
     data: list[GenerationPublic]
     count: int

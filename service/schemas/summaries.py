@@ -10,28 +10,13 @@ its final best rule set. Success rates in % of the starts, recoveries in ``recov
 
 from __future__ import annotations
 
-from enum import StrEnum
-
 from pydantic import BaseModel, Field
 
+from service.choices import StudyPlot as StudyPlot  # declared there for light processes
+from service.choices import SummaryFormat as SummaryFormat
 from service.schemas.jobs import VariantValue
 from sim.params import RecoveryUnit
 from worker.fitness import Criterion
-
-
-class SummaryFormat(StrEnum):
-    """How ``GET /studies/{id}/summary`` answers: JSON, or CSV (one row per group)."""
-
-    JSON = "json"
-    CSV = "csv"
-
-
-class StudyPlot(StrEnum):
-    """The figures of a study (``GET /studies/{id}/plots/{name}``): every run's best so far
-    against generation, or one box per group of its runs' final figures."""
-
-    CURVES = "curves"
-    BOXES = "boxes"
 
 
 class RunPublic(BaseModel):

@@ -12,28 +12,26 @@ Modules, one per family of figures: :mod:`~worker.plots.maps` (stability map, ab
 study's runs by group); :mod:`~worker.plots.common` holds the
 size, colours and helpers they share.
 
-Importing this package loads no Matplotlib: :class:`PlotFormat` is declared here, the ``*_plot``
-functions import the drawing modules when called, and the figure builders and constants of the
-modules are imported on first use (PEP 562). So the API process loads Matplotlib only for its
-first figure request.
+Importing this package loads no Matplotlib (nor the results it draws): :class:`PlotFormat` is
+declared here, the ``*_plot`` functions import the drawing modules when called, and the figure
+builders and constants of the modules are imported on first use (PEP 562). So the API process
+loads Matplotlib only for its first figure request.
 """
 
 from __future__ import annotations
 
-import importlib
 from collections.abc import Sequence
 from enum import StrEnum
 from typing import TYPE_CHECKING
 
-from sim.params import RecoveryUnit
-from worker.analyses import ANALYSES, AnalysisResult, StepSweepResult
-from worker.fitness import Criterion
-from worker.replicates import GroupRuns
-from worker.results import GenerationStats
+from sim.lazy import lazy_names
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
+    from sim.params import RecoveryUnit
+    from worker.analyses import AnalysisResult, StepSweepResult
+    from worker.fitness import Criterion
     from worker.plots.common import (
         BASELINE_EDGE_COLOR,
         DPI,
@@ -50,6 +48,8 @@ if TYPE_CHECKING:
     from worker.plots.maps import ablation_figure, stability_map_figure
     from worker.plots.studies import study_boxes_figure, study_curves_figure
     from worker.plots.trajectories import trajectory_figure
+    from worker.replicates import GroupRuns
+    from worker.results import GenerationStats
 
 
 class PlotFormat(StrEnum):
@@ -74,15 +74,7 @@ _DRAWING = {
 DRAWING_NAMES = {name: module for module, names in _DRAWING.items() for name in names}
 
 if not TYPE_CHECKING:  # hidden from mypy, which would otherwise type every unknown name
-
-    def __getattr__(name: str) -> object:
-        """A name of the drawing modules (:data:`DRAWING_NAMES`), imported on first use."""
-        module = DRAWING_NAMES.get(name)
-        if module is None:
-            raise AttributeError(f"module 'worker.plots' has no attribute {name!r}")
-        value = getattr(importlib.import_module(module), name)
-        globals()[name] = value
-        return value
+    __getattr__, __dir__ = lazy_names(__name__, DRAWING_NAMES)
 
 
 __all__ = [
@@ -115,6 +107,8 @@ __all__ = [
 
 def analysis_figure(result: AnalysisResult) -> Figure:
     """The figure of an analysis result: its kind's (:data:`worker.analyses.ANALYSES`)."""
+    from worker.analyses import ANALYSES
+
     figure: Figure = ANALYSES[result.kind].figure(result)
     return figure
 

@@ -21,8 +21,7 @@ from rich.progress import BarColumn, Progress, TaskID, TextColumn
 
 from clients.cli.remote import API_ERROR, TokenOption, UrlOption, connect
 from clients.defaults import DEFAULT_URL, WAIT_SECONDS
-from service.records import JobStatus, StudyStatus
-from service.schemas.common import MAX_WAIT_SECONDS
+from service.choices import MAX_WAIT_SECONDS, JobStatus, StudyStatus
 
 if TYPE_CHECKING:
     from clients.client import SlipevoClient

@@ -13,7 +13,7 @@ from rich.table import Table
 from clients.cli.remote import TokenOption, UrlOption, connect
 from clients.cli.study.follow import StudyIdArgument, counts_text, finished_jobs
 from clients.defaults import DEFAULT_URL
-from service.schemas.jobs import BestFormat
+from service.choices import BestFormat
 
 if TYPE_CHECKING:
     from service.schemas.studies import StudiesPublic, StudyPublic

@@ -1,0 +1,96 @@
+"""The service's choices and limits that light processes name — the client and the CLI's
+options (``slipevo jobs --status``, ``best --format``, ``plot NAME``, ``watch --poll``, ``study
+summary --csv``) — in a
+module that imports nothing: no pydantic model, no store. The schemas and records use them as
+they are (:mod:`service.records`, :mod:`service.schemas.jobs`, :mod:`service.schemas.common`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from enum import StrEnum
+
+#: The longest the service holds a read until the resource changes (``?wait=``), seconds.
+MAX_WAIT_SECONDS = 60.0
+
+
+class JobStatus(StrEnum):
+    """A job's place in the queue: ``queued → running → succeeded | failed | cancelled``."""
+
+    QUEUED = "queued"
+    RUNNING = "running"
+    SUCCEEDED = "succeeded"
+    FAILED = "failed"
+    CANCELLED = "cancelled"
+
+    @property
+    def finished(self) -> bool:
+        """True for the three final states."""
+        return self in (JobStatus.SUCCEEDED, JobStatus.FAILED, JobStatus.CANCELLED)
+
+
+class BestFormat(StrEnum):
+    """How ``GET /jobs/{id}/best`` answers: JSON, or CSV (one row per rule set)."""
+
+    JSON = "json"
+    CSV = "csv"
+
+
+class JobPlot(StrEnum):
+    """The figures of a job (``GET /jobs/{id}/plots/{name}``): its fitness over the
+    generations, or the stability map of its best rule set."""
+
+    FITNESS = "fitness"
+    STABILITY_MAP = "stability_map"
+
+
+class StudyStatus(StrEnum):
+    """A study's state, derived from its jobs' states (:meth:`of`):
+
+    - ``queued``: every job queued;
+    - ``running``: any job running, or some finished and some queued;
+    - ``succeeded``: every job succeeded;
+    - ``failed``: every job finished and any failed;
+    - ``cancelled``: every job finished, any cancelled, none failed.
+    """
+
+    QUEUED = "queued"
+    RUNNING = "running"
+    SUCCEEDED = "succeeded"
+    FAILED = "failed"
+    CANCELLED = "cancelled"
+
+    @property
+    def finished(self) -> bool:
+        """True for the three final states."""
+        return self in (StudyStatus.SUCCEEDED, StudyStatus.FAILED, StudyStatus.CANCELLED)
+
+    @classmethod
+    def of(cls, counts: Mapping[JobStatus, int]) -> StudyStatus:
+        """The state of a study whose jobs are ``counts`` (jobs per state; at least one job)."""
+        total = sum(counts.values())
+        queued, running = counts.get(JobStatus.QUEUED, 0), counts.get(JobStatus.RUNNING, 0)
+        if queued == total:
+            return cls.QUEUED
+        if running or queued:
+            return cls.RUNNING
+        if counts.get(JobStatus.SUCCEEDED, 0) == total:
+            return cls.SUCCEEDED
+        if counts.get(JobStatus.FAILED, 0):
+            return cls.FAILED
+        return cls.CANCELLED
+
+
+class SummaryFormat(StrEnum):
+    """How ``GET /studies/{id}/summary`` answers: JSON, or CSV (one row per group)."""
+
+    JSON = "json"
+    CSV = "csv"
+
+
+class StudyPlot(StrEnum):
+    """The figures of a study (``GET /studies/{id}/plots/{name}``): every run's best so far
+    against generation, or one box per group of its runs' final figures."""
+
+    CURVES = "curves"
+    BOXES = "boxes"
