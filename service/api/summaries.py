@@ -13,7 +13,7 @@ request that needs them).
 
 from __future__ import annotations
 
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 from fastapi import APIRouter, Query, Request, Response
 
@@ -34,17 +34,10 @@ from service.records import JobStatus, Study, StudyVersion
 from service.schemas.common import responses
 from service.schemas.summaries import StudyPlot, StudySummaryPublic, SummaryFormat
 from service.store import Store
-from service.summaries import (
-    StudyRun,
-    UnknownReferenceError,
-    figure_groups,
-    groups_of,
-    shared_criterion,
-    shared_unit,
-    summarise,
-    summary_csv,
-)
 from worker.plots import PlotFormat, study_plot
+
+if TYPE_CHECKING:
+    from service.summaries import StudyRun
 
 router = APIRouter(prefix="/studies", tags=["studies"])
 
@@ -66,11 +59,15 @@ def summary_version(version: StudyVersion) -> tuple[int, ...]:
 
 def runs_of(study: Study) -> list[StudyRun]:
     """The summary's view of the study's jobs."""
+    from service.summaries import StudyRun  # with NumPy: on the first summary, not at start-up
+
     return [StudyRun.of(job, i) for i, job in enumerate(study.jobs)]
 
 
 def study_summary(store: Store, study_id: str, reference: int) -> StudySummaryPublic:
     """The summary of a stored study (422 naming ``reference`` for an unknown group)."""
+    from service.summaries import UnknownReferenceError, summarise
+
     study = store.get_study(study_id)
     try:
         return summarise(
@@ -109,6 +106,8 @@ async def get_summary(
         return renderings.get(("summary", study_id, reference, format), version, draw)
 
     def draw() -> bytes:
+        from service.summaries import summary_csv
+
         summary = study_summary(store, study_id, reference)
         if format == SummaryFormat.CSV:
             return summary_csv(summary).encode()
@@ -149,6 +148,8 @@ async def study_plot_image(
         return renderings.get(("study-plot", study_id, name, format), version, draw)
 
     def draw() -> bytes:
+        from service.summaries import figure_groups, groups_of, shared_criterion, shared_unit
+
         study = store.get_study(study_id)
         groups = groups_of(runs_of(study), study.replicate_over)
         drawn = figure_groups(groups, store.generations)
