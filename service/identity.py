@@ -9,7 +9,8 @@ and namespace whose process is not running any more — it crashed, or was kille
 now looking is often its own restart — gives the job back at once instead of waiting for the
 lease to expire. A worker started with an explicit ``--worker-id``
 keeps that identity across restarts: claims held under its own id when it looks for work are
-orphans too (it runs one job at a time and looks only between jobs).
+orphans too, but for the jobs it runs now (a worker that runs several jobs at once holds them
+all under its one id, and names them when it asks: ``Store.requeue_orphans(held=...)``).
 
 Anything else (another host, another namespace, an id of another form) is left to the lease.
 Giving a live claim back by mistake would cost repeated work, never a wrong result: every write
@@ -66,7 +67,7 @@ def worker_id(pid: int | None = None) -> str:
 
 def is_gone(holder: str, own_id: str) -> bool:
     """Whether the worker ``holder`` of a claim has certainly ended, as seen by the worker
-    ``own_id`` (which holds no claim while it asks)."""
+    ``own_id`` (its own id counts as gone: the claims it holds now it leaves out itself)."""
     if holder == own_id:
         return True
     parts = holder.rsplit(":", 2)

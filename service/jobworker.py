@@ -19,8 +19,18 @@ For each claimed evolution the worker
 
 An analysis is one step: run, then its result is stored as the job finishes.
 
+A worker runs up to :attr:`JobWorker.concurrency` jobs at once (``SLIPEVO_WORKER_CONCURRENCY``,
+default 1), each in a thread of its own with its own claim, heartbeat and check; one loop (the
+thread that called :meth:`JobWorker.run`) looks for work and claims a job whenever a slot is
+free. The jobs share the process's Ray connection (:func:`ray_session`, once per process) or its
+kernel threads (local kernel calls take turns, :data:`sim.jit.LAUNCH_LOCK`; a call releases the
+GIL, so one job's Python work runs beside another's kernel call). Each job's result is the one
+it gets alone: its evolution depends on its own seed and settings only, and every lane's outcome
+on its own inputs.
+
 Every job of every kind is watched while it computes: the default evaluators and lane runners
-get a *check* (:mod:`worker.runners`) that runs between kernel calls of about a second each
+get the job's own *check* (:mod:`worker.runners`; the factories are given it per claim, so jobs
+running side by side never see each other's) that runs between kernel calls of about a second each
 (and every second while Ray tasks run). It reads the job's cancellation request from the
 database at most every :data:`CANCEL_POLL_SECONDS`, so a cancelled job ends ``cancelled``
 within seconds and the worker takes the next one; it also stops the job when the worker is
@@ -32,8 +42,8 @@ only serves its reports (a warning when it is far from the database's).
 
 Whenever the worker looks for work it first gives back to the queue the claims of workers that
 are certainly gone (:mod:`service.identity`: their process on this host has ended, or they held
-this worker's own explicit id before a restart) — at once, so a restarted worker resumes its
-job within a poll — then the claims whose lease expired.
+this worker's own explicit id before a restart — but for the jobs it runs now) — at once, so a
+restarted worker resumes its jobs within a poll — then the claims whose lease expired.
 """
 
 from __future__ import annotations
@@ -45,6 +55,7 @@ import time
 import traceback
 from collections.abc import Callable, Iterator
 from contextlib import AbstractContextManager, contextmanager
+from dataclasses import dataclass
 from datetime import datetime
 from types import TracebackType
 
@@ -66,7 +77,7 @@ from worker.evaluators import Evaluator
 from worker.ga import evolve
 from worker.raycluster import ray_started
 from worker.run import Workers, evaluator_for, runner_for
-from worker.runners import LaneRunner
+from worker.runners import Check, LaneRunner
 from worker.settings import EvolutionSettings
 from worker.state import GAState
 
@@ -76,10 +87,12 @@ CLOCK_SKEW_WARNING = 5.0
 #: The least seconds between two reads of a running job's cancellation request by its check.
 CANCEL_POLL_SECONDS = 1.0
 
-#: (settings, workers) -> a context manager yielding an evaluator (``worker.run.evaluator_for``).
-EvaluatorFactory = Callable[[EvolutionSettings, Workers], AbstractContextManager[Evaluator]]
-#: workers -> a context manager yielding a lane runner (``worker.run.runner_for``).
-RunnerFactory = Callable[[Workers], AbstractContextManager[LaneRunner]]
+#: (settings, workers, the job's check) -> a context manager yielding an evaluator
+#: (``worker.run.evaluator_for``).
+EvaluatorFactory = Callable[[EvolutionSettings, Workers, Check], AbstractContextManager[Evaluator]]
+#: (workers, the job's check) -> a context manager yielding a lane runner
+#: (``worker.run.runner_for``).
+RunnerFactory = Callable[[Workers, Check], AbstractContextManager[LaneRunner]]
 
 
 @contextmanager
@@ -108,7 +121,8 @@ class _Heartbeat:
         self.store, self.claim, self.lease, self.interval = store, claim, lease, interval
         self.lost = threading.Event()
         self._done = threading.Event()
-        self._thread = threading.Thread(target=self._beat, name="heartbeat", daemon=True)
+        name = f"heartbeat-{claim.job.id}"
+        self._thread = threading.Thread(target=self._beat, name=name, daemon=True)
 
     def __enter__(self) -> _Heartbeat:
         self._thread.start()
@@ -161,8 +175,18 @@ class _Watch:
             raise _StopRequestedError(cancelled=True)
 
 
+@dataclass(frozen=True)
+class _Running:
+    """One claimed job while it runs: its claim, heartbeat and check."""
+
+    claim: Claim
+    beat: _Heartbeat
+    check: _Watch
+
+
 class JobWorker:
-    """Claims and runs jobs from ``store`` until :attr:`stop` is set."""
+    """Claims and runs jobs from ``store``, up to ``concurrency`` at once (None: the settings'
+    ``worker_concurrency``), until :attr:`stop` is set."""
 
     def __init__(
         self,
@@ -175,6 +199,7 @@ class JobWorker:
         runners: RunnerFactory | None = None,
         parent_pid: int | None = None,
         clock: Callable[[], datetime] = utcnow,
+        concurrency: int | None = None,
     ) -> None:
         self.store = store
         self.settings = settings
@@ -185,47 +210,94 @@ class JobWorker:
         self.parent_pid = parent_pid
         #: This host's clock: reports only (the queue's times are the database's).
         self.clock = clock
+        self.concurrency = concurrency or settings.worker_concurrency
+        if self.concurrency < 1:
+            raise ValueError("concurrency must be at least 1")
         self.stop = threading.Event()
-        #: The check of the running job (None between jobs), given to the default factories.
-        self._check: _Watch | None = None
+        #: The jobs running now: job id -> the thread that runs it.
+        self._held: dict[str, threading.Thread] = {}
+        self._held_lock = threading.Lock()
+        #: Set whenever a job's thread ends (a slot is free).
+        self._freed = threading.Event()
 
     def _evaluator(
-        self, settings: EvolutionSettings, workers: Workers
+        self, settings: EvolutionSettings, workers: Workers, check: Check
     ) -> AbstractContextManager[Evaluator]:
-        return evaluator_for(settings, workers, ray_cpus=self.settings.ray_cpus, check=self._check)
+        return evaluator_for(settings, workers, ray_cpus=self.settings.ray_cpus, check=check)
 
-    def _runner(self, workers: Workers) -> AbstractContextManager[LaneRunner]:
-        return runner_for(workers, ray_cpus=self.settings.ray_cpus, check=self._check)
+    def _runner(self, workers: Workers, check: Check) -> AbstractContextManager[LaneRunner]:
+        return runner_for(workers, ray_cpus=self.settings.ray_cpus, check=check)
 
     def run(self, *, until_idle: bool = False) -> None:
-        """Run jobs until stopped (or, with ``until_idle``, until the queue is empty)."""
-        log.info("worker %s started (%s)", self.worker_id, self.workers)
-        while not self._stopping():
-            try:
-                worked = self._poll()
-            except Exception:  # e.g. the database is unreachable for a while: try again
-                log.exception("worker %s: polling failed", self.worker_id)
-                worked = False
-            if not worked:
-                if until_idle:
-                    break
-                self.stop.wait(self.settings.poll_seconds)
+        """Run jobs, up to :attr:`concurrency` at once, until stopped (or, with
+        ``until_idle``, until the queue is empty and no job of this worker runs); returns once
+        every job it took has ended (or was given back, when stopped)."""
+        log.info("worker %s started (%s, %d at once)", self.worker_id, self.workers,
+                 self.concurrency)  # fmt: skip
+        try:
+            while not self._stopping():
+                self._freed.clear()
+                if self.running() < self.concurrency:
+                    claim = self._poll()
+                    if claim is not None:
+                        self._start(claim)
+                        continue
+                    if until_idle and not self.running():
+                        break
+                if self.running():
+                    self._freed.wait(self.settings.poll_seconds)
+                else:
+                    self.stop.wait(self.settings.poll_seconds)
+        finally:
+            for thread in self._threads():
+                thread.join()
         log.info("worker %s stopped", self.worker_id)
 
-    def _poll(self) -> bool:
-        """Requeue the claims of workers that are gone and expired leases, then claim and run
-        one job; False when none was queued."""
+    def running(self) -> int:
+        """How many jobs this worker runs now."""
+        with self._held_lock:
+            return len(self._held)
+
+    def _threads(self) -> list[threading.Thread]:
+        with self._held_lock:
+            return list(self._held.values())
+
+    def _poll(self) -> Claim | None:
+        """Requeue the claims of workers that are gone (but this worker's own running jobs)
+        and expired leases, then claim one job; None when none was queued (or the database
+        could not be read: the next poll tries again)."""
         gone = lambda holder: identity.is_gone(holder, self.worker_id)  # noqa: E731
-        for job in self.store.requeue_orphans(gone):
-            log.warning("job %s: its worker is gone, now %s", job.id, job.status)
-        for job in self.store.requeue_expired_leases():
-            log.warning("job %s: lease expired, now %s", job.id, job.status)
-        claim = self.store.claim_next_job(self.worker_id, self.settings.lease_seconds)
-        if claim is None:
-            return False
-        self._report_skew(claim)
-        self.run_job(claim)
-        return True
+        try:
+            with self._held_lock:
+                held = set(self._held)
+            for job in self.store.requeue_orphans(gone, held=held):
+                log.warning("job %s: its worker is gone, now %s", job.id, job.status)
+            for job in self.store.requeue_expired_leases():
+                log.warning("job %s: lease expired, now %s", job.id, job.status)
+            claim = self.store.claim_next_job(self.worker_id, self.settings.lease_seconds)
+        except Exception:  # e.g. the database is unreachable for a while: try again
+            log.exception("worker %s: polling failed", self.worker_id)
+            return None
+        if claim is not None:
+            self._report_skew(claim)
+        return claim
+
+    def _start(self, claim: Claim) -> None:
+        """Run ``claim`` in a thread of its own (held until it ends)."""
+        thread = threading.Thread(
+            target=self._slot, args=(claim,), name=f"job-{claim.job.id}", daemon=True
+        )
+        with self._held_lock:
+            self._held[claim.job.id] = thread
+        thread.start()
+
+    def _slot(self, claim: Claim) -> None:
+        try:
+            self.run_job(claim)
+        finally:
+            with self._held_lock:
+                self._held.pop(claim.job.id, None)
+            self._freed.set()
 
     def _report_skew(self, claim: Claim) -> None:
         """Warn when this host's clock is far from the database's (leases do not mind)."""
@@ -249,11 +321,8 @@ class JobWorker:
         lease, interval = self.settings.lease_seconds, self.settings.heartbeat_interval
         try:
             with _Heartbeat(self.store, claim, lease, interval) as beat:
-                self._check = _Watch(self, claim, beat)
-                try:
-                    result = RUNS[self.store.kinds.named(job.kind).run](self, claim, beat)
-                finally:
-                    self._check = None
+                running = _Running(claim, beat, _Watch(self, claim, beat))
+                result = RUNS[self.store.kinds.named(job.kind).run](self, running)
             if beat.lost.is_set():
                 raise LeaseLostError(f"job {job.id}: the heartbeat lost the lease")
             return self.store.finish(claim, result.model_dump(mode="json")).status
@@ -271,27 +340,29 @@ class JobWorker:
             except LeaseLostError:
                 return None
 
-    def _evolve(self, claim: Claim, beat: _Heartbeat) -> AnalysisResult:
+    def _evolve(self, job: _Running) -> AnalysisResult:
         """Evolve from the last checkpoint; the stability map of the best rule set."""
+        claim = job.claim
         settings = EvolutionSettings.from_dict(claim.job.settings)
         state = self.store.latest_checkpoint(claim.job.id)
         log.info("job %s: attempt %d from generation %d", claim.job.id, claim.attempt, _at(state))
-        with self.evaluators(settings, self.workers) as evaluator:
+        with self.evaluators(settings, self.workers, job.check) as evaluator:
             final = evolve(
                 settings,
                 evaluator,
                 state=state,
-                on_generation=lambda new: self._record(claim, settings, new, beat),
+                on_generation=lambda new: self._record(claim, settings, new, job.beat),
             )
         assert final.best is not None  # evolve ran at least one generation
-        return self._run(best_map_spec(settings, final.best.genome))
+        return self._run(best_map_spec(settings, final.best.genome), job.check)
 
-    def _analyse(self, claim: Claim, beat: _Heartbeat) -> AnalysisResult:
+    def _analyse(self, job: _Running) -> AnalysisResult:
+        claim = job.claim
         log.info("job %s: analysis %s, attempt %d", claim.job.id, claim.job.kind, claim.attempt)
-        return self._run(AnalysisSpec.from_dict(claim.job.settings))
+        return self._run(AnalysisSpec.from_dict(claim.job.settings), job.check)
 
-    def _run(self, spec: AnalysisSpec) -> AnalysisResult:
-        with self.runners(self.workers) as runner:
+    def _run(self, spec: AnalysisSpec, check: Check) -> AnalysisResult:
+        with self.runners(self.workers, check) as runner:
             return run_analysis(spec, runner)
 
     def _record(
@@ -310,8 +381,8 @@ class JobWorker:
 
 
 #: The job worker's run of each :class:`~service.store.kinds.Run` (a job kind's ``run``):
-#: (worker, claim, heartbeat) -> the result the job stores.
-RUNS: dict[Run, Callable[[JobWorker, Claim, _Heartbeat], AnalysisResult]] = {
+#: (worker, the running job) -> the result the job stores.
+RUNS: dict[Run, Callable[[JobWorker, _Running], AnalysisResult]] = {
     Run.EVOLVE: JobWorker._evolve,
     Run.ANALYSE: JobWorker._analyse,
 }

@@ -14,6 +14,9 @@ DATABASE_FILE = "slipevo.db"
 #: (8.0e13, :mod:`worker.budget`) and any of its analyses fit, ten of them (8.0e14) do not;
 #: a deployment that means to run more raises SLIPEVO_MAX_LANE_STEPS.
 MAX_LANE_STEPS = 1e14
+#: The most jobs one job worker process runs at once (``SLIPEVO_WORKER_CONCURRENCY``): each
+#: holds a thread, a heartbeat thread and its own evaluator's memory.
+MAX_WORKER_CONCURRENCY = 64
 
 
 class ServiceSettings(BaseSettings):
@@ -36,6 +39,10 @@ class ServiceSettings(BaseSettings):
     largest request body (413 above it). worker_nice: the CPU priority (``nice``, 0–19) a job
     worker lowers itself to at start, with its kernel threads and a local Ray it starts, so that
     an API on the same machine stays prompt while a job computes (0 leaves it as it is).
+    worker_concurrency: how many jobs one job worker process runs at once (1 to
+    :data:`MAX_WORKER_CONCURRENCY`), each with its own claim, heartbeat and cancel check, all
+    on the process's one Ray connection or its local threads (kernel calls of local jobs take
+    turns; one job's Python work runs beside another's kernel call).
     """
 
     model_config = SettingsConfigDict(env_prefix="SLIPEVO_", extra="ignore")
@@ -54,6 +61,7 @@ class ServiceSettings(BaseSettings):
     max_lane_steps: float = Field(default=MAX_LANE_STEPS, gt=0)
     max_body_bytes: int = Field(default=65_536, ge=1024)
     worker_nice: int = Field(default=19, ge=0, le=19)
+    worker_concurrency: int = Field(default=1, ge=1, le=MAX_WORKER_CONCURRENCY)
 
     @field_validator("api_token")
     @classmethod

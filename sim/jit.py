@@ -13,10 +13,13 @@
   (:data:`SOURCES`): the functions are compiled into one another, so a change to any of them
   must invalidate all (Numba on its own watches only each function's own file).
 - Threads: a kernel call runs on :func:`threads` threads, all cores by default
-  (``NUMBA_NUM_THREADS``), or ``SLIPEVO_THREADS`` when set; :func:`set_threads` changes it for
-  the calling thread. Kernel calls are serialised by :data:`LAUNCH_LOCK`: one call already uses
-  every thread, and Numba's fallback threading layer (workqueue, where OpenMP is missing) must
-  not be entered by two threads at once.
+  (``NUMBA_NUM_THREADS``), or ``SLIPEVO_THREADS`` when set — in every thread of the process
+  (Numba's own count is per thread, and a new thread would start at all cores);
+  :func:`set_threads` changes it for the calling thread. Kernel calls are serialised by
+  :data:`LAUNCH_LOCK`: one call already uses every thread, and Numba's fallback threading
+  layer (workqueue, where OpenMP is missing) must not be entered by two threads at once. A
+  kernel call releases the GIL while it runs, so the Python work of another thread (another
+  job of a job worker, between its kernel calls) goes on beside it.
 """
 
 from __future__ import annotations
@@ -155,8 +158,17 @@ def max_threads() -> int:
     return int(numba.config.NUMBA_NUM_THREADS)  # type: ignore[attr-defined]
 
 
+#: The process's thread count for kernel calls (``SLIPEVO_THREADS``; None: all cores).
+PROCESS_THREADS = int(os.environ["SLIPEVO_THREADS"]) if os.environ.get("SLIPEVO_THREADS") else None
+#: Whether the calling thread has its own count yet (``chosen``), per thread.
+_thread = threading.local()
+
+
 def threads() -> int:
-    """Threads a kernel call from this thread uses now."""
+    """Threads a kernel call from this thread uses now: its own count (:func:`set_threads`),
+    else the process's (:data:`PROCESS_THREADS`, all cores when unset)."""
+    if not getattr(_thread, "chosen", False):
+        set_threads(PROCESS_THREADS)
     return int(numba.get_num_threads())
 
 
@@ -165,8 +177,9 @@ def set_threads(count: int | None) -> int:
     kernel calls from the calling thread; returns the count now in force."""
     count = max_threads() if count is None else max(1, min(int(count), max_threads()))
     numba.set_num_threads(count)
+    _thread.chosen = True
     return count
 
 
-if os.environ.get("SLIPEVO_THREADS"):
-    set_threads(int(os.environ["SLIPEVO_THREADS"]))
+if PROCESS_THREADS is not None:
+    set_threads(PROCESS_THREADS)

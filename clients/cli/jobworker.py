@@ -1,10 +1,12 @@
 """``slipevo worker``: claim queued jobs from the service's database and run them.
 
 Evaluates on Ray by default (the cluster at ``RAY_ADDRESS``, or a local one started once for
-all jobs) or in this process (``--workers local``). SIGTERM or Ctrl-C stops the worker after the
-current generation: the running job goes back to the queue at its last checkpoint (a second
-signal ends it at once; the job's lease then expires and another worker resumes it). The
-database must be at this slipevo's schema revision (``slipevo db upgrade``).
+all jobs) or in this process (``--workers local``). ``--concurrency N`` runs up to N jobs at once
+(each its own claim and heartbeat, all on the one Ray connection or the local threads). SIGTERM
+or Ctrl-C stops the worker within seconds (between kernel calls): every running job goes back to
+the queue at its last checkpoint (a second signal ends the process at once; the jobs' leases
+then expire and another worker resumes them). The database must be at this slipevo's schema
+revision (``slipevo db upgrade``).
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ from pydantic import ValidationError
 
 from clients.cli.errors import fail
 from clients.cli.schema import require_schema
-from service.settings import ServiceSettings
+from service.settings import MAX_WORKER_CONCURRENCY, ServiceSettings
 from worker.run import Workers
 
 if TYPE_CHECKING:
@@ -61,6 +63,17 @@ RayCpusOption = Annotated[
     int | None,
     typer.Option(
         "--ray-cpus", min=1, help="CPUs of a local Ray cluster.", rich_help_panel=SERVICE_PANEL
+    ),
+]
+#: Checked by the settings' bounds (``ServiceSettings.worker_concurrency``), named in the help.
+_CONCURRENCY = ServiceSettings.model_fields["worker_concurrency"]
+ConcurrencyOption = Annotated[
+    int | None,
+    typer.Option(
+        "--concurrency",
+        help=f"Jobs one worker runs at once, 1–{MAX_WORKER_CONCURRENCY} "
+        f"[SLIPEVO_WORKER_CONCURRENCY; default {_CONCURRENCY.default}].",
+        rich_help_panel=SERVICE_PANEL,
     ),
 ]
 
@@ -118,11 +131,12 @@ def lower_priority(nice: int) -> None:
 
 
 def stop_on_signals(worker: JobWorker) -> None:
-    """SIGTERM and SIGINT stop ``worker`` after its current generation; a second one kills."""
+    """SIGTERM and SIGINT stop ``worker`` (every running job goes back to the queue at its last
+    checkpoint); a second one kills."""
 
     def handle(signum: int, frame: FrameType | None) -> None:
         logging.getLogger("slipevo.jobworker").warning(
-            "signal %d: stopping after the current generation", signum
+            "signal %d: stopping; the running jobs go back to the queue", signum
         )
         worker.stop.set()
         signal.signal(signum, signal.SIG_DFL)
@@ -141,6 +155,7 @@ def worker(
     data_dir: DataDirOption = None,
     workers: WorkersOption = None,
     ray_cpus: RayCpusOption = None,
+    concurrency: ConcurrencyOption = None,
     until_idle: Annotated[
         bool, typer.Option("--until-idle", help="Exit when no job is left to run.")
     ] = False,
@@ -152,7 +167,11 @@ def worker(
     """Claim queued jobs and run them, checkpointing every generation."""
     configure_logging()
     settings = service_settings(
-        database_url=database_url, data_dir=data_dir, workers=workers, ray_cpus=ray_cpus
+        database_url=database_url,
+        data_dir=data_dir,
+        workers=workers,
+        ray_cpus=ray_cpus,
+        worker_concurrency=concurrency,
     )
     run_worker(settings, until_idle=until_idle, worker_id=worker_id, parent_pid=parent_pid)
 

@@ -1,11 +1,11 @@
 """``slipevo serve``: the REST API (OpenAPI at /docs) and, by default, an embedded job worker.
 
-The worker is a child process (``slipevo worker``) on the same database; it stops when the
-server stops (after its current generation: the running job goes back to the queue at its last
-checkpoint) or when the server process is gone. When it dies, ``serve`` logs it and starts a new
-one (:mod:`clients.cli.supervisor`, with a backoff while it keeps dying); ``/healthz`` answers 503
-while it is down. The database must be at this slipevo's schema
-revision (``slipevo db upgrade``): ``serve`` refuses to start otherwise.
+The worker is a child process (``slipevo worker``, running up to ``--concurrency`` jobs at
+once) on the same database; it stops when the server stops (within seconds: every running job
+goes back to the queue at its last checkpoint) or when the server process is gone. When it
+dies, ``serve`` logs it and starts a new one (:mod:`clients.cli.supervisor`, with a backoff
+while it keeps dying); ``/healthz`` answers 503 while it is down. The database must be at this
+slipevo's schema revision (``slipevo db upgrade``): ``serve`` refuses to start otherwise.
 
 Safe by default: on an address other than loopback (127.0.0.0/8, ::1, ``localhost``) the
 service refuses to start without ``SLIPEVO_API_TOKEN`` unless ``--allow-unauthenticated`` is
@@ -27,6 +27,7 @@ import typer
 
 from clients.cli.errors import fail
 from clients.cli.jobworker import (
+    ConcurrencyOption,
     DatabaseUrlOption,
     DataDirOption,
     RayCpusOption,
@@ -71,6 +72,7 @@ def serve(
     data_dir: DataDirOption = None,
     workers: WorkersOption = None,
     ray_cpus: RayCpusOption = None,
+    concurrency: ConcurrencyOption = None,
     shutdown_timeout: Annotated[
         float,
         typer.Option(
@@ -95,7 +97,11 @@ def serve(
 ) -> None:
     """Run the job service: the API on HOST:PORT and, unless --no-worker, a job worker."""
     settings = service_settings(
-        database_url=database_url, data_dir=data_dir, workers=workers, ray_cpus=ray_cpus
+        database_url=database_url,
+        data_dir=data_dir,
+        workers=workers,
+        ray_cpus=ray_cpus,
+        worker_concurrency=concurrency,
     )
     check_exposure(host, settings, allow_unauthenticated)
     require_schema(settings.url, "serve")  # before the worker and the app start
@@ -132,10 +138,19 @@ def serve(
 def start_worker(settings: ServiceSettings) -> subprocess.Popen[bytes]:
     """``slipevo worker`` as a child process on the same settings."""
     command = [sys.executable, "-m", "clients.cli", "worker", "--parent-pid", str(os.getpid())]
-    env = dict(os.environ, SLIPEVO_DATABASE_URL=settings.url, SLIPEVO_WORKERS=settings.workers)
+    env = dict(
+        os.environ,
+        SLIPEVO_DATABASE_URL=settings.url,
+        SLIPEVO_WORKERS=settings.workers,
+        SLIPEVO_WORKER_CONCURRENCY=str(settings.worker_concurrency),
+    )
     if settings.ray_cpus is not None:
         env["SLIPEVO_RAY_CPUS"] = str(settings.ray_cpus)
-    log.info("starting the embedded worker (%s)", settings.workers)
+    log.info(
+        "starting the embedded worker (%s, %d jobs at once)",
+        settings.workers,
+        settings.worker_concurrency,
+    )
     return subprocess.Popen(command, env=env)
 
 

@@ -5,7 +5,7 @@ goes."""
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Collection
 from datetime import datetime, timedelta
 from typing import Any
 
@@ -202,15 +202,23 @@ class LeasesMixin(StoreBase):
                 return []
         return self._give_back(None, "the lease of worker {} expired")
 
-    def requeue_orphans(self, gone: Callable[[str], bool]) -> list[Job]:
+    def requeue_orphans(
+        self, gone: Callable[[str], bool], *, held: Collection[str] = ()
+    ) -> list[Job]:
         """Give back at once every running job whose worker ``gone(worker_id)`` knows has
         ended (e.g. its process on this host is no longer running), as an expired lease would
-        be. Returns the jobs as they are now."""
+        be — but for the jobs ``held`` (ids: the caller's own running claims, which a worker
+        that runs several jobs at once holds under its one id). Returns the jobs as they are
+        now."""
         with self._reading() as tx:
             running = tx.execute(
                 select(JobRow.id, JobRow.worker_id).where(JobRow.status == JobStatus.RUNNING)
             ).all()
-        orphans = [job_id for job_id, worker in running if worker is not None and gone(worker)]
+        orphans = [
+            job_id
+            for job_id, worker in running
+            if worker is not None and job_id not in held and gone(worker)
+        ]
         if not orphans:
             return []
         owners = {job_id: str(worker) for job_id, worker in running if job_id in orphans}

@@ -69,7 +69,7 @@ def test_workers_hours_apart_neither_steal_nor_double_work(
         make_store(),
         SERVICE,
         worker_id="behind",
-        evaluators=lambda s, w: nullcontext(Held(holding, go)),
+        evaluators=lambda s, w, c: nullcontext(Held(holding, go)),
         clock=skewed(-OFF),
     )
     thread = threading.Thread(target=behind.run, kwargs={"until_idle": True}, daemon=True)
@@ -81,7 +81,7 @@ def test_workers_hours_apart_neither_steal_nor_double_work(
             make_store(),
             SERVICE,
             worker_id="ahead",
-            evaluators=lambda s, w: nullcontext(FakeEvaluator()),
+            evaluators=lambda s, w, c: nullcontext(FakeEvaluator()),
             clock=skewed(OFF),
         )
         ahead.run(until_idle=True)

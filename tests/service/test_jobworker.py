@@ -37,7 +37,7 @@ class Hooked(FakeEvaluator):
 
 def make_worker(store: Store, evaluator: object, worker_id: str = "w") -> JobWorker:
     return JobWorker(
-        store, SERVICE, worker_id=worker_id, evaluators=lambda s, w: nullcontext(evaluator)
+        store, SERVICE, worker_id=worker_id, evaluators=lambda s, w, c: nullcontext(evaluator)
     )
 
 
@@ -97,7 +97,7 @@ def test_stop_gives_the_job_back_at_its_checkpoint(store: Store, small_settings:
     settings = small_settings(generations=4)
     job = store.create_job(settings)[0]
     first = make_worker(store, None, "first")
-    first.evaluators = lambda s, w: nullcontext(Hooked(lambda n: n == 2 and first.stop.set()))
+    first.evaluators = lambda s, w, c: nullcontext(Hooked(lambda n: n == 2 and first.stop.set()))
     first.run()
     assert store.get_job(job.id).status == JobStatus.QUEUED
     assert store.get_job(job.id).generations_done == 2
@@ -138,7 +138,7 @@ def test_the_heartbeat_keeps_a_slow_job(
     worker = JobWorker(
         store,
         service,
-        evaluators=lambda s, w: nullcontext(Hooked(lambda n: time.sleep(lease * 2))),
+        evaluators=lambda s, w, c: nullcontext(Hooked(lambda n: time.sleep(lease * 2))),
     )
     worker.run(until_idle=True)
     done = store.get_job(job.id)

@@ -138,7 +138,7 @@ def test_a_restarted_worker_with_its_own_id_resumes_at_once(
         service,
         worker_id="node-7",
         workers="local",
-        evaluators=lambda s, w: nullcontext(FakeEvaluator()),
+        evaluators=lambda s, w, c: nullcontext(FakeEvaluator()),
     )
     worker.run(until_idle=True)
     done = store.get_job(job.id)
