@@ -8,7 +8,7 @@ STAMP := $(VENV)/.installed
 LOCK := requirements-lock.txt
 DEV_LOCK := requirements-dev-lock.txt
 
-.PHONY: run test lint lock bench bench-polling reproduce clean
+.PHONY: run test lint lock bench bench-polling bench-concurrency reproduce clean
 
 $(STAMP): pyproject.toml $(DEV_LOCK)
 	$(PYTHON) -m venv $(VENV)
@@ -52,6 +52,12 @@ bench: $(STAMP)
 
 bench-polling: $(STAMP)  # needs wrk (Debian: apt-get install wrk)
 	$(BIN)/python -m benchmarks.polling $(BENCH_ARGS_POLLING)
+
+# Six quick evolutions through the service (1 worker, 2 workers, --concurrency 2) against the
+# same six back to back with `slipevo evolve`; then the model's prediction for larger machines.
+bench-concurrency: $(STAMP)
+	$(BIN)/python -m benchmarks.concurrency $(BENCH_ARGS_CONCURRENCY)
+	$(BIN)/python -m benchmarks.predict
 
 # FULL=1: paper scale, resumable from docs/reproduction/full/runs/; REPRODUCE_ARGS: more options.
 reproduce: $(STAMP)
