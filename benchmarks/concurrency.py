@@ -21,8 +21,12 @@ one worker (the database's attempt times: from a job's end to the next job's sta
 every job's best genome is the one ``evolve`` found for the same seed.
 
 Evaluation: ``--workers local`` (default; the kernel threads of each process) or ``ray`` (a local
-Ray cluster per worker process). The load average before each setup is printed: the machine
-may be shared, and everything else that runs on it shows in the busy share and the wall times.
+Ray cluster per worker process). Workers run at the CPU priority of ``evolve`` (nice 0,
+``SLIPEVO_WORKER_NICE=0``), so that other work on the machine slows both alike. ``--rounds N``
+measures every setup N times, taking turns, and prints each setup's median wall (and its other
+figures from that round). The load average after each setup is printed: the machine may be
+shared, and everything else that runs on it shows in the busy share and the wall times; the
+``cpu s`` column (this benchmark's own CPU seconds) is the least disturbed by it.
 """
 
 from __future__ import annotations
@@ -71,6 +75,7 @@ class Measured:
     busy: float  # share of the machine's CPU time busy (all processes)
     own: float  # share of the machine's CPU time used by this benchmark's children
     gap: float | None  # s: the longest idle time of a worker slot between two of its jobs
+    cpu: float  # s: CPU time of this benchmark's processes
     genomes: list[list[float]]  # each seed's best genome, in seed order
 
 
@@ -82,13 +87,18 @@ class Meter:
         self.cores = os.cpu_count() or 1
         self._wall, self._stat, self._children = time.monotonic(), _stat(), _children_cpu()
 
-    def stop(self) -> tuple[float, float, float]:
-        """(wall s, busy share, own share)."""
+    def stop(self) -> tuple[float, float, float, float]:
+        """(wall s, busy share, own share, own CPU s)."""
         wall = time.monotonic() - self._wall
         busy_before, total_before = self._stat
         busy, total = _stat()
-        own = (_children_cpu() - self._children) / (wall * self.cores)
-        return wall, (busy - busy_before) / max(total - total_before, 1), own
+        cpu = _children_cpu() - self._children
+        return (
+            wall,
+            (busy - busy_before) / max(total - total_before, 1),
+            cpu / (wall * self.cores),
+            cpu,
+        )
 
 
 def _stat() -> tuple[int, int]:
@@ -109,32 +119,53 @@ def main() -> None:
     parser.add_argument("--generations", type=int, default=BASE["generations"])
     parser.add_argument("--population", type=int, default=BASE["population"])
     parser.add_argument("--jobs", action="store_true", help="six POST /v1/jobs, not a study")
+    parser.add_argument("--rounds", type=int, default=1)
     parser.add_argument("--source", type=Path, default=ROOT)
     args = parser.parse_args()
     base = {**BASE, "generations": args.generations, "population": args.population}
     folder = Path(tempfile.mkdtemp(prefix="slipevo-bench-concurrency-"))
-    env = {**os.environ, "PYTHONPATH": str(args.source), "SLIPEVO_WORKERS": args.workers}
+    env = {**os.environ, "PYTHONPATH": str(args.source), "SLIPEVO_WORKERS": args.workers,
+           "SLIPEVO_WORKER_NICE": "0"}  # fmt: skip
     env.pop("SLIPEVO_API_TOKEN", None)
     env.pop("SLIPEVO_DATABASE_URL", None)
     print(f"{RUNS} runs: {json.dumps(base)}; workers {args.workers}; {os.cpu_count()} cores")
-    print(f"{'setup':<15} {'load':>5} {'wall s':>7} {'ratio':>6} {'busy':>5} {'own':>5} "
-          f"{'gap s':>6}  same genomes")  # fmt: skip
+    header = (f"{'setup':<15} {'load':>5} {'wall s':>7} {'ratio':>6} {'busy':>5} {'own':>5} "
+              f"{'cpu s':>6} {'gap s':>6}  same genomes")  # fmt: skip
+    print(header)
+    rounds: dict[str, list[Measured]] = {}
     try:
-        reference = back_to_back(base, args, env, folder)
-        _row("evolve", reference, reference.wall, reference.genomes)
-        for label, processes, concurrency in SETUPS:
-            measured = service(base, args, env, folder / label.replace(" ", "-"),
-                               processes, concurrency)  # fmt: skip
-            _row(label, measured, reference.wall, reference.genomes)
+        for number in range(args.rounds):
+            reference = back_to_back(base, args, env, folder / f"evolve-{number}")
+            rounds.setdefault("evolve", []).append(reference)
+            _row("evolve", reference, reference.wall, reference.genomes)
+            for label, processes, concurrency in SETUPS:
+                where = folder / f"{label.replace(' ', '-')}-{number}"
+                measured = service(base, args, env, where, processes, concurrency)
+                rounds.setdefault(label, []).append(measured)
+                _row(label, measured, reference.wall, reference.genomes)
     finally:
         shutil.rmtree(folder, ignore_errors=True)
+    if args.rounds > 1:
+        print(f"medians of {args.rounds} rounds (ratio: to the median back-to-back sum)")
+        print(header)
+        median = {label: _median(values) for label, values in rounds.items()}
+        for label, m in median.items():
+            _row(label, m, median["evolve"].wall, median["evolve"].genomes, load=False)
 
 
-def _row(label: str, m: Measured, total: float, genomes: list[list[float]]) -> None:
+def _median(values: list[Measured]) -> Measured:
+    """The round of the median wall time (the lower of the two middle ones)."""
+    return sorted(values, key=lambda m: m.wall)[(len(values) - 1) // 2]
+
+
+def _row(
+    label: str, m: Measured, total: float, genomes: list[list[float]], *, load: bool = True
+) -> None:
     gap = "" if m.gap is None else f"{m.gap:.2f}"
     same = "yes" if m.genomes == genomes else "NO"
-    print(f"{label:<15} {os.getloadavg()[0]:>5.1f} {m.wall:>7.1f} {m.wall / total:>6.3f} "
-          f"{m.busy:>5.0%} {m.own:>5.0%} {gap:>6}  {same}", flush=True)  # fmt: skip
+    now = f"{os.getloadavg()[0]:>5.1f}" if load else f"{'':>5}"
+    print(f"{label:<15} {now} {m.wall:>7.1f} {m.wall / total:>6.3f} "
+          f"{m.busy:>5.0%} {m.own:>5.0%} {m.cpu:>6.1f} {gap:>6}  {same}", flush=True)  # fmt: skip
 
 
 def back_to_back(
@@ -152,10 +183,11 @@ def back_to_back(
             "--stiffness", _axis(grid["stiffness"]), "--t-max", f"{t_max:g}",
             "--workers", args.workers, "--out", str(folder / f"s{seed}.json"),
         ]  # fmt: skip
-        subprocess.run(command, cwd=args.source, env=env, stdout=subprocess.DEVNULL, check=True)
-    wall, busy, own = meter.stop()
+        subprocess.run(command, cwd=args.source, env=env, stdout=subprocess.DEVNULL,
+                       stderr=subprocess.DEVNULL, check=True)  # fmt: skip
+    wall, busy, own, cpu = meter.stop()
     genomes = [json.loads((folder / f"s{s}.json").read_text())["genome"] for s in _seeds()]
-    return Measured(wall, busy, own, None, genomes)
+    return Measured(wall, busy, own, None, cpu, genomes)
 
 
 def _axis(axis: dict[str, float]) -> str:
@@ -205,12 +237,12 @@ def service(
         genomes = [client.get(f"/v1/jobs/{job_id}/best").json()["genome"] for job_id in ids]
         server.terminate()
         server.wait(30)
-        wall, busy, own = meter.stop()
+        wall, busy, own, cpu = meter.stop()
     finally:
         if server.poll() is None:
             server.kill()
             server.wait()
-    return Measured(wall, busy, own, _longest_gap(jobs), genomes)
+    return Measured(wall, busy, own, _longest_gap(jobs), cpu, genomes)
 
 
 def _submit(client: httpx.Client, base: dict[str, Any], jobs_only: bool) -> list[str]:
@@ -224,6 +256,7 @@ def _submit(client: httpx.Client, base: dict[str, Any], jobs_only: bool) -> list
                                                     key=lambda j: j["index"])]  # fmt: skip
         if answer.status_code not in (404, 405):
             raise SystemExit(f"error: POST /v1/studies: {answer.status_code} {answer.text}")
+    print("(as six POST /v1/jobs)", flush=True)
     ids = []
     for seed in _seeds():
         answer = client.post("/v1/jobs", json={**base, "seed": seed})
