@@ -231,27 +231,39 @@ class JobWorker:
     def run(self, *, until_idle: bool = False) -> None:
         """Run jobs, up to :attr:`concurrency` at once, until stopped (or, with
         ``until_idle``, until the queue is empty and no job of this worker runs); returns once
-        every job it took has ended (or was given back, when stopped)."""
+        every job it took has ended (or was given back: an error of the loop itself, such as
+        Ctrl-C in a program that runs it, stops them all first). Several jobs on Ray share one
+        connection: :func:`ray_session` is held around them (``slipevo worker`` holds it for
+        the whole process already)."""
         log.info("worker %s started (%s, %d at once)", self.worker_id, self.workers,
                  self.concurrency)  # fmt: skip
-        try:
-            while not self._stopping():
-                self._freed.clear()
-                if self.running() < self.concurrency:
-                    claim = self._poll()
-                    if claim is not None:
-                        self._start(claim)
-                        continue
-                    if until_idle and not self.running():
-                        break
-                if self.running():
-                    self._freed.wait(self.settings.poll_seconds)
-                else:
-                    self.stop.wait(self.settings.poll_seconds)
-        finally:
-            for thread in self._threads():
-                thread.join()
+        shared = self.concurrency > 1
+        with ray_session(self.workers if shared else Workers.LOCAL, self.settings.ray_cpus):
+            try:
+                self._loop(until_idle)
+            except BaseException:
+                self.stop.set()
+                raise
+            finally:
+                for thread in self._threads():
+                    thread.join()
         log.info("worker %s stopped", self.worker_id)
+
+    def _loop(self, until_idle: bool) -> None:
+        """Claim a job whenever a slot is free; wait for a slot, work or the stop otherwise."""
+        while not self._stopping():
+            self._freed.clear()
+            if self.running() < self.concurrency:
+                claim = self._poll()
+                if claim is not None:
+                    self._start(claim)
+                    continue
+                if until_idle and not self.running():
+                    return
+            if self.running():
+                self._freed.wait(self.settings.poll_seconds)
+            else:
+                self.stop.wait(self.settings.poll_seconds)
 
     def running(self) -> int:
         """How many jobs this worker runs now."""

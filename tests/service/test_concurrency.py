@@ -8,7 +8,10 @@ processes, SQLite and PostgreSQL):
 - cancelling one of two jobs running side by side ends that one within seconds and leaves the
   other running to success (each job has its own check);
 - SIGTERM of a worker that holds two jobs gives both back at their checkpoints; a new worker
-  resumes them to the genomes of uninterrupted runs.
+  resumes them to the genomes of uninterrupted runs;
+- a study (``POST /v1/studies`` on a real server) run by two workers, one of them killed
+  (SIGKILL) while it holds two of the study's jobs, still succeeds, every job with the genome of
+  an uninterrupted run.
 """
 
 from __future__ import annotations
@@ -21,10 +24,11 @@ from datetime import datetime
 from pathlib import Path
 from typing import Any
 
+import httpx
 import pytest
 from service_helpers import database_url_for
 from small import TINY_GRID, slow_offline, small_settings
-from subprocesses import Processes, upgraded, wait_for
+from subprocesses import Processes, free_port, upgraded, wait_for
 
 from service.jobworker import best_map_spec
 from service.records import Attempt, AttemptOutcome, Job, JobStatus
@@ -215,3 +219,73 @@ def test_sigterm_gives_both_jobs_back_and_they_resume(store: Store, processes: P
     ] * 2
     for job, each in zip(done, settings, strict=True):
         assert as_run(store, job) == alone(each), job.id
+
+
+#: The study of the kill test: 4 replicates of 5 offline generations of 8 genomes on 16 × 16
+#: starts over SPEC's ranges (the jobs of :func:`several_seconds`).
+STUDY = {
+    "name": "killed mid-study",
+    "base": {
+        "mode": "offline",
+        "criterion": "success_rate",
+        "generations": 5,
+        "population": 8,
+        "seed": 31,
+        "grid": {
+            "angles": {"min": 20, "max": 90, "count": 16},
+            "stiffness": {"min": 2_000, "max": 80_000, "count": 16},
+        },
+        "scenario": {"t_max": 100},
+    },
+    "replicates": 4,
+}
+
+
+def _healthy(client: httpx.Client) -> bool:
+    try:
+        return client.get("/healthz").status_code == 200
+    except httpx.TransportError:
+        return False
+
+
+def test_a_study_survives_a_killed_worker(store: Store, processes: Processes) -> None:
+    url, port = str(store.url), free_port()  # type: ignore[attr-defined]
+    server = processes.start("serve", "--no-worker", "--port", str(port), "--database-url", url)
+    client = httpx.Client(base_url=f"http://127.0.0.1:{port}", timeout=10)
+    wait_for(lambda: _healthy(client), 60, lambda: processes.log(server))
+    created = client.post("/v1/studies", json=STUDY)
+    assert created.status_code == 201, created.text
+    study = created.json()
+    ids = [job["job_id"] for job in study["jobs"]]
+    doomed = start_worker(processes, store)
+    mine = f":{doomed.pid}:"
+
+    def held() -> list[Job]:
+        jobs = [store.get_job(job_id) for job_id in ids]
+        return [
+            j for j in jobs if j.status == JobStatus.RUNNING and mine in j.attempts[-1].worker_id
+        ]
+
+    wait_for(
+        lambda: len(now := held()) == 2 and all(j.generations_done >= 1 for j in now),
+        120,
+        processes.output,
+    )
+    other = start_worker(processes, store, "--until-idle", concurrency=1)
+    doomed.send_signal(signal.SIGKILL)
+    doomed.wait()
+    killed = {job.id for job in held()}
+    assert len(killed) == 2, "the killed worker's jobs ended before it died"
+    assert other.wait(600) == 0, processes.output()
+    final = client.get(f"/v1/studies/{study['id']}").json()
+    assert final["status"] == "succeeded", final
+    for job_id in ids:
+        job = store.get_job(job_id)
+        outcomes = [a.outcome for a in job.attempts]
+        if job_id in killed:
+            assert outcomes == [AttemptOutcome.LEASE_EXPIRED, AttemptOutcome.SUCCEEDED]
+            assert "is gone" in (job.attempts[0].error or "")
+        else:
+            assert outcomes[-1] == AttemptOutcome.SUCCEEDED
+        settings = EvolutionSettings.from_dict(job.settings)
+        assert as_run(store, job) == alone(settings), job_id
