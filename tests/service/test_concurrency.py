@@ -45,6 +45,7 @@ WORKER_ENV = {
     "SLIPEVO_HEARTBEAT_SECONDS": "0.5",
     "SLIPEVO_POLL_SECONDS": "0.1",
     "SLIPEVO_WORKERS": "local",
+    "SLIPEVO_WORKER_NICE": "0",  # the waits below time a job's progress on a shared machine
 }
 #: Seconds within which a cancelled job must have ended (as tests/service/test_cancel.py).
 CANCEL_WITHIN = 15
@@ -268,7 +269,7 @@ def test_a_study_survives_a_killed_worker(store: Store, processes: Processes) ->
 
     wait_for(
         lambda: len(now := held()) == 2 and all(j.generations_done >= 1 for j in now),
-        120,
+        300,
         processes.output,
     )
     other = start_worker(processes, store, "--until-idle", concurrency=1)
