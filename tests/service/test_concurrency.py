@@ -9,6 +9,8 @@ processes, SQLite and PostgreSQL):
   other running to success (each job has its own check);
 - SIGTERM of a worker that holds two jobs gives both back at their checkpoints; a new worker
   resumes them to the genomes of uninterrupted runs;
+- two jobs on Ray in one worker share its one Ray cluster (started once for both, in this
+  process) and get the results they get alone;
 - a study (``POST /v1/studies`` on a real server) run by two workers, one of them killed
   (SIGKILL) while it holds two of the study's jobs, still succeeds, every job with the genome of
   an uninterrupted run.
@@ -18,6 +20,7 @@ from __future__ import annotations
 
 import itertools
 import signal
+import threading
 import time
 from collections.abc import Iterator
 from datetime import datetime
@@ -30,8 +33,9 @@ from service_helpers import database_url_for
 from small import TINY_GRID, slow_offline, small_settings
 from subprocesses import Processes, free_port, upgraded, wait_for
 
-from service.jobworker import best_map_spec
+from service.jobworker import JobWorker, best_map_spec
 from service.records import Attempt, AttemptOutcome, Job, JobStatus
+from service.settings import ServiceSettings
 from service.store import Store
 from worker.analyses import run_analysis
 from worker.ga import evolve
@@ -290,3 +294,43 @@ def test_a_study_survives_a_killed_worker(store: Store, processes: Processes) ->
             assert outcomes[-1] == AttemptOutcome.SUCCEEDED
         settings = EvolutionSettings.from_dict(job.settings)
         assert as_run(store, job) == alone(settings), job_id
+
+
+def test_two_jobs_on_ray_share_one_cluster(tmp_path: Path) -> None:
+    """The jobs end apart (3 and 6 generations): had the first's evaluator owned Ray, its end
+    would have shut the cluster down under the second (Ray would start a new one)."""
+    import ray
+
+    store = Store.open(upgraded(f"sqlite:///{tmp_path / 'ray.db'}"))
+    nodes: set[str] = set()
+    done = threading.Event()
+
+    def watch() -> None:  # the Ray node this process is connected to, every 10 ms
+        while not done.is_set():
+            try:
+                if ray.is_initialized():
+                    nodes.add(ray.get_runtime_context().get_node_id())
+            except Exception:  # shutting down or starting: the next look tells
+                pass
+            time.sleep(0.01)
+
+    watcher = threading.Thread(target=watch)
+    try:
+        settings = [quick(41), small_settings(seed=42, population=6, grid=TINY_GRID, generations=6)]
+        jobs = [store.create_job(s)[0] for s in settings]
+        service = ServiceSettings(poll_seconds=0.05, heartbeat_seconds=0.5, ray_cpus=2)
+        before = ray.is_initialized()
+        watcher.start()
+        JobWorker(store, service, workers="ray", concurrency=2).run(until_idle=True)
+        done.set()
+        watcher.join()
+        assert ray.is_initialized() == before  # a session the worker started ended with it
+        assert len(nodes) == 1, nodes
+        first, second = finished = [store.get_job(job.id) for job in jobs]
+        assert [job.status for job in finished] == [JobStatus.SUCCEEDED] * 2
+        assert overlap(first.attempts[0], second.attempts[0])
+        for job, each in zip(finished, settings, strict=True):
+            assert as_run(store, job) == alone(each), job.id
+    finally:
+        done.set()
+        store.close()
