@@ -10,6 +10,11 @@ from __future__ import annotations
 from collections.abc import Mapping
 from enum import StrEnum
 
+#: The jobs one job worker process runs at once by default, and the most
+#: (``SLIPEVO_WORKER_CONCURRENCY``, ``slipevo worker --concurrency``): each job holds a thread, a
+#: heartbeat thread and its own evaluator's memory.
+WORKER_CONCURRENCY = 1
+MAX_WORKER_CONCURRENCY = 64
 #: The longest the service holds a read until the resource changes (``?wait=``), seconds.
 MAX_WAIT_SECONDS = 60.0
 

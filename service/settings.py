@@ -7,6 +7,7 @@ from pathlib import Path
 from pydantic import Field, SecretStr, field_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
+from service.choices import MAX_WORKER_CONCURRENCY, WORKER_CONCURRENCY
 from worker.run import Workers
 
 DATABASE_FILE = "slipevo.db"
@@ -44,6 +45,10 @@ class ServiceSettings(BaseSettings):
     largest request body (413 above it). worker_nice: the CPU priority (``nice``, 0–19) a job
     worker lowers itself to at start, with its kernel threads and a local Ray it starts, so that
     an API on the same machine stays prompt while a job computes (0 leaves it as it is).
+    worker_concurrency: how many jobs one job worker process runs at once (1 to
+    :data:`MAX_WORKER_CONCURRENCY`), each with its own claim, heartbeat and cancel check, all
+    on the process's one Ray connection or its local threads (kernel calls of local jobs take
+    turns; one job's Python work runs beside another's kernel call).
     """
 
     model_config = SettingsConfigDict(env_prefix="SLIPEVO_", extra="ignore")
@@ -64,6 +69,7 @@ class ServiceSettings(BaseSettings):
     max_study_variants: int = Field(default=MAX_STUDY_VARIANTS, ge=1)
     max_body_bytes: int = Field(default=65_536, ge=1024)
     worker_nice: int = Field(default=19, ge=0, le=19)
+    worker_concurrency: int = Field(default=WORKER_CONCURRENCY, ge=1, le=MAX_WORKER_CONCURRENCY)
 
     @field_validator("api_token")
     @classmethod
