@@ -82,3 +82,5 @@ export async function api(path, { method = "GET", body, headers: extra, signal, 
 }
 
 export const jobPath = (id) => `/v1/jobs/${encodeURIComponent(id)}`;
+export const STUDIES_PATH = "/v1/studies";
+export const studyPath = (id) => `${STUDIES_PATH}/${encodeURIComponent(id)}`;

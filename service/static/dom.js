@@ -28,3 +28,8 @@ export function setMessage(node, text) {
 
 /** The page's message line, above the views. */
 export const globalMessage = (text) => setMessage($("global-message"), text);
+
+/** Show the view `<div id="{name}-view" class="view">` and hide the others. */
+export function showView(name) {
+  for (const view of document.querySelectorAll("main > .view")) view.hidden = view.id !== `${name}-view`;
+}

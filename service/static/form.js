@@ -1,9 +1,11 @@
 // The submit form: its defaults, bounds and model inputs come from GET /v1/defaults; a 422 is
-// shown next to the fields it names.
+// shown next to the fields it names. "Submit job" posts one job; "Start study" posts a study
+// whose base is the job the form describes (and its name, replicates and varied fields).
 
-import { api, detailText, isStatus } from "./api.js";
+import { api, detailText, isStatus, STUDIES_PATH } from "./api.js";
 import { $, el, setMessage } from "./dom.js";
-import { jobHash } from "./routes.js";
+import { jobHash, studyHash } from "./routes.js";
+import { setUpVary, varyRequest, wireVary } from "./vary.js";
 
 const form = $("job-form");
 
@@ -103,6 +105,7 @@ export async function loadFormDefaults() {
     if (field.le !== null && field.le !== undefined) control.max = String(field.le);
     if (field.description) control.title = field.description;
   }
+  setUpVary(formDefaults);
   form.dataset.defaults = "loaded";
 }
 
@@ -115,9 +118,11 @@ function clearFormErrors() {
   setMessage($("form-errors"), "");
 }
 
-/** The form control (or fieldset) of a 422 error's loc, e.g. ["body", "grid", "angles"]. */
-function controlFor(loc) {
-  const path = loc[0] === "body" ? loc.slice(1) : loc.slice();
+/** The form control (or fieldset) of a 422 error's loc, e.g. ["body", "grid", "angles"]; a
+ * study's: ["body", "base", …] is the job's part of the form, the others the study's. */
+function controlFor(loc, study) {
+  let path = loc[0] === "body" ? loc.slice(1) : loc.slice();
+  if (study) path = path[0] === "base" ? path.slice(1) : ["study", ...path];
   while (path.length > 0) {
     const node = form.querySelector(`[data-loc="${CSS.escape(path.join("."))}"]`);
     if (node) return node;
@@ -132,13 +137,13 @@ function labelFor(node) {
   return label ? label.firstChild.textContent.trim() : node.name;
 }
 
-function showFormErrors(detail, status) {
+function showFormErrors(detail, status, study) {
   const errors = Array.isArray(detail)
     ? detail.map((d) => ({ loc: Array.isArray(d.loc) ? d.loc : [], msg: d.msg }))
     : [{ loc: [], msg: detailText(status, detail) }];
   const list = el("ul");
   errors.forEach((error, index) => {
-    const node = controlFor(error.loc);
+    const node = controlFor(error.loc, study);
     const where = error.loc.filter((part) => part !== "body").join(".") || "request";
     list.append(el("li", {}, el("strong", {}, `${node ? labelFor(node) : where}: `), error.msg));
     if (node) {
@@ -152,34 +157,58 @@ function showFormErrors(detail, status) {
     }
   });
   const box = $("form-errors");
-  box.replaceChildren(el("p", {}, "The service refused the job:"), list);
+  box.replaceChildren(el("p", {}, `The service refused the ${study ? "study" : "job"}:`), list);
   box.hidden = false;
+}
+
+/** The form's study: its name, the job as its base, its varied fields and replicates. */
+function studyRequest() {
+  const base = jobRequest();
+  delete base.name; // a study names its jobs
+  const request = { name: form.elements.namedItem("study.name").value.trim(), base, vary: varyRequest() };
+  const replicates = numberField("study.replicates");
+  if (replicates !== null) request.replicates = replicates;
+  return request;
+}
+
+/** Post the job (or the study) and show its page. */
+async function post(study) {
+  if (study) {
+    const created = await (await api(STUDIES_PATH, { method: "POST", body: studyRequest() })).json();
+    location.hash = studyHash(created.id);
+  } else {
+    const job = await (await api("/v1/jobs", { method: "POST", body: jobRequest() })).json();
+    location.hash = jobHash(job.id);
+  }
 }
 
 async function submit(event) {
   event.preventDefault();
   clearFormErrors();
-  const button = $("submit-button");
+  const button = event.submitter && event.submitter.type === "submit" ? event.submitter : $("submit-button");
+  const study = button.id === "study-button";
+  const what = study ? "study" : "job";
+  const label = button.textContent;
   button.disabled = true;
   button.textContent = "Submitting…";
   try {
-    const job = await (await api("/v1/jobs", { method: "POST", body: jobRequest() })).json();
-    location.hash = jobHash(job.id);
+    await post(study);
   } catch (error) {
     if (isStatus(error, 401)) {
       setMessage($("form-errors"), "Enter the API token above, then submit again.");
     } else if (isStatus(error, 422)) {
-      showFormErrors(error.detail, error.status);
+      showFormErrors(error.detail, error.status, study);
     } else {
-      setMessage($("form-errors"), `The job was not submitted: ${error.message}`);
+      setMessage($("form-errors"), `The ${what} was not submitted: ${error.message}`);
     }
   } finally {
     button.disabled = false;
-    button.textContent = "Submit job";
+    button.textContent = label;
   }
 }
 
 export function setUpForm() {
   form.addEventListener("submit", submit);
   form.addEventListener("reset", clearFormErrors);
+  wireVary();
 }

@@ -46,3 +46,20 @@ export function progressBar(done, total) {
   );
   return bar;
 }
+
+/** A variant's value as the pages show it: numbers and words as they are, lists in brackets. */
+export const valueText = (value) => (Array.isArray(value) ? `[${value.map(valueText).join(", ")}]` : String(value));
+
+/** "body.mass = 80, seed = 3": a variant's values (path → value). */
+export const variantText = (variant) =>
+  Object.entries(variant || {})
+    .map(([path, value]) => `${path} = ${valueText(value)}`)
+    .join(", ");
+
+/** A duration in seconds as "45 s", "12 min", "3.5 h". */
+export function duration(seconds) {
+  if (typeof seconds !== "number" || !Number.isFinite(seconds)) return "—";
+  if (seconds < 90) return `${Math.round(seconds)} s`;
+  if (seconds < 5400) return `${Math.round(seconds / 60)} min`;
+  return `${(seconds / 3600).toFixed(1)} h`;
+}

@@ -1,11 +1,12 @@
-// A job page's figures: fetched with the token → blob → object URL (an <img src> cannot carry
-// the token).
+// The pages' figures: fetched with the token → blob → object URL (an <img src> cannot carry
+// the token). Each <img id="NAME-img"> has its placeholder <p id="NAME-placeholder">.
 
-import { api, isStatus, jobPath } from "./api.js";
+import { api, isStatus } from "./api.js";
 import { $ } from "./dom.js";
 
-const PLACEHOLDERS = { "fitness-img": "fitness-placeholder", "map-img": "map-placeholder" };
 const objectUrls = {}; // image id -> object URL shown
+
+const placeholderOf = (imgId) => $(imgId.replace(/-img$/, "-placeholder"));
 
 /** Empty every figure (on a route change). */
 export function releaseImages() {
@@ -18,17 +19,18 @@ export function releaseImages() {
   }
 }
 
-/** Show figure `plot` (PNG) of job `jobId` after `generation` in <img id="imgId">; throws when
- * it could not be loaded (its placeholder says why), unless `signal` aborted. */
-export async function loadImage(jobId, imgId, plot, generation, signal) {
-  const placeholder = $(PLACEHOLDERS[imgId]);
+/** Show the image at `path` (an API path) in <img id="imgId">; throws when it could not be
+ * loaded (its placeholder says why: `notFound` for a 404, when given), unless `signal`
+ * aborted. */
+export async function loadImage(path, imgId, signal, { notFound } = {}) {
+  const placeholder = placeholderOf(imgId);
   let blob;
   try {
-    blob = await (await api(`${jobPath(jobId)}/plots/${plot}.png?g=${generation}`, { signal })).blob();
+    blob = await (await api(path, { signal })).blob();
   } catch (error) {
     if (!signal.aborted && !objectUrls[imgId]) {
       if (!isStatus(error, 404)) placeholder.textContent = `The image could not be loaded: ${error.message}`;
-      else if (imgId === "map-img") placeholder.textContent = "The stability map is being computed…";
+      else if (notFound) placeholder.textContent = notFound;
     }
     throw error;
   }

@@ -4,23 +4,25 @@
 
 import { api, isStatus, jobPath } from "./api.js";
 import { loadBest, resetBest } from "./best.js";
-import { $, el, globalMessage, setMessage } from "./dom.js";
+import { $, el, globalMessage, setMessage, showView } from "./dom.js";
 import { showError } from "./errors.js";
 import { follow, newest } from "./follow.js";
-import { badge, progressBar, when } from "./format.js";
+import { badge, progressBar, variantText, when } from "./format.js";
 import { loadImage } from "./images.js";
+import { studyHash } from "./routes.js";
 import { renderSettings } from "./settings.js";
 
 /** The job shown: its id and the signal that ends its page; null before the first. */
 let current = null;
 
 function resetPage(id) {
-  $("list-view").hidden = true;
-  $("job-view").hidden = false;
+  showView("job");
   $("job-title").textContent = "Job";
   $("job-id").textContent = id;
   $("job-status").replaceChildren();
   $("job-progress").replaceChildren();
+  $("job-study").replaceChildren();
+  $("job-study").hidden = true;
   $("job-settings").replaceChildren();
   delete $("job-settings").dataset.key; // rendered afresh for this visit
   $("job-cancel").hidden = true;
@@ -39,8 +41,12 @@ export function showJobPage(id, signal) {
   current = { id, signal };
   const bestError = (error) => isStatus(error, 404) || showError(error);
   const wantBest = newest(() => loadBest(id, signal), { signal, onError: bestError });
-  const wantFitness = newest((g) => loadImage(id, "fitness-img", "fitness", g, signal), { signal });
-  const wantMap = newest((g) => loadImage(id, "map-img", "stability_map", g, signal), { signal });
+  const plot = (name, g) => `${jobPath(id)}/plots/${name}.png?g=${g}`;
+  const wantFitness = newest((g) => loadImage(plot("fitness", g), "fitness-img", signal), { signal });
+  const notFound = "The stability map is being computed…";
+  const wantMap = newest((g) => loadImage(plot("stability_map", g), "map-img", signal, { notFound }), {
+    signal,
+  });
   follow(jobPath(id), {
     signal,
     onChange(job) {
@@ -85,7 +91,18 @@ function renderJob(job) {
   } else {
     setMessage(error, "");
   }
+  renderStudy(job);
   renderSettings(job);
+}
+
+/** A study's job links its study and names its variant's values. */
+function renderStudy(job) {
+  const line = $("job-study");
+  line.hidden = !job.study_id;
+  if (!job.study_id) return;
+  const link = el("a", { href: studyHash(job.study_id), id: "job-study-link" }, `study ${job.study_id.slice(0, 8)}`);
+  const variant = job.variant ? el("span", { id: "job-variant", class: "mono" }, variantText(job.variant)) : null;
+  line.replaceChildren("A job of ", link, variant ? "; its variant: " : "", variant ?? "");
 }
 
 async function cancel() {

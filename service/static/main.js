@@ -1,6 +1,6 @@
-// slipevo dashboard: job list, job pages and the submit form, on the service's /v1 API.
-// ES modules loaded by the browser (index.html loads this one), no framework, no build step.
-// Each page follows what it shows with the service's ETag long-poll (follow.js).
+// slipevo dashboard: job and study lists, their pages and the submit form, on the service's
+// /v1 API. ES modules loaded by the browser (index.html loads this one), no framework, no build
+// step. Each page follows what it shows with the service's ETag long-poll (follow.js).
 
 import { setUpBest } from "./best.js";
 import { globalMessage } from "./dom.js";
@@ -8,8 +8,18 @@ import { setUpForm } from "./form.js";
 import { releaseImages } from "./images.js";
 import { setUpJobPage, showJobPage } from "./job.js";
 import { showListPage } from "./list.js";
-import { routedJobId } from "./routes.js";
+import { currentRoute } from "./routes.js";
+import { showStudiesPage } from "./studies.js";
+import { setUpStudyPage, showStudyPage } from "./study.js";
 import { setUpToken } from "./token.js";
+
+/** Each route's page: shown with the route's id and the signal that ends it. */
+const PAGES = {
+  jobs: (id, signal) => showListPage(signal),
+  job: showJobPage,
+  studies: (id, signal) => showStudiesPage(signal),
+  study: showStudyPage,
+};
 
 /** The shown page's lifetime: aborted on every route change (its requests too). */
 let view = null;
@@ -19,14 +29,19 @@ function route() {
   view = new AbortController();
   globalMessage("");
   releaseImages();
-  const id = routedJobId();
-  if (id === null) showListPage(view.signal);
-  else showJobPage(id, view.signal);
+  const { page, id } = currentRoute();
+  PAGES[page](id, view.signal);
+  for (const link of document.querySelectorAll("nav [data-section]")) {
+    const here = link.dataset.section === (page === "job" || page === "jobs" ? "jobs" : "studies");
+    if (here) link.setAttribute("aria-current", "page");
+    else link.removeAttribute("aria-current");
+  }
 }
 
 setUpToken(route);
 setUpForm();
 setUpJobPage();
+setUpStudyPage();
 setUpBest();
 window.addEventListener("hashchange", route);
 route();

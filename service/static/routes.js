@@ -1,9 +1,16 @@
-// The page's routes: "#/" (job list and form) and "#/jobs/{id}" (a job).
+// The page's routes: "#/" (job list and form), "#/jobs/{id}" (a job), "#/studies" (the
+// studies) and "#/studies/{id}" (a study).
 
 export const jobHash = (id) => `#/jobs/${encodeURIComponent(id)}`;
+export const studyHash = (id) => `#/studies/${encodeURIComponent(id)}`;
+export const STUDIES_HASH = "#/studies";
 
-/** The job id of the current route, or null for the list. */
-export function routedJobId() {
-  const match = location.hash.match(/^#\/jobs\/([^/?#]+)/);
-  return match ? decodeURIComponent(match[1]) : null;
+/** The current route: `{ page: "jobs" | "job" | "studies" | "study", id }` (id null for the
+ * lists). */
+export function currentRoute() {
+  const match = location.hash.match(/^#\/(jobs|studies)(?:\/([^/?#]+))?/);
+  if (!match) return { page: "jobs", id: null };
+  const [, section, id] = match;
+  if (id === undefined) return { page: section, id: null };
+  return { page: section === "jobs" ? "job" : "study", id: decodeURIComponent(id) };
 }

@@ -1,0 +1,111 @@
+// A study page's summary (GET /v1/studies/{id}/summary): per group of replicates, for each
+// figure (success rate, mean recovery) the runs' n, mean ± sd, median, best and the difference
+// of means against the reference group with its bootstrap interval and Mann–Whitney p.
+
+import { api, studyPath } from "./api.js";
+import { $, el, setMessage } from "./dom.js";
+import { fixed, variantText } from "./format.js";
+import { jobHash } from "./routes.js";
+
+/** The summary's figures: their key, title and how a value reads (`unit`: the summary's). */
+const FIGURES = [
+  { key: "success_rate", title: "Success rate", unit: () => "%" },
+  { key: "mean_recovery", title: "Mean recovery", unit: (summary) => summary.recovery_unit },
+];
+
+export function resetSummary() {
+  $("summary-content").replaceChildren(
+    el("p", { class: "placeholder" }, "The summary appears once a run has finished."),
+  );
+  setMessage($("summary-note"), "");
+}
+
+/** Load study `id`'s summary and show it, unless `signal` aborted. */
+export async function loadSummary(id, signal) {
+  const summary = await (await api(`${studyPath(id)}/summary`, { signal })).json();
+  if (!signal.aborted) renderSummary(summary);
+}
+
+const groupName = (group) => variantText(group.values) || "all runs";
+
+/** "12.50 ± 3.20" (the sd left out when there is none). */
+function meanSd(stats) {
+  if (!stats || stats.mean == null) return "—";
+  return stats.sd == null ? fixed(stats.mean, 2) : `${fixed(stats.mean, 2)} ± ${fixed(stats.sd, 2)}`;
+}
+
+function signed(value) {
+  return typeof value === "number" ? `${value > 0 ? "+" : ""}${fixed(value, 2)}` : "—";
+}
+
+function versusCells(versus) {
+  if (!versus) return [el("td", { class: "muted" }, "reference"), el("td", {}, "")];
+  const interval = `[${signed(versus.ci_low)}, ${signed(versus.ci_high)}]`;
+  const p = typeof versus.p_value === "number" ? versus.p_value.toPrecision(2) : "—";
+  return [
+    el("td", { class: "num" }, `${signed(versus.difference)} ${interval}`),
+    el("td", { class: "num", title: `n ${versus.n} vs ${versus.n_reference}` }, p),
+  ];
+}
+
+function bestCell(group, figure) {
+  const best = group.best;
+  if (!best) return el("td", {}, "—");
+  return el("td", { class: "num" }, el("a", { href: jobHash(best.job_id) }, fixed(best[figure.key], 2)));
+}
+
+function figureTable(summary, figure) {
+  const unit = figure.unit(summary);
+  const confidence = Math.round(100 * summary.bootstrap.confidence);
+  const reference = summary.groups.find((group) => group.index === summary.reference);
+  const names = [
+    "Group",
+    "n",
+    `Mean ± sd (${unit})`,
+    "Median",
+    "Best run",
+    `Δ vs ${reference ? groupName(reference) : "reference"} [${confidence}% CI]`,
+    "p (Mann–Whitney)",
+  ];
+  const body = el("tbody");
+  for (const group of summary.groups) {
+    const stats = group[figure.key];
+    body.append(
+      el(
+        "tr",
+        { "data-group": group.index },
+        el("th", { scope: "row" }, groupName(group)),
+        el("td", { class: "num" }, `${group.n} / ${group.runs_total}`),
+        el("td", { class: "num" }, meanSd(stats)),
+        el("td", { class: "num" }, stats ? fixed(stats.median, 2) : "—"),
+        bestCell(group, figure),
+        ...versusCells(group.versus_reference && group.versus_reference[figure.key]),
+      ),
+    );
+  }
+  return el(
+    "table",
+    { class: "rules summary", id: `summary-${figure.key}` },
+    el("caption", {}, `${figure.title} of each group's runs (final best, ${unit})`),
+    el("thead", {}, el("tr", {}, ...names.map((name) => el("th", { scope: "col" }, name)))),
+    body,
+  );
+}
+
+function renderSummary(summary) {
+  const incomplete = summary.runs_finished < summary.runs_total;
+  setMessage(
+    $("summary-note"),
+    incomplete ? `Summarised over ${summary.runs_finished} of ${summary.runs_total} runs (finished so far).` : "",
+  );
+  const { resamples, seed } = summary.bootstrap;
+  $("summary-content").replaceChildren(
+    ...FIGURES.map((figure) => figureTable(summary, figure)),
+    el(
+      "p",
+      { class: "muted small" },
+      `Groups differ in everything but ${summary.replicate_over}; sd is the sample's (n − 1); the `,
+      `interval a bootstrap of ${resamples} resamples (seed ${seed}); p two-sided.`,
+    ),
+  );
+}

@@ -1,0 +1,104 @@
+// The form's varied fields (for a study): rows of a path of a job request and its values.
+// The paths are those of GET /v1/defaults' job (every field, name aside); how a path's values
+// are typed follows its default and field bounds: numbers, words (e.g. modes) or, for a list
+// field such as the terrain set, lists.
+
+import { $, el } from "./dom.js";
+
+/** The service's defaults (GET /v1/defaults), once set. */
+let defaults = null;
+let rowCount = 0;
+
+/** The dotted paths of the leaves of a job request, e.g. "grid.angles.count" (lists are
+ * leaves). */
+function leaves(value, prefix = "") {
+  if (value === null || typeof value !== "object" || Array.isArray(value)) return [prefix];
+  return Object.entries(value).flatMap(([key, child]) => leaves(child, prefix ? `${prefix}.${key}` : key));
+}
+
+/** Whether `path` takes a list (a list-valued field varies over lists). */
+function isList(path) {
+  const field = defaults.fields[path];
+  return Boolean(field && (field.min_count != null || Array.isArray(field.default)));
+}
+
+/** The choices of a path that the form offers as a select (e.g. mode), else null. */
+function choices(path) {
+  const select = document.querySelector(`#job-form select[data-loc="${CSS.escape(path)}"]`);
+  return select ? [...select.options].map((option) => option.value) : null;
+}
+
+function example(path) {
+  if (isList(path)) return "lists, separated by “;”: e.g. 0 ; 0, -0.5, -1";
+  const words = choices(path);
+  if (words) return `comma-separated: ${words.join(", ")}`;
+  const value = path.split(".").reduce((node, key) => (node == null ? node : node[key]), defaults.job);
+  return typeof value === "number" ? `comma-separated, e.g. ${value}, ${value * 2}` : "comma-separated";
+}
+
+/** One value as typed: a number when it reads as one, else the text (the service names what
+ * it refuses). */
+function scalar(text) {
+  const value = Number(text);
+  return text !== "" && Number.isFinite(value) ? value : text;
+}
+
+/** The values of a row's text for `path`: "70, 80" → [70, 80]; "0 ; 0, -0.5" → [[0], [0, -0.5]]
+ * for a list field; words for a select's field. */
+function parseValues(path, text) {
+  const split = (part, on) => part.split(on).map((t) => t.trim()).filter((t) => t !== "");
+  if (isList(path)) return split(text, ";").map((list) => split(list, ",").map(scalar));
+  const words = choices(path);
+  return split(text, ",").map(words ? (t) => t : scalar);
+}
+
+function setPath(row, path) {
+  const input = row.querySelector("input");
+  input.dataset.loc = `study.vary.${path}`;
+  input.placeholder = example(path);
+  const field = defaults.fields[path];
+  input.title = field && field.description ? field.description : "";
+}
+
+function addRow() {
+  if (!defaults) return;
+  const n = rowCount++;
+  const paths = leaves(defaults.job).filter((path) => path !== "name");
+  const select = el("select", { id: `f-vary-path-${n}`, name: `vary.path.${n}` });
+  for (const path of paths) select.append(el("option", { value: path }, path));
+  const input = el("input", { id: `f-vary-values-${n}`, name: `vary.values.${n}`, type: "text" });
+  const remove = el("button", { type: "button", class: "link-button", "aria-label": "Remove this varied field" }, "remove");
+  const row = el(
+    "div",
+    { class: "form-grid vary-row" },
+    el("div", { class: "field" }, el("label", { for: select.id }, "Varied field"), select),
+    el("div", { class: "field" }, el("label", { for: input.id }, "Its values"), input),
+    el("div", { class: "field vary-remove" }, remove),
+  );
+  select.addEventListener("change", () => setPath(row, select.value));
+  remove.addEventListener("click", () => row.remove());
+  $("vary-rows").append(row);
+  setPath(row, select.value);
+}
+
+/** Set the rows up once the service's defaults are known: one row to begin with. */
+export function setUpVary(serviceDefaults) {
+  defaults = serviceDefaults;
+  if ($("vary-rows").childElementCount === 0) addRow();
+}
+
+export function wireVary() {
+  $("vary-add").addEventListener("click", addRow);
+}
+
+/** The form's `vary`: path → values, rows without values left out (in the rows' order: the
+ * first row varies slowest). */
+export function varyRequest() {
+  const vary = {};
+  for (const row of $("vary-rows").querySelectorAll(".vary-row")) {
+    const path = row.querySelector("select").value;
+    const text = row.querySelector("input").value.trim();
+    if (text !== "") vary[path] = parseValues(path, text);
+  }
+  return vary;
+}
