@@ -21,7 +21,6 @@ import dataclasses
 import itertools
 import json
 import re
-import shutil
 import time
 import tomllib
 from collections.abc import Iterator
@@ -31,6 +30,16 @@ from urllib.parse import parse_qs, urlsplit
 
 import httpx
 import pytest
+from dashboard_helpers import (
+    CHROMIUM_ARGS,
+    FAST,
+    IMAGE_SHOWN,
+    PLOT_WIDTH,
+    TINY_GRID,
+    TOKEN,
+    chromium,
+    healthy,
+)
 from fastapi.testclient import TestClient
 from pydantic import SecretStr
 from subprocesses import Processes, free_port, upgraded, wait_for
@@ -49,27 +58,6 @@ ROOT = Path(__file__).resolve().parents[2]
 STATIC = ROOT / "service" / "static"
 #: What a module may import: another module of the folder, by a relative path.
 IMPORT = re.compile(r'^import [^;]*? from "([^"]+)";$', re.MULTILINE | re.DOTALL)
-TOKEN = "dashboard-test-token"
-#: Job-worker settings that keep the test's job moving quickly.
-FAST = {
-    "SLIPEVO_LEASE_SECONDS": "5",
-    "SLIPEVO_HEARTBEAT_SECONDS": "0.5",
-    "SLIPEVO_POLL_SECONDS": "0.1",
-    "SLIPEVO_API_TOKEN": TOKEN,
-}
-#: Debian's chromium, headless, kept off the (closed) network but for the test's server.
-CHROMIUM_ARGS = [
-    "--headless",
-    "--no-sandbox",
-    "--disable-gpu",
-    "--disable-quic",
-    "--no-first-run",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-]
-#: The figures' width in pixels (worker/plots: 9 × 6 in at 100 dpi).
-PLOT_WIDTH = 900
 #: A tiny job, as the form's fields: a 4 × 4 grid, 6 genomes, 2 generations, 10 s runs.
 TINY_FORM = {
     "Generations": "2",
@@ -102,14 +90,6 @@ SET_VISIBILITY = """(state) => {
     Object.defineProperty(document, "visibilityState", { configurable: true, get: () => state });
     document.dispatchEvent(new Event("visibilitychange"));
 }"""
-TINY_GRID = {
-    "#f-angles-min": "60",
-    "#f-angles-max": "80",
-    "#f-angles-count": "4",
-    "#f-stiffness-min": "10000",
-    "#f-stiffness-max": "40000",
-    "#f-stiffness-count": "4",
-}
 
 
 # ---- without a browser -------------------------------------------------------------------
@@ -179,13 +159,16 @@ def test_the_form_takes_its_defaults_and_bounds_from_the_api(tmp_path: Path) -> 
     ``GET /v1/defaults`` (JobCreate's defaults, generations those of the evolution settings),
     whose every field the form has."""
     html = (STATIC / "index.html").read_text()
-    inputs = {
+    every = {
         loc: tag for tag in re.findall(r"<input [^>]*>", html)
         if (loc := _attribute(tag, "data-loc")) is not None
     }  # fmt: skip
-    for loc, tag in inputs.items():
+    for loc, tag in every.items():
         assert _attribute(tag, "value") in (None, ""), loc
         assert _attribute(tag, "min") is None and _attribute(tag, "max") is None, loc
+    # The job's inputs (a study's own, "study.*", are StudyCreate's name and replicates).
+    inputs = {loc: tag for loc, tag in every.items() if not loc.startswith("study.")}
+    assert set(every) - set(inputs) == {"study.name", "study.replicates"}
     assert " selected" not in html
     script = (STATIC / "form.js").read_text()
     assert 'api("/v1/defaults")' in script and "control.defaultValue" in script
@@ -220,35 +203,16 @@ def processes(tmp_path: Path) -> Iterator[Processes]:
     running.stop_all()
 
 
-def _healthy(url: str) -> bool:
-    try:
-        return httpx.get(f"{url}/healthz", timeout=2).status_code == 200
-    except httpx.TransportError:
-        return False
-
-
-def _chromium() -> str:
-    """Debian's chromium, or skip the test."""
-    try:
-        import playwright.sync_api  # noqa: F401
-    except ImportError:
-        pytest.skip("the playwright package is not installed")
-    executable = shutil.which("chromium")
-    if executable is None:
-        pytest.skip("no chromium executable on PATH (Debian: apt-get install chromium)")
-    return executable
-
-
 @pytest.mark.slow
 def test_a_job_from_the_form_to_its_results(tmp_path: Path, processes: Processes) -> None:
-    executable = _chromium()
+    executable = chromium()
     from playwright.sync_api import expect, sync_playwright
 
     database_url = upgraded(f"sqlite:///{tmp_path / 'data' / 'slipevo.db'}")
     port = free_port()
     url = f"http://127.0.0.1:{port}"
     processes.start("serve", "--no-worker", "--port", str(port), "--database-url", database_url)
-    wait_for(lambda: _healthy(url), 60, processes.output)
+    wait_for(lambda: healthy(url), 60, processes.output)
     worker = processes.start("worker", "--database-url", database_url, "--workers", "local")
     api = httpx.Client(base_url=url, headers={"Authorization": f"Bearer {TOKEN}"}, timeout=10)
 
@@ -355,14 +319,7 @@ def test_a_job_from_the_form_to_its_results(tmp_path: Path, processes: Processes
                 "href", f"/v1/jobs/{job_id}/best?format=csv"
             )
             for image in ("fitness-img", "map-img"):
-                page.wait_for_function(
-                    """(id) => {
-                        const img = document.getElementById(id);
-                        return !img.hidden && img.complete && img.naturalWidth > 0;
-                    }""",
-                    arg=image,
-                    timeout=60_000,
-                )
+                page.wait_for_function(IMAGE_SHOWN, arg=image, timeout=60_000)
             shown = page.evaluate(
                 """() => ["fitness-img", "map-img"].map((id) => {
                     const img = document.getElementById(id);
