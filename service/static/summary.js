@@ -4,13 +4,14 @@
 
 import { api, studyPath } from "./api.js";
 import { $, el, setMessage } from "./dom.js";
-import { fixed, variantText } from "./format.js";
+import { fixed, percent, recovery, valueText, variantText } from "./format.js";
 import { jobHash } from "./routes.js";
 
-/** The summary's figures: their key, title and how a value reads (`unit`: the summary's). */
+/** The summary's figures: their key, title and unit (the summary's; per group, null when
+ * the groups' units differ). */
 const FIGURES = [
   { key: "success_rate", title: "Success rate", unit: () => "%" },
-  { key: "mean_recovery", title: "Mean recovery", unit: (summary) => summary.recovery_unit },
+  { key: "mean_recovery", title: "Mean recovery", unit: (of) => of.recovery_unit },
 ];
 
 export function resetSummary() {
@@ -38,8 +39,10 @@ function signed(value) {
   return typeof value === "number" ? `${value > 0 ? "+" : ""}${fixed(value, 2)}` : "—";
 }
 
-function versusCells(versus) {
-  if (!versus) return [el("td", { class: "muted" }, "reference"), el("td", {}, "")];
+function versusCells(group, figure) {
+  if (!group.versus_reference) return [el("td", { class: "muted" }, "reference"), el("td", {}, "")];
+  const versus = group.versus_reference[figure.key];
+  if (!versus) return [el("td", { class: "muted", title: "in another unit than the reference's" }, "—"), el("td", {}, "")];
   const interval = `[${signed(versus.ci_low)}, ${signed(versus.ci_high)}]`;
   const p = typeof versus.p_value === "number" ? versus.p_value.toPrecision(2) : "—";
   return [
@@ -55,7 +58,7 @@ function bestCell(group, figure) {
 }
 
 function figureTable(summary, figure) {
-  const unit = figure.unit(summary);
+  const unit = figure.unit(summary) ?? "each group's unit";
   const confidence = Math.round(100 * summary.bootstrap.confidence);
   const reference = summary.groups.find((group) => group.index === summary.reference);
   const names = [
@@ -74,12 +77,12 @@ function figureTable(summary, figure) {
       el(
         "tr",
         { "data-group": group.index },
-        el("th", { scope: "row" }, groupName(group)),
+        el("th", { scope: "row" }, groupName(group), figure.unit(summary) ? "" : ` (${figure.unit(group)})`),
         el("td", { class: "num" }, `${group.n} / ${group.runs_total}`),
         el("td", { class: "num" }, meanSd(stats)),
         el("td", { class: "num" }, stats ? fixed(stats.median, 2) : "—"),
         bestCell(group, figure),
-        ...versusCells(group.versus_reference && group.versus_reference[figure.key]),
+        ...versusCells(group, figure),
       ),
     );
   }
@@ -92,15 +95,30 @@ function figureTable(summary, figure) {
   );
 }
 
-function renderSummary(summary) {
-  const incomplete = summary.runs_finished < summary.runs_total;
-  setMessage(
-    $("summary-note"),
-    incomplete ? `Summarised over ${summary.runs_finished} of ${summary.runs_total} runs (finished so far).` : "",
+/** The study's best run: its figures and a link to its job. */
+function studyBest(summary) {
+  const best = summary.best;
+  if (!best) return null;
+  const group = summary.groups.find((g) => g.index === best.group);
+  const unit = group ? group.recovery_unit : "";
+  return el(
+    "p",
+    { id: "summary-best" },
+    "Best run of the study: ",
+    el("a", { href: jobHash(best.job_id) }, `#${best.index}`),
+    ` (${group ? groupName(group) : `group ${best.group}`}, ${summary.replicate_over} ${valueText(best.replicate)}): `,
+    `${percent(best.success_rate)} success, mean recovery ${recovery(best.mean_recovery, unit)}, `,
+    `found in generation ${best.generation}.`,
   );
+}
+
+function renderSummary(summary) {
+  const note = summary.note ? `${summary.note[0].toUpperCase()}${summary.note.slice(1)}.` : "";
+  setMessage($("summary-note"), note);
   const { resamples, seed } = summary.bootstrap;
   $("summary-content").replaceChildren(
     ...FIGURES.map((figure) => figureTable(summary, figure)),
+    studyBest(summary),
     el(
       "p",
       { class: "muted small" },
