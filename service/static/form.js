@@ -118,17 +118,29 @@ function clearFormErrors() {
   setMessage($("form-errors"), "");
 }
 
-/** The form control (or fieldset) of a 422 error's loc, e.g. ["body", "grid", "angles"]; a
- * study's: ["body", "base", …] is the job's part of the form, the others the study's. */
-function controlFor(loc, study) {
-  let path = loc[0] === "body" ? loc.slice(1) : loc.slice();
-  if (study) path = path[0] === "base" ? path.slice(1) : ["study", ...path];
-  while (path.length > 0) {
-    const node = form.querySelector(`[data-loc="${CSS.escape(path.join("."))}"]`);
+/** The form control (or fieldset) of a 422 error's loc, e.g. ["body", "grid", "angles"]
+ * (the longest part of it that names one, no shorter than `least`). */
+function controlAt(path, least = 1) {
+  for (let n = path.length; n >= least; n--) {
+    const node = form.querySelector(`[data-loc="${CSS.escape(path.slice(0, n).join("."))}"]`);
     if (node) return node;
-    path.pop();
   }
   return null;
+}
+
+/** The control of a 422 error's loc; a study's (service/studies.py): ["body", "base", …] is
+ * the job's part of the form, ["body", "vary", INDEX, …field] a variant's field (its varied
+ * field's values when it is varied, else the job's field), the others the study's own. */
+function controlFor(loc, study) {
+  const path = loc[0] === "body" ? loc.slice(1) : loc.slice();
+  if (!study) return controlAt(path);
+  if (path[0] === "base") return controlAt(path.slice(1));
+  if (path[0] === "vary" && typeof path[1] === "number") {
+    const field = path.slice(2);
+    const varied = controlAt(["study", "vary", ...field], 3);
+    if (varied || field.length > 0) return varied || controlAt(field) || controlAt(["study", "vary"]);
+  }
+  return controlAt(["study", ...path]);
 }
 
 function labelFor(node) {

@@ -44,7 +44,7 @@ function versusCells(group, figure) {
   const versus = group.versus_reference[figure.key];
   if (!versus) return [el("td", { class: "muted", title: "in another unit than the reference's" }, "—"), el("td", {}, "")];
   const interval = `[${signed(versus.ci_low)}, ${signed(versus.ci_high)}]`;
-  const p = typeof versus.p_value === "number" ? versus.p_value.toPrecision(2) : "—";
+  const p = typeof versus.p_value !== "number" ? "—" : versus.p_value < 0.001 ? "< 0.001" : versus.p_value.toFixed(3);
   return [
     el("td", { class: "num" }, `${signed(versus.difference)} ${interval}`),
     el("td", { class: "num", title: `n ${versus.n} vs ${versus.n_reference}` }, p),

@@ -54,6 +54,7 @@ function parseValues(path, text) {
 
 function setPath(row, path) {
   const input = row.querySelector("input");
+  row.querySelector(`label[for="${input.id}"]`).textContent = `Values of ${path}`;
   input.dataset.loc = `study.vary.${path}`;
   input.placeholder = example(path);
   const field = defaults.fields[path];
@@ -72,7 +73,7 @@ function addRow() {
     "div",
     { class: "form-grid vary-row" },
     el("div", { class: "field" }, el("label", { for: select.id }, "Varied field"), select),
-    el("div", { class: "field" }, el("label", { for: input.id }, "Its values"), input),
+    el("div", { class: "field" }, el("label", { for: input.id }, "Values"), input),
     el("div", { class: "field vary-remove" }, remove),
   );
   select.addEventListener("change", () => setPath(row, select.value));
