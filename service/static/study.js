@@ -49,7 +49,8 @@ export function showStudyPage(id, signal) {
   const plot = (name) => `${studyPath(id)}/plots/${name}?format=png`;
   const results = newest(
     async () => {
-      await loadSummary(id, signal);
+      const summary = await loadSummary(id, signal);
+      if (!summary || summary.runs_finished === 0) return; // no run to draw
       await Promise.all([
         loadImage(plot("curves"), "curves-img", signal),
         loadImage(plot("boxes"), "boxes-img", signal),

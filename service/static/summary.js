@@ -21,10 +21,12 @@ export function resetSummary() {
   setMessage($("summary-note"), "");
 }
 
-/** Load study `id`'s summary and show it, unless `signal` aborted. */
+/** Load study `id`'s summary and show it, unless `signal` aborted (then null); returns it. */
 export async function loadSummary(id, signal) {
   const summary = await (await api(`${studyPath(id)}/summary`, { signal })).json();
-  if (!signal.aborted) renderSummary(summary);
+  if (signal.aborted) return null;
+  renderSummary(summary);
+  return summary;
 }
 
 const groupName = (group) => variantText(group.values) || "all runs";
