@@ -246,13 +246,14 @@ def _follows_the_list_with_the_long_poll(
     ?wait=), not a request a second."""
     from playwright.sync_api import expect
 
+    before = len(requests)
     page.get_by_role("link", name="Studies", exact=True).click()
     row = page.locator(f'tr[data-study-id="{study["id"]}"]')
     expect(row.get_by_role("link")).to_have_text("mass study")
     expect(row.locator(".badge")).to_have_text("queued")
     expect(row.locator(".counts")).to_have_text("4 queued")
     page.wait_for_timeout(3_000)
-    reads = [r for r in requests if urlsplit(r.url).path == "/v1/studies" and r.method == "GET"]
+    reads = [r for r in requests[before:] if urlsplit(r.url).path == "/v1/studies"]
     assert len(reads) == 2, [r.url for r in reads]
     assert "if-none-match" not in reads[0].headers
     assert "if-none-match" in reads[1].headers
