@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import re
 from collections.abc import Iterator
+from decimal import ROUND_HALF_UP, Decimal
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 from urllib.parse import parse_qs, urlsplit
@@ -72,16 +73,23 @@ def processes(tmp_path: Path) -> Iterator[Processes]:
     running.stop_all()
 
 
+def fixed(value: float, digits: int = 2) -> str:
+    """``value`` as JavaScript's ``toFixed`` writes it: the exact binary value rounded half
+    away from zero (Python's format rounds a tie such as 15.625 to even)."""
+    exact = Decimal(value).quantize(Decimal(1).scaleb(-digits), rounding=ROUND_HALF_UP)
+    return f"{exact:.{digits}f}"
+
+
 def signed(value: float) -> str:
     """A difference as the page writes it: '+1.25', '-0.50', '0.00'."""
-    return f"{'+' if value > 0 else ''}{value:.2f}"
+    return f"{'+' if value > 0 else ''}{fixed(value)}"
 
 
 def mean_sd(stats: dict[str, Any]) -> str:
     """'12.50 ± 3.20', or the mean alone without an sd."""
     if stats["sd"] is None:
-        return f"{stats['mean']:.2f}"
-    return f"{stats['mean']:.2f} ± {stats['sd']:.2f}"
+        return fixed(stats["mean"])
+    return f"{fixed(stats['mean'])} ± {fixed(stats['sd'])}"
 
 
 @pytest.mark.slow
@@ -280,11 +288,11 @@ def _shows_the_summary_and_figures(page: Page, api: httpx.Client, study_id: str)
             expect(cells.nth(0)).to_have_text(f"body.mass = {group['values']['body.mass']:g}")
             expect(cells.nth(1)).to_have_text(f"{group['n']} / 2")
             expect(cells.nth(2)).to_have_text(mean_sd(stats))
-            expect(cells.nth(3)).to_have_text(f"{stats['median']:.2f}")
+            expect(cells.nth(3)).to_have_text(fixed(stats["median"]))
             expect(cells.nth(4).get_by_role("link")).to_have_attribute(
                 "href", f"#/jobs/{group['best']['job_id']}"
             )
-            expect(cells.nth(4)).to_have_text(f"{group['best'][figure]:.2f}")
+            expect(cells.nth(4)).to_have_text(fixed(group["best"][figure]))
             if group["versus_reference"] is None:
                 expect(cells.nth(5)).to_have_text("reference")
                 continue
@@ -292,7 +300,7 @@ def _shows_the_summary_and_figures(page: Page, api: httpx.Client, study_id: str)
             interval = f"{signed(versus['ci_low'])}, {signed(versus['ci_high'])}"
             expect(cells.nth(5)).to_have_text(f"{signed(versus['difference'])} [{interval}]")
             p = versus["p_value"]
-            expect(cells.nth(6)).to_have_text("< 0.001" if p < 0.001 else f"{p:.3f}")
+            expect(cells.nth(6)).to_have_text("< 0.001" if p < 0.001 else fixed(p, 3))
     expect(page.locator("#summary-best a")).to_have_attribute(
         "href", f"#/jobs/{summary['best']['job_id']}"
     )
