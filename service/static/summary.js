@@ -23,6 +23,9 @@ export function resetSummary() {
 
 /** Load study `id`'s summary and show it, unless `signal` aborted (then null); returns it. */
 export async function loadSummary(id, signal) {
+  if ($("summary-content").querySelector(".placeholder")) {
+    $("summary-content").querySelector(".placeholder").textContent = "Computing the summary…";
+  }
   const summary = await (await api(`${studyPath(id)}/summary`, { signal })).json();
   if (signal.aborted) return null;
   renderSummary(summary);
