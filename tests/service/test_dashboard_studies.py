@@ -93,11 +93,15 @@ def mean_sd(stats: dict[str, Any]) -> str:
 
 
 @pytest.mark.slow
-def test_a_study_from_the_form_to_its_summary(tmp_path: Path, processes: Processes) -> None:
+def test_a_study_from_the_form_to_its_summary(
+    database_url: str, tmp_path: Path, processes: Processes
+) -> None:
+    """On SQLite and PostgreSQL (the conftest's ``database_url``): the studies' reads and
+    long-polls differ between the two (service/api/polling.py)."""
     executable = chromium()
     from playwright.sync_api import expect, sync_playwright
 
-    database_url = upgraded(f"sqlite:///{tmp_path / 'data' / 'slipevo.db'}")
+    upgraded(database_url)
     port = free_port()
     url = f"http://127.0.0.1:{port}"
     processes.start("serve", "--no-worker", "--port", str(port), "--database-url", database_url)
