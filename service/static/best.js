@@ -2,8 +2,8 @@
 // a table), its figures overall and per terrain, and its downloads (JSON; CSV with the token).
 
 import { api, jobPath } from "./api.js";
+import { download, downloadOnClick } from "./download.js";
 import { $, el } from "./dom.js";
-import { showError } from "./errors.js";
 import { percent, recovery } from "./format.js";
 
 /** The names of the rendering's parameters, as the table shows them (others as they are). */
@@ -107,32 +107,13 @@ function renderBest(best) {
   $("best-actions").hidden = false;
 }
 
-function download(name, blob) {
-  const url = URL.createObjectURL(blob);
-  const link = el("a", { href: url, download: name });
-  document.body.append(link);
-  link.click();
-  link.remove();
-  setTimeout(() => URL.revokeObjectURL(url), 1000);
-}
-
 /** Wire the download buttons: the JSON is the /best document shown, the CSV is fetched with the
- * token (the link alone would not carry it). */
+ * token. */
 export function setUpBest() {
   $("best-download").addEventListener("click", () => {
     if (!shown) return;
     const text = `${JSON.stringify(shown, null, 2)}\n`;
     download(`slipevo-${shown.job_id}-best.json`, new Blob([text], { type: "application/json" }));
   });
-  $("best-csv").addEventListener("click", async (event) => {
-    event.preventDefault();
-    if (!shown) return;
-    const id = shown.job_id;
-    try {
-      const blob = await (await api(`${jobPath(id)}/best?format=csv`)).blob();
-      download(`slipevo-${id}-best.csv`, blob);
-    } catch (error) {
-      showError(error);
-    }
-  });
+  downloadOnClick($("best-csv"), () => `slipevo-${shown.job_id}-best.csv`);
 }

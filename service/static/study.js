@@ -10,7 +10,7 @@ import { badge, duration, isFinished, progressBar, valueText, when } from "./for
 import { loadImage } from "./images.js";
 import { countsText } from "./studies.js";
 import { renderStudyJobs } from "./studyjobs.js";
-import { loadSummary, resetSummary } from "./summary.js";
+import { loadSummary, resetSummary, setUpSummary } from "./summary.js";
 
 /** The study shown: its id and the signal that ends its page; null before the first. */
 let current = null;
@@ -147,4 +147,5 @@ async function cancel() {
 
 export function setUpStudyPage() {
   $("study-cancel").addEventListener("click", cancel);
+  setUpSummary();
 }

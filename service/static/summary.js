@@ -4,6 +4,8 @@
 
 import { api, studyPath } from "./api.js";
 import { $, el, setMessage } from "./dom.js";
+import { downloadOnClick } from "./download.js";
+import { showError } from "./errors.js";
 import { fixed, percent, recovery, valueText, variantText } from "./format.js";
 import { jobHash } from "./routes.js";
 
@@ -14,7 +16,13 @@ const FIGURES = [
   { key: "mean_recovery", title: "Mean recovery", unit: (of) => of.recovery_unit },
 ];
 
+/** The summary shown: its study, the signal that ends its page and the reference group asked
+ * for (null: the API's default, the first). */
+const shown = { id: null, signal: null, reference: null };
+
 export function resetSummary() {
+  Object.assign(shown, { id: null, signal: null, reference: null });
+  $("summary-actions").hidden = true;
   $("summary-content").replaceChildren(
     el("p", { class: "placeholder" }, "The summary appears once a run has finished."),
   );
@@ -23,13 +31,38 @@ export function resetSummary() {
 
 /** Load study `id`'s summary and show it, unless `signal` aborted (then null); returns it. */
 export async function loadSummary(id, signal) {
-  if ($("summary-content").querySelector(".placeholder")) {
-    $("summary-content").querySelector(".placeholder").textContent = "Computing the summary…";
-  }
-  const summary = await (await api(`${studyPath(id)}/summary`, { signal })).json();
+  Object.assign(shown, { id, signal });
+  const placeholder = $("summary-content").querySelector(".placeholder");
+  if (placeholder) placeholder.textContent = "Computing the summary…";
+  const reference = shown.reference;
+  const query = reference === null ? "" : `?reference=${reference}`;
+  const summary = await (await api(`${studyPath(id)}/summary${query}`, { signal })).json();
   if (signal.aborted) return null;
-  renderSummary(summary);
+  if (reference === shown.reference) renderSummary(summary); // else a newer one is coming
   return summary;
+}
+
+/** The "Compare with" choice (one option per group) and the CSV link of `summary`. */
+function renderActions(summary) {
+  const select = $("summary-reference");
+  select.replaceChildren(
+    ...summary.groups.map((group) =>
+      el("option", { value: group.index, selected: group.index === summary.reference }, groupName(group)),
+    ),
+  );
+  $("summary-csv").href = `${studyPath(summary.study_id)}/summary?format=csv&reference=${summary.reference}`;
+  $("summary-actions").hidden = summary.groups.length === 0;
+}
+
+function chooseReference() {
+  if (!shown.id) return;
+  shown.reference = Number($("summary-reference").value);
+  loadSummary(shown.id, shown.signal).catch((error) => shown.signal.aborted || showError(error));
+}
+
+export function setUpSummary() {
+  $("summary-reference").addEventListener("change", chooseReference);
+  downloadOnClick($("summary-csv"), () => `slipevo-study-${shown.id}-summary.csv`);
 }
 
 const groupName = (group) => variantText(group.values) || "all runs";
@@ -121,6 +154,7 @@ function renderSummary(summary) {
   const note = summary.note ? `${summary.note[0].toUpperCase()}${summary.note.slice(1)}.` : "";
   setMessage($("summary-note"), note);
   const { resamples, seed } = summary.bootstrap;
+  renderActions(summary);
   $("summary-content").replaceChildren(
     ...FIGURES.map((figure) => figureTable(summary, figure)),
     studyBest(summary),

@@ -163,6 +163,7 @@ def test_a_study_from_the_form_to_its_summary(
 
             row.get_by_role("link").click()
             _shows_the_summary_and_figures(page, api, study_id)
+            _compares_with_another_group(page, api, study_id, tmp_path)
 
             # A job's link and back.
             first = study["jobs"][0]["job_id"]
@@ -317,3 +318,26 @@ def _shows_the_summary_and_figures(page: Page, api: httpx.Client, study_id: str)
         })"""
     )
     assert shown == [[PLOT_WIDTH, "blob:"], [PLOT_WIDTH, "blob:"]]
+
+
+def _compares_with_another_group(page: Page, api: httpx.Client, study_id: str, tmp: Path) -> None:
+    """ "Compare with" the second group: the first is compared with it as
+    ``?reference=1`` has it; the CSV download is that summary's CSV (fetched with the token)."""
+    from playwright.sync_api import expect
+
+    page.get_by_label("Compare with", exact=True).select_option(label="body.mass = 80")
+    summary = api.get(f"/v1/studies/{study_id}/summary", params={"reference": 1}).json()
+    versus = summary["groups"][0]["versus_reference"]["success_rate"]
+    interval = f"{signed(versus['ci_low'])}, {signed(versus['ci_high'])}"
+    cells = page.locator("#summary-success_rate tbody tr").nth(0).locator("th, td")
+    expect(cells.nth(5)).to_have_text(f"{signed(versus['difference'])} [{interval}]")
+    expect(page.locator("#summary-success_rate tbody tr").nth(1).locator("td").nth(4)).to_have_text(
+        "reference"
+    )
+    with page.expect_download() as download:
+        page.get_by_role("link", name="Download CSV").click()
+    saved = tmp / "summary.csv"
+    download.value.save_as(saved)
+    assert download.value.suggested_filename == f"slipevo-study-{study_id}-summary.csv"
+    csv = api.get(f"/v1/studies/{study_id}/summary", params={"format": "csv", "reference": 1})
+    assert saved.read_text() == csv.text
