@@ -321,7 +321,7 @@ def _shows_the_summary_and_figures(page: Page, api: httpx.Client, study_id: str)
 
 
 def _compares_with_another_group(page: Page, api: httpx.Client, study_id: str, tmp: Path) -> None:
-    """ "Compare with" the second group: the first is compared with it as
+    """Choose the second group to compare with: the first is compared with it as
     ``?reference=1`` has it; the CSV download is that summary's CSV (fetched with the token)."""
     from playwright.sync_api import expect
 
