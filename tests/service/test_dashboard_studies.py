@@ -222,9 +222,39 @@ def _starts_a_study_from_the_form(page: Page) -> str:
     expect(replicates).not_to_have_attribute("aria-invalid", "true")
 
     values.fill("70, 80")
+    _sends_every_varied_field(page)
     page.get_by_role("button", name="Start study").click()
     expect(page).to_have_url(re.compile(r"#/studies/[^/]+$"))
     return page.url.rsplit("/", 1)[1]
+
+
+def _sends_every_varied_field(page: Page) -> None:
+    """Two more varied fields: a terrain set's lists ("a ; b, c") and words; the request has
+    all three in the rows' order; a variant the service refuses (a mode that is none) shows at
+    its field's values; removed, the rows are gone from the request."""
+    from playwright.sync_api import expect
+
+    for path, text in (("scenario.step_heights", "0 ; 0, -0.5"), ("mode", "online, sideways")):
+        page.get_by_role("button", name="Add a varied field").click()
+        page.get_by_label("Varied field", exact=True).last.select_option(path)
+        page.get_by_label(f"Values of {path}", exact=True).fill(text)
+    with page.expect_request(
+        lambda r: r.method == "POST" and r.url.endswith("/v1/studies")
+    ) as sent:
+        page.get_by_role("button", name="Start study").click()
+    assert sent.value.post_data_json["vary"] == {
+        "body.mass": [70, 80],
+        "scenario.step_heights": [[0], [0, -0.5]],
+        "mode": ["online", "sideways"],
+    }
+    assert sent.value.post_data_json["replicates"] == 2
+    assert "name" not in sent.value.post_data_json["base"]
+    mode = page.get_by_label("Values of mode", exact=True)
+    expect(mode).to_have_attribute("aria-invalid", "true")
+    expect(page.locator("#form-errors")).to_contain_text("mode=sideways")
+    for _ in range(2):
+        page.get_by_role("button", name="Remove this varied field").last.click()
+    expect(page.get_by_label("Varied field", exact=True)).to_have_count(1)
 
 
 def _shows_the_queued_study(page: Page, study: dict[str, Any]) -> None:
