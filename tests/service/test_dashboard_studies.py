@@ -242,13 +242,15 @@ def _sends_every_varied_field(page: Page) -> None:
         lambda r: r.method == "POST" and r.url.endswith("/v1/studies")
     ) as sent:
         page.get_by_role("button", name="Start study").click()
-    assert sent.value.post_data_json["vary"] == {
+    body = sent.value.post_data_json
+    assert body is not None
+    assert body["vary"] == {
         "body.mass": [70, 80],
         "scenario.step_heights": [[0], [0, -0.5]],
         "mode": ["online", "sideways"],
     }
-    assert sent.value.post_data_json["replicates"] == 2
-    assert "name" not in sent.value.post_data_json["base"]
+    assert body["replicates"] == 2
+    assert "name" not in body["base"]
     mode = page.get_by_label("Values of mode", exact=True)
     expect(mode).to_have_attribute("aria-invalid", "true")
     expect(page.locator("#form-errors")).to_contain_text("mode=sideways")
