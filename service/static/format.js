@@ -63,3 +63,14 @@ export function duration(seconds) {
   if (seconds < 5400) return `${Math.round(seconds / 60)} min`;
   return `${(seconds / 3600).toFixed(1)} h`;
 }
+
+/** The leaves of a request by dotted path, e.g. {grid: {angles: {count: 4}}} → {"grid.angles.count":
+ * 4} (lists are leaves). */
+export function flatten(value, prefix = "", into = {}) {
+  if (value === null || typeof value !== "object" || Array.isArray(value)) {
+    into[prefix] = value;
+    return into;
+  }
+  for (const [key, child] of Object.entries(value)) flatten(child, prefix ? `${prefix}.${key}` : key, into);
+  return into;
+}

@@ -6,7 +6,7 @@ import { api, isStatus, studyPath } from "./api.js";
 import { $, el, globalMessage, showView } from "./dom.js";
 import { showError } from "./errors.js";
 import { follow, newest } from "./follow.js";
-import { badge, duration, isFinished, progressBar, valueText, when } from "./format.js";
+import { badge, duration, flatten, isFinished, progressBar, valueText, variantText, when } from "./format.js";
 import { loadImage } from "./images.js";
 import { countsText } from "./studies.js";
 import { renderStudyJobs } from "./studyjobs.js";
@@ -98,12 +98,11 @@ function renderStudy(study) {
 }
 
 /** The study's request: its base (as submitted: what it left out is the default), its varied
- * fields and replicates. */
+ * fields and replicates; the base's fields by path ("grid.angles.count = 4"), as a variant's. */
 function renderRequest(study) {
   const request = study.request || {};
-  const base = Object.entries(request.base || {}).map(([key, value]) => `${key} ${JSON.stringify(value)}`);
   const items = [
-    ["Base job", base.join(", ") || "the defaults"],
+    ["Base job", variantText(flatten(request.base || {})) || "the defaults"],
     ...varyItems(request.vary),
     ["Replicates", request.replicates ? `${request.replicates} (${study.replicate_over})` : "—"],
     ["Groups over", study.replicate_over],

@@ -4,17 +4,11 @@
 // field such as the terrain set, lists.
 
 import { $, el } from "./dom.js";
+import { flatten } from "./format.js";
 
 /** The service's defaults (GET /v1/defaults), once set. */
 let defaults = null;
 let rowCount = 0;
-
-/** The dotted paths of the leaves of a job request, e.g. "grid.angles.count" (lists are
- * leaves). */
-function leaves(value, prefix = "") {
-  if (value === null || typeof value !== "object" || Array.isArray(value)) return [prefix];
-  return Object.entries(value).flatMap(([key, child]) => leaves(child, prefix ? `${prefix}.${key}` : key));
-}
 
 /** Whether `path` takes a list (a list-valued field varies over lists). */
 function isList(path) {
@@ -64,7 +58,7 @@ function setPath(row, path) {
 function addRow() {
   if (!defaults) return;
   const n = rowCount++;
-  const paths = leaves(defaults.job).filter((path) => path !== "name");
+  const paths = Object.keys(flatten(defaults.job)).filter((path) => path !== "name");
   const select = el("select", { id: `f-vary-path-${n}`, name: `vary.path.${n}` });
   for (const path of paths) select.append(el("option", { value: path }, path));
   const input = el("input", { id: `f-vary-values-${n}`, name: `vary.values.${n}`, type: "text" });
