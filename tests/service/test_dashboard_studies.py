@@ -175,6 +175,12 @@ def test_a_study_from_the_form_to_its_summary(
             page.go_back()
             expect(page.locator("#study-title")).to_have_text("mass study")
             expect(page.locator("#summary-success_rate tbody tr")).to_have_count(2)
+            # The jobs list links a study's job to its study.
+            page.get_by_role("link", name="Jobs", exact=True).click()
+            listed = page.locator(f'tr[data-job-id="{first}"]')
+            expect(listed.get_by_role("link", name="its study")).to_have_attribute(
+                "href", f"#/studies/{study_id}"
+            )
 
             # Without a worker a study stays queued; its button cancels it.
             worker.terminate()
