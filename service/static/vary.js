@@ -27,7 +27,7 @@ function example(path) {
   const words = choices(path);
   if (words) return `comma-separated: ${words.join(", ")}`;
   const value = path.split(".").reduce((node, key) => (node == null ? node : node[key]), defaults.job);
-  return typeof value === "number" ? `comma-separated, e.g. ${value}, ${value * 2}` : "comma-separated";
+  return typeof value === "number" ? `comma-separated numbers (the default: ${value})` : "comma-separated";
 }
 
 /** One value as typed: a number when it reads as one, else the text (the service names what
