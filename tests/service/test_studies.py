@@ -327,6 +327,32 @@ def test_an_idempotency_key_replays_its_study_or_refuses_another_request(
     assert client.post("/v1/jobs", json=BASE, headers={"Idempotency-Key": "k1"}).status_code == 201
 
 
+def test_concurrent_requests_with_one_key_make_one_study(url: str) -> None:
+    stores = [Store.open(url) for _ in range(4)]
+    settings = StudyCreate.model_validate(study()).base.to_settings()
+    jobs = [StudyJob(settings, 0, f"c #{i}", {"seed": i}, i) for i in range(3)]
+    found: list[tuple[str, bool]] = []
+    barrier = threading.Barrier(len(stores))
+
+    def submit(store: Store) -> None:
+        barrier.wait()
+        made, created = store.create_study("c", {}, "seed", jobs, idempotency_key="same")
+        found.append((made.id, created))
+
+    threads = [threading.Thread(target=submit, args=(store,)) for store in stores]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join()
+    try:
+        assert len({study_id for study_id, _ in found}) == 1 and len(found) == 4
+        assert sorted(created for _, created in found) == [False, False, False, True]
+        assert rows(stores[0]) == (1, 3, 3)
+    finally:
+        for store in stores:
+            store.close()
+
+
 def test_a_study_whose_last_job_fails_to_insert_creates_nothing(client: TestClient) -> None:
     """The database refuses the last job (its priority does not fit an integer column): the
     study and the jobs inserted before it are rolled back with it."""
@@ -428,13 +454,15 @@ def test_the_study_list_filters_and_pages(client: TestClient) -> None:
     assert ids(limit=1, offset=1) == ([second["id"]], 3)
     assert ids(status="queued", limit=1, offset=1) == ([first["id"]], 2)
     page = client.get("/v1/studies", params={"limit": 1}).json()
-    assert (
-        page["offset"] == 0
-        and page["limit"] == 1
-        and page["data"][0] == client.get(f"/v1/studies/{third['id']}").json()
-    )
+    alone = client.get(f"/v1/studies/{third['id']}").json()
+    assert page["offset"] == 0 and page["limit"] == 1
+    assert page["data"][0] == {k: v for k, v in alone.items() if k != "jobs"}  # all but its jobs
     for bad in ({"status": "done"}, {"limit": 0}, {"limit": 101}, {"offset": -1}):
         assert client.get("/v1/studies", params=bad).status_code == 422
+    etag = client.get("/v1/studies").headers["etag"]
+    assert client.get("/v1/studies", headers={"If-None-Match": etag}).status_code == 304
+    client.post(f"/v1/studies/{first['id']}/cancel")
+    assert client.get("/v1/studies", headers={"If-None-Match": etag}).status_code == 200
 
 
 def test_the_job_list_filters_by_study(client: TestClient) -> None:
@@ -461,3 +489,15 @@ def test_the_queue_claims_study_jobs_as_any_job(client: TestClient) -> None:
     order = [c.job.id if c else None for c in claimed]
     assert order == [lone["id"], *(j["job_id"] for j in made["jobs"]), None]
     assert all(c is None or c.job.status == JobStatus.RUNNING for c in claimed)
+
+
+def test_nothing_of_the_queue_knows_studies() -> None:
+    """The state machine, claiming and leases are written without studies (a study's jobs are
+    queued, claimed and run as any job: the test above)."""
+    import inspect
+
+    from service import queue
+    from service.store import leases
+
+    for module in (queue, leases):
+        assert "stud" not in inspect.getsource(module).lower(), module.__name__
