@@ -25,7 +25,7 @@ import numpy as np
 import sim
 from sim import genome as gn
 from worker.fitness import Fitness
-from worker.runners import Check, RayRunner, evaluate_checked, evaluate_chunk
+from worker.runners import Check, Pace, RayRunner, evaluate_checked, evaluate_chunk
 
 
 @runtime_checkable
@@ -63,6 +63,8 @@ class LocalEvaluator:
         self.problem = problem
         self.grid = grid
         self.check = check
+        #: The pace of the last checked kernel call: sizes the first call of the next batch.
+        self.pace = Pace()
 
     def evaluate(self, genomes: np.ndarray) -> Fitness:
         genes = gn.validate(genomes) if len(genomes) else np.empty((0, gn.N_GENES))
@@ -71,7 +73,7 @@ class LocalEvaluator:
         if self.check is None:
             outcome = evaluate_chunk(genes, self.problem, self.grid, 0, 1)
         else:
-            outcome = evaluate_checked(genes, self.problem, self.grid, self.check)
+            outcome = evaluate_checked(genes, self.problem, self.grid, self.check, pace=self.pace)
         return fitness_of(genes, self.grid, self.problem, outcome)
 
 

@@ -95,6 +95,15 @@ def evaluate_chunk(
     )  # fmt: skip
 
 
+@dataclasses.dataclass
+class Pace:
+    """The lanes a second of the last kernel call of a checked run of one problem and grid
+    (None before the first): the first call of the next batch of the same lanes' kind is sized
+    by it (:func:`evaluate_checked`) rather than by the slowest lanes' bound."""
+
+    lanes_per_second: float | None = None
+
+
 def evaluate_checked(
     genomes: np.ndarray,
     problem: sim.Problem,
@@ -102,6 +111,7 @@ def evaluate_checked(
     check: Check,
     *,
     call_seconds: float = CALL_SECONDS,
+    pace: Pace | None = None,
 ) -> sim.Outcome:
     """The outcome of all lanes of ``genomes`` (n, 10) over the terrains of ``problem.scenario``
     and the grid (as :func:`evaluate_chunk` with one chunk), run in kernel calls of about
@@ -110,7 +120,10 @@ def evaluate_checked(
     The lanes are taken in a fixed shuffled order, so that every call is a sample of the whole
     batch (lanes of one region of the grid, or of one genome, cost alike) and its pace predicts
     the next call's. The first call holds ``call_seconds`` of
-    :data:`SLOWEST_LANE_STEPS_PER_SECOND` of the lanes' upper-bound work; each next one as many
+    :data:`SLOWEST_LANE_STEPS_PER_SECOND` of the lanes' upper-bound work — or, given the
+    ``pace`` of an earlier batch of the same problem and grid (updated after every call), as
+    many lanes as that pace says fit ``call_seconds`` (an evaluator's generations then do not
+    each start again from a few lanes a call, which leave threads idle) —; each next one as many
     lanes as the last one's pace says fit ``call_seconds`` (at most twice as many, at least 1, at
     most ``sim.LANES_PER_CALL``). Lanes are independent, so the split does not change the
     outcome.
@@ -119,6 +132,8 @@ def evaluate_checked(
     table = sim.lane_range(len(genomes), grid, problem.scenario.terrains, range(total))
     order = np.random.default_rng(0).permutation(total)
     first = int(SLOWEST_LANE_STEPS_PER_SECOND * call_seconds) // problem.max_steps_per_lane
+    if pace is not None and pace.lanes_per_second is not None:
+        first = int(pace.lanes_per_second * call_seconds)
     size = max(1, min(sim.LANES_PER_CALL, first))
     parts, start = [], 0
     while start < total:
@@ -127,8 +142,10 @@ def evaluate_checked(
         began = time.monotonic()
         index, alpha0, k0, heights = (column[which] for column in table)
         parts.append(sim.evaluate_lanes(genomes, index, alpha0, k0, problem, step_height=heights))
-        pace = len(which) / max(time.monotonic() - began, 1e-6)  # lanes a second
-        size = max(1, min(sim.LANES_PER_CALL, 2 * len(which), int(pace * call_seconds)))
+        rate = len(which) / max(time.monotonic() - began, 1e-6)  # lanes a second
+        size = max(1, min(sim.LANES_PER_CALL, 2 * len(which), int(rate * call_seconds)))
+        if pace is not None:
+            pace.lanes_per_second = rate
         start += len(which)
     shuffled = concatenate_outcomes(parts)
     fields = {}

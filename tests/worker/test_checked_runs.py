@@ -1,6 +1,7 @@
 """Checked runs (how a job stops within seconds): the lanes of a batch run in short kernel
 calls with the check between them, and the results are bit-identical to an unsplit run's —
-for every analysis kind and for the GA's evaluator. A check that raises stops the run there."""
+for every analysis kind and for the GA's evaluator, whose later batches start at the pace its
+earlier ones reached. A check that raises stops the run there."""
 
 from __future__ import annotations
 
@@ -60,6 +61,24 @@ def test_a_checked_evaluator_gives_the_same_fitness() -> None:
     assert 1 < check.calls < batch_lanes(6, problem, GRID)
     for name in ("success_rate", "mean_recovery", "terrain_success_rate"):
         assert np.array_equal(getattr(split, name), getattr(whole, name)), name
+
+
+def test_a_checked_evaluators_next_batches_start_at_its_pace() -> None:
+    """The first batch ramps up from a few lanes a call; the next ones (the GA's next
+    generations) start at the pace it reached, in far fewer calls, with the same fitness."""
+    problem = sim.make_problem("offline", scenario=sim.Scenario(t_max=100.0))
+    genomes = random_genomes(np.random.default_rng(5), 6)
+    check = Counter()
+    evaluator = LocalEvaluator(problem, GRID, check)
+    first = evaluator.evaluate(genomes)
+    ramp = check.calls
+    again = [evaluator.evaluate(genomes[::-1]) for _ in range(2)]
+    assert ramp > 2 and check.calls - ramp <= 2 * 2, (ramp, check.calls)
+    whole = LocalEvaluator(problem, GRID).evaluate(genomes[::-1])
+    for fitness in again:
+        assert np.array_equal(fitness.success_rate, whole.success_rate)
+        assert np.array_equal(fitness.mean_recovery, whole.mean_recovery)
+    assert np.array_equal(first.success_rate, whole.success_rate[::-1])
 
 
 def test_a_check_that_raises_stops_the_run() -> None:
