@@ -25,6 +25,7 @@ from worker.evaluators import Evaluator
 from worker.fitness import Fitness
 from worker.ga import evolve
 from worker.run import Workers, evaluator_for
+from worker.runners import Check
 from worker.settings import EvolutionSettings
 
 GRID = {
@@ -89,7 +90,8 @@ class _Stopping:
 
 def _stopping_after(worker: JobWorker, after: int) -> Any:
     @contextmanager
-    def factory(settings: EvolutionSettings, workers: Workers) -> Iterator[Evaluator]:
+    def factory(settings: EvolutionSettings, workers: Workers, check: Check) -> Iterator[Evaluator]:
+        # Not checked within a generation: the stop falls between two generations.
         with evaluator_for(settings, workers) as inner:
             yield _Stopping(inner, worker, after)
 
