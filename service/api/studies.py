@@ -90,7 +90,8 @@ def create_study(
 ) -> StudyPublic:
     """Create a study and queue all its jobs (one transaction). Its variants: the full
     factorial of ``vary`` in the request's key order, the first key slowest, then the
-    replicate axis of ``replicates`` (seed) as the fastest; each validated as a job request
+    replicate axis of ``replicates`` (seed) as the fastest — or, when ``vary`` is a list of
+    such objects, the union of their factorials in list order; each validated as a job request
     (a 422 names the variant, its values, the field and the reason). A repeated
     ``Idempotency-Key`` returns the study it created first (the same request again) or 422 (a
     different request)."""
