@@ -21,12 +21,8 @@ from service.api.polling import (
     ETAG_HEADERS,
     NOT_MODIFIED,
     IfNoneMatchHeader,
-    Rendered,
     WaitQuery,
-    conditional,
-    etag_of,
-    in_threadpool,
-    json_of,
+    page_response,
     record_response,
 )
 from service.choices import BestFormat
@@ -90,9 +86,6 @@ CSV_COLUMNS = (
 )
 #: Separates the per-terrain values of one CSV cell (the terrain set's order).
 CSV_LIST_SEPARATOR = ";"
-#: How often a held ``GET /v1/jobs?wait=`` reads its page again, seconds: a page costs a query
-#: and its rendering (no version to compare), so once a second, what a poller used to cost.
-LIST_CHECK_SECONDS = 1.0
 
 
 LOCATION = {"description": "the new resource's path", "schema": {"type": "string"}}
@@ -185,7 +178,7 @@ async def list_jobs(
     ``If-None-Match`` the page's ETag: 304 while it is unchanged; ``wait`` holds the answer
     until it changes (a long-poll; the page is read again every second)."""
 
-    def current() -> Rendered:
+    def page() -> JobsPublic:
         jobs, count = store.list_jobs(
             status=status,
             mode=mode,
@@ -194,19 +187,11 @@ async def list_jobs(
             offset=offset,
             limit=limit,
         )
-        page = JobsPublic(
+        return JobsPublic(
             data=[job_public(j) for j in jobs], count=count, offset=offset, limit=limit
         )
-        content = json_of(page)
-        return Rendered(None, content, etag_of(content))
 
-    return await conditional(
-        in_threadpool(current),
-        media_type="application/json",
-        if_none_match=if_none_match,
-        wait=wait,
-        check_every=LIST_CHECK_SECONDS,
-    )
+    return await page_response(page, if_none_match=if_none_match, wait=wait)
 
 
 @router.get(

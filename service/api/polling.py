@@ -213,6 +213,32 @@ def json_of(model: BaseModel) -> bytes:
     return model.model_dump_json().encode()
 
 
+#: How often a held list read (``GET /v1/jobs?wait=``, ``GET /v1/studies?wait=``) reads its
+#: page again, seconds: a page costs a query and its rendering (no version to compare), so once
+#: a second, what a poller used to cost.
+LIST_CHECK_SECONDS = 1.0
+
+
+async def page_response(
+    page: Callable[[], BaseModel], *, if_none_match: str | None, wait: float
+) -> Response:
+    """A list page (``page`` queries and builds it, in the thread pool) as JSON with the ETag of
+    its content: 304 while it matches ``If-None-Match``, held up to ``wait`` seconds for a
+    change (the page read again every :data:`LIST_CHECK_SECONDS`)."""
+
+    def current() -> Rendered:
+        content = json_of(page())
+        return Rendered(None, content, etag_of(content))
+
+    return await conditional(
+        in_threadpool(current),
+        media_type="application/json",
+        if_none_match=if_none_match,
+        wait=wait,
+        check_every=LIST_CHECK_SECONDS,
+    )
+
+
 async def record_response(
     request: Request,
     store: Store,

@@ -21,17 +21,13 @@ from fastapi import APIRouter, Header, HTTPException, Query, Request, Response, 
 from service.api.body import JsonRoute
 from service.api.deps import SettingsDep, StoreDep
 from service.api.errors import MAX_LOCATION, field_error, safe_text
-from service.api.jobs import CREATED, LIST_CHECK_SECONDS, best_public, progress_public
+from service.api.jobs import CREATED, best_public, progress_public
 from service.api.polling import (
     ETAG_HEADERS,
     NOT_MODIFIED,
     IfNoneMatchHeader,
-    Rendered,
     WaitQuery,
-    conditional,
-    etag_of,
-    in_threadpool,
-    json_of,
+    page_response,
     versioned_response,
 )
 from service.records import Study, StudyStatus
@@ -158,21 +154,13 @@ async def list_studies(
     its jobs). With ``If-None-Match`` the page's ETag: 304 while it is unchanged; ``wait`` holds
     the answer until it changes (the page is read again every second)."""
 
-    def current() -> Rendered:
+    def page() -> StudiesPublic:
         studies, count = store.list_studies(status=status, name=name, offset=offset, limit=limit)
-        page = StudiesPublic(
+        return StudiesPublic(
             data=[overview_public(s) for s in studies], count=count, offset=offset, limit=limit
         )
-        content = json_of(page)
-        return Rendered(None, content, etag_of(content))
 
-    return await conditional(
-        in_threadpool(current),
-        media_type="application/json",
-        if_none_match=if_none_match,
-        wait=wait,
-        check_every=LIST_CHECK_SECONDS,
-    )
+    return await page_response(page, if_none_match=if_none_match, wait=wait)
 
 
 @router.get(
