@@ -11,16 +11,19 @@ from clients.cli.remote import JobIdArgument, TokenOption, UrlOption, connect
 from clients.defaults import DEFAULT_URL
 from service.choices import BestFormat
 
+#: The options of a best rule set's download (``best``, ``study best``).
+BestOutOption = Annotated[
+    Path | None, typer.Option("-o", "--out", dir_okay=False, help="Write it to this file.")
+]
+BestFormatOption = Annotated[
+    BestFormat, typer.Option("--format", case_sensitive=False, help="json or csv.")
+]
+
 
 def best(
     job_id: JobIdArgument,
-    out: Annotated[
-        Path | None,
-        typer.Option("-o", "--out", dir_okay=False, help="Write it to this file."),
-    ] = None,
-    format: Annotated[
-        BestFormat, typer.Option("--format", case_sensitive=False, help="json or csv.")
-    ] = BestFormat.JSON,
+    out: BestOutOption = None,
+    format: BestFormatOption = BestFormat.JSON,
     url: UrlOption = DEFAULT_URL,
     token: TokenOption = None,
 ) -> None:

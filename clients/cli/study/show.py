@@ -3,13 +3,13 @@ ID`` (the study's best rule set, in the format of ``slipevo best``)."""
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 from rich.console import Console
 from rich.table import Table
 
+from clients.cli.best import BestFormatOption, BestOutOption
 from clients.cli.remote import TokenOption, UrlOption, connect
 from clients.cli.study.follow import StudyIdArgument, counts_text, finished_jobs
 from clients.defaults import DEFAULT_URL
@@ -142,13 +142,8 @@ def cancel(
 
 def best(
     study_id: StudyIdArgument,
-    out: Annotated[
-        Path | None,
-        typer.Option("-o", "--out", dir_okay=False, help="Write it to this file."),
-    ] = None,
-    format: Annotated[
-        BestFormat, typer.Option("--format", case_sensitive=False, help="json or csv.")
-    ] = BestFormat.JSON,
+    out: BestOutOption = None,
+    format: BestFormatOption = BestFormat.JSON,
     url: UrlOption = DEFAULT_URL,
     token: TokenOption = None,
 ) -> None:
