@@ -99,3 +99,25 @@ class StudyPlot(StrEnum):
 
     CURVES = "curves"
     BOXES = "boxes"
+
+
+class Role(StrEnum):
+    """What a person's API token may do (``slipevo token create NAME --role ROLE``):
+
+    - ``read``: read every resource, nothing else;
+    - ``submit``: also submit jobs, analyses and studies, and cancel its own;
+    - ``admin``: everything, cancelling anyone's job included (``SLIPEVO_API_TOKEN`` is one).
+    """
+
+    READ = "read"
+    SUBMIT = "submit"
+    ADMIN = "admin"
+
+    def may(self, needed: Role) -> bool:
+        """Whether this role includes ``needed`` (read < submit < admin)."""
+        order = (Role.READ, Role.SUBMIT, Role.ADMIN)
+        return order.index(self) >= order.index(needed)
+
+
+#: The longest name of a person's token (``tokens.name``, ``jobs.submitted_by``).
+MAX_TOKEN_NAME = 100

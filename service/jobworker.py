@@ -30,11 +30,11 @@ on its own inputs.
 
 Every job of every kind is watched while it computes: the default evaluators and lane runners
 get the job's own *check* (:mod:`worker.runners`; the factories are given it per claim, so jobs
-running side by side never see each other's) that runs between kernel calls of about a second each
-(and every second while Ray tasks run). It reads the job's cancellation request from the
-database at most every :data:`CANCEL_POLL_SECONDS`, so a cancelled job ends ``cancelled``
-within seconds and the worker takes the next one; it also stops the job when the worker is
-stopping (the job goes back to the queue) or its claim was lost.
+running side by side never see each other's; :mod:`service.jobwatch`) that runs between kernel
+calls of about a second each (and every second while Ray tasks run). It reads the job's
+cancellation request from the database at most every :data:`service.jobwatch.CANCEL_POLL_SECONDS`,
+so a cancelled job ends ``cancelled`` within seconds and the worker takes the next one; it also
+stops the job when the worker is stopping (the job goes back to the queue) or its claim was lost.
 
 Every lease, heartbeat and retry time is the database's (:class:`service.store.Store`), so
 workers on hosts whose clocks disagree never take each other's jobs; the worker's own clock
@@ -51,17 +51,15 @@ from __future__ import annotations
 import logging
 import os
 import threading
-import time
 import traceback
 from collections.abc import Callable, Iterator
 from contextlib import AbstractContextManager, contextmanager
-from dataclasses import dataclass
 from datetime import datetime
-from types import TracebackType
 
 import numpy as np
 
 from service import identity
+from service.jobwatch import Heartbeat, Running, StopRequestedError, Watch
 from service.records import Claim, JobStatus
 from service.settings import ServiceSettings
 from service.store import LeaseLostError, Store, utcnow
@@ -84,8 +82,6 @@ from worker.state import GAState
 log = logging.getLogger("slipevo.jobworker")
 #: Seconds between this host's clock and the database's beyond which a claim is reported.
 CLOCK_SKEW_WARNING = 5.0
-#: The least seconds between two reads of a running job's cancellation request by its check.
-CANCEL_POLL_SECONDS = 1.0
 
 #: (settings, workers, the job's check) -> a context manager yielding an evaluator
 #: (``worker.run.evaluator_for``).
@@ -104,84 +100,6 @@ def ray_session(workers: Workers | str, ray_cpus: int | None = None) -> Iterator
         return
     with ray_started(ray_cpus):
         yield
-
-
-class _StopRequestedError(Exception):
-    """Raised from ``on_generation`` to stop ``evolve`` between two generations."""
-
-    def __init__(self, cancelled: bool) -> None:
-        super().__init__("cancelled" if cancelled else "worker stopping")
-        self.cancelled = cancelled
-
-
-class _Heartbeat:
-    """Renews a claim's lease every ``interval`` seconds in a daemon thread."""
-
-    def __init__(self, store: Store, claim: Claim, lease: float, interval: float) -> None:
-        self.store, self.claim, self.lease, self.interval = store, claim, lease, interval
-        self.lost = threading.Event()
-        self._done = threading.Event()
-        name = f"heartbeat-{claim.job.id}"
-        self._thread = threading.Thread(target=self._beat, name=name, daemon=True)
-
-    def __enter__(self) -> _Heartbeat:
-        self._thread.start()
-        return self
-
-    def __exit__(
-        self,
-        kind: type[BaseException] | None,
-        value: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
-        self._done.set()
-        self._thread.join()
-
-    def _beat(self) -> None:
-        while not self._done.wait(self.interval):
-            try:
-                if not self.store.heartbeat(self.claim, self.lease):
-                    self.lost.set()
-                    return
-            except Exception:  # the database may come back before the lease runs out
-                log.exception("heartbeat of job %s failed", self.claim.job.id)
-
-
-class _Watch:
-    """The check of one running job (:data:`worker.runners.Check`), called between its kernel
-    calls: raises :class:`LeaseLostError` when the heartbeat lost the claim and
-    :class:`_StopRequestedError` when the worker is stopping or cancellation was requested (read
-    from the database at most every :data:`CANCEL_POLL_SECONDS`)."""
-
-    def __init__(self, worker: JobWorker, claim: Claim, beat: _Heartbeat) -> None:
-        self.worker, self.claim, self.beat = worker, claim, beat
-        self._read_at = time.monotonic()  # the claim was just made: not cancelled then
-
-    def __call__(self) -> None:
-        if self.beat.lost.is_set():
-            raise LeaseLostError(f"job {self.claim.job.id}: the heartbeat lost the lease")
-        if self.worker._stopping():
-            raise _StopRequestedError(cancelled=False)
-        if time.monotonic() - self._read_at < CANCEL_POLL_SECONDS:
-            return
-        self._read_at = time.monotonic()
-        try:
-            asked = self.worker.store.cancel_requested(self.claim)
-        except Exception:  # the database may come back: not the job's fault, run on
-            log.exception("job %s: reading its cancellation request failed", self.claim.job.id)
-            return
-        if asked:
-            log.info("job %s: cancellation requested; stopping", self.claim.job.id)
-            raise _StopRequestedError(cancelled=True)
-
-
-@dataclass(frozen=True)
-class _Running:
-    """One claimed job while it runs: its claim, heartbeat and check."""
-
-    claim: Claim
-    beat: _Heartbeat
-    check: _Watch
 
 
 class JobWorker:
@@ -332,13 +250,13 @@ class JobWorker:
         job = claim.job
         lease, interval = self.settings.lease_seconds, self.settings.heartbeat_interval
         try:
-            with _Heartbeat(self.store, claim, lease, interval) as beat:
-                running = _Running(claim, beat, _Watch(self, claim, beat))
+            with Heartbeat(self.store, claim, lease, interval) as beat:
+                running = Running(claim, beat, Watch(self.store, claim, beat, self._stopping))
                 result = RUNS[self.store.kinds.named(job.kind).run](self, running)
             if beat.lost.is_set():
                 raise LeaseLostError(f"job {job.id}: the heartbeat lost the lease")
             return self.store.finish(claim, result.model_dump(mode="json")).status
-        except _StopRequestedError as stop:
+        except StopRequestedError as stop:
             end = self.store.cancel_running if stop.cancelled else self.store.release
             return end(claim).status
         except LeaseLostError:
@@ -352,7 +270,7 @@ class JobWorker:
             except LeaseLostError:
                 return None
 
-    def _evolve(self, job: _Running) -> AnalysisResult:
+    def _evolve(self, job: Running) -> AnalysisResult:
         """Evolve from the last checkpoint; the stability map of the best rule set."""
         claim = job.claim
         settings = EvolutionSettings.from_dict(claim.job.settings)
@@ -368,7 +286,7 @@ class JobWorker:
         assert final.best is not None  # evolve ran at least one generation
         return self._run(best_map_spec(settings, final.best.genome), job.check)
 
-    def _analyse(self, job: _Running) -> AnalysisResult:
+    def _analyse(self, job: Running) -> AnalysisResult:
         claim = job.claim
         log.info("job %s: analysis %s, attempt %d", claim.job.id, claim.job.kind, claim.attempt)
         return self._run(AnalysisSpec.from_dict(claim.job.settings), job.check)
@@ -378,7 +296,7 @@ class JobWorker:
             return run_analysis(spec, runner)
 
     def _record(
-        self, claim: Claim, settings: EvolutionSettings, state: GAState, beat: _Heartbeat
+        self, claim: Claim, settings: EvolutionSettings, state: GAState, beat: Heartbeat
     ) -> None:
         if beat.lost.is_set():
             raise LeaseLostError(f"job {claim.job.id}: the heartbeat lost the lease")
@@ -389,12 +307,12 @@ class JobWorker:
         if state.generation >= settings.generations:
             return
         if cancel or self._stopping():
-            raise _StopRequestedError(cancelled=cancel)
+            raise StopRequestedError(cancelled=cancel)
 
 
 #: The job worker's run of each :class:`~service.store.kinds.Run` (a job kind's ``run``):
 #: (worker, the running job) -> the result the job stores.
-RUNS: dict[Run, Callable[[JobWorker, _Running], AnalysisResult]] = {
+RUNS: dict[Run, Callable[[JobWorker, Running], AnalysisResult]] = {
     Run.EVOLVE: JobWorker._evolve,
     Run.ANALYSE: JobWorker._analyse,
 }

@@ -32,8 +32,18 @@ kind's handler in :mod:`service.store.kinds`.
   and its 0-based ``variant_index``; all three are NULL for a job outside a study. Nothing of
   the queue reads them.
 
-Every table but ``jobs`` and ``studies`` references ``jobs.id`` (``ON DELETE CASCADE``);
-``jobs.study_id`` references ``studies.id``.
+- ``workers``: the registry of job worker processes (id, host, PID, version, concurrency,
+  workers kind, the Ray cluster's CPUs, lease, start/heartbeat/clean-stop times, the jobs it
+  holds, jobs finished and attempts failed); nothing of the queue reads it;
+- ``tokens``: a person's API token (name, role, the token's SHA-256, created/last used/revoked
+  times, quotas); ``jobs.submitted_by`` and ``studies.submitted_by`` name the token that
+  submitted them (NULL: before tokens, or a service without any).
+
+``generations.seconds`` and ``generations.lanes`` are the generation's wall time and the lanes
+it evaluated, as the worker measured them (NULL in rows from before revision 0006).
+
+Every table but ``jobs``, ``studies``, ``workers`` and ``tokens`` references ``jobs.id``
+(``ON DELETE CASCADE``); ``jobs.study_id`` references ``studies.id``.
 """
 
 from __future__ import annotations
@@ -59,6 +69,7 @@ from sqlalchemy import (
 from sqlalchemy.engine import Dialect
 from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column
 
+from service.choices import MAX_TOKEN_NAME, Role
 from service.records import EVOLUTION, AttemptOutcome, JobStatus
 
 
@@ -124,11 +135,13 @@ class JobRow(Base):
     study_id: Mapped[str | None] = mapped_column(ForeignKey("studies.id"))
     variant: Mapped[dict[str, Any] | None] = mapped_column(JSON)
     variant_index: Mapped[int | None] = mapped_column(Integer)
+    submitted_by: Mapped[str | None] = mapped_column(String(MAX_TOKEN_NAME))
 
     __table_args__ = (
         Index("ix_jobs_queue", "status", "priority", "seq"),
         Index("ix_jobs_kind", "kind", "seq"),
         Index("ix_jobs_study", "study_id", "variant_index"),
+        Index("ix_jobs_submitter", "submitted_by", "status"),
     )
 
 
@@ -190,6 +203,8 @@ class GenerationRow(Base):
     median_mean_recovery: Mapped[float] = mapped_column(Float)
     terrains: Mapped[list[dict[str, float]] | None] = mapped_column(JSON)  # None: before 0003
     created_at: Mapped[datetime] = mapped_column(UTCDateTime())
+    seconds: Mapped[float | None] = mapped_column(Float)  # wall time; None: before 0006
+    lanes: Mapped[int | None] = mapped_column(BigInteger)  # lanes evaluated; None: before 0006
 
 
 class CheckpointRow(Base):
@@ -245,3 +260,43 @@ class StudyRow(Base):
     idempotency_key: Mapped[str | None] = mapped_column(String(200), unique=True)
     fingerprint: Mapped[str | None] = mapped_column(String(64))  # sha256 of the request
     created_at: Mapped[datetime] = mapped_column(UTCDateTime())
+    submitted_by: Mapped[str | None] = mapped_column(String(MAX_TOKEN_NAME))
+
+
+class WorkerRow(Base):
+    """A job worker process in the registry (see the module)."""
+
+    __tablename__ = "workers"
+
+    id: Mapped[str] = mapped_column(String(200), primary_key=True)
+    host: Mapped[str] = mapped_column(String(255))
+    pid: Mapped[int] = mapped_column(Integer)
+    version: Mapped[str] = mapped_column(String(64))
+    concurrency: Mapped[int] = mapped_column(Integer)
+    workers: Mapped[str] = mapped_column(String(16))  # local | ray
+    ray_cpus: Mapped[float | None] = mapped_column(Float)  # the Ray cluster's; None: local
+    lease_seconds: Mapped[float] = mapped_column(Float)
+    started_at: Mapped[datetime] = mapped_column(UTCDateTime())
+    heartbeat_at: Mapped[datetime] = mapped_column(UTCDateTime())
+    stopped_at: Mapped[datetime | None] = mapped_column(UTCDateTime())  # a clean stop
+    jobs: Mapped[list[str]] = mapped_column(JSON)  # the ids of the jobs it holds now
+    jobs_finished: Mapped[int] = mapped_column(Integer, default=0)
+    jobs_failed: Mapped[int] = mapped_column(Integer, default=0)
+
+    __table_args__ = (Index("ix_workers_heartbeat", "heartbeat_at"),)
+
+
+class TokenRow(Base):
+    """A person's API token (see the module): never the token itself, its SHA-256."""
+
+    __tablename__ = "tokens"
+
+    seq: Mapped[int] = mapped_column(Integer, primary_key=True, autoincrement=True)
+    name: Mapped[str] = mapped_column(String(MAX_TOKEN_NAME), unique=True)
+    role: Mapped[Role] = mapped_column(_enum(Role, "token_role"))
+    token_hash: Mapped[str] = mapped_column(String(64), unique=True)
+    created_at: Mapped[datetime] = mapped_column(UTCDateTime())
+    last_used_at: Mapped[datetime | None] = mapped_column(UTCDateTime())
+    revoked_at: Mapped[datetime | None] = mapped_column(UTCDateTime())
+    max_active_jobs: Mapped[int | None] = mapped_column(Integer)  # None: no quota
+    max_job_lane_steps: Mapped[float | None] = mapped_column(Float)  # None: the service's

@@ -51,7 +51,7 @@ def test_a_downgrade_keeps_a_studys_jobs_as_jobs(database_url: str) -> None:
     assert "studies" not in inspect(engine).get_table_names()
     engine.dispose()
     columns, after = jobs_table(url)
-    added = {"study_id", "variant", "variant_index"}
+    added = {"study_id", "variant", "variant_index", "submitted_by"}  # 0006's goes on the way
     assert not added & columns
     assert after == [{k: v for k, v in row.items() if k not in added} for row in before]
 
