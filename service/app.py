@@ -4,6 +4,7 @@ At start-up the store is opened on ``settings.url``, whose schema must be at thi
 revision (``slipevo db upgrade``; :class:`service.db.SchemaVersionError` otherwise).
 Errors are answered as the schema documents them (:mod:`service.api.errors`): bad input 422
 (never echoed), a body over ``SLIPEVO_MAX_BODY_BYTES`` 413, unknown job 404, finished job 409.
+Every answer carries ``X-Request-ID`` (:mod:`service.api.requestid`).
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ from service.api.dashboard import include_dashboard
 from service.api.deps import TokenDep
 from service.api.health import WorkerProbe
 from service.api.polling import Renderings, SharedReads
+from service.api.requestid import App, declare
 from service.queue import RetryStrategy
 from service.schemas.common import responses
 from service.settings import ServiceSettings
@@ -56,7 +58,7 @@ def create_app(
         finally:
             app.state.store.close()
 
-    app = FastAPI(
+    app = App(
         title="slipevo",
         summary="Evolve adaptation rules for the SLIP hopper (Walker & Hauser 2019)",
         version="1",
@@ -78,4 +80,5 @@ def create_app(
     app.include_router(health.router)
     include_dashboard(app)
     errors.install(app, settings.max_body_bytes)
+    declare(app)
     return app

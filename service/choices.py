@@ -1,8 +1,8 @@
 """The service's choices and limits that light processes name — the client and the CLI's
 options (``slipevo jobs --status``, ``best --format``, ``plot NAME``, ``watch --poll``, ``study
-summary --csv``) — in a
-module that imports nothing: no pydantic model, no store. The schemas and records use them as
-they are (:mod:`service.records`, :mod:`service.schemas.jobs`, :mod:`service.schemas.common`).
+summary --csv``, ``worker --log-format``) — in a module that imports nothing: no pydantic
+model, no store. The schemas and records use them as they are (:mod:`service.records`,
+:mod:`service.schemas.jobs`, :mod:`service.schemas.common`).
 """
 
 from __future__ import annotations
@@ -32,6 +32,14 @@ class JobStatus(StrEnum):
     def finished(self) -> bool:
         """True for the three final states."""
         return self in (JobStatus.SUCCEEDED, JobStatus.FAILED, JobStatus.CANCELLED)
+
+
+class LogFormat(StrEnum):
+    """How the API and the job workers log (``SLIPEVO_LOG_FORMAT``, :mod:`service.logs`): one
+    line of text per record, or one JSON object per line."""
+
+    PLAIN = "plain"
+    JSON = "json"
 
 
 class BestFormat(StrEnum):

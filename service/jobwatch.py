@@ -5,6 +5,7 @@ cancellation was requested."""
 
 from __future__ import annotations
 
+import contextvars
 import logging
 import threading
 import time
@@ -36,7 +37,8 @@ class Heartbeat:
         self.lost = threading.Event()
         self._done = threading.Event()
         name = f"heartbeat-{claim.job.id}"
-        self._thread = threading.Thread(target=self._beat, name=name, daemon=True)
+        beat = contextvars.copy_context().run  # its lines name the job as the job's own do
+        self._thread = threading.Thread(target=beat, args=(self._beat,), name=name, daemon=True)
 
     def __enter__(self) -> Heartbeat:
         self._thread.start()

@@ -58,7 +58,7 @@ from datetime import datetime
 
 import numpy as np
 
-from service import identity
+from service import identity, logs
 from service.jobwatch import Heartbeat, Running, StopRequestedError, Watch
 from service.records import Claim, JobStatus
 from service.settings import ServiceSettings
@@ -153,6 +153,10 @@ class JobWorker:
         Ctrl-C in a program that runs it, stops them all first). Several jobs on Ray share one
         connection: :func:`ray_session` is held around them (``slipevo worker`` holds it for
         the whole process already)."""
+        with logs.bound(worker_id=self.worker_id):  # the lines of the loop name this worker
+            self._work(until_idle)
+
+    def _work(self, until_idle: bool) -> None:
         log.info("worker %s started (%s, %d at once)", self.worker_id, self.workers,
                  self.concurrency)  # fmt: skip
         shared = self.concurrency > 1
@@ -246,7 +250,13 @@ class JobWorker:
         return self.stop.is_set()
 
     def run_job(self, claim: Claim) -> JobStatus | None:
-        """Run one claimed job to its end; its final status (None when the claim was lost)."""
+        """Run one claimed job to its end; its final status (None when the claim was lost). The
+        lines it logs name the job and this worker (:func:`service.logs.bound`: in the job's
+        own thread, whose context starts empty)."""
+        with logs.bound(job_id=claim.job.id, worker_id=self.worker_id):
+            return self._attempt(claim)
+
+    def _attempt(self, claim: Claim) -> JobStatus | None:
         job = claim.job
         lease, interval = self.settings.lease_seconds, self.settings.heartbeat_interval
         try:
@@ -301,9 +311,10 @@ class JobWorker:
         if beat.lost.is_set():
             raise LeaseLostError(f"job {claim.job.id}: the heartbeat lost the lease")
         lease = self.settings.lease_seconds
-        cancel = self.store.record_generation(claim, settings, state, lease)
-        log.info("job %s: generation %d/%d recorded", claim.job.id, state.generation,
-                 settings.generations)  # fmt: skip
+        with logs.bound(generation=state.generation):
+            cancel = self.store.record_generation(claim, settings, state, lease)
+            log.info("job %s: generation %d/%d recorded", claim.job.id, state.generation,
+                     settings.generations)  # fmt: skip
         if state.generation >= settings.generations:
             return
         if cancel or self._stopping():

@@ -7,7 +7,7 @@ from pathlib import Path
 from pydantic import Field, SecretStr, field_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
-from service.choices import MAX_WORKER_CONCURRENCY, WORKER_CONCURRENCY
+from service.choices import MAX_WORKER_CONCURRENCY, WORKER_CONCURRENCY, LogFormat
 from worker.run import Workers
 
 DATABASE_FILE = "slipevo.db"
@@ -49,6 +49,8 @@ class ServiceSettings(BaseSettings):
     :data:`MAX_WORKER_CONCURRENCY`), each with its own claim, heartbeat and cancel check, all
     on the process's one Ray connection or its local threads (kernel calls of local jobs take
     turns; one job's Python work runs beside another's kernel call).
+    log_format: how the API (uvicorn's own loggers too) and the job workers log
+    (:mod:`service.logs`): ``plain`` text lines, or ``json``, one JSON object per line.
     """
 
     model_config = SettingsConfigDict(env_prefix="SLIPEVO_", extra="ignore")
@@ -70,6 +72,7 @@ class ServiceSettings(BaseSettings):
     max_body_bytes: int = Field(default=65_536, ge=1024)
     worker_nice: int = Field(default=19, ge=0, le=19)
     worker_concurrency: int = Field(default=WORKER_CONCURRENCY, ge=1, le=MAX_WORKER_CONCURRENCY)
+    log_format: LogFormat = LogFormat.PLAIN
 
     @field_validator("api_token")
     @classmethod

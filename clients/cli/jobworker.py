@@ -23,7 +23,7 @@ from pydantic import ValidationError
 
 from clients.cli.errors import fail
 from clients.cli.schema import require_schema
-from service.choices import MAX_WORKER_CONCURRENCY, WORKER_CONCURRENCY
+from service.choices import MAX_WORKER_CONCURRENCY, WORKER_CONCURRENCY, LogFormat
 from worker.run import Workers
 
 if TYPE_CHECKING:
@@ -73,6 +73,17 @@ ConcurrencyOption = Annotated[
         "--concurrency",
         help=f"Jobs one worker runs at once, 1–{MAX_WORKER_CONCURRENCY} "
         f"[SLIPEVO_WORKER_CONCURRENCY; default {WORKER_CONCURRENCY}].",
+        rich_help_panel=SERVICE_PANEL,
+    ),
+]
+
+LogFormatOption = Annotated[
+    LogFormat | None,
+    typer.Option(
+        "--log-format",
+        case_sensitive=False,
+        help="plain: lines of text; json: one JSON object per line, with the job, worker, "
+        "generation and request ids [SLIPEVO_LOG_FORMAT; default plain].",
         rich_help_panel=SERVICE_PANEL,
     ),
 ]
@@ -147,11 +158,6 @@ def stop_on_signals(worker: JobWorker) -> None:
         signal.signal(signum, handle)
 
 
-def configure_logging() -> None:
-    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(levelname)s %(message)s")
-    logging.getLogger("alembic").setLevel(logging.WARNING)  # the schema check's chatter
-
-
 def worker(
     database_url: DatabaseUrlOption = None,
     data_dir: DataDirOption = None,
@@ -165,16 +171,20 @@ def worker(
         str | None, typer.Option("--worker-id", help="Default: host:pid:random.")
     ] = None,
     parent_pid: Annotated[int | None, typer.Option("--parent-pid", hidden=True)] = None,
+    log_format: LogFormatOption = None,
 ) -> None:
     """Claim queued jobs and run them, checkpointing every generation."""
-    configure_logging()
+    from service import logs
+
     settings = service_settings(
         database_url=database_url,
         data_dir=data_dir,
         workers=workers,
         ray_cpus=ray_cpus,
         worker_concurrency=concurrency,
+        log_format=log_format,
     )
+    logs.configure(settings.log_format)
     run_worker(settings, until_idle=until_idle, worker_id=worker_id, parent_pid=parent_pid)
 
 

@@ -30,9 +30,9 @@ from clients.cli.jobworker import (
     ConcurrencyOption,
     DatabaseUrlOption,
     DataDirOption,
+    LogFormatOption,
     RayCpusOption,
     WorkersOption,
-    configure_logging,
     service_settings,
 )
 from clients.cli.schema import require_schema
@@ -88,6 +88,7 @@ def serve(
             help="Log every request (off by default: pollers would fill the log and slow it).",
         ),
     ] = False,
+    log_format: LogFormatOption = None,
     allow_unauthenticated: Annotated[
         bool,
         typer.Option(
@@ -104,10 +105,13 @@ def serve(
         workers=workers,
         ray_cpus=ray_cpus,
         worker_concurrency=concurrency,
+        log_format=log_format,
     )
     check_exposure(host, settings, allow_unauthenticated)
     require_schema(settings.url, "serve")  # before the worker and the app start
-    configure_logging()
+    from service import logs
+
+    logs.configure(settings.log_format)
     from clients.cli.supervisor import Supervisor  # the web stack: only for this command
 
     supervisor = Supervisor(lambda: start_worker(settings)) if worker else None
@@ -128,6 +132,7 @@ def serve(
             host=host,
             port=port,
             access_log=access_log,
+            log_config=logs.uvicorn_log_config(settings.log_format),
             timeout_graceful_shutdown=GRACEFUL_SECONDS,
         )
         server = uvicorn.Server(config)
@@ -145,6 +150,7 @@ def start_worker(settings: ServiceSettings) -> subprocess.Popen[bytes]:
         SLIPEVO_DATABASE_URL=settings.url,
         SLIPEVO_WORKERS=settings.workers,
         SLIPEVO_WORKER_CONCURRENCY=str(settings.worker_concurrency),
+        SLIPEVO_LOG_FORMAT=settings.log_format,
     )
     if settings.ray_cpus is not None:
         env["SLIPEVO_RAY_CPUS"] = str(settings.ray_cpus)
