@@ -1,4 +1,4 @@
-"""``SLIPEVO_LOG_FORMAT=json``: a small job's whole run through real processes (``slipevo serve``
+"""``SLIPEVO_LOG_FORMAT=json`` (or ``--log-format json``): a small job's whole run through real processes (``slipevo serve``
 with its access log and its embedded ``slipevo worker``) writes nothing but JSON lines, uvicorn's
 own included; the worker's lines about the job name the job and the worker, its generation lines
 the generation, the API's request lines the request id the client got back. An exception is one
@@ -7,7 +7,9 @@ line with its traceback as a field. The plain format is the one it always was.""
 from __future__ import annotations
 
 import json
+import logging
 import re
+import sqlite3
 import subprocess
 import sys
 from collections.abc import Iterator
@@ -19,8 +21,12 @@ import httpx
 import pytest
 from subprocesses import Processes, free_port, upgraded, wait_for
 
+from service import logs
 from service.api.requestid import HEADER
+from service.jobwatch import Heartbeat
 from service.records import JobStatus
+from service.store import Store
+from worker.settings import EvolutionSettings
 
 pytestmark = pytest.mark.slow
 
@@ -73,9 +79,9 @@ def test_a_small_jobs_run_logs_json_lines_with_their_ids(
 ) -> None:
     upgraded(f"sqlite:///{tmp_path / 'd' / 'slipevo.db'}")
     port = free_port()
-    server = processes.start(
+    server = processes.start(  # the option: serve passes it on to its worker
         "serve", "--port", str(port), "--data-dir", str(tmp_path / "d"), "--access-log",
-        env={"SLIPEVO_LOG_FORMAT": "json"},
+        "--log-format", "JSON",
     )  # fmt: skip
     answered: list[httpx.Response] = []
     client = httpx.Client(
@@ -134,12 +140,12 @@ def test_a_small_jobs_run_logs_json_lines_with_their_ids(
     assert all("generation" not in line for line in lines if "recorded" not in line["message"])
 
 
-def test_the_worker_takes_its_format_from_the_option_too(
+def test_a_worker_takes_its_format_from_the_environment(
     tmp_path: Path, processes: Processes
 ) -> None:
     url = upgraded(f"sqlite:///{tmp_path / 'd' / 'slipevo.db'}")
     args = ["worker", "--until-idle", "--database-url", url, "--worker-id", "w-1"]
-    worker = processes.start(*args, "--log-format", "JSON")
+    worker = processes.start(*args, env={"SLIPEVO_LOG_FORMAT": "json"})
     assert worker.wait(120) == 0, processes.log(worker)
     lines = json_lines(processes.log(worker))
     assert [(line["message"], line.get("worker_id")) for line in lines] == [
@@ -173,3 +179,30 @@ def test_an_uncaught_exception_and_a_warning_are_json_lines_too(tmp_path: Path) 
     assert crashed["level"] == "CRITICAL" and crashed["message"] == "uncaught exception"
     assert crashed["exception"].startswith("Traceback (most recent call last):")
     assert crashed["exception"].endswith("RuntimeError: boom")
+
+
+def test_a_jobs_heartbeat_thread_logs_with_the_jobs_ids(tmp_path: Path) -> None:
+    path = tmp_path / "slipevo.db"
+    store = Store.open(upgraded(f"sqlite:///{path}"))
+    lines: list[logging.LogRecord] = []
+    handler = logging.Handler()
+    handler.emit = lines.append  # type: ignore[method-assign]
+    handler.addFilter(logs.ContextFilter())
+    logger = logging.getLogger("slipevo.jobworker")
+    logger.addHandler(handler)
+    try:
+        store.create_job(EvolutionSettings.from_dict(JOB))
+        claim = store.claim_next_job("w-1", 60)
+        assert claim is not None
+        with sqlite3.connect(path) as db:  # every heartbeat fails from now on
+            db.execute("ALTER TABLE jobs RENAME TO gone")
+        with logs.bound(job_id=claim.job.id, worker_id="w-1"), Heartbeat(store, claim, 60, 0.05):
+            wait_for(lambda: lines, 10)
+    finally:
+        logger.removeHandler(handler)
+        store.close()
+    assert lines[0].getMessage() == f"heartbeat of job {claim.job.id} failed"
+    assert (getattr(lines[0], "job_id", None), getattr(lines[0], "worker_id", None)) == (
+        claim.job.id,
+        "w-1",
+    )
