@@ -1,13 +1,13 @@
-"""``SLIPEVO_LOG_FORMAT=json`` (or ``--log-format json``): a small job's whole run through real processes (``slipevo serve``
-with its access log and its embedded ``slipevo worker``) writes nothing but JSON lines, uvicorn's
-own included; the worker's lines about the job name the job and the worker, its generation lines
-the generation, the API's request lines the request id the client got back. An exception is one
-line with its traceback as a field. The plain format is the one it always was."""
+"""``SLIPEVO_LOG_FORMAT=json`` (or ``--log-format json``): a small job's whole run through real
+processes (``slipevo serve`` with its access log and its embedded ``slipevo worker``) writes
+nothing but JSON lines, uvicorn's own included; the worker's lines about the job name the job and
+the worker (its heartbeat thread's too), its generation lines the generation, the API's request
+lines the request id the client got back. An exception is one line with its traceback as a
+field. The plain format is the one it always was."""
 
 from __future__ import annotations
 
 import json
-import logging
 import re
 import sqlite3
 import subprocess
@@ -19,6 +19,7 @@ from typing import Any
 
 import httpx
 import pytest
+from loglines import captured
 from subprocesses import Processes, free_port, upgraded, wait_for
 
 from service import logs
@@ -184,22 +185,19 @@ def test_an_uncaught_exception_and_a_warning_are_json_lines_too(tmp_path: Path) 
 def test_a_jobs_heartbeat_thread_logs_with_the_jobs_ids(tmp_path: Path) -> None:
     path = tmp_path / "slipevo.db"
     store = Store.open(upgraded(f"sqlite:///{path}"))
-    lines: list[logging.LogRecord] = []
-    handler = logging.Handler()
-    handler.emit = lines.append  # type: ignore[method-assign]
-    handler.addFilter(logs.ContextFilter())
-    logger = logging.getLogger("slipevo.jobworker")
-    logger.addHandler(handler)
     try:
         store.create_job(EvolutionSettings.from_dict(JOB))
         claim = store.claim_next_job("w-1", 60)
         assert claim is not None
         with sqlite3.connect(path) as db:  # every heartbeat fails from now on
             db.execute("ALTER TABLE jobs RENAME TO gone")
-        with logs.bound(job_id=claim.job.id, worker_id="w-1"), Heartbeat(store, claim, 60, 0.05):
+        with (
+            captured("slipevo.jobworker") as lines,
+            logs.bound(job_id=claim.job.id, worker_id="w-1"),
+            Heartbeat(store, claim, 60, 0.05),
+        ):
             wait_for(lambda: lines, 10)
     finally:
-        logger.removeHandler(handler)
         store.close()
     assert lines[0].getMessage() == f"heartbeat of job {claim.job.id} failed"
     assert (getattr(lines[0], "job_id", None), getattr(lines[0], "worker_id", None)) == (

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import pytest
 from fastapi.testclient import TestClient
+from loglines import captured
 from subprocesses import upgraded
 
 from service import logs
@@ -65,7 +66,7 @@ def test_an_answer_to_a_request_without_a_valid_id_carries_a_new_one(
 ) -> None:
     seen = set()
     for given in [None, b"", b"x" * 65, b"a b", b"a/b", "é".encode(), b"a\tb"]:
-        headers = {} if given is None else {HEADER: given}
+        headers = {} if given is None else {HEADER.encode(): given}
         response = client.request(method, path, headers=headers, json={})
         assert response.status_code == status, response.text
         assert NEW_ID.fullmatch(response.headers[HEADER]), response.headers
@@ -74,17 +75,9 @@ def test_an_answer_to_a_request_without_a_valid_id_carries_a_new_one(
 
 
 def test_the_lines_logged_while_serving_a_request_have_its_id(client: TestClient) -> None:
-    lines: list[logging.LogRecord] = []
-    handler = logging.Handler()
-    handler.emit = lines.append  # type: ignore[method-assign]
-    handler.addFilter(logs.ContextFilter())
-    logger = logging.getLogger("slipevo.test")
-    logger.addHandler(handler)
-    try:
+    with captured("slipevo.test") as lines:
         client.get("/test/log", headers={HEADER: "mine"})
         other = client.get("/test/log").headers[HEADER]
-    finally:
-        logger.removeHandler(handler)
     assert [getattr(record, "request_id", None) for record in lines] == ["mine", other]
     assert logs.request_id.get() is None  # the test's own context never had one
 
