@@ -20,6 +20,7 @@ from service.api import (
     genomes,
     health,
     jobs,
+    me,
     plots,
     studies,
     summaries,
@@ -74,6 +75,7 @@ def create_app(
     v1.include_router(summaries.router)
     v1.include_router(genomes.router)
     v1.include_router(defaults.router)
+    v1.include_router(me.router)
     app.include_router(v1)
     app.include_router(health.router)
     include_dashboard(app)

@@ -121,3 +121,6 @@ class Role(StrEnum):
 
 #: The longest name of a person's token (``tokens.name``, ``jobs.submitted_by``).
 MAX_TOKEN_NAME = 100
+#: A token's name: letters, digits and ``. _ @ -``, starting with a letter or a digit (1 to
+#: :data:`MAX_TOKEN_NAME` characters; ``api-token`` is ``SLIPEVO_API_TOKEN``'s).
+TOKEN_NAME_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9._@-]*$"

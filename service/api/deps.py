@@ -1,19 +1,34 @@
-"""Dependencies of the routers, as ``Annotated`` aliases: ``SettingsDep``, ``StoreDep`` and
-``TokenDep`` (the bearer-token check of ``SLIPEVO_API_TOKEN``). They are ``async`` because they
-never block: FastAPI would otherwise run each in the thread pool, on every request."""
+"""Dependencies of the routers, as ``Annotated`` aliases: ``SettingsDep``, ``StoreDep``,
+``PrincipalDep`` (who the request's bearer token is, :func:`service.auth.resolve`) and the
+role a route needs, :func:`Requires` (``TokenDep``: the ``read`` role, what every ``/v1`` route
+needs at least). They are ``async``: the settings and the store never block, and the token's
+lookup (one indexed read) runs on the event loop on SQLite, in the thread pool on PostgreSQL.
+
+401 (no token, an unknown or a revoked one) carries ``WWW-Authenticate: Bearer``; 403 (a known
+token without the role) names the role needed and the token's.
+"""
 
 from __future__ import annotations
 
-import secrets
-from typing import Annotated
+import logging
+from typing import Annotated, Any
 
-from fastapi import Depends, HTTPException, Request, status
+from fastapi import BackgroundTasks, Depends, HTTPException, Request, status
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
+from starlette.concurrency import run_in_threadpool
 
+from service.auth import ForbiddenError, Principal, UnauthenticatedError, require, resolve
+from service.choices import Role
 from service.settings import ServiceSettings
-from service.store import Store
+from service.store import Store, TokenRecord
 
-_bearer = HTTPBearer(auto_error=False, description="SLIPEVO_API_TOKEN, when it is set")
+log = logging.getLogger("slipevo.auth")
+
+_bearer = HTTPBearer(
+    auto_error=False,
+    description="a person's token (slipevo token create) or SLIPEVO_API_TOKEN; none needed "
+    "while the service has neither",
+)
 
 
 async def get_settings(request: Request) -> ServiceSettings:
@@ -30,21 +45,72 @@ SettingsDep = Annotated[ServiceSettings, Depends(get_settings)]
 StoreDep = Annotated[Store, Depends(get_store)]
 
 
-async def require_token(
+def unauthorized(reason: str) -> HTTPException:
+    """A 401 that asks for a bearer token."""
+    return HTTPException(
+        status_code=status.HTTP_401_UNAUTHORIZED,
+        detail=reason,
+        headers={"WWW-Authenticate": "Bearer"},
+    )
+
+
+def forbidden(reason: str) -> HTTPException:
+    return HTTPException(status_code=status.HTTP_403_FORBIDDEN, detail=reason)
+
+
+async def get_principal(
     settings: SettingsDep,
+    store: StoreDep,
+    background: BackgroundTasks,
     credentials: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)],
-) -> None:
-    """Refuse the request with 401 unless it carries the API token (when one is set)."""
-    if settings.api_token is None:
-        return
-    expected = settings.api_token.get_secret_value().encode()
-    given = b"" if credentials is None else credentials.credentials.encode()
-    if credentials is None or not secrets.compare_digest(given, expected):
-        raise HTTPException(
-            status_code=status.HTTP_401_UNAUTHORIZED,
-            detail="a valid bearer token is required",
-            headers={"WWW-Authenticate": "Bearer"},
-        )
+) -> Principal:
+    """Who the request comes from (401 for no token, an unknown or a revoked one, unless the
+    service is open). A token's ``last_used_at`` is written after the answer, at most once a
+    minute."""
+    given = None if credentials is None else credentials.credentials
+    api_token = None if settings.api_token is None else settings.api_token.get_secret_value()
+
+    def lookup() -> tuple[Principal, TokenRecord | None]:
+        return resolve(given, api_token=api_token, tokens=store)
+
+    try:
+        if store.reads_are_local:
+            principal, token = lookup()
+        else:
+            principal, token = await run_in_threadpool(lookup)
+    except UnauthenticatedError as exc:
+        raise unauthorized(str(exc)) from None
+    if token is not None and token.touch_due:
+        background.add_task(_touch, store, token.seq, token.name)
+    return principal
 
 
-TokenDep = Depends(require_token)
+def _touch(store: Store, seq: int, name: str) -> None:
+    """Record that a token was used (a failure only logs: the answer is already sent)."""
+    try:
+        store.touch_token(seq)
+    except Exception:
+        log.exception("could not record when the token %r was last used", name)
+
+
+PrincipalDep = Annotated[Principal, Depends(get_principal)]
+
+
+def Requires(needed: Role) -> Any:  # noqa: N802 (it reads as the dependency it makes)
+    """A dependency refusing (403) a principal whose role does not include ``needed``; use as
+    ``dependencies=[Requires(Role.SUBMIT)]`` on a route or a router."""
+
+    async def requires(principal: PrincipalDep) -> Principal:
+        try:
+            return require(principal, needed)
+        except ForbiddenError as exc:
+            raise forbidden(str(exc)) from None
+
+    requires.__name__ = f"requires_{needed}"
+    return Depends(requires)
+
+
+#: What every ``/v1`` route needs at least: the ``read`` role (routes other modules add under
+#: the API's router get it too).
+TokenDep = Requires(Role.READ)
+require_token = TokenDep.dependency

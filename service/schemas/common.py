@@ -8,7 +8,8 @@ must be > 0 is at least :data:`sim.settings.SMALLEST` (no subnormal); text is on
 Unicode without NUL or other control characters (PostgreSQL cannot store NUL; a lone surrogate
 is not Unicode).
 
-Error bodies: ``ErrorPublic`` (``{"detail": "…"}``) for 400, 401, 404, 405, 409, 413 and 415;
+Error bodies: ``ErrorPublic`` (``{"detail": "…"}``) for 400, 401, 403, 404, 405, 409, 413, 415
+and 429;
 ``ValidationErrorPublic`` (``{"detail": [{type, loc, msg, ctx?}, …]}``) for every 422.
 """
 
@@ -78,12 +79,16 @@ class ValidationErrorPublic(PublicModel):
 
 _DESCRIPTIONS = {
     400: "The request could not be read",
-    401: "A valid bearer token is required (SLIPEVO_API_TOKEN is set)",
+    401: "A valid bearer token is required: none, an unknown or a revoked one was given "
+    "(SLIPEVO_API_TOKEN is set, or a token was created)",
+    403: "The token's role does not allow this (the detail names the role needed), or the job "
+    "or study is someone else's",
     404: "No such resource",
     409: "The resource's state does not allow this",
     413: "The request body is larger than SLIPEVO_MAX_BODY_BYTES",
     415: "The request body is not application/json (charset utf-8)",
     422: "The request is invalid: every field and reason",
+    429: "The token's quota of queued and running jobs is used up (the detail names it)",
 }
 
 

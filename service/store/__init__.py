@@ -7,7 +7,8 @@ only the ``jobs`` table and reach a job kind's own table through its handler. Th
 generation) and :mod:`~service.store.analyses` and registered here, in :data:`KINDS`.
 :mod:`~service.store.results` reads what evolutions recorded (checkpoints, generations,
 genomes); :mod:`~service.store.studies` creates studies with their jobs and reads them (the
-queue knows nothing of studies). All on :mod:`~service.store.base` (errors, sessions) and
+queue knows nothing of studies); :mod:`~service.store.tokens` keeps people's API tokens and
+holds submissions to their quotas. All on :mod:`~service.store.base` (errors, sessions) and
 :mod:`~service.store.convert` (rows → records).
 
 Every method is one transaction. Writes on SQLite begin with ``BEGIN IMMEDIATE`` (see
@@ -36,6 +37,7 @@ from service.store.base import (
     JobFinishedError,
     JobNotFoundError,
     LeaseLostError,
+    NotYoursError,
     StoreError,
     StudyFinishedError,
     StudyNotFoundError,
@@ -48,19 +50,33 @@ from service.store.kinds import Kinds
 from service.store.leases import LeasesMixin
 from service.store.results import ResultsMixin
 from service.store.studies import StudiesMixin, StudyJob
+from service.store.tokens import (
+    KEEP,
+    QuotaExceededError,
+    TokenExistsError,
+    TokenNotFoundError,
+    TokenRecord,
+    TokensMixin,
+)
 
 __all__ = [
+    "KEEP",
     "KINDS",
     "IdempotencyConflictError",
     "IllegalTransitionError",
     "JobFinishedError",
     "JobNotFoundError",
     "LeaseLostError",
+    "NotYoursError",
+    "QuotaExceededError",
     "Store",
     "StoreError",
     "StudyFinishedError",
     "StudyJob",
     "StudyNotFoundError",
+    "TokenExistsError",
+    "TokenNotFoundError",
+    "TokenRecord",
     "is_job_id",
     "utcnow",
 ]
@@ -69,9 +85,9 @@ __all__ = [
 KINDS = Kinds(evolutions.KIND, *analyses.KINDS)
 
 
-class Store(JobsMixin, LeasesMixin, EvolutionsMixin, ResultsMixin, StudiesMixin):
-    """Jobs, their attempts, generations, checkpoints and genomes, and studies (sets of jobs),
-    in one database."""
+class Store(JobsMixin, LeasesMixin, EvolutionsMixin, ResultsMixin, StudiesMixin, TokensMixin):
+    """Jobs, their attempts, generations, checkpoints and genomes, studies (sets of jobs) and
+    people's API tokens, in one database."""
 
     kinds = KINDS
 

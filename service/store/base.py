@@ -49,6 +49,10 @@ class IdempotencyConflictError(StoreError):
     """An idempotency key was used before with a different request."""
 
 
+class NotYoursError(StoreError):
+    """A job or study that someone else submitted: only an admin cancels it."""
+
+
 class LeaseLostError(StoreError):
     """The claim is no longer the job's current one (its lease expired, or it was cancelled)."""
 

@@ -15,6 +15,7 @@ from service.store.base import (
     IdempotencyConflictError,
     JobFinishedError,
     JobNotFoundError,
+    NotYoursError,
     StoreBase,
     StoreError,
     is_job_id,
@@ -22,6 +23,7 @@ from service.store.base import (
     new_job_id,
 )
 from service.store.kinds import Payload
+from service.store.tokens import hold_quota
 
 
 class JobsMixin(StoreBase):
@@ -50,10 +52,16 @@ class JobsMixin(StoreBase):
         name: str | None = None,
         idempotency_key: str | None = None,
         fingerprint: str = "",
+        submitted_by: str | None = None,
+        quota: int | None = None,
     ) -> tuple[Job, bool]:
         """Queue a job of the kind whose handler accepts ``payload`` (an ``EvolutionSettings``:
         an evolution, an ``AnalysisSpec``: an analysis, see :mod:`service.store.kinds`); returns
-        the job and whether it is new (False: the job the idempotency key created earlier)."""
+        the job and whether it is new (False: the job the idempotency key created earlier).
+        ``submitted_by``: the token's name it records (None: an open service's); ``quota``: the
+        most queued and running jobs of ``submitted_by`` with this one
+        (:class:`~service.store.tokens.QuotaExceededError` beyond; None: no quota), counted in
+        the transaction that inserts it."""
         kind = self.kinds.of(payload)
         for _ in range(3):
             try:
@@ -64,7 +72,9 @@ class JobsMixin(StoreBase):
                             if earlier.fingerprint != fingerprint:
                                 raise IdempotencyConflictError(idempotency_key)
                             return self._job(tx, earlier.job_id), False
+                    hold_quota(tx, submitted_by, quota, 1)
                     row = new_job_row(kind.name, payload, priority, name, self._now(tx))
+                    row.submitted_by = submitted_by
                     tx.add(row)
                     tx.flush()
                     kind.table.create(tx, row.id, payload)
@@ -134,10 +144,12 @@ class JobsMixin(StoreBase):
             )
             return self._jobs(tx, rows), count
 
-    def request_cancel(self, job_id: str) -> Job:
-        """Cancel a queued job now, a running one between two generations.
+    def request_cancel(self, job_id: str, *, by: str | None = None) -> Job:
+        """Cancel a queued job now, a running one between two generations; ``by``: only if
+        that name submitted it (None: whoever did, an admin's cancel).
 
-        Raises :class:`JobNotFoundError`, or :class:`JobFinishedError` for a finished job."""
+        Raises :class:`JobNotFoundError`, :class:`NotYoursError` for someone else's job, or
+        :class:`JobFinishedError` for a finished job."""
         if not is_job_id(job_id):
             raise JobNotFoundError(job_id)
         with self._writing() as tx:
@@ -145,6 +157,8 @@ class JobsMixin(StoreBase):
             row = tx.scalar(select(JobRow).where(JobRow.id == job_id).with_for_update())
             if row is None:
                 raise JobNotFoundError(job_id)
+            if by is not None and row.submitted_by != by:
+                raise NotYoursError(f"job {job_id}")
             if row.status.finished:
                 raise JobFinishedError(f"job {job_id} is {row.status}")
             cancel(row, now)

@@ -24,6 +24,7 @@ from service.models import EvolutionRow, JobRow, StudyRow
 from service.records import Job, JobStatus, Study, StudyStatus, StudyTotals, StudyVersion
 from service.store.base import (
     IdempotencyConflictError,
+    NotYoursError,
     StoreBase,
     StoreError,
     StudyFinishedError,
@@ -33,6 +34,7 @@ from service.store.base import (
 )
 from service.store.jobs import cancel, new_job_row
 from service.store.kinds import Payload
+from service.store.tokens import hold_quota
 
 
 @dataclass(frozen=True)
@@ -74,11 +76,16 @@ class StudiesMixin(StoreBase):
         *,
         idempotency_key: str | None = None,
         fingerprint: str = "",
+        submitted_by: str | None = None,
+        quota: int | None = None,
     ) -> tuple[Study, bool]:
         """Create the study and queue all its ``jobs`` in one transaction (any failure creates
         nothing); returns the study and whether it is new (False: the study the idempotency
         key created earlier, :class:`IdempotencyConflictError` if for another request). A study
-        has at least one job (``ValueError`` otherwise)."""
+        has at least one job (``ValueError`` otherwise). ``submitted_by``: the token's name the
+        study and each of its jobs record; ``quota``: the most queued and running jobs of
+        ``submitted_by`` with all of the study's (:class:`~service.store.tokens.QuotaExceededError`
+        beyond; None: no quota), counted in the transaction that inserts them."""
         if not jobs:
             raise ValueError("a study has at least one job")
         for _ in range(3):
@@ -92,6 +99,7 @@ class StudiesMixin(StoreBase):
                             if earlier.fingerprint != fingerprint:
                                 raise IdempotencyConflictError(idempotency_key)
                             return self._study(tx, earlier.id), False
+                    hold_quota(tx, submitted_by, quota, len(jobs))
                     now = self._now(tx)
                     budgets = [self.kinds.of(j.payload).budget(j.payload).lane_steps for j in jobs]
                     row = StudyRow(
@@ -105,10 +113,11 @@ class StudiesMixin(StoreBase):
                         idempotency_key=idempotency_key,
                         fingerprint=None if idempotency_key is None else fingerprint,
                         created_at=now,
+                        submitted_by=submitted_by,
                     )
                     tx.add(row)
                     tx.flush()
-                    self._add_jobs(tx, row.id, jobs, now)
+                    self._add_jobs(tx, row.id, jobs, now, submitted_by)
                     return self._study(tx, row.id), True
             except IntegrityError:
                 if idempotency_key is None:
@@ -117,7 +126,12 @@ class StudiesMixin(StoreBase):
         raise StoreError(f"could not create a study for idempotency key {idempotency_key!r}")
 
     def _add_jobs(
-        self, tx: Session, study_id: str, jobs: Sequence[StudyJob], now: datetime
+        self,
+        tx: Session,
+        study_id: str,
+        jobs: Sequence[StudyJob],
+        now: datetime,
+        submitted_by: str | None,
     ) -> None:
         """Insert the study's jobs (one statement for their ``jobs`` rows), then each one's row
         of its kind's table (its handler's :meth:`~service.store.kinds.KindTable.create`)."""
@@ -127,6 +141,7 @@ class StudiesMixin(StoreBase):
         for job, kind in zip(jobs, kinds, strict=True):
             row = new_job_row(kind.name, job.payload, job.priority, job.name, now)
             row.study_id, row.variant, row.variant_index = study_id, job.variant, job.index
+            row.submitted_by = submitted_by
             values.append({key: getattr(row, key) for key in columns})
         tx.execute(insert(JobRow), values)
         for job, kind, value in zip(jobs, kinds, values, strict=True):
@@ -217,19 +232,26 @@ class StudiesMixin(StoreBase):
             )
         return found
 
-    def cancel_study(self, study_id: str) -> Study:
+    def cancel_study(self, study_id: str, *, by: str | None = None) -> Study:
         """Request that every unfinished job of the study be cancelled (queued ones at once,
-        running ones after their current generation), in one transaction.
+        running ones after their current generation), in one transaction; ``by``: only if that
+        name submitted the study (None: whoever did, an admin's cancel).
 
-        Raises :class:`StudyNotFoundError`, or :class:`StudyFinishedError` when every job of
-        the study is finished."""
+        Raises :class:`StudyNotFoundError`, :class:`NotYoursError` for someone else's study, or
+        :class:`StudyFinishedError` when every job of the study is finished."""
         if not is_job_id(study_id):
             raise StudyNotFoundError(study_id)
         with self._writing() as tx:
             now = self._now(tx)
-            found = tx.scalar(select(StudyRow.id).where(StudyRow.id == study_id).with_for_update())
+            found = tx.execute(
+                select(StudyRow.id, StudyRow.submitted_by)
+                .where(StudyRow.id == study_id)
+                .with_for_update()
+            ).first()
             if found is None:
                 raise StudyNotFoundError(study_id)
+            if by is not None and found.submitted_by != by:
+                raise NotYoursError(f"study {study_id}")
             rows = list(
                 tx.scalars(
                     select(JobRow)
