@@ -52,9 +52,10 @@ class Principal:
         return self.role == Role.ADMIN or (self.name is not None and submitted_by == self.name)
 
     @property
-    def submitter(self) -> str | None:
-        """The name its submissions record (None on an open service)."""
-        return self.name
+    def only_own(self) -> str | None:
+        """The submitter whose jobs and studies alone it may cancel (None: anyone's, an
+        admin's cancel)."""
+        return None if self.role == Role.ADMIN else self.name
 
 
 #: Everyone on an open service (no ``SLIPEVO_API_TOKEN``, no token ever created).

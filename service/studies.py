@@ -54,6 +54,8 @@ MAX_VALUES_TEXT = 120
 #: The largest study budget stored (``studies.lane_steps``, a 64-bit integer), whatever the
 #: setting says.
 MAX_STORED_LANE_STEPS = 2**63 - 1
+#: What sets one job's work budget limit unless a token's quota is smaller.
+JOB_LIMIT_SETTING = "SLIPEVO_MAX_LANE_STEPS"
 #: Job request fields a study cannot vary.
 FIXED = frozenset({"name"})
 
@@ -94,6 +96,8 @@ class Limits:
     max_variants: int
     max_lane_steps: float
     max_study_lane_steps: float
+    #: What sets ``max_lane_steps`` (named in a refusal): the setting, or a token's quota.
+    lane_steps_source: str = JOB_LIMIT_SETTING
 
 
 @cache
@@ -202,7 +206,7 @@ def expand(study: StudyCreate, limits: Limits) -> list[Variant]:
     variants: list[Variant] = []
     for index, values in enumerate(combinations(study)):
         try:
-            variants.append(variant(study, index, values, limits.max_lane_steps))
+            variants.append(variant(study, index, values, limits))
         except StudyRefusedError as refused:
             refusals.extend(refused.refusals)
             if len(refusals) >= MAX_REFUSALS:
@@ -259,9 +263,7 @@ def _duplicates(variants: Sequence[Variant]) -> list[Refusal]:
     return refusals
 
 
-def variant(
-    study: StudyCreate, index: int, values: dict[str, Any], max_lane_steps: float
-) -> Variant:
+def variant(study: StudyCreate, index: int, values: dict[str, Any], limits: Limits) -> Variant:
     """The variant ``index`` with ``values``, validated (:class:`StudyRefusedError` naming it)."""
     data = study.base.model_dump(mode="json", exclude_unset=True)
     for path, value in values.items():
@@ -275,6 +277,7 @@ def variant(
             [_refusal(index, label, error) for error in exc.errors()[:MAX_REFUSALS]]
         ) from None
     budget = KINDS.of(settings).budget(settings)
+    max_lane_steps = limits.max_lane_steps
     if budget.lane_steps > max_lane_steps:
         raise StudyRefusedError(
             [
@@ -282,8 +285,8 @@ def variant(
                     ("body", "vary", index),
                     f"{label}: this needs up to {budget.lane_steps:.3g} lane-steps "
                     f"({budget.lanes:,} lanes × {budget.steps_per_lane:,} RK4 steps each); the "
-                    f"limit is {max_lane_steps:.3g} (SLIPEVO_MAX_LANE_STEPS): fewer generations, "
-                    "genomes or starts, a shorter t_max or a larger dt",
+                    f"limit is {max_lane_steps:.3g} ({limits.lane_steps_source}): fewer "
+                    "generations, genomes or starts, a shorter t_max or a larger dt",
                     ctx={
                         "variant": index,
                         "lane_steps": budget.lane_steps,

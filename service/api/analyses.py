@@ -10,10 +10,14 @@ from fastapi import APIRouter, HTTPException, Request, Response, status
 
 import sim
 from service.api.body import JsonRoute
-from service.api.deps import SettingsDep, StoreDep
+from service.api.deps import PrincipalDep, SettingsDep, StoreDep
 from service.api.errors import unprocessable
 from service.api.jobs import (
+    CANCEL_ERRORS,
+    CANCELS,
     CREATED,
+    SUBMIT_ERRORS,
+    SUBMITS,
     IdempotencyKeyHeader,
     LimitQuery,
     OffsetQuery,
@@ -30,6 +34,7 @@ from service.api.polling import (
     WaitQuery,
     record_response,
 )
+from service.api.quotas import job_limit
 from service.records import ANALYSIS_KINDS, EVOLUTION, Job, JobStatus, is_analysis
 from service.schemas.analyses import AnalysesPublic, AnalysisCreate, AnalysisPublic, AnalysisSummary
 from service.schemas.common import responses
@@ -46,20 +51,24 @@ router = APIRouter(prefix="/analyses", tags=["analyses"], route_class=JsonRoute)
     "",
     status_code=status.HTTP_201_CREATED,
     response_model=AnalysisPublic,
-    responses={**CREATED, **responses(400, 413, 415, 422)},
+    responses={**CREATED, **responses(400, 413, 415, 422), **SUBMIT_ERRORS},
+    dependencies=SUBMITS,
 )
 def create_analysis(
     analysis_in: AnalysisCreate,
     store: StoreDep,
     settings: SettingsDep,
+    principal: PrincipalDep,
     request: Request,
     response: Response,
     idempotency_key: IdempotencyKeyHeader = None,
 ) -> AnalysisPublic:
     """Queue an analysis of a genome, of a job's best rule set or of the non-adapting model
-    (422 when its work budget exceeds ``SLIPEVO_MAX_LANE_STEPS``)."""
+    (422 when its work budget exceeds ``SLIPEVO_MAX_LANE_STEPS`` or the token's quota; 429 when
+    the token already holds its quota of queued and running jobs)."""
     spec = analysis_spec(analysis_in, store)
-    job = enqueue(store, spec, analysis_in, idempotency_key, response, settings.max_lane_steps)
+    limit = job_limit(settings, principal)
+    job = enqueue(store, spec, analysis_in, idempotency_key, response, limit, principal)
     response.headers["Location"] = request.app.url_path_for("get_analysis", analysis_id=job.id)
     return analysis_public(analysis_of(job))
 
@@ -98,11 +107,17 @@ async def get_analysis(
     )
 
 
-@router.post("/{analysis_id}/cancel", response_model=AnalysisPublic, responses=responses(404, 409))
-def cancel_analysis(analysis_id: str, store: StoreDep) -> AnalysisPublic:
-    """Cancel a queued analysis (a running one finishes; 409 for a finished one)."""
+@router.post(
+    "/{analysis_id}/cancel",
+    response_model=AnalysisPublic,
+    responses=CANCEL_ERRORS,
+    dependencies=CANCELS,
+)
+def cancel_analysis(analysis_id: str, store: StoreDep, principal: PrincipalDep) -> AnalysisPublic:
+    """Cancel a queued analysis (a running one finishes; 409 for a finished one; 403 for
+    someone else's, unless the token is an admin's)."""
     analysis_of(store.get_job(analysis_id))
-    return analysis_public(store.request_cancel(analysis_id))
+    return analysis_public(store.request_cancel(analysis_id, by=principal.only_own))
 
 
 @router.get(

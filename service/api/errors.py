@@ -9,7 +9,8 @@
   not in the documented JSON.)
 - 405: ``Allow`` names every method of the path (Starlette names only the first route's).
 - Store errors: unknown job or study 404, finished job or study 409, an idempotency key reused
-  for another request 422; an unknown id is named only when it is short and printable.
+  for another request 422; an unknown id is named only when it is short and printable; someone
+  else's job or study to cancel 403; a token's quota of queued and running jobs used up 429.
 """
 
 from __future__ import annotations
@@ -28,6 +29,8 @@ from service.store import (
     IdempotencyConflictError,
     JobFinishedError,
     JobNotFoundError,
+    NotYoursError,
+    QuotaExceededError,
     StoreError,
     StudyFinishedError,
     StudyNotFoundError,
@@ -83,7 +86,12 @@ async def _validation_error(request: Request, exc: Exception) -> JSONResponse:
 
 
 def _store_detail(exc: StoreError) -> tuple[int, Any]:
+    if isinstance(exc, QuotaExceededError):
+        return status.HTTP_429_TOO_MANY_REQUESTS, str(exc)
     given = str(exc.args[0]) if exc.args else ""
+    if isinstance(exc, NotYoursError):
+        message = f"{given} is someone else's: only its submitter or an admin may cancel it"
+        return status.HTTP_403_FORBIDDEN, message
     if isinstance(exc, JobNotFoundError):
         if is_job_id(given) or (given.isprintable() and len(given) <= MAX_ECHOED_ID):
             return status.HTTP_404_NOT_FOUND, f"no job has the id {given}"

@@ -1,7 +1,10 @@
 """The jobs resource: submit, list, read, cancel; a job's generations and its best rule set.
 
-A submitted job's work budget (:mod:`worker.budget`) must be within ``SLIPEVO_MAX_LANE_STEPS``
-(422 naming both otherwise). Reads of a job and of the job list carry an ETag and may be held
+Submitting needs the ``submit`` role, and so does cancelling (one's own jobs; an admin's: any
+job). A submitted job's work budget (:mod:`worker.budget`) must be within
+``SLIPEVO_MAX_LANE_STEPS`` and the token's quota (422 naming the estimate and the limit
+otherwise), and the token's queued and running jobs within its quota (429,
+:mod:`service.api.quotas`). Reads of a job and of the job list carry an ETag and may be held
 until they change (``?wait=``, see :mod:`service.api.polling`).
 """
 
@@ -15,7 +18,7 @@ from fastapi import APIRouter, Header, HTTPException, Query, Request, Response, 
 
 import sim
 from service.api.body import JsonRoute
-from service.api.deps import SettingsDep, StoreDep
+from service.api.deps import PrincipalDep, Requires, SettingsDep, StoreDep
 from service.api.errors import unprocessable
 from service.api.polling import (
     ETAG_HEADERS,
@@ -25,7 +28,9 @@ from service.api.polling import (
     page_response,
     record_response,
 )
-from service.choices import BestFormat
+from service.api.quotas import JobLimit, job_limit
+from service.auth import Principal
+from service.choices import BestFormat, Role
 from service.records import EVOLUTION, Generation, Job, JobStatus
 from service.schemas.analyses import AnalysisCreate
 from service.schemas.common import KEY_PATTERN, MAX_OFFSET, Responses, responses
@@ -90,32 +95,40 @@ CSV_LIST_SEPARATOR = ";"
 
 LOCATION = {"description": "the new resource's path", "schema": {"type": "string"}}
 CREATED: Responses = {201: {"headers": {"Location": LOCATION}}}
+#: What a route that submits needs, and its errors beyond the request's own.
+SUBMITS = [Requires(Role.SUBMIT)]
+SUBMIT_ERRORS = responses(403, 429)
+#: What a route that cancels needs (one's own; an admin's: anyone's), and its errors.
+CANCELS = [Requires(Role.SUBMIT)]
+CANCEL_ERRORS = responses(403, 404, 409)
 
 
 @router.post(
     "",
     status_code=status.HTTP_201_CREATED,
     response_model=JobPublic,
-    responses={**CREATED, **responses(400, 413, 415, 422)},
+    responses={**CREATED, **responses(400, 413, 415, 422), **SUBMIT_ERRORS},
+    dependencies=SUBMITS,
 )
 def create_job(
     job_in: JobCreate,
     store: StoreDep,
     settings: SettingsDep,
+    principal: PrincipalDep,
     request: Request,
     response: Response,
     idempotency_key: IdempotencyKeyHeader = None,
 ) -> JobPublic:
     """Queue a job. A repeated ``Idempotency-Key`` returns the job it created first (the
     same request again) or 422 (a different request). 422 too when its work budget exceeds
-    ``SLIPEVO_MAX_LANE_STEPS``."""
+    ``SLIPEVO_MAX_LANE_STEPS`` or the token's quota; 429 when the token already holds its
+    quota of queued and running jobs."""
     try:
         evolution_settings = job_in.to_settings()
     except ValueError as exc:  # a combination the schema's limits let through
         unprocessable(["body"], str(exc))
-    job = enqueue(
-        store, evolution_settings, job_in, idempotency_key, response, settings.max_lane_steps
-    )
+    limit = job_limit(settings, principal)
+    job = enqueue(store, evolution_settings, job_in, idempotency_key, response, limit, principal)
     response.headers["Location"] = request.app.url_path_for("get_job", job_id=job.id)
     return job_public(job)
 
@@ -126,36 +139,40 @@ def enqueue(
     request_in: JobCreate | AnalysisCreate,
     idempotency_key: str | None,
     response: Response,
-    max_lane_steps: float,
+    limit: JobLimit,
+    principal: Principal,
 ) -> Job:
-    """Queue a job (or return the one an earlier request with this idempotency key made:
-    ``Idempotent-Replayed: true``); a different request with a used key is a 422, and so is a
-    job whose work budget exceeds ``max_lane_steps``."""
-    check_budget(settings, max_lane_steps)
+    """Queue a job as ``principal``'s, within its quota of active jobs (or return the one an
+    earlier request with this idempotency key made: ``Idempotent-Replayed: true``); a different
+    request with a used key is a 422, and so is a job whose work budget exceeds ``limit``."""
+    check_budget(settings, limit)
     job, created = store.create_job(
         settings,
         priority=request_in.priority,
         name=request_in.name,
         idempotency_key=idempotency_key,
         fingerprint=fingerprint(request_in),
+        submitted_by=principal.name,
+        quota=principal.max_active_jobs,
     )
     if not created:
         response.headers["Idempotent-Replayed"] = "true"
     return job
 
 
-def check_budget(settings: EvolutionSettings | AnalysisSpec, max_lane_steps: float) -> None:
-    """422 naming the estimate and the limit when the work budget exceeds the limit."""
+def check_budget(settings: EvolutionSettings | AnalysisSpec, limit: JobLimit) -> None:
+    """422 naming the estimate and the limit (and what sets it) when the work budget exceeds
+    the limit."""
     budget = KINDS.of(settings).budget(settings)
-    if budget.lane_steps > max_lane_steps:
+    if budget.lane_steps > limit.lane_steps:
         unprocessable(
             ["body"],
             f"this needs up to {budget.lane_steps:.3g} lane-steps ({budget.lanes:,} lanes × "
-            f"{budget.steps_per_lane:,} RK4 steps each); the limit is {max_lane_steps:.3g} "
-            "(SLIPEVO_MAX_LANE_STEPS): fewer generations, genomes or starts, a shorter t_max "
+            f"{budget.steps_per_lane:,} RK4 steps each); the limit is {limit.lane_steps:.3g} "
+            f"({limit.source}): fewer generations, genomes or starts, a shorter t_max "
             "or a larger dt",
             lane_steps=budget.lane_steps,
-            limit=max_lane_steps,
+            limit=limit.lane_steps,
         )
 
 
@@ -214,12 +231,14 @@ async def get_job(
     )
 
 
-@router.post("/{job_id}/cancel", response_model=JobPublic, responses=responses(404, 409))
-def cancel_job(job_id: str, store: StoreDep) -> JobPublic:
+@router.post(
+    "/{job_id}/cancel", response_model=JobPublic, responses=CANCEL_ERRORS, dependencies=CANCELS
+)
+def cancel_job(job_id: str, store: StoreDep, principal: PrincipalDep) -> JobPublic:
     """Cancel a job: a queued one at once, a running one after its current generation
-    (409 for a finished job)."""
+    (409 for a finished job; 403 for someone else's, unless the token is an admin's)."""
     evolution(store.get_job(job_id))
-    return job_public(store.request_cancel(job_id))
+    return job_public(store.request_cancel(job_id, by=principal.only_own))
 
 
 @router.get("/{job_id}/generations", response_model=GenerationsPublic, responses=responses(404))

@@ -19,9 +19,17 @@ from typing import Annotated
 from fastapi import APIRouter, Header, HTTPException, Query, Request, Response, status
 
 from service.api.body import JsonRoute
-from service.api.deps import SettingsDep, StoreDep
+from service.api.deps import PrincipalDep, SettingsDep, StoreDep
 from service.api.errors import MAX_LOCATION, field_error, safe_text
-from service.api.jobs import CREATED, best_public, progress_public
+from service.api.jobs import (
+    CANCEL_ERRORS,
+    CANCELS,
+    CREATED,
+    SUBMIT_ERRORS,
+    SUBMITS,
+    best_public,
+    progress_public,
+)
 from service.api.polling import (
     ETAG_HEADERS,
     NOT_MODIFIED,
@@ -30,6 +38,8 @@ from service.api.polling import (
     page_response,
     versioned_response,
 )
+from service.api.quotas import job_limit
+from service.auth import Principal
 from service.records import Study, StudyStatus
 from service.schemas.common import KEY_PATTERN, LINE_PATTERN, MAX_OFFSET, responses
 from service.schemas.fingerprint import fingerprint
@@ -74,12 +84,14 @@ NameQuery = Annotated[
     "",
     status_code=status.HTTP_201_CREATED,
     response_model=StudyPublic,
-    responses={**CREATED, **responses(400, 413, 415, 422)},
+    responses={**CREATED, **responses(400, 413, 415, 422), **SUBMIT_ERRORS},
+    dependencies=SUBMITS,
 )
 def create_study(
     study_in: StudyCreate,
     store: StoreDep,
     settings: SettingsDep,
+    principal: PrincipalDep,
     request: Request,
     response: Response,
     idempotency_key: IdempotencyKeyHeader = None,
@@ -90,9 +102,10 @@ def create_study(
     such objects, the union of their factorials in list order; each validated as a job request
     (a 422 names the variant, its values, the field and the reason). A repeated
     ``Idempotency-Key`` returns the study it created first (the same request again) or 422 (a
-    different request)."""
+    different request). The token's quotas hold for each of its jobs (422: a job's work budget)
+    and for all of them (429: queued and running jobs, the study's counted together)."""
     try:
-        variants = expand(study_in, limits(settings))
+        variants = expand(study_in, limits(settings, principal))
     except StudyRefusedError as refused:
         raise HTTPException(
             status.HTTP_422_UNPROCESSABLE_CONTENT, [_error(r) for r in refused.refusals]
@@ -114,6 +127,8 @@ def create_study(
         jobs,
         idempotency_key=idempotency_key,
         fingerprint=fingerprint(study_in),
+        submitted_by=principal.name,
+        quota=principal.max_active_jobs,
     )
     if not created:
         response.headers["Idempotent-Replayed"] = "true"
@@ -121,12 +136,14 @@ def create_study(
     return study_public(study)
 
 
-def limits(settings: ServiceSettings) -> Limits:
-    """What the service's settings let one study ask for."""
+def limits(settings: ServiceSettings, principal: Principal) -> Limits:
+    """What the service's settings and the token's quota let one study ask for."""
+    job = job_limit(settings, principal)
     return Limits(
         max_variants=settings.max_study_variants,
-        max_lane_steps=settings.max_lane_steps,
+        max_lane_steps=job.lane_steps,
         max_study_lane_steps=settings.max_study_lane_steps,
+        lane_steps_source=job.source,
     )
 
 
@@ -190,11 +207,14 @@ async def get_study(
     )
 
 
-@router.post("/{study_id}/cancel", response_model=StudyPublic, responses=responses(404, 409))
-def cancel_study(study_id: str, store: StoreDep) -> StudyPublic:
+@router.post(
+    "/{study_id}/cancel", response_model=StudyPublic, responses=CANCEL_ERRORS, dependencies=CANCELS
+)
+def cancel_study(study_id: str, store: StoreDep, principal: PrincipalDep) -> StudyPublic:
     """Cancel every job of the study not yet finished: queued ones at once, running ones after
-    their current generation (409 when every job is finished)."""
-    return study_public(store.cancel_study(study_id))
+    their current generation (409 when every job is finished; 403 for someone else's study,
+    unless the token is an admin's)."""
+    return study_public(store.cancel_study(study_id, by=principal.only_own))
 
 
 def overview_public(study: Study) -> StudyOverviewPublic:
