@@ -34,6 +34,7 @@ from clients.cli import (
     status,
     study,
     submit,
+    tokens,
     watch,
 )
 from clients.cli.errors import OneLineErrors
@@ -47,6 +48,7 @@ COMMANDS: tuple[ModuleType, ...] = (
     serve,
     jobworker,
     database,
+    tokens,
     submit,
     watch,
     status,

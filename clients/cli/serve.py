@@ -8,8 +8,10 @@ while it keeps dying); ``/healthz`` answers 503 while it is down. The database m
 slipevo's schema revision (``slipevo db upgrade``): ``serve`` refuses to start otherwise.
 
 Safe by default: on an address other than loopback (127.0.0.0/8, ::1, ``localhost``) the
-service refuses to start without ``SLIPEVO_API_TOKEN`` unless ``--allow-unauthenticated`` is
-given; an empty or blank token is a start-up error (it would lock every client out).
+service refuses to start while it would be open — no ``SLIPEVO_API_TOKEN`` and no token ever
+created in its database (``slipevo token create``; a revoked one counts: the service stays
+closed once a token was created, see :mod:`service.auth`) — unless ``--allow-unauthenticated``
+is given; an empty or blank token is a start-up error (it would lock every client out).
 """
 
 from __future__ import annotations
@@ -35,7 +37,7 @@ from clients.cli.jobworker import (
     configure_logging,
     service_settings,
 )
-from clients.cli.schema import require_schema
+from clients.cli.schema import engine_for, require_schema
 
 if TYPE_CHECKING:
     from service.settings import ServiceSettings
@@ -56,12 +58,35 @@ def is_loopback(host: str) -> bool:
 
 
 def check_exposure(host: str, settings: ServiceSettings, allow_unauthenticated: bool) -> None:
-    """Refuse to serve a non-loopback address without a token (one line, exit status 2)."""
-    if settings.api_token is None and not allow_unauthenticated and not is_loopback(host):
+    """Refuse to serve a non-loopback address while the service would be open (one line, exit
+    status 2): without ``SLIPEVO_API_TOKEN`` and without any token in the database."""
+    if settings.api_token is not None or allow_unauthenticated or is_loopback(host):
+        return
+    if not database_has_tokens(settings.url):
         fail(
             f"refusing to serve on {host} without an API token: anyone who can reach it could "
-            "submit and cancel jobs; set SLIPEVO_API_TOKEN, or pass --allow-unauthenticated"
+            "submit and cancel jobs; set SLIPEVO_API_TOKEN or create a token (slipevo token "
+            "create NAME --role admin), or pass --allow-unauthenticated"
         )
+
+
+def database_has_tokens(url: str) -> bool:
+    """Whether the API on this database asks every request for a token (a token was created
+    in it: :meth:`service.store.Store.has_tokens`); False for a database not at this slipevo's
+    revision (``serve`` refuses it next)."""
+    from service import db
+    from service.store import Store
+
+    with engine_for(url) as engine:
+        try:
+            db.check_schema(engine)
+        except db.SchemaVersionError:
+            return False
+        store = Store(engine)
+        try:
+            return store.has_tokens()
+        finally:
+            store.close()
 
 
 def serve(

@@ -19,6 +19,7 @@ set quotas, look up by hash; and the quota every submission of a ``submit`` toke
 
 from __future__ import annotations
 
+import math
 import re
 import secrets
 from dataclasses import dataclass
@@ -113,8 +114,8 @@ def check_quota(role: Role, max_active_jobs: int | None, max_job_lane_steps: flo
     """``ValueError`` unless these quotas may be a ``role`` token's (a submit token's only)."""
     if max_active_jobs is not None and max_active_jobs < 0:
         raise ValueError("max_active_jobs is 0 or more (none: no quota)")
-    if max_job_lane_steps is not None and not max_job_lane_steps > 0:
-        raise ValueError("max_job_lane_steps is above 0 (none: the service's limit)")
+    if max_job_lane_steps is not None and not 0 < max_job_lane_steps < math.inf:
+        raise ValueError("max_job_lane_steps is a number above 0 (none: the service's limit)")
     quota = max_active_jobs is not None or max_job_lane_steps is not None
     if quota and role != Role.SUBMIT:
         raise ValueError(
