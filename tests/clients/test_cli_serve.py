@@ -1,7 +1,7 @@
-"""``slipevo serve`` is safe by default: no open service beyond loopback without a token, and
-no token that locks everyone out. No test here ever listens beyond loopback: the refused
-address (192.0.2.1, TEST-NET-1) is not on this machine, so a server that did not refuse would
-fail to bind it."""
+"""``slipevo serve`` is safe by default: no open service beyond loopback without a token
+(SLIPEVO_API_TOKEN, or a token created in its database), and no token that locks everyone out.
+No test here ever listens beyond loopback: the refused address (192.0.2.1, TEST-NET-1) is not
+on this machine, so a server that did not refuse would fail to bind it."""
 
 from __future__ import annotations
 
@@ -43,6 +43,7 @@ def test_serve_refuses_a_non_loopback_address_without_a_token(tmp_path: Path) ->
     (line,) = result.stderr.strip().splitlines()
     assert line.startswith(f"error: refusing to serve on {REMOTE} without an API token")
     assert "SLIPEVO_API_TOKEN" in line and "--allow-unauthenticated" in line
+    assert "slipevo token create" in line
 
 
 @pytest.mark.parametrize("extra", [["--allow-unauthenticated"], []])
@@ -52,6 +53,19 @@ def test_a_token_or_the_flag_lets_it_start(tmp_path: Path, extra: list[str]) -> 
     assert slipevo(tmp_path, "db", "upgrade").returncode == 0
     args = ["serve", "--no-worker", "--host", REMOTE, "--port", "0", *extra]
     result = slipevo(tmp_path, *args, **token)
+    assert "refusing" not in result.stderr
+    assert result.returncode not in (0, 2) and "cannot assign requested address" in result.stderr
+
+
+def test_a_token_in_the_database_lets_it_start(tmp_path: Path) -> None:
+    """A database with a person's token (revoked, even: the API then refuses every request
+    without a valid token, so the service is not open) is accepted like SLIPEVO_API_TOKEN."""
+    assert slipevo(tmp_path, "db", "upgrade").returncode == 0
+    args = ["serve", "--no-worker", "--host", REMOTE, "--port", "0"]
+    assert "refusing" in slipevo(tmp_path, *args).stderr
+    assert slipevo(tmp_path, "token", "create", "ops", "--role", "admin").returncode == 0
+    assert slipevo(tmp_path, "token", "revoke", "ops").returncode == 0
+    result = slipevo(tmp_path, *args)
     assert "refusing" not in result.stderr
     assert result.returncode not in (0, 2) and "cannot assign requested address" in result.stderr
 
