@@ -29,7 +29,8 @@ class ServiceSettings(BaseSettings):
     ``postgresql+psycopg://user@host:port/db``. api_token: the shared admin token (named
     ``api-token``, :mod:`service.auth`); when set — or once a person's token was created in the
     database — every request but the open routes needs ``Authorization: Bearer <token>``; an
-    empty or blank token is an error (it would lock every client out). lease_seconds: how long a claim lives without a
+    empty or blank token is an error
+    (it would lock every client out). lease_seconds: how long a claim lives without a
     heartbeat; heartbeat_seconds: how often the worker renews it (default a third of the
     lease). max_attempts: attempts in a row that fail (the run raised an error) without
     recording a new generation before a job fails; retry_wait_seconds: delay before such a job
