@@ -32,6 +32,8 @@ QUEUE_COLUMNS = {"seq", "id", "kind", "payload", "name", "status", "priority", "
                  "created_at", "started_at", "finished_at", "updated_at"}  # fmt: skip
 #: Which study made a job, and its variant: of every kind's job alike (the queue never reads them).
 STUDY_COLUMNS = {"study_id", "variant", "variant_index"}
+#: Who submitted a job (its token's name): of every kind's job alike, read by no part of the queue.
+SUBMITTER_COLUMNS = {"submitted_by"}
 #: A value of each analysis option (``Analysis.options``) for the examples of its kind.
 OPTION_EXAMPLES: dict[str, Any] = {"step_heights": (0.1,), "starts": ((70.0, 20_000.0),)}
 SMALL = sim.Grid(sim.Axis(60, 80, 2), sim.Axis(10_000, 40_000, 3))
@@ -153,7 +155,7 @@ def test_each_kind_keeps_its_data_in_its_own_table(
         store.create_job(sim.Grid())  # type: ignore[arg-type]
     with store.engine.connect() as connection:
         columns = {c["name"] for c in inspect(connection).get_columns("jobs")}
-        assert columns == QUEUE_COLUMNS | STUDY_COLUMNS
+        assert columns == QUEUE_COLUMNS | STUDY_COLUMNS | SUBMITTER_COLUMNS
         jobs = connection.execute(text("SELECT id, kind FROM jobs ORDER BY seq")).all()
         evolutions = connection.execute(text("SELECT job_id, mode, criterion FROM evolutions"))
         analyses = connection.execute(text("SELECT job_id, mode, result FROM analyses"))
