@@ -6,7 +6,9 @@ For each claimed evolution the worker
 
 - resumes from the job's last checkpoint (``GAState``) when it has one, so a job re-claimed
   after a crash continues where its last recorded generation left it;
-- records every generation — statistics, checkpoint and genomes — in one transaction
+- records every generation — statistics, checkpoint and genomes, with the wall time of its
+  evaluation and the lanes the kernel ran for it (:class:`worker.evaluators.MeteredEvaluator`:
+  new genomes × terrains × starts, cache hits cost none) — in one transaction
   (:meth:`service.store.Store.record_generation`) from the ``on_generation`` callback;
 - heart-beats from a background thread, so the lease outlives a long generation;
 - stops between generations when cancellation was requested (the job is cancelled) or when
@@ -71,7 +73,7 @@ from worker.analyses import (
     analysed_scenario,
     run_analysis,
 )
-from worker.evaluators import Evaluator
+from worker.evaluators import Evaluator, MeteredEvaluator
 from worker.ga import evolve
 from worker.raycluster import ray_started
 from worker.run import Workers, evaluator_for, runner_for
@@ -277,11 +279,12 @@ class JobWorker:
         state = self.store.latest_checkpoint(claim.job.id)
         log.info("job %s: attempt %d from generation %d", claim.job.id, claim.attempt, _at(state))
         with self.evaluators(settings, self.workers, job.check) as evaluator:
+            metered = MeteredEvaluator(evaluator, settings.grid, settings.scenario.terrains)
             final = evolve(
                 settings,
-                evaluator,
+                metered,
                 state=state,
-                on_generation=lambda new: self._record(claim, settings, new, job.beat),
+                on_generation=lambda new: self._record(claim, settings, new, job.beat, metered),
             )
         assert final.best is not None  # evolve ran at least one generation
         return self._run(best_map_spec(settings, final.best.genome), job.check)
@@ -296,12 +299,20 @@ class JobWorker:
             return run_analysis(spec, runner)
 
     def _record(
-        self, claim: Claim, settings: EvolutionSettings, state: GAState, beat: Heartbeat
+        self,
+        claim: Claim,
+        settings: EvolutionSettings,
+        state: GAState,
+        beat: Heartbeat,
+        metered: MeteredEvaluator,
     ) -> None:
         if beat.lost.is_set():
             raise LeaseLostError(f"job {claim.job.id}: the heartbeat lost the lease")
         lease = self.settings.lease_seconds
-        cancel = self.store.record_generation(claim, settings, state, lease)
+        seconds, lanes = metered.take()  # the generation's evaluation: wall time, kernel lanes
+        cancel = self.store.record_generation(
+            claim, settings, state, lease, seconds=seconds, lanes=lanes
+        )
         log.info("job %s: generation %d/%d recorded", claim.job.id, state.generation,
                  settings.generations)  # fmt: skip
         if state.generation >= settings.generations:

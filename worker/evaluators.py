@@ -11,13 +11,15 @@ computed from the concatenated outcome by ``sim.assemble`` in the same way every
   stops within seconds even when one generation takes long);
 - :class:`RayEvaluator` runs them as Ray tasks in balanced strided chunks
   (:class:`worker.runners.RayRunner`) on whatever cluster ``ray.init`` finds;
-- :class:`CachingEvaluator` wraps either and evaluates each distinct genome once per run.
+- :class:`CachingEvaluator` wraps either and evaluates each distinct genome once per run;
+- :class:`MeteredEvaluator` wraps any of them and measures what it did: wall time and lanes.
 
 Ray is imported only when a :class:`RayEvaluator` is made.
 """
 
 from __future__ import annotations
 
+import time
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
@@ -115,6 +117,41 @@ class CachingEvaluator:
         return Fitness(
             values[:, 0], values[:, 1], values[:, 2 : 2 + terrains], values[:, 2 + terrains :]
         )
+
+
+class MeteredEvaluator:
+    """Wraps an evaluator and measures its work since the last :meth:`take`: the wall time of
+    its ``evaluate`` calls (seconds) and the lanes the kernel ran for them.
+
+    Lanes are genomes evaluated × the terrains × the grid's starts (``sim.lane_count``), the
+    genomes evaluated being the cache misses of a :class:`CachingEvaluator` (its hits cost no
+    lane), all of them for any other evaluator. A generation's figures are one :meth:`take`
+    after its ``evaluate`` (:func:`worker.ga.evolve` calls it once per generation): its first
+    generation runs population × terrains × starts lanes, a later one only its new genomes'.
+    """
+
+    def __init__(self, inner: Evaluator, grid: sim.Grid, terrains: tuple[float, ...]) -> None:
+        self.inner = inner
+        self.grid = grid
+        self.terrains = terrains
+        self.seconds = 0.0
+        self.lanes = 0
+
+    def evaluate(self, genomes: np.ndarray) -> Fitness:
+        cached = self.inner if isinstance(self.inner, CachingEvaluator) else None
+        before = 0 if cached is None else cached.misses
+        start = time.perf_counter()
+        fitness = self.inner.evaluate(genomes)
+        self.seconds += time.perf_counter() - start
+        new = len(genomes) if cached is None else cached.misses - before
+        self.lanes += sim.lane_count(new, self.grid, self.terrains)
+        return fitness
+
+    def take(self) -> tuple[float, int]:
+        """The seconds and lanes since the last take (then zero again)."""
+        taken = (self.seconds, self.lanes)
+        self.seconds, self.lanes = 0.0, 0
+        return taken
 
 
 class RayEvaluator(RayRunner):

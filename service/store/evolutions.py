@@ -110,12 +110,20 @@ class EvolutionsMixin(StoreBase):
     """What a worker writes while it evolves a claimed job."""
 
     def record_generation(
-        self, claim: Claim, settings: EvolutionSettings, state: GAState, lease_seconds: float
+        self,
+        claim: Claim,
+        settings: EvolutionSettings,
+        state: GAState,
+        lease_seconds: float,
+        *,
+        seconds: float | None = None,
+        lanes: int | None = None,
     ) -> bool:
         """Store the generation ``state`` just evaluated — its statistics, checkpoint and
-        genomes — in one transaction, and extend the lease. Returns whether cancellation was
-        requested. Raises :class:`LeaseLostError` when the claim is not current or the state does
-        not follow the job's last recorded generation.
+        genomes, with its wall time (``seconds``) and the lanes it evaluated (``lanes``) as the
+        worker measured them (None: not measured) — in one transaction, and extend the lease.
+        Returns whether cancellation was requested. Raises :class:`LeaseLostError` when the
+        claim is not current or the state does not follow the job's last recorded generation.
         """
         if state.best is None or state.fitness is None or state.evaluated is None:
             raise ValueError("the state has no evaluated generation")
@@ -150,7 +158,12 @@ class EvolutionsMixin(StoreBase):
                 raise lost  # (the transaction is rolled back: the lease is not extended)
             tx.add(
                 GenerationRow(
-                    job_id=claim.job.id, attempt=claim.attempt, created_at=now, **stats.to_dict()
+                    job_id=claim.job.id,
+                    attempt=claim.attempt,
+                    created_at=now,
+                    seconds=seconds,
+                    lanes=lanes,
+                    **stats.to_dict(),
                 )
             )
             tx.merge(
