@@ -4,6 +4,8 @@ At start-up the store is opened on ``settings.url``, whose schema must be at thi
 revision (``slipevo db upgrade``; :class:`service.db.SchemaVersionError` otherwise).
 Errors are answered as the schema documents them (:mod:`service.api.errors`): bad input 422
 (never echoed), a body over ``SLIPEVO_MAX_BODY_BYTES`` 413, unknown job 404, finished job 409.
+``GET /metrics`` (:mod:`service.api.metrics`) serves the app's own Prometheus registry
+(:class:`service.metrics.Metrics`), whose request histogram every request passes through.
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ from service.api import (
     genomes,
     health,
     jobs,
+    metrics,
     plots,
     studies,
     summaries,
@@ -28,6 +31,7 @@ from service.api.dashboard import include_dashboard
 from service.api.deps import TokenDep
 from service.api.health import WorkerProbe
 from service.api.polling import Renderings, SharedReads
+from service.metrics import Metrics, RequestMetrics
 from service.queue import RetryStrategy
 from service.schemas.common import responses
 from service.settings import ServiceSettings
@@ -66,6 +70,7 @@ def create_app(
     app.state.embedded_worker = embedded_worker
     app.state.renderings = Renderings()
     app.state.shared_reads = SharedReads()
+    app.state.metrics = Metrics(lambda: app.state.store, settings.metrics_cache_seconds)
     v1 = APIRouter(prefix=API_PREFIX, dependencies=[TokenDep], responses=responses(401))
     v1.include_router(jobs.router)
     v1.include_router(plots.router)
@@ -76,6 +81,8 @@ def create_app(
     v1.include_router(defaults.router)
     app.include_router(v1)
     app.include_router(health.router)
+    metrics.include_metrics(app, settings)
     include_dashboard(app)
     errors.install(app, settings.max_body_bytes)
+    app.add_middleware(RequestMetrics, histogram=app.state.metrics.requests)  # outermost
     return app

@@ -49,6 +49,9 @@ class ServiceSettings(BaseSettings):
     :data:`MAX_WORKER_CONCURRENCY`), each with its own claim, heartbeat and cancel check, all
     on the process's one Ray connection or its local threads (kernel calls of local jobs take
     turns; one job's Python work runs beside another's kernel call).
+    metrics_open: ``GET /metrics`` answers without the API token (for a Prometheus on a private
+    network); metrics_cache_seconds: how long the API keeps the database's figures of
+    ``/metrics`` before it reads them again (0: every scrape reads them).
     """
 
     model_config = SettingsConfigDict(env_prefix="SLIPEVO_", extra="ignore")
@@ -70,6 +73,8 @@ class ServiceSettings(BaseSettings):
     max_body_bytes: int = Field(default=65_536, ge=1024)
     worker_nice: int = Field(default=19, ge=0, le=19)
     worker_concurrency: int = Field(default=WORKER_CONCURRENCY, ge=1, le=MAX_WORKER_CONCURRENCY)
+    metrics_open: bool = False
+    metrics_cache_seconds: float = Field(default=5.0, ge=0)
 
     @field_validator("api_token")
     @classmethod

@@ -7,7 +7,8 @@ only the ``jobs`` table and reach a job kind's own table through its handler. Th
 generation) and :mod:`~service.store.analyses` and registered here, in :data:`KINDS`.
 :mod:`~service.store.results` reads what evolutions recorded (checkpoints, generations,
 genomes); :mod:`~service.store.studies` creates studies with their jobs and reads them (the
-queue knows nothing of studies). All on :mod:`~service.store.base` (errors, sessions) and
+queue knows nothing of studies); :mod:`~service.store.metrics` counts what ``GET /metrics``
+shows. All on :mod:`~service.store.base` (errors, sessions) and
 :mod:`~service.store.convert` (rows → records).
 
 Every method is one transaction. Writes on SQLite begin with ``BEGIN IMMEDIATE`` (see
@@ -46,6 +47,7 @@ from service.store.evolutions import EvolutionsMixin
 from service.store.jobs import JobsMixin
 from service.store.kinds import Kinds
 from service.store.leases import LeasesMixin
+from service.store.metrics import MetricsMixin
 from service.store.results import ResultsMixin
 from service.store.studies import StudiesMixin, StudyJob
 
@@ -69,7 +71,7 @@ __all__ = [
 KINDS = Kinds(evolutions.KIND, *analyses.KINDS)
 
 
-class Store(JobsMixin, LeasesMixin, EvolutionsMixin, ResultsMixin, StudiesMixin):
+class Store(JobsMixin, LeasesMixin, EvolutionsMixin, ResultsMixin, StudiesMixin, MetricsMixin):
     """Jobs, their attempts, generations, checkpoints and genomes, and studies (sets of jobs),
     in one database."""
 
