@@ -5,7 +5,7 @@
 #   POSTGRES_PASSWORD  the database's password
 #   RAY_AUTH_TOKEN     the token that every Ray node and driver of the cluster shares
 # The API is published on port 8000; Ray's ports (GCS, dashboard, client) stay inside the
-# project's network. Valid for Compose v2 (`docker compose`) and v1 (`docker-compose` >= 1.27).
+# project's network. The profile `metrics` adds Prometheus (its UI on the host's 127.0.0.1:9090). Valid for Compose v2 (`docker compose`) and v1 (`docker-compose` >= 1.27).
 
 # slipevo's image: built once (by ray-head), run by ray-head, ray-worker, api and jobworker.
 x-slipevo: &slipevo
@@ -104,5 +104,35 @@ services:
       api:
         condition: service_healthy
 
+  # Optional: `docker compose --profile metrics up -d` adds Prometheus (README, "Operations"),
+  # scraping the API's /metrics with the API token (deploy/prometheus.yml); its web UI is
+  # published on the Docker host's loopback only (it has no login of its own).
+  prometheus:
+    image: prom/prometheus:v3.5.0
+    profiles: [metrics]
+    restart: unless-stopped
+    # Prometheus reads a bearer token from a file: written from the environment into a tmpfs
+    # (memory only, never a layer or a volume), readable by Prometheus's user alone.
+    entrypoint:
+      - sh
+      - -c
+      - >-
+        umask 077 && printf %s "$$SLIPEVO_API_TOKEN" > /run/slipevo/api-token
+        && exec /bin/prometheus --config.file=/etc/prometheus/prometheus.yml
+        --storage.tsdb.path=/prometheus
+    environment:
+      SLIPEVO_API_TOKEN: ${SLIPEVO_API_TOKEN:?set SLIPEVO_API_TOKEN in .env (README, Deploy)}
+    tmpfs:
+      - /run/slipevo
+    volumes:
+      - ./deploy/prometheus.yml:/etc/prometheus/prometheus.yml:ro
+      - prometheus:/prometheus
+    ports:
+      - "127.0.0.1:9090:9090"
+    depends_on:
+      api:
+        condition: service_healthy
+
 volumes:
   pgdata:
+  prometheus:

@@ -54,3 +54,9 @@ services:
       SLIPEVO_LEASE_SECONDS: "10"
       SLIPEVO_HEARTBEAT_SECONDS: "1"
       SLIPEVO_POLL_SECONDS: "0.5"
+
+  prometheus:  # (profile metrics: not started by the tests; its image is not built here)
+    network_mode: service:netns
+    volumes:
+      - ./tests/deploy/hosts:/etc/hosts:ro
+    ports: !reset []

@@ -4,8 +4,11 @@ Docker engine (test_compose_stack.py runs them).
 Every service's command names a real executable and real subcommands and options (per
 ``--help``), every build context and Dockerfile exists, every ``SLIPEVO_*`` variable is a field
 of :class:`service.settings.ServiceSettings`, the dependencies wait for health checks, the
-secrets have no defaults, nothing but the API is published, the override changes commands only
-in address and port options, and both Compose v2 and v1 accept the file.
+secrets have no defaults, nothing but the API is published (and the optional Prometheus on the
+host's loopback), the override changes commands only in address and port options, and both
+Compose v2 and v1 accept the file. The Prometheus service of the profile ``metrics`` scrapes the
+API's ``/metrics`` with the API token as deploy/prometheus.yml says (and Prometheus's own
+``promtool`` accepts that file, where it is installed).
 """
 
 from __future__ import annotations
@@ -24,9 +27,11 @@ import yaml
 from deploy_helpers import compose_v2_binary
 from sqlalchemy import make_url
 
+from service.api.metrics import PATH as METRICS_PATH
 from service.settings import ServiceSettings
 
 ROOT = Path(__file__).resolve().parents[2]
+PROMETHEUS_CONFIG = ROOT / "deploy" / "prometheus.yml"
 BIN = ROOT / ".venv" / "bin"
 OVERRIDE = Path(__file__).resolve().parent / "compose.netns.yml"
 #: Environment variables the services read besides slipevo's SLIPEVO_* settings.
@@ -88,8 +93,10 @@ def split_options(words: list[str]) -> tuple[list[str], list[str]]:
 
 
 def test_the_file_parses_and_has_the_services(compose: dict[str, Any]) -> None:
-    assert set(services(compose)) == {"postgres", "ray-head", "ray-worker", "api", "jobworker"}
-    assert "pgdata" in compose["volumes"]
+    assert set(services(compose)) == {
+        "postgres", "ray-head", "ray-worker", "api", "jobworker", "prometheus"
+    }  # fmt: skip
+    assert {"pgdata", "prometheus"} <= set(compose["volumes"])
     postgres = services(compose)["postgres"]
     assert "pgdata:/var/lib/postgresql/data" in postgres["volumes"]
     assert "pg_isready" in " ".join(postgres["healthcheck"]["test"])
@@ -190,7 +197,10 @@ def test_the_secrets_come_from_the_user(compose: dict[str, Any]) -> None:
 
 def test_only_the_api_is_published(compose: dict[str, Any]) -> None:
     published = {n: s["ports"] for n, s in services(compose).items() if s.get("ports")}
-    assert published == {"api": ["8000:8000"]}  # not Ray's GCS, dashboard or client port
+    assert published == {  # not Ray's GCS, dashboard or client port
+        "api": ["8000:8000"],
+        "prometheus": ["127.0.0.1:9090:9090"],  # its UI has no login: the host's loopback only
+    }
     assert not any("expose" in s for s in services(compose).values())
 
 
@@ -221,6 +231,53 @@ def test_the_override_changes_only_addresses_and_ports(compose: dict[str, Any]) 
             removed = [w.split("=")[0] for w in theirs if w not in mine]
             assert set(added + removed) <= ADDRESS_OPTIONS, (name, added, removed)
     assert override["api"]["ports"] is None  # !reset: nothing published from the namespace
+
+
+def test_the_prometheus_profile_scrapes_the_api_with_the_token(compose: dict[str, Any]) -> None:
+    """Only in the profile ``metrics``; its configuration (mounted where its command reads it)
+    scrapes the API's port and metrics path with a bearer token from a file that its start
+    writes from SLIPEVO_API_TOKEN into a tmpfs."""
+    all_services = services(compose)
+    assert {n: s["profiles"] for n, s in all_services.items() if "profiles" in s} == {
+        "prometheus": ["metrics"]
+    }
+    prometheus = all_services["prometheus"]
+    assert prometheus["image"].startswith("prom/prometheus:v")
+    assert prometheus["depends_on"] == {"api": {"condition": "service_healthy"}}
+    shell, option, script = prometheus["entrypoint"]
+    assert (shell, option) == ("sh", "-c")
+    steps = [shlex.split(step) for step in script.split("&&")]
+    assert steps[0] == ["umask", "077"]
+    write, start = steps[1], steps[2]
+    assert write[:3] == ["printf", "%s", "$$SLIPEVO_API_TOKEN"] and write[3] == ">"
+    token_file = write[4]
+    assert start[:2] == ["exec", "/bin/prometheus"]
+    config_path = next(w.split("=", 1)[1] for w in start if w.startswith("--config.file="))
+    assert f"./deploy/prometheus.yml:{config_path}:ro" in prometheus["volumes"]
+    assert str(Path(token_file).parent) in prometheus["tmpfs"]
+    assert prometheus["environment"]["SLIPEVO_API_TOKEN"].startswith("${SLIPEVO_API_TOKEN:?")
+
+    config = load(PROMETHEUS_CONFIG)
+    (scrape,) = config["scrape_configs"]
+    assert scrape["metrics_path"] == METRICS_PATH
+    assert scrape["authorization"] == {"type": "Bearer", "credentials_file": token_file}
+    api_command = commands(all_services["api"])[-1]
+    port = api_command[api_command.index("--port") + 1]
+    assert scrape["static_configs"] == [{"targets": [f"api:{port}"]}]
+
+
+def test_promtool_accepts_the_prometheus_configuration(tmp_path: Path) -> None:
+    promtool = shutil.which("promtool")
+    if promtool is None:
+        pytest.skip("promtool (Debian's prometheus) is not installed")
+    config = load(PROMETHEUS_CONFIG)
+    token = tmp_path / "api-token"  # the file the service writes at start
+    token.write_text("secret")
+    config["scrape_configs"][0]["authorization"]["credentials_file"] = str(token)
+    local = tmp_path / "prometheus.yml"
+    local.write_text(yaml.safe_dump(config))
+    result = subprocess.run([promtool, "check", "config", str(local)], capture_output=True, text=True)
+    assert result.returncode == 0, result.stdout + result.stderr
 
 
 def compose_config(program: list[str], *files: Path) -> subprocess.CompletedProcess[str]:

@@ -87,6 +87,7 @@ def test_openapi_lists_every_endpoint(client: TestClient) -> None:
         "/v1/genomes",
         "/v1/defaults",
         "/healthz",
+        "/metrics",
     }
     status_enum = client.get("/openapi.json").json()["components"]["schemas"]["JobStatus"]
     assert status_enum["enum"] == ["queued", "running", "succeeded", "failed", "cancelled"]
