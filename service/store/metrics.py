@@ -11,7 +11,9 @@ process answers, however many workers wrote them:
   (``lanes / seconds``, over the generations that ran lanes): one query of cumulative bucket
   counts (``seconds <= bound`` summed per bound), their count and sum; rows from before
   revision 0006 (NULL) are not in them;
-- the workers alive, by the registry's own definition (:meth:`list_workers`).
+- the workers alive, by the registry's own definition (:meth:`list_workers`, its
+  :func:`~service.store.workers.worker_of`: not stopped, heard from within its lease, on the
+  database's clock), a transaction of its own.
 """
 
 from __future__ import annotations
@@ -23,9 +25,9 @@ from typing import Any
 from sqlalchemy import ColumnElement, Float, and_, case, cast, func, select
 from sqlalchemy.orm import Session
 
-from service.choices import JobStatus
+from service.choices import JobStatus, Liveness
 from service.models import AttemptRow, GenerationRow, JobRow
-from service.store.base import StoreBase
+from service.store.workers import WorkersMixin
 
 
 @dataclass(frozen=True)
@@ -59,22 +61,24 @@ class MetricsSnapshot:
     workers_alive: int
 
 
-class MetricsMixin(StoreBase):
-    """The figures of ``GET /metrics``."""
+class MetricsMixin(WorkersMixin):
+    """The figures of ``GET /metrics`` (the workers' from the registry it extends)."""
 
     def metrics_snapshot(
         self, seconds_bounds: Sequence[float], rate_bounds: Sequence[float]
     ) -> MetricsSnapshot:
         """The jobs and generations as of now (two queries, one transaction) and the workers
-        alive; the histograms in buckets up to ``seconds_bounds`` (seconds) and ``rate_bounds``
-        (lanes per second), each increasing."""
+        alive (the registry's read); the histograms in buckets up to ``seconds_bounds``
+        (seconds) and ``rate_bounds`` (lanes per second), each increasing."""
         with self._reading() as tx:
             kinds = _kind_counts(tx, list(self.kinds))
             seconds, rate = _generation_histograms(tx, tuple(seconds_bounds), tuple(rate_bounds))
         return MetricsSnapshot(kinds, seconds, rate, self._workers_alive())
 
     def _workers_alive(self) -> int:
-        return 0
+        """The registry's workers alive now, by its own definition (:func:`worker_of`)."""
+        listed = self.list_workers(gone_within_seconds=0)
+        return sum(1 for worker in listed if worker.state == Liveness.ALIVE)
 
 
 def _kind_counts(tx: Session, names: list[str]) -> dict[str, KindCounts]:

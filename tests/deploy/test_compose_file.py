@@ -276,7 +276,9 @@ def test_promtool_accepts_the_prometheus_configuration(tmp_path: Path) -> None:
     config["scrape_configs"][0]["authorization"]["credentials_file"] = str(token)
     local = tmp_path / "prometheus.yml"
     local.write_text(yaml.safe_dump(config))
-    result = subprocess.run([promtool, "check", "config", str(local)], capture_output=True, text=True)
+    result = subprocess.run(
+        [promtool, "check", "config", str(local)], capture_output=True, text=True
+    )
     assert result.returncode == 0, result.stdout + result.stderr
 
 

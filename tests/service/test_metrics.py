@@ -3,8 +3,9 @@ succeed, one succeeds on its second attempt, one fails both, one is cancelled, a
 waits) every job, attempt and generation figure the endpoint shows is the one plain SQL counts;
 the generations record their wall time and the lanes the kernel ran (the first generation:
 population × starts, a later one only its new genomes'); the request histogram is labelled by
-route template; the token guards it unless SLIPEVO_METRICS_OPEN; the figures are cached for
-SLIPEVO_METRICS_CACHE_SECONDS (SQLite and PostgreSQL)."""
+route template; the workers alive are the registry's; the token guards it unless
+SLIPEVO_METRICS_OPEN; the figures are cached for SLIPEVO_METRICS_CACHE_SECONDS (SQLite and
+PostgreSQL)."""
 
 from __future__ import annotations
 
@@ -55,6 +56,19 @@ MAP = {"kind": "stability_map", "genome": [0, 1, 0, 0.93, 0.4, 0, 1, 1, 0.04, 0.
 FLAKY, DOOMED = 13, 14
 
 Samples = dict[tuple[str, frozenset[tuple[str, str]]], float]
+
+#: The independent counts, in plain SQL.
+JOBS = "SELECT kind, status, count(*) FROM jobs GROUP BY kind, status"
+ATTEMPTS = "SELECT j.kind, count(*) FROM attempts a JOIN jobs j ON j.id = a.job_id GROUP BY j.kind"
+RETRIES = (
+    "SELECT j.kind, count(*) FROM attempts a JOIN jobs j ON j.id = a.job_id"
+    " WHERE a.number > 1 GROUP BY j.kind"
+)
+#: Each generation's time and lanes, with the genomes it was the first of its job to evaluate.
+GENERATIONS = (
+    "SELECT g.job_id, g.generation, g.seconds, g.lanes, (SELECT count(*) FROM genomes n"
+    " WHERE n.job_id = g.job_id AND n.generation = g.generation) FROM generations g"
+)
 
 
 def job(seed: int) -> dict[str, Any]:
@@ -124,8 +138,8 @@ def post(client: TestClient, path: str, body: dict[str, Any]) -> str:
 def run_sequence(client: TestClient, database_url: str) -> dict[str, str]:
     """The known sequence (see the module), the jobs run by a worker with a store of its own;
     the job ids by role."""
-    ids = {name: post(client, "/v1/jobs", job(seed)) for name, seed in
-           (("ok", 11), ("also_ok", 12), ("flaky", FLAKY), ("doomed", DOOMED), ("cancelled", 15))}  # fmt: skip
+    seeds = {"ok": 11, "also_ok": 12, "flaky": FLAKY, "doomed": DOOMED, "cancelled": 15}
+    ids = {name: post(client, "/v1/jobs", job(seed)) for name, seed in seeds.items()}
     assert client.post(f"/v1/jobs/{ids['cancelled']}/cancel", headers=AUTH).status_code == 200
     settings = settings_for(database_url)
     store = Store.open(settings.url, retry=RetryStrategy(settings.max_attempts, 0.0))
@@ -153,8 +167,7 @@ def test_the_figures_are_the_databases(client: TestClient, database_url: str) ->
     kinds = {kind for (name, labels), _ in samples.items() if name == "slipevo_jobs"
              for key, kind in labels if key == "kind"}  # fmt: skip
     assert {"evolution", "stability_map"} <= kinds
-    counted = {(k, s): n for k, s, n in rows(database_url, "SELECT kind, status, count(*) "
-                                             "FROM jobs GROUP BY kind, status")}  # fmt: skip
+    counted = {(k, s): n for k, s, n in rows(database_url, JOBS)}
     for kind in kinds:
         for status in ("queued", "running", "succeeded", "failed", "cancelled"):
             shown = value(samples, "slipevo_jobs", status=status, kind=kind)
@@ -162,10 +175,8 @@ def test_the_figures_are_the_databases(client: TestClient, database_url: str) ->
     assert counted == {("evolution", "succeeded"): 3, ("evolution", "failed"): 1,
                        ("evolution", "cancelled"): 1, ("stability_map", "queued"): 1}  # fmt: skip
 
-    attempts = dict(rows(database_url, "SELECT j.kind, count(*) FROM attempts a "
-                         "JOIN jobs j ON j.id = a.job_id GROUP BY j.kind"))  # fmt: skip
-    retried = dict(rows(database_url, "SELECT j.kind, count(*) FROM attempts a "
-                        "JOIN jobs j ON j.id = a.job_id WHERE a.number > 1 GROUP BY j.kind"))  # fmt: skip
+    attempts = dict(rows(database_url, ATTEMPTS))
+    retried = dict(rows(database_url, RETRIES))
     assert attempts == {"evolution": 6} and retried == {"evolution": 2}  # 1+1+2+2; two retries
     for kind in kinds:
         labels = {"kind": kind}
@@ -176,9 +187,7 @@ def test_the_figures_are_the_databases(client: TestClient, database_url: str) ->
             assert shown == counted.get((kind, status), 0), (kind, status)
 
 
-def test_the_generation_histograms_are_the_databases(
-    client: TestClient, database_url: str
-) -> None:
+def test_the_generation_histograms_are_the_databases(client: TestClient, database_url: str) -> None:
     run_sequence(client, database_url)
     samples = scrape(client)
     timings = rows(database_url, "SELECT seconds, lanes FROM generations")
@@ -207,9 +216,7 @@ def test_each_generation_records_its_time_and_the_lanes_the_kernel_ran(
     the first generation that evaluated it), its elites and duplicates coming from the cache."""
     ids = run_sequence(client, database_url)
     done = [ids["ok"], ids["also_ok"], ids["flaky"]]
-    recorded = rows(database_url, "SELECT g.job_id, g.generation, g.seconds, g.lanes, "
-                    "(SELECT count(*) FROM genomes n WHERE n.job_id = g.job_id "
-                    "AND n.generation = g.generation) FROM generations g")  # fmt: skip
+    recorded = rows(database_url, GENERATIONS)
     assert sorted((job_id, generation) for job_id, generation, *_ in recorded) == sorted(
         (job_id, generation) for job_id in done for generation in (0, 1)
     )
@@ -271,6 +278,20 @@ def test_the_figures_are_cached_for_the_setting(database_url: str) -> None:
         time.sleep(0.6)
         assert queued(client) == 1
         # each app has its own registry: the other's requests are not in this one's
-        posts = ("slipevo_http_request_duration_seconds_count",
-                 frozenset({"method": "POST", "route": "/v1/jobs", "status": "201"}.items()))  # fmt: skip
+        count = "slipevo_http_request_duration_seconds_count"
+        posts = (count, frozenset({"method": "POST", "route": "/v1/jobs", "status": "201"}.items()))
         assert posts not in scrape(client) and scrape(other)[posts] == 1
+
+
+def test_the_workers_alive_are_the_registrys(client: TestClient, database_url: str) -> None:
+    """Two registered with a long lease, one of them stopped since, one whose lease ran out."""
+    store: Store = client.app.state.store  # type: ignore[attr-defined]
+    register = {"host": "h", "pid": 1, "version": "0", "concurrency": 1, "workers": "local"}
+    assert value(scrape(client), "slipevo_workers_alive") == 0
+    for worker_id, lease in (("up", 3600.0), ("stopped", 3600.0), ("silent", 0.001)):
+        store.register_worker(worker_id, lease_seconds=lease, **register)
+    assert store.beat_worker("stopped", jobs=[], jobs_finished=0, jobs_failed=0, stopped=True)
+    time.sleep(0.05)
+    assert value(scrape(client), "slipevo_workers_alive") == 1
+    (listed,) = rows(database_url, "SELECT count(*) FROM workers WHERE stopped_at IS NULL")
+    assert listed[0] == 2  # "silent" has not stopped: gone by its lease alone
