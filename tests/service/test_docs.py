@@ -52,7 +52,9 @@ def test_the_readmes_table_of_variables_has_the_settings_defaults() -> None:
             assert field.default is None, name
         elif cell.startswith("`"):
             value = cell.strip("`")
-            if isinstance(field.default, int | float):
+            if isinstance(field.default, bool):  # as the variable is written: true, false
+                assert value == str(field.default).lower(), (name, value, field.default)
+            elif isinstance(field.default, int | float):
                 assert number(value) == field.default, (name, value, field.default)
             else:
                 assert value == str(field.default), (name, value, field.default)
