@@ -14,7 +14,10 @@ API there, as it would be on the Docker host. In order:
    settings finds, to the last digit;
 4. Ray's state API (``ray list tasks`` in the job worker's container) shows the chunk tasks ran
    on both original Ray worker containers, and only on Ray worker containers;
-5. ``docker compose down`` keeps the database volume, ``down -v`` leaves no container, network
+5. ``/metrics``, scraped from inside the stack (curl in the job worker's container, to the API
+   by its service name), refuses a request without the token and shows the job: succeeded after
+   two attempts (one a retry), each of its generations timed, a job worker alive;
+6. ``docker compose down`` keeps the database volume, ``down -v`` leaves no container, network
    or volume of the project behind.
 """
 
@@ -42,6 +45,7 @@ from deploy_helpers import (
     run,
     same_best,
 )
+from prometheus_client.parser import text_string_to_metric_families
 from subprocesses import wait_for
 
 # A cold first run builds the images in the fixtures (debootstrap, apt, pip): minutes.
@@ -138,16 +142,40 @@ def node_id(container: str) -> str:
     return ids.pop()
 
 
-def job_status(stack: Stack, job_id: str) -> dict[str, Any]:
-    """The job as ``slipevo status --json`` prints it (the host's CLI, in the namespace)."""
+def api_token(stack: Stack) -> str:
+    """The API token the README's first commands wrote into `.env`."""
     token = re.search(r"^SLIPEVO_API_TOKEN=(\S+)$", (stack.folder / ".env").read_text(), re.M)
     assert token
+    return token.group(1)
+
+
+def job_status(stack: Stack, job_id: str) -> dict[str, Any]:
+    """The job as ``slipevo status --json`` prints it (the host's CLI, in the namespace)."""
     out = run(
         *stack.in_netns(), ROOT / ".venv" / "bin" / "slipevo", "status", job_id, "--json",
-        "--url", "http://localhost:8000", "--token", token.group(1),
+        "--url", "http://localhost:8000", "--token", api_token(stack),
     )  # fmt: skip
     status: dict[str, Any] = json.loads(out.stdout)
     return status
+
+
+def scrape(stack: Stack, *headers: str) -> str:
+    """``curl`` of the API's /metrics from the job worker's container (``-H`` each header): the
+    body, or the status code when it is not a 200."""
+    options = [word for header in headers for word in ("-H", header)]
+    return stack.compose(
+        "exec", "-T", "jobworker", "curl", "-sS", *options, "-w", "\n%{http_code}",
+        "http://api:8000/metrics",
+    )  # fmt: skip
+
+
+def metric_samples(text: str) -> dict[tuple[str, frozenset[tuple[str, str]]], float]:
+    """Every sample of a Prometheus text exposition, by name and labels."""
+    return {
+        (sample.name, frozenset(sample.labels.items())): sample.value
+        for family in text_string_to_metric_families(text)
+        for sample in family.samples
+    }
 
 
 def test_the_compose_stack_runs_resumes_and_goes_away(stack: Stack, tmp_path: Path) -> None:
@@ -186,6 +214,20 @@ def test_the_compose_stack_runs_resumes_and_goes_away(stack: Stack, tmp_path: Pa
         assert first["outcome"] == "lease_expired" and second["outcome"] == "succeeded"
         assert second["worker_id"] != first["worker_id"]
         assert 2 <= second["start_generation"] < done["progress"]["total"]  # from its checkpoint
+
+        # /metrics from inside the stack: the token is needed; the job's figures are the DB's.
+        assert scrape(stack).rsplit("\n", 1)[-1] == "401"
+        body, code = scrape(stack, f"Authorization: Bearer {api_token(stack)}").rsplit("\n", 1)
+        assert code == "200", body
+        samples = metric_samples(body)
+        evolution = frozenset({("kind", "evolution")})
+        assert samples[("slipevo_jobs", evolution | {("status", "succeeded")})] == 1
+        assert samples[("slipevo_jobs_started_total", evolution)] == 2  # killed, then resumed
+        assert samples[("slipevo_jobs_retried_total", evolution)] == 1
+        generations = samples[("slipevo_generation_seconds_count", frozenset())]
+        assert generations == done["progress"]["total"]  # each generation recorded once, timed
+        assert samples[("slipevo_generation_lanes_per_second_count", frozenset())] == generations
+        assert samples[("slipevo_workers_alive", frozenset())] >= 1  # the restarted job worker
 
         # The same best rule set as an uninterrupted local run of the same settings.
         assert job_id in shell.run(readme(".venv/bin/slipevo jobs"))
