@@ -1,13 +1,21 @@
 """The in-process evaluator, the cache and lane chunking (worker.runners): all bit-identical to
-sim.evaluate."""
+sim.evaluate; the meter counts the lanes the kernel was given."""
 
 from __future__ import annotations
+
+import time
 
 import numpy as np
 import pytest
 
 import sim
-from worker.evaluators import CachingEvaluator, Evaluator, LocalEvaluator, fitness_of
+from worker.evaluators import (
+    CachingEvaluator,
+    Evaluator,
+    LocalEvaluator,
+    MeteredEvaluator,
+    fitness_of,
+)
 from worker.fitness import Fitness
 from worker.runners import chunk_count, evaluate_chunk, interleave_outcomes
 
@@ -115,3 +123,33 @@ def test_empty_input(small_grid: sim.Grid) -> None:
     empty = np.empty((0, 10))
     assert len(LocalEvaluator(problem, small_grid).evaluate(empty)) == 0
     assert len(CachingEvaluator(LocalEvaluator(problem, small_grid)).evaluate(empty)) == 0
+
+
+def test_the_meter_counts_the_lanes_the_kernel_was_given(
+    genomes: np.ndarray, small_grid: sim.Grid
+) -> None:
+    """Behind a cache: the genomes it passed on (the misses) × starts × terrains; without one:
+    every genome's. The seconds are the calls' wall time; a take starts the count again."""
+    problem = sim.make_problem("online", scenario=sim.Scenario(t_max=5.0))
+    terrains = problem.scenario.terrains
+    counting = CountingEvaluator(LocalEvaluator(problem, small_grid))
+    metered = MeteredEvaluator(CachingEvaluator(counting), small_grid, terrains)
+    fresh = genomes.copy()
+    fresh[:, 3] = 0.5
+    for batch, new in (
+        (genomes, 7),
+        (genomes[[4, 0, 4]], 0),
+        (np.concatenate([genomes, fresh[:2]]), 2),
+    ):
+        calls = len(counting.calls)
+        start = time.perf_counter()
+        metered.evaluate(batch)
+        elapsed = time.perf_counter() - start
+        seconds, lanes = metered.take()
+        given = sum(len(call) for call in counting.calls[calls:])
+        assert given == new and lanes == given * small_grid.size * len(terrains)
+        assert 0 < seconds <= elapsed
+    assert metered.take() == (0.0, 0)
+    plain = MeteredEvaluator(LocalEvaluator(problem, small_grid), small_grid, terrains)
+    plain.evaluate(genomes[[4, 0, 4]])
+    assert plain.take()[1] == 3 * small_grid.size * len(terrains)
