@@ -16,9 +16,9 @@ From the database (:meth:`service.store.Store.metrics_snapshot`, read at most ev
 In this process: ``slipevo_http_request_duration_seconds{method,route,status}`` (histogram),
 every HTTP request's time to its last byte (:class:`RequestMetrics`), ``route`` being the
 template of the route that answered (``/v1/jobs/{job_id}``, :class:`RouteTemplates`;
-``unmatched`` when none did) and
-``method`` one of :data:`METHODS` (``other`` otherwise), so that no label takes unbounded values;
-and prometheus-client's process and platform collectors (``process_*``, ``python_info``).
+``unmatched`` when none did) and ``method`` one of :data:`METHODS` (``other`` otherwise), so
+that no label takes unbounded values; and prometheus-client's process and platform collectors
+(``process_*``, ``python_info``).
 """
 
 from __future__ import annotations
