@@ -20,6 +20,7 @@ from typing import Any
 import pytest
 from fastapi.testclient import TestClient
 from prometheus_client.parser import text_string_to_metric_families
+from small import small_settings
 from sqlalchemy import create_engine, text
 from subprocesses import upgraded
 
@@ -265,19 +266,28 @@ def test_the_token_guards_it_unless_metrics_are_open(database_url: str) -> None:
 
 
 def test_the_figures_are_cached_for_the_setting(database_url: str) -> None:
+    """A job created just after a scrape shows once the cache is older than the setting; at
+    once in an app whose cache is 0. (The job comes from the store, in milliseconds: the check
+    of the cached figures comes long before the cache expires.)"""
+
     def queued(client: TestClient) -> float:
         return value(scrape(client), "slipevo_jobs", status="queued", kind="evolution")
 
-    cached = create_app(settings_for(database_url, metrics_cache_seconds=0.5))
+    cache = 1.5
+    cached = create_app(settings_for(database_url, metrics_cache_seconds=cache))
     fresh = create_app(settings_for(database_url))
     with TestClient(cached) as client, TestClient(fresh) as other:
-        assert queued(client) == 0
-        post(other, "/v1/jobs", job(31))
-        assert queued(other) == 1  # cache 0: every scrape reads the database
+        before = time.monotonic()
+        assert queued(client) == 0  # the figures are read in this scrape
+        after = time.monotonic()
+        client.app.state.store.create_job(small_settings())  # type: ignore[attr-defined]
         assert queued(client) == 0  # still the cached figures
-        time.sleep(0.6)
+        assert time.monotonic() - before < cache  # (else the line above proved nothing)
+        assert queued(other) == 1  # cache 0: every scrape reads the database
+        time.sleep(max(0.0, after + cache - time.monotonic()) + 0.05)
         assert queued(client) == 1
-        # each app has its own registry: the other's requests are not in this one's
+        # each app has its own registry: one's requests are not in the other's
+        post(other, "/v1/jobs", job(31))
         count = "slipevo_http_request_duration_seconds_count"
         posts = (count, frozenset({"method": "POST", "route": "/v1/jobs", "status": "201"}.items()))
         assert posts not in scrape(client) and scrape(other)[posts] == 1
