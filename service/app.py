@@ -5,6 +5,8 @@ revision (``slipevo db upgrade``; :class:`service.db.SchemaVersionError` otherwi
 Errors are answered as the schema documents them (:mod:`service.api.errors`): bad input 422
 (never echoed), a body over ``SLIPEVO_MAX_BODY_BYTES`` 413, unknown job 404, finished job 409.
 Every answer carries ``X-Request-ID`` (:mod:`service.api.requestid`).
+``GET /metrics`` (:mod:`service.api.metrics`) serves the app's own Prometheus registry
+(:class:`service.metrics.Metrics`), whose request histogram every request passes through.
 """
 
 from __future__ import annotations
@@ -22,15 +24,18 @@ from service.api import (
     health,
     jobs,
     me,
+    metrics,
     plots,
     studies,
     summaries,
+    workers,
 )
 from service.api.dashboard import include_dashboard
 from service.api.deps import TokenDep
 from service.api.health import WorkerProbe
 from service.api.polling import Renderings, SharedReads
 from service.api.requestid import App, declare
+from service.metrics import Metrics, RequestMetrics
 from service.queue import RetryStrategy
 from service.schemas.common import responses
 from service.settings import ServiceSettings
@@ -69,6 +74,7 @@ def create_app(
     app.state.embedded_worker = embedded_worker
     app.state.renderings = Renderings()
     app.state.shared_reads = SharedReads()
+    app.state.metrics = Metrics(lambda: app.state.store, settings.metrics_cache_seconds)
     v1 = APIRouter(prefix=API_PREFIX, dependencies=[TokenDep], responses=responses(401))
     v1.include_router(jobs.router)
     v1.include_router(plots.router)
@@ -78,9 +84,12 @@ def create_app(
     v1.include_router(genomes.router)
     v1.include_router(defaults.router)
     v1.include_router(me.router)
+    v1.include_router(workers.router)
     app.include_router(v1)
     app.include_router(health.router)
+    metrics.include_metrics(app, settings)
     include_dashboard(app)
     errors.install(app, settings.max_body_bytes)
     declare(app)
+    app.add_middleware(RequestMetrics, histogram=app.state.metrics.requests)  # outermost
     return app

@@ -6,7 +6,9 @@ For each claimed evolution the worker
 
 - resumes from the job's last checkpoint (``GAState``) when it has one, so a job re-claimed
   after a crash continues where its last recorded generation left it;
-- records every generation — statistics, checkpoint and genomes — in one transaction
+- records every generation — statistics, checkpoint and genomes, with the wall time of its
+  evaluation and the lanes the kernel ran for it (:class:`worker.evaluators.MeteredEvaluator`:
+  new genomes × terrains × starts, cache hits cost none) — in one transaction
   (:meth:`service.store.Store.record_generation`) from the ``on_generation`` callback;
 - heart-beats from a background thread, so the lease outlives a long generation;
 - stops between generations when cancellation was requested (the job is cancelled) or when
@@ -44,6 +46,10 @@ Whenever the worker looks for work it first gives back to the queue the claims o
 are certainly gone (:mod:`service.identity`: their process on this host has ended, or they held
 this worker's own explicit id before a restart — but for the jobs it runs now) — at once, so a
 restarted worker resumes its jobs within a poll — then the claims whose lease expired.
+
+While :meth:`JobWorker.run` runs, the worker keeps its entry in the workers registry
+(:mod:`service.registry`: the jobs it holds, its counts, its heartbeat); nothing here depends on
+it.
 """
 
 from __future__ import annotations
@@ -61,6 +67,7 @@ import numpy as np
 from service import identity, logs
 from service.jobwatch import Heartbeat, Running, StopRequestedError, Watch
 from service.records import Claim, JobStatus
+from service.registry import Registration
 from service.settings import ServiceSettings
 from service.store import LeaseLostError, Store, utcnow
 from service.store.kinds import Run
@@ -71,7 +78,7 @@ from worker.analyses import (
     analysed_scenario,
     run_analysis,
 )
-from worker.evaluators import Evaluator
+from worker.evaluators import Evaluator, MeteredEvaluator
 from worker.ga import evolve
 from worker.raycluster import ray_started
 from worker.run import Workers, evaluator_for, runner_for
@@ -137,6 +144,10 @@ class JobWorker:
         self._held_lock = threading.Lock()
         #: Set whenever a job's thread ends (a slot is free).
         self._freed = threading.Event()
+        #: This worker's entry in the workers registry (:mod:`service.registry`), while it runs.
+        self.registry = Registration(
+            store, self.worker_id, settings, self.concurrency, self.workers, held=self.held
+        )
 
     def _evaluator(
         self, settings: EvolutionSettings, workers: Workers, check: Check
@@ -160,7 +171,8 @@ class JobWorker:
         log.info("worker %s started (%s, %d at once)", self.worker_id, self.workers,
                  self.concurrency)  # fmt: skip
         shared = self.concurrency > 1
-        with ray_session(self.workers if shared else Workers.LOCAL, self.settings.ray_cpus):
+        ray = ray_session(self.workers if shared else Workers.LOCAL, self.settings.ray_cpus)
+        with ray, self.registry:
             try:
                 self._loop(until_idle)
             except BaseException:
@@ -189,8 +201,12 @@ class JobWorker:
 
     def running(self) -> int:
         """How many jobs this worker runs now."""
+        return len(self.held())
+
+    def held(self) -> list[str]:
+        """The ids of the jobs this worker runs now."""
         with self._held_lock:
-            return len(self._held)
+            return list(self._held)
 
     def _threads(self) -> list[threading.Thread]:
         with self._held_lock:
@@ -224,6 +240,7 @@ class JobWorker:
         with self._held_lock:
             self._held[claim.job.id] = thread
         thread.start()
+        self.registry.changed()
 
     def _slot(self, claim: Claim) -> None:
         try:
@@ -232,6 +249,7 @@ class JobWorker:
             with self._held_lock:
                 self._held.pop(claim.job.id, None)
             self._freed.set()
+            self.registry.changed()
 
     def _report_skew(self, claim: Claim) -> None:
         """Warn when this host's clock is far from the database's (leases do not mind)."""
@@ -265,7 +283,9 @@ class JobWorker:
                 result = RUNS[self.store.kinds.named(job.kind).run](self, running)
             if beat.lost.is_set():
                 raise LeaseLostError(f"job {job.id}: the heartbeat lost the lease")
-            return self.store.finish(claim, result.model_dump(mode="json")).status
+            finished = self.store.finish(claim, result.model_dump(mode="json"))
+            self.registry.job_finished()
+            return finished.status
         except StopRequestedError as stop:
             end = self.store.cancel_running if stop.cancelled else self.store.release
             return end(claim).status
@@ -274,6 +294,7 @@ class JobWorker:
             return None
         except Exception as exc:
             log.exception("job %s: attempt %d failed", job.id, claim.attempt)
+            self.registry.attempt_failed()
             error = "".join(traceback.format_exception_only(exc)).strip()
             try:
                 return self.store.fail(claim, error).status
@@ -287,11 +308,12 @@ class JobWorker:
         state = self.store.latest_checkpoint(claim.job.id)
         log.info("job %s: attempt %d from generation %d", claim.job.id, claim.attempt, _at(state))
         with self.evaluators(settings, self.workers, job.check) as evaluator:
+            metered = MeteredEvaluator(evaluator, settings.grid, settings.scenario.terrains)
             final = evolve(
                 settings,
-                evaluator,
+                metered,
                 state=state,
-                on_generation=lambda new: self._record(claim, settings, new, job.beat),
+                on_generation=lambda new: self._record(claim, settings, new, job.beat, metered),
             )
         assert final.best is not None  # evolve ran at least one generation
         return self._run(best_map_spec(settings, final.best.genome), job.check)
@@ -306,13 +328,21 @@ class JobWorker:
             return run_analysis(spec, runner)
 
     def _record(
-        self, claim: Claim, settings: EvolutionSettings, state: GAState, beat: Heartbeat
+        self,
+        claim: Claim,
+        settings: EvolutionSettings,
+        state: GAState,
+        beat: Heartbeat,
+        metered: MeteredEvaluator,
     ) -> None:
         if beat.lost.is_set():
             raise LeaseLostError(f"job {claim.job.id}: the heartbeat lost the lease")
         lease = self.settings.lease_seconds
+        seconds, lanes = metered.take()  # the generation's evaluation: wall time, kernel lanes
         with logs.bound(generation=state.generation):
-            cancel = self.store.record_generation(claim, settings, state, lease)
+            cancel = self.store.record_generation(
+                claim, settings, state, lease, seconds=seconds, lanes=lanes
+            )
             log.info("job %s: generation %d/%d recorded", claim.job.id, state.generation,
                      settings.generations)  # fmt: skip
         if state.generation >= settings.generations:

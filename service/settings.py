@@ -53,6 +53,9 @@ class ServiceSettings(BaseSettings):
     turns; one job's Python work runs beside another's kernel call).
     log_format: how the API (uvicorn's own loggers too) and the job workers log
     (:mod:`service.logs`): ``plain`` text lines, or ``json``, one JSON object per line.
+    metrics_open: ``GET /metrics`` answers without the API token (for a Prometheus on a private
+    network); metrics_cache_seconds: how long the API keeps the database's figures of
+    ``/metrics`` before it reads them again (0: every scrape reads them).
     """
 
     model_config = SettingsConfigDict(env_prefix="SLIPEVO_", extra="ignore")
@@ -75,6 +78,8 @@ class ServiceSettings(BaseSettings):
     worker_nice: int = Field(default=19, ge=0, le=19)
     worker_concurrency: int = Field(default=WORKER_CONCURRENCY, ge=1, le=MAX_WORKER_CONCURRENCY)
     log_format: LogFormat = LogFormat.PLAIN
+    metrics_open: bool = False
+    metrics_cache_seconds: float = Field(default=5.0, ge=0)
 
     @field_validator("api_token")
     @classmethod

@@ -36,6 +36,7 @@ from clients.cli import (
     submit,
     tokens,
     watch,
+    workers,
 )
 from clients.cli.errors import OneLineErrors
 
@@ -56,6 +57,7 @@ COMMANDS: tuple[ModuleType, ...] = (
     best,
     cancel,
     genomes,
+    workers,
     study,
     reproduce,
 )

@@ -8,7 +8,9 @@ generation) and :mod:`~service.store.analyses` and registered here, in :data:`KI
 :mod:`~service.store.results` reads what evolutions recorded (checkpoints, generations,
 genomes); :mod:`~service.store.studies` creates studies with their jobs and reads them (the
 queue knows nothing of studies); :mod:`~service.store.tokens` keeps people's API tokens and
-holds submissions to their quotas. All on :mod:`~service.store.base` (errors, sessions) and
+holds submissions to their quotas; :mod:`~service.store.workers` is the workers registry (nor
+does the queue read it); :mod:`~service.store.metrics` counts what ``GET /metrics`` shows. All
+on :mod:`~service.store.base` (errors, sessions) and
 :mod:`~service.store.convert` (rows → records).
 
 Every method is one transaction. Writes on SQLite begin with ``BEGIN IMMEDIATE`` (see
@@ -48,6 +50,7 @@ from service.store.evolutions import EvolutionsMixin
 from service.store.jobs import JobsMixin
 from service.store.kinds import Kinds
 from service.store.leases import LeasesMixin
+from service.store.metrics import MetricsMixin
 from service.store.results import ResultsMixin
 from service.store.studies import StudiesMixin, StudyJob
 from service.store.tokens import (
@@ -58,6 +61,7 @@ from service.store.tokens import (
     TokenRecord,
     TokensMixin,
 )
+from service.store.workers import WorkersMixin
 
 __all__ = [
     "KEEP",
@@ -85,9 +89,18 @@ __all__ = [
 KINDS = Kinds(evolutions.KIND, *analyses.KINDS)
 
 
-class Store(JobsMixin, LeasesMixin, EvolutionsMixin, ResultsMixin, StudiesMixin, TokensMixin):
-    """Jobs, their attempts, generations, checkpoints and genomes, studies (sets of jobs) and
-    people's API tokens, in one database."""
+class Store(
+    JobsMixin,
+    LeasesMixin,
+    EvolutionsMixin,
+    ResultsMixin,
+    StudiesMixin,
+    TokensMixin,
+    MetricsMixin,  # (reads the registry: before WorkersMixin, its base)
+    WorkersMixin,
+):
+    """Jobs, their attempts, generations, checkpoints and genomes, studies (sets of jobs),
+    people's API tokens and the workers registry, in one database."""
 
     kinds = KINDS
 

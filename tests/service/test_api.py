@@ -87,7 +87,9 @@ def test_openapi_lists_every_endpoint(client: TestClient) -> None:
         "/v1/genomes",
         "/v1/defaults",
         "/v1/me",
+        "/v1/workers",
         "/healthz",
+        "/metrics",
     }
     status_enum = client.get("/openapi.json").json()["components"]["schemas"]["JobStatus"]
     assert status_enum["enum"] == ["queued", "running", "succeeded", "failed", "cancelled"]
