@@ -17,6 +17,9 @@ WORKER_CONCURRENCY = 1
 MAX_WORKER_CONCURRENCY = 64
 #: The longest the service holds a read until the resource changes (``?wait=``), seconds.
 MAX_WAIT_SECONDS = 60.0
+#: The workers registry lists the workers gone within this many seconds by default
+#: (``GET /v1/workers?gone_within=``, ``slipevo workers --gone-within``); the alive ones always.
+GONE_WITHIN_SECONDS = 3600.0
 
 
 class JobStatus(StrEnum):
@@ -99,6 +102,14 @@ class StudyPlot(StrEnum):
 
     CURVES = "curves"
     BOXES = "boxes"
+
+
+class Liveness(StrEnum):
+    """A job worker's state in the registry: ``alive`` (not stopped, and heard from within
+    its lease) or ``gone`` (it stopped cleanly, or was not heard from for a lease)."""
+
+    ALIVE = "alive"
+    GONE = "gone"
 
 
 class Role(StrEnum):

@@ -8,6 +8,7 @@ from enum import StrEnum
 from typing import Any, NamedTuple
 
 from service.choices import JobStatus as JobStatus  # declared there for light processes
+from service.choices import Liveness as Liveness
 from service.choices import StudyStatus as StudyStatus
 from worker.analyses import AnalysisKind
 from worker.results import GenerationStats, TerrainFigures
@@ -239,3 +240,34 @@ class GenomeResult:
     mean_recovery: float
     generation: int
     terrains: tuple[TerrainFigures, ...] = ()
+
+
+@dataclass(frozen=True)
+class WorkerRecord:
+    """A job worker process as the registry knows it (:mod:`service.store.workers`).
+
+    workers: ``local`` or ``ray``; ray_cpus: the CPUs of the Ray cluster it sees (None for a
+    local worker, or before its Ray is up); lease_seconds: how long it counts as alive after a
+    heartbeat; jobs: the ids of the jobs it holds now; jobs_finished: jobs it ran to success;
+    jobs_failed: its attempts that failed (the run raised an error; the job may be retried).
+    Every time is the database's. state and gone_at are as of the database's time of the read:
+    gone at ``stopped_at`` (a clean stop) or at ``heartbeat_at + lease_seconds`` (not heard
+    from since), None while alive.
+    """
+
+    id: str
+    host: str
+    pid: int
+    version: str
+    concurrency: int
+    workers: str
+    ray_cpus: float | None
+    lease_seconds: float
+    started_at: datetime
+    heartbeat_at: datetime
+    stopped_at: datetime | None
+    jobs: tuple[str, ...]
+    jobs_finished: int
+    jobs_failed: int
+    state: Liveness
+    gone_at: datetime | None

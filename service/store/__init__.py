@@ -7,7 +7,8 @@ only the ``jobs`` table and reach a job kind's own table through its handler. Th
 generation) and :mod:`~service.store.analyses` and registered here, in :data:`KINDS`.
 :mod:`~service.store.results` reads what evolutions recorded (checkpoints, generations,
 genomes); :mod:`~service.store.studies` creates studies with their jobs and reads them (the
-queue knows nothing of studies). All on :mod:`~service.store.base` (errors, sessions) and
+queue knows nothing of studies); :mod:`~service.store.workers` is the workers registry (nor
+does the queue read it). All on :mod:`~service.store.base` (errors, sessions) and
 :mod:`~service.store.convert` (rows → records).
 
 Every method is one transaction. Writes on SQLite begin with ``BEGIN IMMEDIATE`` (see
@@ -48,6 +49,7 @@ from service.store.kinds import Kinds
 from service.store.leases import LeasesMixin
 from service.store.results import ResultsMixin
 from service.store.studies import StudiesMixin, StudyJob
+from service.store.workers import WorkersMixin
 
 __all__ = [
     "KINDS",
@@ -69,9 +71,9 @@ __all__ = [
 KINDS = Kinds(evolutions.KIND, *analyses.KINDS)
 
 
-class Store(JobsMixin, LeasesMixin, EvolutionsMixin, ResultsMixin, StudiesMixin):
-    """Jobs, their attempts, generations, checkpoints and genomes, and studies (sets of jobs),
-    in one database."""
+class Store(JobsMixin, LeasesMixin, EvolutionsMixin, ResultsMixin, StudiesMixin, WorkersMixin):
+    """Jobs, their attempts, generations, checkpoints and genomes, studies (sets of jobs) and
+    the workers registry, in one database."""
 
     kinds = KINDS
 
