@@ -36,6 +36,7 @@ from pydantic_core import to_jsonable_python
 
 from clients.defaults import DEFAULT_URL, WAIT_SECONDS
 from service.choices import (
+    GONE_WITHIN_SECONDS,
     MAX_WAIT_SECONDS,
     BestFormat,
     JobStatus,
@@ -54,6 +55,7 @@ from service.schemas.jobs import (
 )
 from service.schemas.studies import StudiesPublic, StudyCreate, StudyPublic
 from service.schemas.summaries import StudySummaryPublic
+from service.schemas.workers import WorkersPublic
 from worker.plots import PlotFormat
 
 __all__ = ["DEFAULT_URL", "SlipevoClient", "SlipevoError"]
@@ -398,6 +400,11 @@ class SlipevoClient:
         """The best rule sets across jobs (of ``mode``), best first by ``criterion``."""
         params = _params(mode=mode, criterion=criterion, limit=limit)
         return _parse(GenomesPublic, self._get("/v1/genomes", params=params))
+
+    def workers(self, gone_within: float = GONE_WITHIN_SECONDS) -> WorkersPublic:
+        """The job workers: every alive one, and those gone within ``gone_within`` seconds."""
+        params = {"gone_within": gone_within}
+        return _parse(WorkersPublic, self._get("/v1/workers", params=params))
 
     def healthy(self) -> bool:
         """True when ``/healthz`` answers 200 (the service and its database are up)."""

@@ -23,6 +23,7 @@ from service.api import (
     plots,
     studies,
     summaries,
+    workers,
 )
 from service.api.dashboard import include_dashboard
 from service.api.deps import TokenDep
@@ -74,6 +75,7 @@ def create_app(
     v1.include_router(summaries.router)
     v1.include_router(genomes.router)
     v1.include_router(defaults.router)
+    v1.include_router(workers.router)
     app.include_router(v1)
     app.include_router(health.router)
     include_dashboard(app)

@@ -44,6 +44,10 @@ Whenever the worker looks for work it first gives back to the queue the claims o
 are certainly gone (:mod:`service.identity`: their process on this host has ended, or they held
 this worker's own explicit id before a restart — but for the jobs it runs now) — at once, so a
 restarted worker resumes its jobs within a poll — then the claims whose lease expired.
+
+While :meth:`JobWorker.run` runs, the worker keeps its entry in the workers registry
+(:mod:`service.registry`: the jobs it holds, its counts, its heartbeat); nothing here depends on
+it.
 """
 
 from __future__ import annotations
@@ -61,6 +65,7 @@ import numpy as np
 from service import identity
 from service.jobwatch import Heartbeat, Running, StopRequestedError, Watch
 from service.records import Claim, JobStatus
+from service.registry import Registration
 from service.settings import ServiceSettings
 from service.store import LeaseLostError, Store, utcnow
 from service.store.kinds import Run
@@ -137,6 +142,10 @@ class JobWorker:
         self._held_lock = threading.Lock()
         #: Set whenever a job's thread ends (a slot is free).
         self._freed = threading.Event()
+        #: This worker's entry in the workers registry (:mod:`service.registry`), while it runs.
+        self.registry = Registration(
+            store, self.worker_id, settings, self.concurrency, self.workers, held=self.held
+        )
 
     def _evaluator(
         self, settings: EvolutionSettings, workers: Workers, check: Check
@@ -156,7 +165,8 @@ class JobWorker:
         log.info("worker %s started (%s, %d at once)", self.worker_id, self.workers,
                  self.concurrency)  # fmt: skip
         shared = self.concurrency > 1
-        with ray_session(self.workers if shared else Workers.LOCAL, self.settings.ray_cpus):
+        ray = ray_session(self.workers if shared else Workers.LOCAL, self.settings.ray_cpus)
+        with ray, self.registry:
             try:
                 self._loop(until_idle)
             except BaseException:
@@ -185,8 +195,12 @@ class JobWorker:
 
     def running(self) -> int:
         """How many jobs this worker runs now."""
+        return len(self.held())
+
+    def held(self) -> list[str]:
+        """The ids of the jobs this worker runs now."""
         with self._held_lock:
-            return len(self._held)
+            return list(self._held)
 
     def _threads(self) -> list[threading.Thread]:
         with self._held_lock:
@@ -220,6 +234,7 @@ class JobWorker:
         with self._held_lock:
             self._held[claim.job.id] = thread
         thread.start()
+        self.registry.changed()
 
     def _slot(self, claim: Claim) -> None:
         try:
@@ -228,6 +243,7 @@ class JobWorker:
             with self._held_lock:
                 self._held.pop(claim.job.id, None)
             self._freed.set()
+            self.registry.changed()
 
     def _report_skew(self, claim: Claim) -> None:
         """Warn when this host's clock is far from the database's (leases do not mind)."""
@@ -255,7 +271,9 @@ class JobWorker:
                 result = RUNS[self.store.kinds.named(job.kind).run](self, running)
             if beat.lost.is_set():
                 raise LeaseLostError(f"job {job.id}: the heartbeat lost the lease")
-            return self.store.finish(claim, result.model_dump(mode="json")).status
+            finished = self.store.finish(claim, result.model_dump(mode="json"))
+            self.registry.job_finished()
+            return finished.status
         except StopRequestedError as stop:
             end = self.store.cancel_running if stop.cancelled else self.store.release
             return end(claim).status
@@ -264,6 +282,7 @@ class JobWorker:
             return None
         except Exception as exc:
             log.exception("job %s: attempt %d failed", job.id, claim.attempt)
+            self.registry.attempt_failed()
             error = "".join(traceback.format_exception_only(exc)).strip()
             try:
                 return self.store.fail(claim, error).status

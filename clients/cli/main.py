@@ -35,6 +35,7 @@ from clients.cli import (
     study,
     submit,
     watch,
+    workers,
 )
 from clients.cli.errors import OneLineErrors
 
@@ -54,6 +55,7 @@ COMMANDS: tuple[ModuleType, ...] = (
     best,
     cancel,
     genomes,
+    workers,
     study,
     reproduce,
 )
