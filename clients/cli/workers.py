@@ -36,7 +36,10 @@ def workers_table(page: WorkersPublic) -> Table:
     """One row per worker: its id, state, host, PID, version, kind, jobs held of its
     concurrency (and their ids), counts and times (the database's, UTC)."""
     alive = sum(w.state == Liveness.ALIVE for w in page.data)
-    table = Table(title=f"workers: {alive} alive, {len(page.data) - alive} gone")
+    table = Table(
+        title=f"workers: {alive} alive, {len(page.data) - alive} gone",
+        caption="times: the database's clock, UTC",
+    )
     for column in COLUMNS:
         table.add_column(column, no_wrap=column in ("id", "state"))
     for worker in page.data:

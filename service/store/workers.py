@@ -67,13 +67,13 @@ class WorkersMixin(StoreBase):
         stopped: bool = False,
     ) -> bool:
         """The worker is alive now, holds ``jobs`` (ids) and has counted so far what it
-        says; ``stopped``: it stops cleanly now. False when it has no row (not registered, or
-        its row was deleted): the caller registers again."""
+        says; ``stopped``: it stops cleanly now (and holds no job). False when it has no row
+        (not registered, or its row was deleted): the caller registers again."""
         with self._writing() as tx:
             now = self._now(tx)
             values = {
                 "heartbeat_at": now,
-                "jobs": sorted(jobs),
+                "jobs": [] if stopped else sorted(jobs),
                 "jobs_finished": jobs_finished,
                 "jobs_failed": jobs_failed,
             }

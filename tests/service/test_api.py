@@ -86,6 +86,7 @@ def test_openapi_lists_every_endpoint(client: TestClient) -> None:
         "/v1/studies/{study_id}/plots/{name}",
         "/v1/genomes",
         "/v1/defaults",
+        "/v1/workers",
         "/healthz",
     }
     status_enum = client.get("/openapi.json").json()["components"]["schemas"]["JobStatus"]
