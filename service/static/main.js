@@ -1,6 +1,7 @@
-// slipevo dashboard: job and study lists, their pages and the submit form, on the service's
-// /v1 API. ES modules loaded by the browser (index.html loads this one), no framework, no build
-// step. Each page follows what it shows with the service's ETag long-poll (follow.js).
+// slipevo dashboard: job and study lists, their pages, the submit form and the job workers, on
+// the service's /v1 API. ES modules loaded by the browser (index.html loads this one), no
+// framework, no build step. Each page follows what it shows with the service's ETag long-poll
+// (follow.js); the workers page asks again every few seconds (workers.js).
 
 import { setUpBest } from "./best.js";
 import { globalMessage } from "./dom.js";
@@ -12,6 +13,7 @@ import { currentRoute } from "./routes.js";
 import { showStudiesPage } from "./studies.js";
 import { setUpStudyPage, showStudyPage } from "./study.js";
 import { setUpToken } from "./token.js";
+import { showWorkersPage } from "./workers.js";
 
 /** Each route's page: shown with the route's id and the signal that ends it. */
 const PAGES = {
@@ -19,7 +21,10 @@ const PAGES = {
   job: showJobPage,
   studies: (id, signal) => showStudiesPage(signal),
   study: showStudyPage,
+  workers: (id, signal) => showWorkersPage(signal),
 };
+/** The nav section of each route's page. */
+const SECTIONS = { jobs: "jobs", job: "jobs", studies: "studies", study: "studies", workers: "workers" };
 
 /** The shown page's lifetime: aborted on every route change (its requests too). */
 let view = null;
@@ -32,7 +37,7 @@ function route() {
   const { page, id } = currentRoute();
   PAGES[page](id, view.signal);
   for (const link of document.querySelectorAll("nav [data-section]")) {
-    const here = link.dataset.section === (page === "job" || page === "jobs" ? "jobs" : "studies");
+    const here = link.dataset.section === SECTIONS[page];
     if (here) link.setAttribute("aria-current", "page");
     else link.removeAttribute("aria-current");
   }
