@@ -331,6 +331,9 @@ def test_two_jobs_on_ray_share_one_cluster(tmp_path: Path) -> None:
         assert overlap(first.attempts[0], second.attempts[0])
         for job, each in zip(finished, settings, strict=True):
             assert as_run(store, job) == alone(each), job.id
+        (registered,) = store.list_workers()  # the registry saw the cluster it started
+        assert (registered.workers, registered.ray_cpus, registered.concurrency) == ("ray", 2, 2)
+        assert registered.jobs_finished == 2 and registered.stopped_at is not None
     finally:
         done.set()
         store.close()
