@@ -46,9 +46,12 @@ def version() -> str:
 def ray_cpus() -> float | None:
     """The CPUs of the Ray cluster this process is connected to (None: Ray is not up here)."""
     ray = sys.modules.get("ray")  # never imported for this: a worker that uses Ray has it
-    if ray is None or not ray.is_initialized():
+    try:
+        if ray is None or not ray.is_initialized():
+            return None
+        cpus = ray.cluster_resources().get("CPU")
+    except Exception:  # Ray starting or shutting down: unknown this time (the row keeps its last)
         return None
-    cpus = ray.cluster_resources().get("CPU")
     return None if cpus is None else float(cpus)
 
 
@@ -100,6 +103,8 @@ class Registration:
 
     def __enter__(self) -> Registration:
         self._done.clear()
+        with self._lock:
+            self.finished = self.failed = 0  # a new registration counts from 0
         self._safely("registration", self._register)
         name = f"registry-{self.worker_id}"
         self._thread = threading.Thread(target=self._beat, name=name, daemon=True)

@@ -2,7 +2,8 @@
 
 - in this process: a worker's registry times are the database's clock (the store's shift moves
   it hours ahead of this host's, and the worker's own clock is hours behind); a job succeeds when
-  the registry's table is gone (every registry write only logs);
+  the registry's table is gone (every registry write only logs); a heartbeat that finds its row
+  deleted registers again;
 - real ``slipevo worker`` processes: registration fields, heartbeats, the jobs held while they
   run, SIGTERM's clean stop (``stopped_at``, gone at once); the counts after a known sequence of
   jobs (two succeed, one fails both its attempts) and ``--until-idle``'s clean stop; a worker
@@ -30,6 +31,7 @@ from subprocesses import Processes, upgraded, wait_for
 from service import db
 from service.jobworker import JobWorker
 from service.records import JobStatus, Liveness, WorkerRecord
+from service.registry import Registration
 from service.settings import ServiceSettings
 from service.store import Store, utcnow
 from worker.run import Workers
@@ -111,6 +113,22 @@ def test_a_job_succeeds_without_the_registry_table(
     failed = [r.getMessage() for r in caplog.records]
     assert any("registry's registration failed" in m for m in failed), failed
     assert any("registry's stop failed" in m for m in failed), failed
+
+
+def test_a_deleted_row_is_registered_again(store: Store) -> None:
+    """A heartbeat that finds no row registers again (with the counts the worker has)."""
+    registration = Registration(store, "w", SERVICE, 3, "local", held=lambda: ["j"])
+    with registration:
+        registration.job_finished()
+        wait_for(lambda: (row := store.get_worker("w")) and row.jobs_finished == 1, 10)
+        with store.engine.begin() as connection:
+            connection.execute(text("DELETE FROM workers"))
+        registration.attempt_failed()
+        again = wait_for(lambda: store.get_worker("w"), 10)
+        assert (again.jobs, again.jobs_finished, again.jobs_failed) == (("j",), 1, 1)
+        assert again.concurrency == 3 and again.state == Liveness.ALIVE
+    stopped = store.get_worker("w")
+    assert stopped is not None and stopped.stopped_at is not None and stopped.jobs == ()
 
 
 # -- real worker processes --------------------------------------------------------------------
