@@ -92,6 +92,12 @@ def test_a_killed_embedded_worker_is_restarted(tmp_path: Path, processes: Proces
         AttemptOutcome.SUCCEEDED,
     ]
     assert f"the embedded worker (pid {first}) died (killed by signal 9)" in processes.log(server)
+    registry = {w["pid"]: w for w in client.get("/v1/workers").json()["data"]}  # both registered
+    assert [registry[pid]["id"] for pid in (first, second)] == [
+        a["worker_id"] for a in done["attempts"]
+    ]
+    assert registry[second]["state"] == "alive" and registry[second]["jobs_finished"] == 1
+    assert registry[first]["stopped_at"] is None and registry[first]["jobs_finished"] == 0
     settings = EvolutionSettings.from_dict(done["settings"])
     with evaluator_for(settings, "local") as evaluator:
         final = evolve(settings, evaluator)
