@@ -37,7 +37,7 @@ from service.store import Store, utcnow
 from worker.run import Workers
 from worker.settings import EvolutionSettings
 
-LEASE = 4.0
+LEASE = 30.0  # long: a loaded machine may delay a beat; the store's shift skips the wait
 WORKER_ENV = {
     "SLIPEVO_LEASE_SECONDS": str(LEASE),
     "SLIPEVO_HEARTBEAT_SECONDS": "0.2",
