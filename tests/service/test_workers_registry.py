@@ -124,7 +124,7 @@ def test_a_deleted_row_is_registered_again(store: Store) -> None:
         with store.engine.begin() as connection:
             connection.execute(text("DELETE FROM workers"))
         registration.attempt_failed()
-        again = wait_for(lambda: store.get_worker("w"), 10)
+        again = wait_for(lambda: (row := store.get_worker("w")) and row.jobs_failed and row, 10)
         assert (again.jobs, again.jobs_finished, again.jobs_failed) == (("j",), 1, 1)
         assert again.concurrency == 3 and again.state == Liveness.ALIVE
     stopped = store.get_worker("w")
