@@ -19,6 +19,9 @@ Following a job (:meth:`SlipevoClient.wait`, :meth:`SlipevoClient.wait_analysis`
 long-poll: each request carries the ETag of the state the client has and ``?wait=``, and the
 service answers as soon as the job changed (or 304 after ``poll`` seconds), so the client
 learns of every change at once with one request per change.
+
+Importing the module loads httpx and the client alone: the schemas (and pydantic) are imported
+when a call first needs them (:mod:`clients.deferred`), a script pays for the kinds it uses.
 """
 
 from __future__ import annotations
@@ -28,11 +31,9 @@ import time
 from collections.abc import Callable, Mapping
 from pathlib import Path
 from types import TracebackType
-from typing import Any, TypeVar
+from typing import TYPE_CHECKING, Any, TypeVar
 
 import httpx
-from pydantic import BaseModel
-from pydantic_core import to_jsonable_python
 
 from clients.defaults import DEFAULT_URL, WAIT_SECONDS
 from service.choices import (
@@ -43,20 +44,51 @@ from service.choices import (
     StudyStatus,
     SummaryFormat,
 )
-from service.schemas.analyses import AnalysesPublic, AnalysisCreate, AnalysisPublic
-from service.schemas.genomes import GenomesPublic
-from service.schemas.jobs import (
-    BestPublic,
-    GenerationsPublic,
-    JobCreate,
-    JobPublic,
-    JobsPublic,
-)
-from service.schemas.studies import StudiesPublic, StudyCreate, StudyPublic
-from service.schemas.summaries import StudySummaryPublic
-from worker.plots import PlotFormat
+
+if TYPE_CHECKING:
+    from pydantic import BaseModel
+    from pydantic_core import to_jsonable_python
+
+    from service.schemas.analyses import AnalysesPublic, AnalysisCreate, AnalysisPublic
+    from service.schemas.genomes import GenomesPublic
+    from service.schemas.jobs import (
+        BestPublic,
+        GenerationsPublic,
+        JobCreate,
+        JobPublic,
+        JobsPublic,
+    )
+    from service.schemas.studies import StudiesPublic, StudyCreate, StudyPublic
+    from service.schemas.summaries import StudySummaryPublic
+    from worker.plots import PlotFormat
+else:  # the same names, imported on first use (clients.deferred): an import loads no schema
+    from clients.deferred import deferred
+
+    (BaseModel,) = deferred("pydantic", "BaseModel")
+    (to_jsonable_python,) = deferred("pydantic_core", "to_jsonable_python")
+    AnalysesPublic, AnalysisCreate, AnalysisPublic = deferred(
+        "service.schemas.analyses", "AnalysesPublic", "AnalysisCreate", "AnalysisPublic"
+    )
+    (GenomesPublic,) = deferred("service.schemas.genomes", "GenomesPublic")
+    BestPublic, GenerationsPublic, JobCreate, JobPublic, JobsPublic = deferred(
+        "service.schemas.jobs",
+        "BestPublic",
+        "GenerationsPublic",
+        "JobCreate",
+        "JobPublic",
+        "JobsPublic",
+    )
+    StudiesPublic, StudyCreate, StudyPublic = deferred(
+        "service.schemas.studies", "StudiesPublic", "StudyCreate", "StudyPublic"
+    )
+    (StudySummaryPublic,) = deferred("service.schemas.summaries", "StudySummaryPublic")
+    (PlotFormat,) = deferred("worker.plots", "PlotFormat")
 
 __all__ = ["DEFAULT_URL", "SlipevoClient", "SlipevoError"]
+
+#: The figures' format by default: ``PlotFormat.PNG``'s value (the value, so that the client
+#: need not import :mod:`worker.plots`, which loads sim's declarations).
+PNG = "png"
 
 #: Transport errors after which a request may be sent again (it may not have reached the server,
 #: or its answer was lost): retried for idempotent calls only.
@@ -64,8 +96,9 @@ RETRYABLE = (httpx.ConnectError, httpx.ConnectTimeout, httpx.ReadError, httpx.Re
 #: Request-location prefixes that FastAPI puts before a field name in a 422 error.
 _LOCATIONS = {"body", "query", "path", "header", "cookie"}
 
-Model = TypeVar("Model", bound=BaseModel)
-Queued = TypeVar("Queued", JobPublic, AnalysisPublic, StudyPublic)
+#: String forward references: at run time the names are deferred (see the imports).
+Model = TypeVar("Model", bound="BaseModel")
+Queued = TypeVar("Queued", "JobPublic", "AnalysisPublic", "StudyPublic")
 
 
 class SlipevoError(Exception):
@@ -236,7 +269,7 @@ class SlipevoClient:
         409 for a finished job."""
         return _parse(JobPublic, self._request("POST", f"/v1/jobs/{job_id}/cancel"))
 
-    def job_plot(self, job_id: str, name: str, format: PlotFormat | str = PlotFormat.PNG) -> bytes:
+    def job_plot(self, job_id: str, name: str, format: PlotFormat | str = PNG) -> bytes:
         """A figure of the job (``fitness`` or ``stability_map``) as PNG or SVG bytes."""
         return self._get(f"/v1/jobs/{job_id}/plots/{name}.{format}").content
 
@@ -274,7 +307,7 @@ class SlipevoClient:
         path = f"/v1/analyses/{analysis_id}"
         return self._follow(path, AnalysisPublic, lambda _: None, poll, timeout, "analysis")
 
-    def analysis_plot(self, analysis_id: str, format: PlotFormat | str = PlotFormat.PNG) -> bytes:
+    def analysis_plot(self, analysis_id: str, format: PlotFormat | str = PNG) -> bytes:
         """The figure of a succeeded analysis as PNG or SVG bytes."""
         return self._get(f"/v1/analyses/{analysis_id}/plot.{format}").content
 
@@ -366,7 +399,7 @@ class SlipevoClient:
         return json.dumps(response.json(), indent=2) + "\n"
 
     def study_plot(
-        self, study_id: str, name: StudyPlot | str, format: PlotFormat | str = PlotFormat.PNG
+        self, study_id: str, name: StudyPlot | str, format: PlotFormat | str = PNG
     ) -> bytes:
         """A figure of the study (``curves``: every run's best so far per generation;
         ``boxes``: one box per group) as PNG or SVG bytes."""

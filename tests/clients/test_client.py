@@ -5,6 +5,8 @@ from __future__ import annotations
 import csv
 import dataclasses
 import json
+import subprocess
+import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -156,6 +158,34 @@ def test_cancel_and_409(api: SlipevoClient) -> None:
         api.cancel(job.id)
     assert finished.value.status == 409
     assert "only queued or running jobs can be cancelled" in finished.value.message
+
+
+def test_a_fresh_client_imports_the_schemas_on_first_use(
+    api: SlipevoClient, service_url: str
+) -> None:
+    """In a new interpreter, ``import clients.client`` loads no schema and no pydantic model
+    (clients.deferred); a submit and a cancel there build a :class:`JobCreate`, send it and
+    return the service's own :class:`JobPublic`."""
+    long = {**TINY_JOB, "generations": 200, "seed": 12}
+    code = (
+        "import json, sys\n"
+        "from clients.client import JobCreate, SlipevoClient\n"
+        "lazy = ('pydantic.main', 'service.schemas', 'service.schemas.jobs', 'sim')\n"
+        "loaded = [m for m in lazy if m in sys.modules]\n"
+        f"with SlipevoClient({service_url!r}) as client:\n"
+        f"    job_in = JobCreate(**{long!r})\n"
+        "    job = client.cancel(client.submit(job_in, name='fresh').id)\n"
+        "from service.schemas.jobs import JobCreate as Create, JobPublic\n"
+        "print(json.dumps({'loaded': loaded, 'id': job.id, 'name': job.name,\n"
+        "    'types': [type(job) is JobPublic, isinstance(job_in, JobCreate),\n"
+        "              type(job_in) is Create, isinstance(job, JobCreate)]}))\n"
+    )
+    child = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert child.returncode == 0, child.stderr
+    seen = json.loads(child.stdout)
+    assert seen["loaded"] == []
+    assert seen["types"] == [True, True, True, False] and seen["name"] == "fresh"
+    assert api.wait(seen["id"], poll=0.1, timeout=60).status == JobStatus.CANCELLED
 
 
 def test_unknown_job_is_404(api: SlipevoClient) -> None:

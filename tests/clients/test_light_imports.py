@@ -112,6 +112,22 @@ def test_the_client_loads_no_numpy_and_no_runs() -> None:
     assert heavy_modules(code, ("numpy", "worker.runners", "worker.evaluators")) == []
 
 
+def test_the_client_imports_no_schema() -> None:
+    """``import clients.client`` costs httpx and the client: the schemas, pydantic's models
+    and sim's declarations come with the first call that needs them (:mod:`clients.deferred`;
+    tests/clients/test_client.py makes that call in a fresh interpreter)."""
+    lazy = ("pydantic", "pydantic_core", "service.schemas", "sim", "worker.plots")
+    assert heavy_modules("import clients.client", lazy) == []
+
+
+def test_the_client_figures_default_to_png() -> None:
+    """The client's figure methods default to PlotFormat.PNG by its value (see PNG)."""
+    from clients.client import PNG
+    from worker.plots import PlotFormat
+
+    assert PNG == PlotFormat.PNG
+
+
 def test_the_api_app_builds_without_alembic_and_numpy() -> None:
     """Alembic is imported by the schema check when the store opens, not to build the app;
     NumPy by the requests that compute (a genome's validation, a checkpoint), not at idle."""
