@@ -7,9 +7,7 @@ from __future__ import annotations
 from datetime import timedelta
 from typing import TYPE_CHECKING, Any
 
-from sqlalchemy import ColumnElement, select, update
-from sqlalchemy.dialects.postgresql import insert as pg_insert
-from sqlalchemy.dialects.sqlite import insert as sqlite_insert
+from sqlalchemy import ColumnElement, Executable, select, update
 from sqlalchemy.orm import Session
 
 from service.models import CheckpointRow, EvolutionRow, GenerationRow, GenomeRow, JobRow
@@ -191,6 +189,22 @@ class EvolutionsMixin(StoreBase):
                     "terrains": [t.model_dump(mode="json") for t in figures],
                 },
             )
-        insert = pg_insert if self.engine.dialect.name == "postgresql" else sqlite_insert
-        statement = insert(GenomeRow).values(list(rows.values()))
-        tx.execute(statement.on_conflict_do_nothing(index_elements=["job_id", "key"]))
+        tx.execute(_insert_new(self.engine.dialect.name, list(rows.values())))
+
+
+#: The columns of a stored genome's unique index (a job's genome by its key).
+_GENOME_KEY = ["job_id", "key"]
+
+
+def _insert_new(dialect: str, rows: list[dict[str, Any]]) -> Executable:
+    """The INSERT of genome ``rows`` that skips those already stored (the dialect's own ON
+    CONFLICT). Imported here: on PostgreSQL the engine has loaded its dialect already, and a
+    process that stores no generation (the API) or runs on SQLite need not load PostgreSQL's
+    package, which imports the modules of all its drivers."""
+    if dialect == "postgresql":
+        from sqlalchemy.dialects.postgresql import insert as pg_insert
+
+        return pg_insert(GenomeRow).values(rows).on_conflict_do_nothing(index_elements=_GENOME_KEY)
+    from sqlalchemy.dialects.sqlite import insert as sqlite_insert
+
+    return sqlite_insert(GenomeRow).values(rows).on_conflict_do_nothing(index_elements=_GENOME_KEY)

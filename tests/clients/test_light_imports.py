@@ -130,9 +130,11 @@ def test_the_client_figures_default_to_png() -> None:
 
 def test_the_api_app_builds_without_alembic_and_numpy() -> None:
     """Alembic is imported by the schema check when the store opens, not to build the app;
-    NumPy by the requests that compute (a genome's validation, a checkpoint), not at idle."""
+    NumPy by the requests that compute (a genome's validation, a checkpoint), not at idle;
+    SQLAlchemy's PostgreSQL package (all its drivers' modules) by a PostgreSQL engine."""
     code = "from service.app import create_app\ncreate_app()"
-    assert heavy_modules(code, ("alembic", "numpy", "worker.state")) == []
+    later = ("alembic", "numpy", "worker.state", "sqlalchemy.dialects.postgresql")
+    assert heavy_modules(code, later) == []
 
 
 def test_api_is_light_at_idle_and_while_it_takes_jobs(tmp_path: Path) -> None:
