@@ -21,6 +21,8 @@ x-database: &database
   # libpq takes the password from PGPASSWORD: any characters, no URL-quoting.
   SLIPEVO_DATABASE_URL: postgresql+psycopg://slipevo@postgres:5432/slipevo
   PGPASSWORD: ${POSTGRES_PASSWORD:?set POSTGRES_PASSWORD in .env (README, Deploy)}
+  # The API's and the job worker's log lines: plain, or json for a log collector (README, Logs).
+  SLIPEVO_LOG_FORMAT: ${SLIPEVO_LOG_FORMAT:-plain}
 
 services:
   postgres:
