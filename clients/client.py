@@ -176,9 +176,14 @@ class SlipevoClient:
         mode: str | None = None,
         offset: int = 0,
         limit: int = 50,
+        *,
+        submitted_by: str | None = None,
     ) -> JobsPublic:
-        """One page of jobs, newest first, optionally of one status and mode."""
-        params = _params(status=status, mode=mode, offset=offset, limit=limit)
+        """One page of jobs, newest first, optionally of one status and mode and submitted by
+        the token named ``submitted_by``."""
+        params = _params(
+            status=status, mode=mode, submitted_by=submitted_by, offset=offset, limit=limit
+        )
         return _parse(JobsPublic, self._get("/v1/jobs", params=params))
 
     def wait(
@@ -261,10 +266,16 @@ class SlipevoClient:
         return _parse(AnalysisPublic, self._get(f"/v1/analyses/{analysis_id}"))
 
     def analyses(
-        self, status: JobStatus | str | None = None, kind: str | None = None, limit: int = 50
+        self,
+        status: JobStatus | str | None = None,
+        kind: str | None = None,
+        limit: int = 50,
+        *,
+        submitted_by: str | None = None,
     ) -> AnalysesPublic:
-        """The newest analyses (without their results)."""
-        params = _params(status=status, kind=kind, limit=limit)
+        """The newest analyses (without their results), optionally of one status and kind and
+        submitted by the token named ``submitted_by``."""
+        params = _params(status=status, kind=kind, submitted_by=submitted_by, limit=limit)
         return _parse(AnalysesPublic, self._get("/v1/analyses", params=params))
 
     def wait_analysis(
@@ -306,10 +317,14 @@ class SlipevoClient:
         name: str | None = None,
         offset: int = 0,
         limit: int = 50,
+        *,
+        submitted_by: str | None = None,
     ) -> StudiesPublic:
-        """One page of studies, newest first, optionally of one status and with ``name`` in
-        their name (case aside)."""
-        params = _params(status=status, name=name, offset=offset, limit=limit)
+        """One page of studies, newest first, optionally of one status, with ``name`` in
+        their name (case aside) and created by the token named ``submitted_by``."""
+        params = _params(
+            status=status, name=name, submitted_by=submitted_by, offset=offset, limit=limit
+        )
         return _parse(StudiesPublic, self._get("/v1/studies", params=params))
 
     def wait_study(

@@ -92,6 +92,8 @@ class Job:
     ``EvolutionSettings.to_dict()`` for an evolution, ``AnalysisSpec.to_dict()`` for an analysis.
     study_id, variant, variant_index: the study the job belongs to, its variant's values (path →
     value, every path the study varies) and 0-based index; None for a job outside a study.
+    submitted_by: the name of the token that submitted it (a study's jobs: the study's); None
+    for a job from before tokens (revision 0006) or submitted to an open service.
     """
 
     id: str
@@ -111,6 +113,7 @@ class Job:
     study_id: str | None = None
     variant: dict[str, Any] | None = None
     variant_index: int | None = None
+    submitted_by: str | None = None
 
     @property
     def mode(self) -> str:
@@ -177,7 +180,8 @@ class Study:
 
     request: the normalised study request (``StudyCreate``'s stored form); replicate_over: the
     path whose values are replicates; variants: how many jobs it made; lane_steps and
-    max_job_lane_steps: its work budget (its jobs' summed, the largest job's)."""
+    max_job_lane_steps: its work budget (its jobs' summed, the largest job's); submitted_by: the
+    name of the token that created it (None: before tokens, or an open service)."""
 
     id: str
     name: str
@@ -189,6 +193,7 @@ class Study:
     created_at: datetime
     totals: StudyTotals
     jobs: tuple[Job, ...] = ()
+    submitted_by: str | None = None
 
     @property
     def status(self) -> StudyStatus:

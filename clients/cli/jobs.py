@@ -9,7 +9,7 @@ from rich.console import Console
 from rich.table import Table
 
 import sim
-from clients.cli.remote import TokenOption, UrlOption, connect
+from clients.cli.remote import SubmittedByOption, TokenOption, UrlOption, connect
 from clients.defaults import DEFAULT_URL
 from service.choices import JobStatus
 
@@ -18,16 +18,21 @@ if TYPE_CHECKING:
 
 
 def jobs_table(page: JobsPublic) -> Table:
-    """One row per job: id, name, status, mode, criterion, progress, best, created."""
+    """One row per job: id, name, who submitted it ("by", when any row has a submitter),
+    status, mode, criterion, progress, best, created."""
     shown = f"{page.offset + 1}–{page.offset + len(page.data)}" if page.data else "none"
     table = Table(title=f"jobs {shown} of {page.count}")
-    for column in ("id", "name", "status", "mode", "criterion", "progress", "best", "created"):
+    by = any(job.submitted_by for job in page.data)
+    columns = ("id", "name", *(("by",) if by else ()), "status", "mode", "criterion",
+               "progress", "best", "created")  # fmt: skip
+    for column in columns:
         table.add_column(column, no_wrap=column == "id")
     for job in page.data:
         best = "" if job.best is None else f"{job.best.success_rate:.2f}%"
         table.add_row(
             job.id,
             job.name or "",
+            *((job.submitted_by or "",) if by else ()),
             str(job.status),
             str(job.mode),
             str(job.criterion),
@@ -47,12 +52,15 @@ def jobs(
     ] = None,
     offset: Annotated[int, typer.Option("--offset", min=0, help="Skip this many.")] = 0,
     limit: Annotated[int, typer.Option("--limit", min=1, max=200, help="At most this many.")] = 50,
+    submitted_by: SubmittedByOption = None,
     url: UrlOption = DEFAULT_URL,
     token: TokenOption = None,
 ) -> None:
     """List the service's jobs, newest first."""
     with connect(url, token) as client:
-        page = client.jobs(status=status, mode=mode, offset=offset, limit=limit)
+        page = client.jobs(
+            status=status, mode=mode, offset=offset, limit=limit, submitted_by=submitted_by
+        )
     Console(width=160).print(jobs_table(page))
 
 

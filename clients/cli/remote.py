@@ -1,4 +1,5 @@
-"""What the commands that talk to the job service share: ``--url``, ``--token``, errors.
+"""What the commands that talk to the job service share: ``--url``, ``--token``, errors, and
+the lists' ``--submitted-by``.
 
 ``--url`` defaults to ``SLIPEVO_URL`` (else http://127.0.0.1:8000), ``--token`` to
 ``SLIPEVO_API_TOKEN``. :func:`connect` yields a :class:`clients.client.SlipevoClient` and turns
@@ -45,6 +46,15 @@ TokenOption = Annotated[
     ),
 ]
 JobIdArgument = Annotated[str, typer.Argument(metavar="ID", help="The job's id.")]
+SubmittedByOption = Annotated[
+    str | None,
+    typer.Option(
+        "--submitted-by",
+        metavar="NAME",
+        show_default=False,
+        help="Only those submitted by the token of this name (`slipevo token list`).",
+    ),
+]
 
 
 def exit_code(error: SlipevoError) -> int:

@@ -28,6 +28,8 @@ def describe(job: JobPublic) -> list[str]:
             f"{job.best.mean_recovery:.2f}  (generation {job.best.generation})"
         )
     lines.append(f"created     {job.created_at:%Y-%m-%d %H:%M:%S}")
+    if job.submitted_by is not None:
+        lines.append(f"by          {job.submitted_by}")
     if job.finished_at is not None:
         lines.append(f"finished    {job.finished_at:%Y-%m-%d %H:%M:%S}")
     lines.append(f"attempts    {len(job.attempts)}")

@@ -17,6 +17,7 @@ from service.api.jobs import (
     IdempotencyKeyHeader,
     LimitQuery,
     OffsetQuery,
+    SubmittedByQuery,
     enqueue,
     queued_fields,
 )
@@ -69,12 +70,15 @@ def list_analyses(
     store: StoreDep,
     status: JobStatus | None = None,
     kind: AnalysisKind | None = None,
+    submitted_by: SubmittedByQuery = None,
     offset: OffsetQuery = 0,
     limit: LimitQuery = 50,
 ) -> AnalysesPublic:
-    """Analyses without their results, newest first, filtered by status and kind."""
+    """Analyses without their results, newest first, filtered by status, kind and submitter."""
     kinds = ANALYSIS_KINDS if kind is None else (kind.value,)
-    jobs, count = store.list_jobs(status=status, kinds=kinds, offset=offset, limit=limit)
+    jobs, count = store.list_jobs(
+        status=status, kinds=kinds, submitted_by=submitted_by, offset=offset, limit=limit
+    )
     data = [analysis_summary(job) for job in jobs]
     return AnalysesPublic(data=data, count=count, offset=offset, limit=limit)
 

@@ -25,10 +25,10 @@ from service.api.polling import (
     page_response,
     record_response,
 )
-from service.choices import BestFormat
+from service.choices import MAX_TOKEN_NAME, BestFormat
 from service.records import EVOLUTION, Generation, Job, JobStatus
 from service.schemas.analyses import AnalysisCreate
-from service.schemas.common import KEY_PATTERN, MAX_OFFSET, Responses, responses
+from service.schemas.common import KEY_PATTERN, LINE_PATTERN, MAX_OFFSET, Responses, responses
 from service.schemas.fingerprint import fingerprint
 from service.schemas.jobs import (
     AttemptPublic,
@@ -65,6 +65,16 @@ StudyQuery = Annotated[
     Query(max_length=64, description="only the jobs of the study with this id (/v1/studies)"),
 ]
 LimitQuery = Annotated[int, Query(ge=1, le=200)]
+#: The filter by submitter of the lists of jobs, analyses and studies.
+SubmittedByQuery = Annotated[
+    str | None,
+    Query(
+        min_length=1,
+        max_length=MAX_TOKEN_NAME,
+        pattern=LINE_PATTERN,
+        description="only those submitted by the token of this name (exactly)",
+    ),
+]
 
 #: The CSV columns of ``GET /v1/jobs/{id}/best?format=csv`` (one header line, one row).
 CSV_COLUMNS = (
@@ -169,14 +179,15 @@ async def list_jobs(
     status: JobStatus | None = None,
     mode: sim.Mode | None = None,
     study: StudyQuery = None,
+    submitted_by: SubmittedByQuery = None,
     offset: OffsetQuery = 0,
     limit: LimitQuery = 50,
     wait: WaitQuery = 0.0,
     if_none_match: IfNoneMatchHeader = None,
 ) -> Response:
-    """Jobs, newest first, filtered by status, mode and study, one page at a time. With
-    ``If-None-Match`` the page's ETag: 304 while it is unchanged; ``wait`` holds the answer
-    until it changes (a long-poll; the page is read again every second)."""
+    """Jobs, newest first, filtered by status, mode, study and submitter, one page at a time.
+    With ``If-None-Match`` the page's ETag: 304 while it is unchanged; ``wait`` holds the
+    answer until it changes (a long-poll; the page is read again every second)."""
 
     def page() -> JobsPublic:
         jobs, count = store.list_jobs(
@@ -184,6 +195,7 @@ async def list_jobs(
             mode=mode,
             kinds=(EVOLUTION,),
             study_id=study,
+            submitted_by=submitted_by,
             offset=offset,
             limit=limit,
         )
@@ -348,6 +360,7 @@ def queued_fields(job: Job) -> dict[str, Any]:
         "updated_at": job.updated_at,
         "attempts": [AttemptPublic(**vars(a)) for a in job.attempts],
         "budget": budget_public(job),
+        "submitted_by": job.submitted_by,
     }
 
 

@@ -21,7 +21,7 @@ from fastapi import APIRouter, Header, HTTPException, Query, Request, Response, 
 from service.api.body import JsonRoute
 from service.api.deps import SettingsDep, StoreDep
 from service.api.errors import MAX_LOCATION, field_error, safe_text
-from service.api.jobs import CREATED, best_public, progress_public
+from service.api.jobs import CREATED, SubmittedByQuery, best_public, progress_public
 from service.api.polling import (
     ETAG_HEADERS,
     NOT_MODIFIED,
@@ -145,17 +145,20 @@ async def list_studies(
     store: StoreDep,
     status: StudyStatus | None = None,
     name: NameQuery = None,
+    submitted_by: SubmittedByQuery = None,
     offset: OffsetQuery = 0,
     limit: LimitQuery = 20,
     wait: WaitQuery = 0.0,
     if_none_match: IfNoneMatchHeader = None,
 ) -> Response:
-    """Studies, newest first, filtered by state and name, one page at a time (each without
-    its jobs). With ``If-None-Match`` the page's ETag: 304 while it is unchanged; ``wait`` holds
-    the answer until it changes (the page is read again every second)."""
+    """Studies, newest first, filtered by state, name and submitter, one page at a time (each
+    without its jobs). With ``If-None-Match`` the page's ETag: 304 while it is unchanged;
+    ``wait`` holds the answer until it changes (the page is read again every second)."""
 
     def page() -> StudiesPublic:
-        studies, count = store.list_studies(status=status, name=name, offset=offset, limit=limit)
+        studies, count = store.list_studies(
+            status=status, name=name, submitted_by=submitted_by, offset=offset, limit=limit
+        )
         return StudiesPublic(
             data=[overview_public(s) for s in studies], count=count, offset=offset, limit=limit
         )
@@ -218,6 +221,7 @@ def overview_public(study: Study) -> StudyOverviewPublic:
         budget=StudyBudgetPublic(
             lane_steps=study.lane_steps, max_job_lane_steps=study.max_job_lane_steps
         ),
+        submitted_by=study.submitted_by,
     )
 
 

@@ -45,6 +45,16 @@ Int = StrictInt
 Float = StrictFloat
 #: A one-line name or label.
 Line = Annotated[str, Field(pattern=LINE_PATTERN)]
+#: What a job, an analysis or a study says of who submitted it (``jobs.submitted_by``,
+#: ``studies.submitted_by``); null by default, as a service from before tokens answers.
+SubmittedBy = Annotated[
+    str | None,
+    Field(
+        description="the name of the token that submitted it (`slipevo token create NAME`; "
+        "the shared SLIPEVO_API_TOKEN is `api-token`); null: submitted before per-person "
+        "tokens, or to an open service (no token at all)"
+    ),
+]
 
 
 class PublicModel(BaseModel):

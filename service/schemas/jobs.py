@@ -34,7 +34,7 @@ from pydantic import (
 
 import sim
 from service.records import AttemptOutcome, Generation, JobStatus
-from service.schemas.common import STRICT, Int, Line, PublicModel
+from service.schemas.common import STRICT, Int, Line, PublicModel, SubmittedBy
 from service.schemas.settings import SettingsIn, request_model
 from service.schemas.stored import EvolutionSettingsPublic
 from sim.settings import settings_of
@@ -218,8 +218,8 @@ class BudgetPublic(PublicModel):
 
 
 class QueuedPublic(PublicModel):
-    """What every queued thing has (evolution jobs and analyses): identity, status, times and
-    the work budget."""
+    """What every queued thing has (evolution jobs and analyses): identity, status, times, the
+    work budget and who submitted it."""
 
     id: str
     name: str | None
@@ -231,6 +231,7 @@ class QueuedPublic(PublicModel):
     updated_at: datetime
     attempts: list[AttemptPublic]
     budget: BudgetPublic
+    submitted_by: SubmittedBy = None
 
 
 #: A value a study varies a job request's field over: a JSON scalar (a number, a string such

@@ -30,7 +30,7 @@ from pydantic import (
 )
 
 from service.records import JobStatus, StudyStatus
-from service.schemas.common import STRICT, Int, Line
+from service.schemas.common import STRICT, Int, Line, SubmittedBy
 from service.schemas.jobs import (
     MAX_NAME,
     BestSoFarPublic,
@@ -185,6 +185,7 @@ class StudyOverviewPublic(BaseModel):
     replicate_over: str
     request: StudyRequestPublic = Field(description="the request as stored")
     budget: StudyBudgetPublic
+    submitted_by: SubmittedBy = None
 
 
 class StudyPublic(StudyOverviewPublic):

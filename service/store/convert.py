@@ -44,6 +44,7 @@ def job_of(row: JobRow, attempts: Sequence[AttemptRow], detail: Detail) -> Job:
         study_id=row.study_id,
         variant=None if row.variant is None else dict(row.variant),
         variant_index=row.variant_index,
+        submitted_by=row.submitted_by,
     )
 
 

@@ -104,12 +104,16 @@ class JobsMixin(StoreBase):
         mode: str | None = None,
         kinds: Collection[str] | None = None,
         study_id: str | None = None,
+        submitted_by: str | None = None,
         offset: int = 0,
         limit: int = 50,
     ) -> tuple[list[Job], int]:
-        """A page of jobs (of ``kinds``, all when None; of the study ``study_id`` when given),
-        newest first, and how many match."""
+        """A page of jobs (of ``kinds``, all when None; of the study ``study_id`` when given;
+        submitted by the token named ``submitted_by`` when given, exactly), newest first, and
+        how many match."""
         where: list[ColumnElement[bool]] = []
+        if submitted_by is not None:
+            where.append(JobRow.submitted_by == submitted_by)
         if study_id is not None:
             if not is_job_id(study_id):  # names no study (and PostgreSQL refuses a NUL)
                 return [], 0

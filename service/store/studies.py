@@ -160,12 +160,16 @@ class StudiesMixin(StoreBase):
         *,
         status: StudyStatus | None = None,
         name: str | None = None,
+        submitted_by: str | None = None,
         offset: int = 0,
         limit: int = 20,
     ) -> tuple[list[Study], int]:
         """A page of studies, newest first, and how many match: ``status`` (derived from their
-        jobs, :meth:`StudyStatus.of`), ``name``: contained in the study's name, case aside."""
+        jobs, :meth:`StudyStatus.of`), ``name``: contained in the study's name, case aside,
+        ``submitted_by``: the name of the token that created it, exactly."""
         where: list[ColumnElement[bool]] = []
+        if submitted_by is not None:
+            where.append(StudyRow.submitted_by == submitted_by)
         if name is not None:
             where.append(func.lower(StudyRow.name).contains(name.lower(), autoescape=True))
         with self._reading() as tx:
@@ -278,4 +282,5 @@ def _study_of(row: StudyRow, totals: StudyTotals, jobs: tuple[Job, ...] = ()) ->
         created_at=row.created_at,
         totals=totals,
         jobs=jobs,
+        submitted_by=row.submitted_by,
     )

@@ -10,7 +10,7 @@ from rich.console import Console
 from rich.table import Table
 
 from clients.cli.best import BestFormatOption, BestOutOption
-from clients.cli.remote import TokenOption, UrlOption, connect
+from clients.cli.remote import SubmittedByOption, TokenOption, UrlOption, connect
 from clients.cli.study.follow import StudyIdArgument, counts_text, finished_jobs
 from clients.defaults import DEFAULT_URL
 from service.choices import BestFormat
@@ -42,6 +42,8 @@ def describe(study: StudyPublic) -> list[str]:
     if study.eta_seconds is not None and not study.status.finished:
         lines.append(f"eta         {study.eta_seconds:.0f} s")
     lines.append(f"created     {study.created_at:%Y-%m-%d %H:%M:%S}")
+    if study.submitted_by is not None:
+        lines.append(f"by          {study.submitted_by}")
     if study.started_at is not None:
         lines.append(f"started     {study.started_at:%Y-%m-%d %H:%M:%S}")
     if study.finished_at is not None:
@@ -83,15 +85,19 @@ def status(
 
 
 def studies_table(page: StudiesPublic) -> Table:
-    """One row per study: id, name, status, jobs finished, progress, created."""
+    """One row per study: id, name, who submitted it ("by", when any row has a submitter),
+    status, jobs finished, progress, created."""
     shown = f"{page.offset + 1}–{page.offset + len(page.data)}" if page.data else "none"
     table = Table(title=f"studies {shown} of {page.count}")
-    for column in ("id", "name", "status", "jobs", "progress", "created"):
+    by = any(study.submitted_by for study in page.data)
+    columns = ("id", "name", *(("by",) if by else ()), "status", "jobs", "progress", "created")
+    for column in columns:
         table.add_column(column, no_wrap=column == "id")
     for study in page.data:
         table.add_row(
             study.id,
             study.name,
+            *((study.submitted_by or "",) if by else ()),
             str(study.status),
             f"{finished_jobs(study)}/{study.variants}",
             f"{study.progress.generation}/{study.progress.total}",
@@ -115,12 +121,15 @@ def list_studies(
     ] = None,
     offset: Annotated[int, typer.Option("--offset", min=0, help="Skip this many.")] = 0,
     limit: Annotated[int, typer.Option("--limit", min=1, max=100, help="At most this many.")] = 20,
+    submitted_by: SubmittedByOption = None,
     url: UrlOption = DEFAULT_URL,
     token: TokenOption = None,
 ) -> None:
     """List the service's studies, newest first."""
     with connect(url, token) as client:
-        page = client.studies(status=status, name=name, offset=offset, limit=limit)
+        page = client.studies(
+            status=status, name=name, offset=offset, limit=limit, submitted_by=submitted_by
+        )
     Console(width=TABLE_WIDTH).print(studies_table(page))
 
 
