@@ -1,12 +1,13 @@
-"""The upgrades to the generic queue (revision 0004_generic_queue) and to studies
-(0005_studies) keep every job.
+"""The upgrades to the generic queue (revision 0004_generic_queue), to studies (0005_studies)
+and to operations (0006_operations) keep every job.
 
 A database written by the release at revision 0002 (``fixtures/release_0002.json``: its rows
 as that release's store and API wrote them, and its API answers; see ``make_release_0002.py``)
 is upgraded; then every answer about its jobs is the one that release gave, byte for byte (but
 for the figures per terrain that revision 0003_terrains added: one terrain, the record's own
 figures, for every job of the release; and a job record's ``study_id`` and ``variant``, which
-0005_studies added: null, as none of them belongs to a study), and
+0005_studies added: null, as none of them belongs to a study; and the ``submitted_by`` of a
+job's and an analysis's record, which 0006_operations added: null, as tokens came later), and
 its queued job, and the running one whose worker is gone, are claimed and run to success by the
 job worker. A downgrade brings every row back as it was. On SQLite and PostgreSQL."""
 
@@ -58,13 +59,16 @@ TERRAIN_COLUMNS = (
 
 #: The keys a job record gained with studies (revision 0005_studies): null for the release's.
 STUDY_KEYS = ("study_id", "variant")
+#: The key a job's and an analysis's record gained with tokens (revision 0006_operations): null
+#: for the release's (nothing recorded who submitted them).
+SUBMITTER_KEY = "submitted_by"
 
 
 def as_released(body: str, kind: str) -> str:
     """An answer less what was added to it since the release — the figures per terrain, which
     for a job of the release (one terrain, flat ground in the fixture) must be one terrain with
-    the record's own figures, and a job record's study keys, which must be null — in a
-    canonical form (JSON re-dumped, CSV re-joined)."""
+    the record's own figures, and a job record's study keys and a record's submitter, which
+    must be null — in a canonical form (JSON re-dumped, CSV re-joined)."""
     if kind == "text/csv":
         rows = list(csv.DictReader(io.StringIO(body)))
         for row in rows:
@@ -76,6 +80,7 @@ def as_released(body: str, kind: str) -> str:
     data = json.loads(body)
     _drop_terrains(data)
     _drop_study_keys(data)
+    _drop_submitters(data)
     return json.dumps(data, sort_keys=True)
 
 
@@ -121,6 +126,18 @@ def _drop_study_keys(data: Any) -> None:
             assert {key: data.pop(key) for key in STUDY_KEYS} == dict.fromkeys(STUDY_KEYS)
         for value in data.values():
             _drop_study_keys(value)
+
+
+def _drop_submitters(data: Any) -> None:
+    """Remove the :data:`SUBMITTER_KEY` of every record of ``data`` after checking it is null."""
+    if isinstance(data, list):
+        for item in data:
+            _drop_submitters(item)
+    elif isinstance(data, dict):
+        if SUBMITTER_KEY in data:
+            assert data.pop(SUBMITTER_KEY) is None
+        for value in data.values():
+            _drop_submitters(value)
 
 
 def write_release(url: str) -> None:
