@@ -11,6 +11,7 @@ import { badge, progressBar, variantText, when } from "./format.js";
 import { loadImage } from "./images.js";
 import { studyHash } from "./routes.js";
 import { renderSettings } from "./settings.js";
+import { showSubmitter } from "./submitters.js";
 
 /** The job shown: its id and the signal that ends its page; null before the first. */
 let current = null;
@@ -23,6 +24,7 @@ function resetPage(id) {
   $("job-progress").replaceChildren();
   $("job-study").replaceChildren();
   $("job-study").hidden = true;
+  showSubmitter("job-submitter", null);
   $("job-settings").replaceChildren();
   delete $("job-settings").dataset.key; // rendered afresh for this visit
   $("job-cancel").hidden = true;
@@ -91,6 +93,7 @@ function renderJob(job) {
   } else {
     setMessage(error, "");
   }
+  showSubmitter("job-submitter", job.submitted_by);
   renderStudy(job);
   renderSettings(job);
 }

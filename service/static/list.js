@@ -1,4 +1,5 @@
-// The job list ("#/"): the newest jobs, followed with the list's ETag long-poll.
+// The job list ("#/"): the newest jobs (of one submitter: "#/?submitted_by=NAME"), followed
+// with the list's ETag long-poll.
 
 import { isStatus } from "./api.js";
 import { $, el, globalMessage, showView } from "./dom.js";
@@ -6,21 +7,28 @@ import { showError } from "./errors.js";
 import { follow } from "./follow.js";
 import { loadFormDefaults } from "./form.js";
 import { badge, percent, progressBar, recovery, recoveryUnit, timeCell } from "./format.js";
-import { jobHash, studyHash } from "./routes.js";
+import { jobHash, listSubmitter, studyHash } from "./routes.js";
 import { countText, showRows } from "./rows.js";
+import { byCell, showByColumn } from "./submitters.js";
 
 const LIST_PATH = "/v1/jobs?limit=50";
+
+/** The list's path: of the jobs `submitter` submitted, when given. */
+const listPath = (submitter) =>
+  submitter ? `${LIST_PATH}&submitted_by=${encodeURIComponent(submitter)}` : LIST_PATH;
 
 /** Show the list page and follow the list until `signal` aborts (the next route). */
 export function showListPage(signal) {
   showView("list");
   document.title = "slipevo dashboard";
   loadFormDefaults();
-  follow(LIST_PATH, {
+  const submitter = listSubmitter();
+  $("jobs-by").value = submitter;
+  follow(listPath(submitter), {
     signal,
     onChange(page) {
       globalMessage("");
-      renderList(page);
+      renderList(page, submitter);
     },
     onError(error) {
       showError(error);
@@ -29,15 +37,16 @@ export function showListPage(signal) {
   });
 }
 
-function renderList(list) {
+function renderList(list, submitter) {
+  const none = submitter ? `No jobs submitted by ${submitter}.` : "No jobs yet: submit one below.";
   showRows($("jobs-body"), list.data, {
     idOf: (job) => job.id,
-    changeKey: (job) => [job.status, job.progress, job.best, job.cancel_requested, job.name],
+    changeKey: (job) => [job.status, job.progress, job.best, job.cancel_requested, job.name, job.submitted_by],
     fill: fillRow,
-    empty: () =>
-      el("tr", { id: "jobs-empty" }, el("td", { colspan: 8, class: "muted" }, "No jobs yet: submit one below.")),
+    empty: () => el("tr", { id: "jobs-empty" }, el("td", { colspan: 9, class: "muted" }, none)),
   });
-  $("jobs-count").textContent = countText(list, "job");
+  showByColumn($("jobs-table"), list.data, Boolean(submitter));
+  $("jobs-count").textContent = countText(list, "job") + (submitter ? ` submitted by ${submitter}` : "");
 }
 
 function fillRow(row, job) {
@@ -51,6 +60,7 @@ function fillRow(row, job) {
   if (job.study_id) title.append(el("div", { class: "small" }, el("a", { href: studyHash(job.study_id) }, "its study")));
   row.replaceChildren(
     title,
+    byCell(job.submitted_by, { filters: true }),
     el("td", {}, badge(job.status, job.cancel_requested)),
     el("td", {}, progressBar(job.progress.generation, job.progress.total)),
     el("td", {}, job.mode),

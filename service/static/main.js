@@ -8,9 +8,11 @@ import { setUpForm } from "./form.js";
 import { releaseImages } from "./images.js";
 import { setUpJobPage, showJobPage } from "./job.js";
 import { showListPage } from "./list.js";
+import { showRole } from "./role.js";
 import { currentRoute } from "./routes.js";
 import { showStudiesPage } from "./studies.js";
 import { setUpStudyPage, showStudyPage } from "./study.js";
+import { setUpSubmitterFilter } from "./submitters.js";
 import { setUpToken } from "./token.js";
 
 /** Each route's page: shown with the route's id and the signal that ends it. */
@@ -38,10 +40,15 @@ function route() {
   }
 }
 
-setUpToken(route);
+setUpToken(() => {
+  showRole();
+  route();
+});
 setUpForm();
+setUpSubmitterFilter();
 setUpJobPage();
 setUpStudyPage();
 setUpBest();
 window.addEventListener("hashchange", route);
+showRole();
 route();

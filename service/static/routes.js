@@ -1,9 +1,17 @@
-// The page's routes: "#/" (job list and form), "#/jobs/{id}" (a job), "#/studies" (the
-// studies) and "#/studies/{id}" (a study).
+// The page's routes: "#/" (job list and form; "#/?submitted_by=NAME": the jobs NAME submitted),
+// "#/jobs/{id}" (a job), "#/studies" (the studies) and "#/studies/{id}" (a study).
 
 export const jobHash = (id) => `#/jobs/${encodeURIComponent(id)}`;
 export const studyHash = (id) => `#/studies/${encodeURIComponent(id)}`;
 export const STUDIES_HASH = "#/studies";
+/** The job list's route, of the jobs `submitter` submitted when given. */
+export const jobsHash = (submitter) => (submitter ? `#/?submitted_by=${encodeURIComponent(submitter)}` : "#/");
+
+/** The submitter the job list's route names ("#/?submitted_by=NAME"), or "". */
+export function listSubmitter() {
+  const query = location.hash.split("?")[1] || "";
+  return new URLSearchParams(query).get("submitted_by") || "";
+}
 
 /** The current route: `{ page: "jobs" | "job" | "studies" | "study", id }` (id null for the
  * lists). */

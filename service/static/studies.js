@@ -7,6 +7,7 @@ import { follow } from "./follow.js";
 import { badge, progressBar, timeCell } from "./format.js";
 import { countText, showRows } from "./rows.js";
 import { studyHash } from "./routes.js";
+import { byCell, showByColumn } from "./submitters.js";
 
 const LIST_PATH = `${STUDIES_PATH}?limit=50`;
 
@@ -30,15 +31,16 @@ export function showStudiesPage(signal) {
 function renderStudies(page) {
   showRows($("studies-body"), page.data, {
     idOf: (study) => study.id,
-    changeKey: (study) => [study.status, study.counts, study.progress, study.name],
+    changeKey: (study) => [study.status, study.counts, study.progress, study.name, study.submitted_by],
     fill: fillRow,
     empty: () =>
       el(
         "tr",
         { id: "studies-empty" },
-        el("td", { colspan: 5, class: "muted" }, "No studies yet: start one with the form on the Jobs page."),
+        el("td", { colspan: 6, class: "muted" }, "No studies yet: start one with the form on the Jobs page."),
       ),
   });
+  showByColumn($("studies-table"), page.data);
   $("studies-count").textContent = countText(page, "study", "studies");
 }
 
@@ -61,6 +63,7 @@ function fillRow(row, study) {
   );
   row.replaceChildren(
     title,
+    byCell(study.submitted_by),
     el("td", {}, badge(study.status)),
     el("td", { class: "counts" }, countsText(study.counts)),
     el("td", {}, progressBar(study.progress.generation, study.progress.total)),

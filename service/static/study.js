@@ -10,6 +10,7 @@ import { badge, duration, flatten, isFinished, progressBar, valueText, variantTe
 import { loadImage } from "./images.js";
 import { countsText } from "./studies.js";
 import { renderStudyJobs } from "./studyjobs.js";
+import { showSubmitter } from "./submitters.js";
 import { loadSummary, resetSummary, setUpSummary } from "./summary.js";
 
 /** The study shown: its id and the signal that ends its page; null before the first. */
@@ -31,6 +32,7 @@ function resetPage(id) {
   $("study-jobs-count").textContent = "";
   $("study-cancel").hidden = true;
   $("study-cancel-note").hidden = true;
+  showSubmitter("study-submitter", null);
   resetSummary();
   for (const [placeholder, text] of Object.entries(PLACEHOLDERS)) {
     $(placeholder).textContent = text;
@@ -90,6 +92,7 @@ function renderStudy(study) {
     el("p", { id: "study-counts" }, `${study.variants} jobs: ${countsText(study.counts)}`),
     el("p", { class: "muted" }, `${times.join(", ")}.`),
   );
+  showSubmitter("study-submitter", study.submitted_by);
   const finished = isFinished(study.status);
   $("study-cancel").hidden = finished || $("study-cancel-note").hidden === false;
   if (finished) $("study-cancel-note").hidden = true;
