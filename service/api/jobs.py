@@ -30,10 +30,10 @@ from service.api.polling import (
 )
 from service.api.quotas import JobLimit, job_limit
 from service.auth import Principal
-from service.choices import MAX_TOKEN_NAME, BestFormat, Role
+from service.choices import MAX_TOKEN_NAME, TOKEN_NAME_PATTERN, BestFormat, Role
 from service.records import EVOLUTION, Generation, Job, JobStatus
 from service.schemas.analyses import AnalysisCreate
-from service.schemas.common import KEY_PATTERN, LINE_PATTERN, MAX_OFFSET, Responses, responses
+from service.schemas.common import KEY_PATTERN, MAX_OFFSET, Responses, responses
 from service.schemas.fingerprint import fingerprint
 from service.schemas.jobs import (
     AttemptPublic,
@@ -74,10 +74,10 @@ LimitQuery = Annotated[int, Query(ge=1, le=200)]
 SubmittedByQuery = Annotated[
     str | None,
     Query(
-        min_length=1,
         max_length=MAX_TOKEN_NAME,
-        pattern=LINE_PATTERN,
-        description="only those submitted by the token of this name (exactly)",
+        pattern=TOKEN_NAME_PATTERN,
+        description="only those submitted by the token of this name (exactly; `api-token`: "
+        "SLIPEVO_API_TOKEN)",
     ),
 ]
 

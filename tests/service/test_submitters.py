@@ -3,10 +3,11 @@ token submitted it (``submitted_by``; null before tokens, or on an open service)
 of jobs, analyses and studies filter by it, exactly — a held list read (ETag, long-poll) too.
 The OpenAPI schema states the field and the filter. On SQLite and PostgreSQL.
 
-The submitters here are given with a plain SQL UPDATE of ``jobs.submitted_by`` and
-``studies.submitted_by`` through the store's engine (:func:`submitted`): what is read back must
-be what the columns hold, whoever wrote them (the token that submitted a request, through
-``Store.create_job(submitted_by=...)``, is the write path's business and its tests').
+Most tests here give the submitters with a plain SQL UPDATE of ``jobs.submitted_by`` and
+``studies.submitted_by`` through the store's engine (:func:`submitted`), on an open service: what
+is read back must be what the columns hold, whoever wrote them, and each test then controls
+exactly who submitted what. The last one goes end to end through the tokens: what a token
+submits is named after it.
 """
 
 from __future__ import annotations
@@ -18,11 +19,13 @@ from typing import Any
 
 import pytest
 from fastapi.testclient import TestClient
+from pydantic import SecretStr
 from sqlalchemy import update
 from subprocesses import upgraded
 
 from service import db
 from service.app import create_app
+from service.choices import TOKEN_NAME_PATTERN, Role
 from service.models import JobRow, StudyRow
 from service.schemas.analyses import AnalysisPublic
 from service.schemas.jobs import JobPublic
@@ -132,7 +135,7 @@ def test_the_lists_filter_by_submitter_exactly(client: TestClient) -> None:
     assert listed(client, "/v1/jobs", submitted_by="bob") == ([bobs], 1)
     cys_jobs = [j["job_id"] for j in reversed(cys["jobs"])]
     assert listed(client, "/v1/jobs", submitted_by="cy") == (cys_jobs, 2)
-    for other in ("Ada", "ad", "ada ", "%", "nobody"):  # exact: no case folding, no "contains"
+    for other in ("Ada", "ad", "nobody"):  # exact: no case folding, no "contains"
         assert listed(client, "/v1/jobs", submitted_by=other) == ([], 0), other
     assert listed(client, "/v1/jobs")[1] == 7  # every evolution job without the filter
     assert nobodys in listed(client, "/v1/jobs")[0]
@@ -155,7 +158,7 @@ def test_the_lists_filter_by_submitter_exactly(client: TestClient) -> None:
     assert listed(client, "/v1/studies", submitted_by="cy", status="cancelled") == ([], 0)
 
     for path in LISTS:
-        for bad in ("", "x" * 101, "a\x00b", "line\nbreak"):
+        for bad in ("", "x" * 101, "a\x00b", "ada ", "%", "-ada"):  # never a token's name
             response = client.get(path, params={"submitted_by": bad})
             assert response.status_code == 422, (path, bad)
             assert response.json()["detail"][0]["loc"] == ["query", "submitted_by"]
@@ -207,4 +210,56 @@ def test_the_openapi_schema_states_the_field_and_the_filter(client: TestClient) 
         parameters = {p["name"]: p for p in document["paths"][path]["get"]["parameters"]}
         schema = parameters["submitted_by"]["schema"]["anyOf"][0]
         assert parameters["submitted_by"]["in"] == "query", path
-        assert (schema["minLength"], schema["maxLength"]) == (1, 100), path
+        assert (schema["pattern"], schema["maxLength"]) == (TOKEN_NAME_PATTERN, 100), path
+
+
+def test_what_a_token_submits_is_named_after_it(database_url: str) -> None:
+    """End to end through the tokens (no SQL of the test's own): a submit token's job, analysis
+    and study (and the study's jobs) carry its name, SLIPEVO_API_TOKEN's carry ``api-token``;
+    a read token sees them and filters by them; GET /v1/me says who each token is."""
+    url = upgraded(database_url)
+    settings = ServiceSettings(database_url=url, api_token=SecretStr("the-shared-token"))
+    with TestClient(create_app(settings)) as client:
+        store: Store = client.app.state.store  # type: ignore[attr-defined]
+        tokens = {name: store.create_token(name, role)[1] for name, role in
+                  (("ada", Role.SUBMIT), ("bob", Role.SUBMIT), ("reader", Role.READ))}  # fmt: skip
+        tokens["api-token"] = "the-shared-token"
+
+        def as_(name: str) -> dict[str, str]:
+            return {"Authorization": f"Bearer {tokens[name]}"}
+
+        def submit(name: str, path: str, body: dict[str, Any]) -> dict[str, Any]:
+            response = client.post(path, json=body, headers=as_(name))
+            assert response.status_code == 201, response.text
+            found: dict[str, Any] = response.json()
+            assert found["submitted_by"] == name, path
+            return found
+
+        adas = submit("ada", "/v1/jobs", JOB)["id"]
+        adas_analysis = submit("ada", "/v1/analyses", ANALYSIS)["id"]
+        adas_study = submit("ada", "/v1/studies", {"name": "s", "base": JOB, "replicates": 2})
+        bobs = submit("bob", "/v1/jobs", JOB)["id"]
+        shared = submit("api-token", "/v1/jobs", JOB)["id"]
+
+        reader = as_("reader")
+        assert client.get(f"/v1/jobs/{adas}", headers=reader).json()["submitted_by"] == "ada"
+        answer = client.get(f"/v1/analyses/{adas_analysis}", headers=reader).json()
+        assert answer["submitted_by"] == "ada"
+        study = client.get(f"/v1/studies/{adas_study['id']}", headers=reader).json()
+        assert study["submitted_by"] == "ada"
+        study_jobs = [j["job_id"] for j in reversed(adas_study["jobs"])]
+
+        def ids(path: str, name: str) -> list[str]:
+            page = client.get(path, params={"submitted_by": name}, headers=reader).json()
+            return [item["id"] for item in page["data"]]
+
+        assert ids("/v1/jobs", "ada") == [*study_jobs, adas]  # newest first
+        assert ids("/v1/jobs", "bob") == [bobs]
+        assert ids("/v1/jobs", "api-token") == [shared]
+        assert ids("/v1/jobs", "reader") == []
+        assert ids("/v1/analyses", "ada") == [adas_analysis]
+        assert ids("/v1/studies", "ada") == [adas_study["id"]]
+        assert ids("/v1/studies", "bob") == []
+        for name, role in (("ada", "submit"), ("reader", "read"), ("api-token", "admin")):
+            me = client.get("/v1/me", headers=as_(name)).json()
+            assert (me["name"], me["role"]) == (name, role)
