@@ -1,13 +1,10 @@
 """Who submitted what on the dashboard, in a real headless Chromium (Debian's, driven by
-playwright) on a real ``slipevo serve``: the top bar shows who the token is (``GET /v1/me``:
-"NAME (role)", or "open service" on a service without tokens); the job and study lists gain a
-"By" column once a row has a submitter (followed live: the column appears when the list
-changes); the job list filters by submitter (its form, or a name in the column) to exactly that
-submitter's jobs; a job's and a study's page say who submitted it.
-
-The submitters are given with a plain SQL UPDATE of ``jobs.submitted_by`` and
-``studies.submitted_by`` on the server's database: what the page shows must be what the columns
-hold, whoever wrote them.
+playwright) on a real ``slipevo serve`` with ``SLIPEVO_API_TOKEN`` and people's tokens: the top
+bar shows who the token is (``GET /v1/me``: "NAME (role)", or "open service" on a service
+without tokens); the job and study lists have a "By" column (hidden while no row has a
+submitter, as on an open service), followed live; the job list filters by submitter (its form,
+or a name in the column) to exactly that submitter's jobs; a job's and a study's page say who
+submitted it. Every job is submitted through the API with its person's token.
 """
 
 from __future__ import annotations
@@ -19,11 +16,11 @@ from typing import TYPE_CHECKING, Any
 import httpx
 import pytest
 from dashboard_helpers import CHROMIUM_ARGS, FAST, TOKEN, chromium, healthy
-from sqlalchemy import update
 from subprocesses import Processes, free_port, upgraded, wait_for
 
 from service import db
-from service.models import JobRow, StudyRow
+from service.choices import Role
+from service.store import Store
 
 if TYPE_CHECKING:
     from playwright.sync_api import Page
@@ -66,19 +63,14 @@ def serve(processes: Processes, database_url: str, env: dict[str, str] | None = 
     return url
 
 
-def submitted(database_url: str, name: str, *ids: str, studies: tuple[str, ...] = ()) -> None:
-    """Record ``name`` as the submitter of the jobs ``ids`` and of the ``studies`` and their
-    jobs: a plain SQL UPDATE on the server's database."""
-    engine = db.make_engine(database_url)
+def create_tokens(database_url: str, *names: str) -> dict[str, str]:
+    """A submit token for each of ``names`` in the server's database (as ``slipevo token
+    create NAME --role submit`` makes it): name → token."""
+    store = Store(db.make_engine(database_url))
     try:
-        with db.writer(engine).begin() as connection:
-            connection.execute(update(JobRow).where(JobRow.id.in_(ids)).values(submitted_by=name))
-            for table, column in ((StudyRow, StudyRow.id), (JobRow, JobRow.study_id)):
-                connection.execute(
-                    update(table).where(column.in_(studies)).values(submitted_by=name)
-                )
+        return {name: store.create_token(name, Role.SUBMIT)[1] for name in names}
     finally:
-        engine.dispose()
+        store.close()
 
 
 def shown_jobs(page: Page) -> list[str]:
@@ -96,16 +88,20 @@ def test_the_dashboard_shows_who_submitted_what(
 
     database_url = f"sqlite:///{tmp_path / 'data' / 'slipevo.db'}"
     url = serve(processes, database_url)
-    api = httpx.Client(base_url=url, headers={"Authorization": f"Bearer {TOKEN}"}, timeout=10)
+    tokens = {**create_tokens(database_url, "ada", "bob", "cy"), "api-token": TOKEN}
 
-    def post(path: str, body: dict[str, Any]) -> str:
-        response = api.post(path, json=body)
+    def post(name: str, path: str, body: dict[str, Any]) -> str:
+        headers = {"Authorization": f"Bearer {tokens[name]}"}
+        response = httpx.post(f"{url}{path}", json=body, headers=headers, timeout=10)
         assert response.status_code == 201, response.text
         return str(response.json()["id"])
 
-    first, bobs, second, nobodys = (post("/v1/jobs", JOB) for _ in range(4))
-    study = post("/v1/studies", {"name": "cy's study", "base": JOB, "replicates": 1})
+    first, bobs, second, shared = (
+        post(name, "/v1/jobs", JOB) for name in ("ada", "bob", "ada", "api-token")
+    )
+    study = post("cy", "/v1/studies", {"name": "cy's study", "base": JOB, "replicates": 1})
     open_url = serve(open_processes, f"sqlite:///{tmp_path / 'open' / 'open.db'}")
+    nobodys = httpx.post(f"{open_url}/v1/jobs", json=JOB, timeout=10).json()["id"]
 
     with sync_playwright() as playwright:
         browser = playwright.chromium.launch(
@@ -118,22 +114,20 @@ def test_the_dashboard_shows_who_submitted_what(
             page.on("pageerror", lambda error: errors.append(str(error)))
             page.goto(f"{url}/")
             expect(page.locator("#token-role")).to_be_hidden()  # refused: no one yet
-            page.get_by_label("Token", exact=True).fill(TOKEN)
+            page.get_by_label("Token", exact=True).fill(tokens["ada"])
             page.get_by_role("button", name="Save token").click()
-            expect(page.locator("#token-role")).to_have_text("api-token (admin)")
+            expect(page.locator("#token-role")).to_have_text("ada (submit)")
 
-            # No submitter yet: no "By" column; once the columns say who, the list (followed
-            # with its long-poll) shows it.
-            expect(page.locator(f'tr[data-job-id="{nobodys}"]')).to_be_visible()
-            expect(page.locator("#jobs-table th.by")).to_be_hidden()
-            submitted(database_url, "ada", first, second)
-            submitted(database_url, "bob", bobs)
-            submitted(database_url, "cy", studies=(study,))
-            expect(page.locator("#jobs-table th.by")).to_have_text("By", timeout=10_000)
-            for job_id, name in ((first, "ada"), (second, "ada"), (bobs, "bob"), (nobodys, "—")):
+            # Everyone's jobs, each with who submitted it; a new one shows at once (the list is
+            # followed with its long-poll).
+            for job_id, name in ((first, "ada"), (second, "ada"), (bobs, "bob"),
+                                 (shared, "api-token")):  # fmt: skip
                 by = page.locator(f'tr[data-job-id="{job_id}"] td.by')
                 expect(by).to_have_text(name)
                 expect(by).to_be_visible()
+            expect(page.locator("#jobs-table th.by")).to_have_text("By")
+            later = post("bob", "/v1/jobs", JOB)
+            expect(page.locator(f'tr[data-job-id="{later}"] td.by')).to_have_text("bob")
 
             # The filter: exactly ada's jobs, newest first; an empty one shows everyone's.
             page.get_by_label("Submitted by", exact=True).fill("ada")
@@ -146,19 +140,18 @@ def test_the_dashboard_shows_who_submitted_what(
             expect(page.locator("#jobs-empty")).to_have_text("No jobs submitted by nobody.")
             page.get_by_label("Submitted by", exact=True).fill("")
             page.get_by_role("button", name="Filter").click()
-            expect(page.locator("#jobs-count")).to_have_text("5 jobs")
+            expect(page.locator("#jobs-count")).to_have_text("6 jobs")
             # A name in the column filters by it.
             page.locator(f'tr[data-job-id="{bobs}"]').get_by_role("button", name="bob").click()
-            expect(page.locator("#jobs-count")).to_have_text("1 job submitted by bob")
-            assert shown_jobs(page) == [bobs]
+            expect(page.locator("#jobs-count")).to_have_text("2 jobs submitted by bob")
+            assert shown_jobs(page) == [later, bobs]
             expect(page.get_by_label("Submitted by", exact=True)).to_have_value("bob")
 
             # A job's page and a study's say who submitted it; the studies list has the column.
             page.goto(f"{url}/#/jobs/{first}")
             expect(page.locator("#job-submitter")).to_have_text("Submitted by ada")
-            page.goto(f"{url}/#/jobs/{nobodys}")
-            expect(page.locator("#job-title")).to_have_text(f"Job {nobodys[:8]}")
-            expect(page.locator("#job-submitter")).to_be_hidden()
+            page.goto(f"{url}/#/jobs/{shared}")
+            expect(page.locator("#job-submitter")).to_have_text("Submitted by api-token")
             page.get_by_role("link", name="Studies", exact=True).click()
             by = page.locator(f'tr[data-study-id="{study}"] td.by')
             expect(by).to_have_text("cy")
@@ -166,10 +159,22 @@ def test_the_dashboard_shows_who_submitted_what(
             page.goto(f"{url}/#/studies/{study}")
             expect(page.locator("#study-submitter")).to_have_text("Submitted by cy")
 
-            # A service without tokens: everyone is an anonymous admin.
+            # The shared token is the admin api-token.
+            page.get_by_role("button", name="Forget token").click()
+            page.get_by_label("Token", exact=True).fill(TOKEN)
+            page.get_by_role("button", name="Save token").click()
+            expect(page.locator("#token-role")).to_have_text("api-token (admin)")
+
+            # A service without tokens: everyone is an anonymous admin, and nothing records who
+            # submitted what (no "By" column; no "Submitted by" on a job's page).
             page.goto(f"{open_url}/")
             expect(page.locator("#token-role")).to_have_text("open service")
-            expect(page.locator("#jobs-empty")).to_contain_text("No jobs yet")
+            expect(page.locator(f'tr[data-job-id="{nobodys}"]')).to_be_visible()
+            expect(page.locator("#jobs-table th.by")).to_be_hidden()
+            expect(page.locator(f'tr[data-job-id="{nobodys}"] td.by')).to_be_hidden()
+            page.goto(f"{open_url}/#/jobs/{nobodys}")
+            expect(page.locator("#job-title")).to_have_text(f"Job {nobodys[:8]}")
+            expect(page.locator("#job-submitter")).to_be_hidden()
             assert errors == []
         finally:
             browser.close()
