@@ -21,6 +21,7 @@ from clients.reproduce.requests import (
 )
 from clients.reproduce.robustness import rough_specs
 from service.api.studies import limits
+from service.auth import OPEN
 from service.schemas.analyses import AnalysisCreate
 from service.schemas.jobs import JobCreate
 from service.schemas.studies import StudyCreate
@@ -29,8 +30,8 @@ from service.studies import expand as expand_study
 from worker.analyses import AnalysisKind, AnalysisSpec
 from worker.settings import EvolutionSettings
 
-#: A service's default limits (the paper's protocol fits them).
-LIMITS = limits(ServiceSettings())
+#: A service's default limits (the paper's protocol fits them), for a token without quotas.
+LIMITS = limits(ServiceSettings(), OPEN)
 GENOME = (1.0, 0.0, 1.0, 0.5, 0.2, 0.0, 1.0, 0.0, 0.4, 0.3)
 
 

@@ -79,6 +79,25 @@ def database_url_for(kind: str, tmp_path: Path) -> Iterator[str]:
         drop()
 
 
+def open_live_store(kind: str, tmp_path: Path) -> Iterator[Store]:
+    """A store on a new, upgraded database of ``kind`` (``sqlite`` or ``postgresql``) that
+    worker processes open too: its URL is :func:`url_of` the store; closed afterwards."""
+    from subprocesses import upgraded
+
+    for url in database_url_for(kind, tmp_path):
+        opened = Store.open(upgraded(url))
+        opened.url = url  # type: ignore[attr-defined]
+        try:
+            yield opened
+        finally:
+            opened.close()
+
+
+def url_of(store: Store) -> str:
+    """The database URL of an :func:`open_live_store`."""
+    return str(store.url)  # type: ignore[attr-defined]
+
+
 def run_queue(client: TestClient) -> None:
     """Run every job queued on the app's store in this process (local evaluation)."""
     store: Store = client.app.state.store  # type: ignore[attr-defined]

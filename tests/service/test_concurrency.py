@@ -29,7 +29,7 @@ from typing import Any
 
 import httpx
 import pytest
-from service_helpers import database_url_for
+from service_helpers import open_live_store
 from small import TINY_GRID, slow_offline, small_settings
 from subprocesses import Processes, free_port, upgraded, wait_for
 
@@ -57,13 +57,7 @@ CANCEL_WITHIN = 15
 
 @pytest.fixture(params=["sqlite", "postgresql"])
 def store(request: pytest.FixtureRequest, tmp_path: Path) -> Iterator[Store]:
-    for url in database_url_for(request.param, tmp_path):
-        opened = Store.open(upgraded(url))
-        opened.url = url  # type: ignore[attr-defined]
-        try:
-            yield opened
-        finally:
-            opened.close()
+    yield from open_live_store(request.param, tmp_path)
 
 
 @pytest.fixture

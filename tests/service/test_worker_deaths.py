@@ -18,9 +18,9 @@ from pathlib import Path
 
 import pytest
 from crashing_cli import EXIT_STATUS
-from service_helpers import database_url_for
+from service_helpers import open_live_store, url_of
 from small import slow_offline
-from subprocesses import Processes, upgraded, wait_for
+from subprocesses import Processes, wait_for
 
 from service.records import AttemptOutcome, JobStatus
 from service.store import Store
@@ -50,13 +50,7 @@ def first_generation_job(seed: int) -> EvolutionSettings:
 
 @pytest.fixture(params=["sqlite", "postgresql"])
 def store(request: pytest.FixtureRequest, tmp_path: Path) -> Iterator[Store]:
-    for url in database_url_for(request.param, tmp_path):
-        opened = Store.open(upgraded(url))
-        opened.url = url  # type: ignore[attr-defined]
-        try:
-            yield opened
-        finally:
-            opened.close()
+    yield from open_live_store(request.param, tmp_path)
 
 
 @pytest.fixture
@@ -64,10 +58,6 @@ def processes(tmp_path: Path) -> Iterator[Processes]:
     running = Processes(tmp_path, env=WORKER_ENV)
     yield running
     running.stop_all(graceful=False)
-
-
-def url_of(store: Store) -> str:
-    return str(store.url)  # type: ignore[attr-defined]
 
 
 def test_worker_deaths_do_not_wear_a_job_out(store: Store, processes: Processes) -> None:

@@ -23,10 +23,10 @@ from importlib import metadata
 from pathlib import Path
 
 import pytest
-from service_helpers import Clock, database_url_for
+from service_helpers import Clock, open_live_store, url_of
 from small import slow_offline, small_settings
 from sqlalchemy import text
-from subprocesses import Processes, upgraded, wait_for
+from subprocesses import Processes, wait_for
 
 from service import db
 from service.jobworker import JobWorker
@@ -136,13 +136,7 @@ def test_a_deleted_row_is_registered_again(store: Store) -> None:
 
 @pytest.fixture(params=["sqlite", "postgresql"])
 def live_store(request: pytest.FixtureRequest, tmp_path: Path) -> Iterator[Store]:
-    for url in database_url_for(request.param, tmp_path):
-        opened = Store.open(upgraded(url))
-        opened.url = url  # type: ignore[attr-defined]
-        try:
-            yield opened
-        finally:
-            opened.close()
+    yield from open_live_store(request.param, tmp_path)
 
 
 @pytest.fixture
@@ -150,10 +144,6 @@ def processes(tmp_path: Path) -> Iterator[Processes]:
     running = Processes(tmp_path, env=WORKER_ENV)
     yield running
     running.stop_all(graceful=False)
-
-
-def url_of(store: Store) -> str:
-    return str(store.url)  # type: ignore[attr-defined]
 
 
 def registered(store: Store, pid: int) -> Callable[[], WorkerRecord | None]:
