@@ -1,13 +1,19 @@
 """Helpers of the dashboard's browser tests (imported as ``dashboard_helpers``): the test
 token and job-worker settings, Debian's chromium and its arguments, the tiny grid as the form's
-inputs, and a server's health check."""
+inputs, a server's health check and a page of the browser."""
 
 from __future__ import annotations
 
 import shutil
+from collections.abc import Iterator
+from contextlib import contextmanager
+from typing import TYPE_CHECKING
 
 import httpx
 import pytest
+
+if TYPE_CHECKING:
+    from playwright.sync_api import Page
 
 TOKEN = "dashboard-test-token"
 #: Job-worker settings that keep the test's job moving quickly.
@@ -63,3 +69,24 @@ def chromium() -> str:
     if executable is None:
         pytest.skip("no chromium executable on PATH (Debian: apt-get install chromium)")
     return executable
+
+
+@contextmanager
+def browser_page(executable: str, *, height: int = 1000) -> Iterator[Page]:
+    """A page of headless ``executable`` (:func:`chromium`), 1280 × ``height`` pixels, every
+    wait 15 s at most; once the block ends, the test fails if the page's script raised."""
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as playwright:
+        browser = playwright.chromium.launch(
+            executable_path=executable, headless=True, args=CHROMIUM_ARGS
+        )
+        try:
+            page = browser.new_page(viewport={"width": 1280, "height": height})
+            page.set_default_timeout(15_000)
+            errors: list[str] = []
+            page.on("pageerror", lambda error: errors.append(str(error)))
+            yield page
+            assert errors == []
+        finally:
+            browser.close()

@@ -31,12 +31,12 @@ from urllib.parse import parse_qs, urlsplit
 import httpx
 import pytest
 from dashboard_helpers import (
-    CHROMIUM_ARGS,
     FAST,
     IMAGE_SHOWN,
     PLOT_WIDTH,
     TINY_GRID,
     TOKEN,
+    browser_page,
     chromium,
     healthy,
 )
@@ -206,7 +206,7 @@ def processes(tmp_path: Path) -> Iterator[Processes]:
 @pytest.mark.slow
 def test_a_job_from_the_form_to_its_results(tmp_path: Path, processes: Processes) -> None:
     executable = chromium()
-    from playwright.sync_api import expect, sync_playwright
+    from playwright.sync_api import expect
 
     database_url = upgraded(f"sqlite:///{tmp_path / 'data' / 'slipevo.db'}")
     port = free_port()
@@ -216,156 +216,143 @@ def test_a_job_from_the_form_to_its_results(tmp_path: Path, processes: Processes
     worker = processes.start("worker", "--database-url", database_url, "--workers", "local")
     api = httpx.Client(base_url=url, headers={"Authorization": f"Bearer {TOKEN}"}, timeout=10)
 
-    with sync_playwright() as playwright:
-        browser = playwright.chromium.launch(
-            executable_path=executable, headless=True, args=CHROMIUM_ARGS
+    with browser_page(executable) as page:
+        requests: list[Request] = []
+        page.on("request", requests.append)
+        page.goto(f"{url}/")
+        expect(page).to_have_title("slipevo dashboard")
+
+        # The API wants the token: the page asks for it (again for a wrong one), then shows
+        # the empty list.
+        page.get_by_label("Token", exact=True).fill("not-the-token")
+        page.get_by_role("button", name="Save token").click()
+        expect(page.locator("#token-message")).to_contain_text("refused")
+        page.get_by_label("Token", exact=True).fill(TOKEN)
+        page.get_by_role("button", name="Save token").click()
+        expect(page.locator("#token-panel")).to_be_hidden()
+        expect(page.locator("#jobs-empty")).to_contain_text("No jobs yet")
+        # The form's defaults are the service's (GET /v1/defaults), not the page's.
+        generations = page.get_by_label("Generations", exact=True)
+        expect(generations).to_have_value(str(EvolutionSettings().generations))
+        expect(page.get_by_label("Population", exact=True)).to_have_attribute("min", "4")
+        assert page.evaluate("localStorage.getItem('slipevo.apiToken')") == TOKEN
+
+        # A refused job: the service's 422 is shown next to the field.
+        for label, value in TINY_FORM.items():
+            page.get_by_label(label, exact=True).fill(value)
+        for selector, value in TINY_GRID.items():
+            page.locator(selector).fill(value)
+        page.get_by_label("Population", exact=True).fill("2")
+        page.get_by_role("button", name="Submit job").click()
+        expect(page.locator("#form-errors")).to_contain_text("greater than or equal to 4")
+        expect(page.get_by_label("Population", exact=True)).to_have_attribute(
+            "aria-invalid", "true"
         )
-        try:
-            page = browser.new_page(viewport={"width": 1280, "height": 1000})
-            page.set_default_timeout(15_000)
-            errors: list[str] = []
-            page.on("pageerror", lambda error: errors.append(str(error)))
-            requests: list[Request] = []
-            page.on("request", requests.append)
-            page.goto(f"{url}/")
-            expect(page).to_have_title("slipevo dashboard")
+        expect(page.locator("#f-population + .field-error")).to_be_visible()
 
-            # The API wants the token: the page asks for it (again for a wrong one), then shows
-            # the empty list.
-            page.get_by_label("Token", exact=True).fill("not-the-token")
-            page.get_by_role("button", name="Save token").click()
-            expect(page.locator("#token-message")).to_contain_text("refused")
-            page.get_by_label("Token", exact=True).fill(TOKEN)
-            page.get_by_role("button", name="Save token").click()
-            expect(page.locator("#token-panel")).to_be_hidden()
-            expect(page.locator("#jobs-empty")).to_contain_text("No jobs yet")
-            # The form's defaults are the service's (GET /v1/defaults), not the page's.
-            generations = page.get_by_label("Generations", exact=True)
-            expect(generations).to_have_value(str(EvolutionSettings().generations))
-            expect(page.get_by_label("Population", exact=True)).to_have_attribute("min", "4")
-            assert page.evaluate("localStorage.getItem('slipevo.apiToken')") == TOKEN
+        # The model's settings: one input per body and rules setting of GET /v1/defaults.
+        mass = page.get_by_label("Body: mass", exact=True)
+        expect(mass).to_have_value(f"{sim.Body().mass:g}")
+        expect(mass).to_have_attribute("min", f"{settings_of(sim.Body)['mass'][1].request.ge:g}")
+        expect(page.get_by_label("Rules: max episodes", exact=True)).to_have_value(
+            str(sim.Rules().max_episodes)
+        )
+        page.get_by_label("Adapt", exact=True).select_option("angle")
+        mass.fill("70")
 
-            # A refused job: the service's 422 is shown next to the field.
-            for label, value in TINY_FORM.items():
-                page.get_by_label(label, exact=True).fill(value)
-            for selector, value in TINY_GRID.items():
-                page.locator(selector).fill(value)
-            page.get_by_label("Population", exact=True).fill("2")
-            page.get_by_role("button", name="Submit job").click()
-            expect(page.locator("#form-errors")).to_contain_text("greater than or equal to 4")
-            expect(page.get_by_label("Population", exact=True)).to_have_attribute(
-                "aria-invalid", "true"
-            )
-            expect(page.locator("#f-population + .field-error")).to_be_visible()
+        # The tiny job: submitted, then its page.
+        page.get_by_label("Population", exact=True).fill("6")
+        page.get_by_role("button", name="Submit job").click()
+        expect(page).to_have_url(re.compile(r"#/jobs/[^/]+$"))
+        job_id = page.url.rsplit("/", 1)[1]
+        expect(page.locator("#job-title")).to_have_text("dashboard test")
+        expect(page.locator("#job-settings")).to_contain_text("70 kg, leg 1 m")
 
-            # The model's settings: one input per body and rules setting of GET /v1/defaults.
-            mass = page.get_by_label("Body: mass", exact=True)
-            expect(mass).to_have_value(f"{sim.Body().mass:g}")
-            expect(mass).to_have_attribute(
-                "min", f"{settings_of(sim.Body)['mass'][1].request.ge:g}"
-            )
-            expect(page.get_by_label("Rules: max episodes", exact=True)).to_have_value(
-                str(sim.Rules().max_episodes)
-            )
-            page.get_by_label("Adapt", exact=True).select_option("angle")
-            mass.fill("70")
+        # In the list, live, until it succeeded.
+        page.get_by_role("link", name="All jobs").click()
+        row = page.locator(f'tr[data-job-id="{job_id}"]')
+        expect(row).to_be_visible()
+        expect(row.get_by_role("link")).to_have_text("dashboard test")
+        finished = re.compile(r"^(succeeded|failed|cancelled)$")
+        expect(row.locator(".badge")).to_have_text(finished, timeout=90_000)
+        job = api.get(f"/v1/jobs/{job_id}").json()
+        assert job["status"] == "succeeded", (job, processes.output())
+        assert job["settings"]["adapt"] == "angle"
+        assert job["settings"]["body"] == dataclasses.asdict(sim.Body(mass=70))
+        assert job["settings"]["rules"] == dataclasses.asdict(sim.Rules())
+        expect(row.locator(".badge")).to_have_text("succeeded")
+        expect(row.get_by_role("progressbar")).to_have_attribute("aria-valuenow", "2")
+        expect(row.get_by_role("progressbar")).to_contain_text("2 / 2")
 
-            # The tiny job: submitted, then its page.
-            page.get_by_label("Population", exact=True).fill("6")
-            page.get_by_role("button", name="Submit job").click()
-            expect(page).to_have_url(re.compile(r"#/jobs/[^/]+$"))
-            job_id = page.url.rsplit("/", 1)[1]
-            expect(page.locator("#job-title")).to_have_text("dashboard test")
-            expect(page.locator("#job-settings")).to_contain_text("70 kg, leg 1 m")
+        # Its page: the best rule set and both figures.
+        row.get_by_role("link").click()
+        expect(page.locator("#job-status")).to_have_text("succeeded")
+        best = api.get(f"/v1/jobs/{job_id}/best").json()
+        expect(page.locator("#best-rendering")).to_have_text(best["rendering"])
+        assert re.match(r"angle: (Increase|Decrease), rise (Fixed|Unfixed) ", best["rendering"])
+        table = page.locator("#best-table")
+        expect(table.get_by_role("row")).to_have_count(3)
+        expect(table).to_contain_text("Angle of attack")
+        expect(table).to_contain_text("Leg stiffness")
+        expect(page.locator("#best-success")).to_have_text(f"{best['success_rate']:.2f} %")
+        # A terrain set: the figures per terrain, as /best has them.
+        assert [t["step_height"] for t in best["terrains"]] == [0.0, -0.5]
+        terrains = page.locator("#best-terrains")
+        expect(terrains.get_by_role("row")).to_have_count(3)
+        for i, terrain in enumerate(best["terrains"]):
+            row = terrains.get_by_role("row").nth(i + 1)
+            expect(row.locator("th")).to_have_text(f"{terrain['step_height']:g} m")
+            expect(row.locator("td").first).to_have_text(f"{terrain['success_rate']:.2f} %")
+        expect(page.locator("#job-settings")).to_contain_text("terrain set: steps of 0, -0.5 m")
+        expect(page.get_by_role("button", name="Download JSON")).to_be_visible()
+        expect(page.get_by_role("link", name="Download CSV")).to_have_attribute(
+            "href", f"/v1/jobs/{job_id}/best?format=csv"
+        )
+        for image in ("fitness-img", "map-img"):
+            page.wait_for_function(IMAGE_SHOWN, arg=image, timeout=60_000)
+        shown = page.evaluate(
+            """() => ["fitness-img", "map-img"].map((id) => {
+                const img = document.getElementById(id);
+                return [img.naturalWidth, img.src.slice(0, 5)];
+            })"""
+        )
+        assert shown == [[PLOT_WIDTH, "blob:"], [PLOT_WIDTH, "blob:"]], processes.output()
+        expect(page.locator("#map-placeholder")).to_be_hidden()
 
-            # In the list, live, until it succeeded.
-            page.get_by_role("link", name="All jobs").click()
-            row = page.locator(f'tr[data-job-id="{job_id}"]')
-            expect(row).to_be_visible()
-            expect(row.get_by_role("link")).to_have_text("dashboard test")
-            finished = re.compile(r"^(succeeded|failed|cancelled)$")
-            expect(row.locator(".badge")).to_have_text(finished, timeout=90_000)
-            job = api.get(f"/v1/jobs/{job_id}").json()
-            assert job["status"] == "succeeded", (job, processes.output())
-            assert job["settings"]["adapt"] == "angle"
-            assert job["settings"]["body"] == dataclasses.asdict(sim.Body(mass=70))
-            assert job["settings"]["rules"] == dataclasses.asdict(sim.Rules())
-            expect(row.locator(".badge")).to_have_text("succeeded")
-            expect(row.get_by_role("progressbar")).to_have_attribute("aria-valuenow", "2")
-            expect(row.get_by_role("progressbar")).to_contain_text("2 / 2")
+        # The JSON download is the /best document.
+        with page.expect_download() as download:
+            page.get_by_role("button", name="Download JSON").click()
+        saved = tmp_path / "best.json"
+        download.value.save_as(saved)
+        assert download.value.suggested_filename == f"slipevo-{job_id}-best.json"
+        assert json.loads(saved.read_text()) == best
 
-            # Its page: the best rule set and both figures.
-            row.get_by_role("link").click()
-            expect(page.locator("#job-status")).to_have_text("succeeded")
-            best = api.get(f"/v1/jobs/{job_id}/best").json()
-            expect(page.locator("#best-rendering")).to_have_text(best["rendering"])
-            assert re.match(r"angle: (Increase|Decrease), rise (Fixed|Unfixed) ", best["rendering"])
-            table = page.locator("#best-table")
-            expect(table.get_by_role("row")).to_have_count(3)
-            expect(table).to_contain_text("Angle of attack")
-            expect(table).to_contain_text("Leg stiffness")
-            expect(page.locator("#best-success")).to_have_text(f"{best['success_rate']:.2f} %")
-            # A terrain set: the figures per terrain, as /best has them.
-            assert [t["step_height"] for t in best["terrains"]] == [0.0, -0.5]
-            terrains = page.locator("#best-terrains")
-            expect(terrains.get_by_role("row")).to_have_count(3)
-            for i, terrain in enumerate(best["terrains"]):
-                row = terrains.get_by_role("row").nth(i + 1)
-                expect(row.locator("th")).to_have_text(f"{terrain['step_height']:g} m")
-                expect(row.locator("td").first).to_have_text(f"{terrain['success_rate']:.2f} %")
-            expect(page.locator("#job-settings")).to_contain_text("terrain set: steps of 0, -0.5 m")
-            expect(page.get_by_role("button", name="Download JSON")).to_be_visible()
-            expect(page.get_by_role("link", name="Download CSV")).to_have_attribute(
-                "href", f"/v1/jobs/{job_id}/best?format=csv"
-            )
-            for image in ("fitness-img", "map-img"):
-                page.wait_for_function(IMAGE_SHOWN, arg=image, timeout=60_000)
-            shown = page.evaluate(
-                """() => ["fitness-img", "map-img"].map((id) => {
-                    const img = document.getElementById(id);
-                    return [img.naturalWidth, img.src.slice(0, 5)];
-                })"""
-            )
-            assert shown == [[PLOT_WIDTH, "blob:"], [PLOT_WIDTH, "blob:"]], processes.output()
-            expect(page.locator("#map-placeholder")).to_be_hidden()
+        # The CSV download is /best?format=csv, fetched with the token.
+        with page.expect_download() as download:
+            page.get_by_role("link", name="Download CSV").click()
+        saved = tmp_path / "best.csv"
+        download.value.save_as(saved)
+        assert download.value.suggested_filename == f"slipevo-{job_id}-best.csv"
+        assert saved.read_text() == api.get(f"/v1/jobs/{job_id}/best?format=csv").text
+        _shows_the_rendering_of_the_api(page, job_id)
 
-            # The JSON download is the /best document.
-            with page.expect_download() as download:
-                page.get_by_role("button", name="Download JSON").click()
-            saved = tmp_path / "best.json"
-            download.value.save_as(saved)
-            assert download.value.suggested_filename == f"slipevo-{job_id}-best.json"
-            assert json.loads(saved.read_text()) == best
-
-            # The CSV download is /best?format=csv, fetched with the token.
-            with page.expect_download() as download:
-                page.get_by_role("link", name="Download CSV").click()
-            saved = tmp_path / "best.csv"
-            download.value.save_as(saved)
-            assert download.value.suggested_filename == f"slipevo-{job_id}-best.csv"
-            assert saved.read_text() == api.get(f"/v1/jobs/{job_id}/best?format=csv").text
-            _shows_the_rendering_of_the_api(page, job_id)
-
-            # Without a worker, two more jobs stay queued: one followed, one cancelled.
-            worker.terminate()
-            worker.wait(30)
-            followed, cancelled = (
-                api.post("/v1/jobs", json={**QUEUED_JOB, "name": name}).json()["id"]
-                for name in ("followed", "cancelled")
-            )
-            _follows_a_job_with_the_long_poll(page, api, requests, url, followed)
-            page.goto(f"{url}/#/jobs/{cancelled}")
-            expect(page.locator("#job-title")).to_have_text("cancelled")
-            expect(page.locator("#job-status")).to_have_text("queued")
-            page.get_by_role("button", name="Cancel job").click()
-            expect(page.locator("#job-status")).to_have_text("cancelled")
-            expect(page.get_by_role("button", name="Cancel job")).to_be_hidden()
-            assert api.get(f"/v1/jobs/{cancelled}").json()["cancel_requested"] is True
-            _asks_again_after_growing_pauses(page, cancelled)
-            assert errors == []
-        finally:
-            browser.close()
-            api.close()
+        # Without a worker, two more jobs stay queued: one followed, one cancelled.
+        worker.terminate()
+        worker.wait(30)
+        followed, cancelled = (
+            api.post("/v1/jobs", json={**QUEUED_JOB, "name": name}).json()["id"]
+            for name in ("followed", "cancelled")
+        )
+        _follows_a_job_with_the_long_poll(page, api, requests, url, followed)
+        page.goto(f"{url}/#/jobs/{cancelled}")
+        expect(page.locator("#job-title")).to_have_text("cancelled")
+        expect(page.locator("#job-status")).to_have_text("queued")
+        page.get_by_role("button", name="Cancel job").click()
+        expect(page.locator("#job-status")).to_have_text("cancelled")
+        expect(page.get_by_role("button", name="Cancel job")).to_be_hidden()
+        assert api.get(f"/v1/jobs/{cancelled}").json()["cancel_requested"] is True
+        _asks_again_after_growing_pauses(page, cancelled)
+    api.close()
 
 
 def _shows_the_rendering_of_the_api(page: Page, job_id: str) -> None:

@@ -22,12 +22,12 @@ from urllib.parse import parse_qs, urlsplit
 import httpx
 import pytest
 from dashboard_helpers import (
-    CHROMIUM_ARGS,
     FAST,
     IMAGE_SHOWN,
     PLOT_WIDTH,
     TINY_GRID,
     TOKEN,
+    browser_page,
     chromium,
     healthy,
 )
@@ -99,7 +99,7 @@ def test_a_study_from_the_form_to_its_summary(
     """On SQLite and PostgreSQL (the conftest's ``database_url``): the studies' reads and
     long-polls differ between the two (service/api/polling.py)."""
     executable = chromium()
-    from playwright.sync_api import expect, sync_playwright
+    from playwright.sync_api import expect
 
     upgraded(database_url)
     port = free_port()
@@ -108,94 +108,83 @@ def test_a_study_from_the_form_to_its_summary(
     wait_for(lambda: healthy(url), 60, processes.output)
     api = httpx.Client(base_url=url, headers={"Authorization": f"Bearer {TOKEN}"}, timeout=30)
 
-    with sync_playwright() as playwright:
-        browser = playwright.chromium.launch(
-            executable_path=executable, headless=True, args=CHROMIUM_ARGS
+    with browser_page(executable) as page:
+        requests: list[Request] = []
+        page.on("request", requests.append)
+        page.add_init_script(f"localStorage.setItem('slipevo.apiToken', '{TOKEN}')")
+
+        page.goto(f"{url}/#/studies")
+        expect(page.locator("#studies-empty")).to_contain_text("No studies yet")
+        expect(page.get_by_role("link", name="Studies", exact=True)).to_have_attribute(
+            "aria-current", "page"
         )
-        try:
-            page = browser.new_page(viewport={"width": 1280, "height": 1000})
-            page.set_default_timeout(15_000)
-            errors: list[str] = []
-            page.on("pageerror", lambda error: errors.append(str(error)))
-            requests: list[Request] = []
-            page.on("request", requests.append)
-            page.add_init_script(f"localStorage.setItem('slipevo.apiToken', '{TOKEN}')")
 
-            page.goto(f"{url}/#/studies")
-            expect(page.locator("#studies-empty")).to_contain_text("No studies yet")
-            expect(page.get_by_role("link", name="Studies", exact=True)).to_have_attribute(
-                "aria-current", "page"
-            )
+        study_id = _starts_a_study_from_the_form(page)
+        study = api.get(f"/v1/studies/{study_id}").json()
+        assert [job["variant"] for job in study["jobs"]] == VARIANTS
+        assert study["request"]["base"]["population"] == 4
+        assert study["status"] == "queued"
+        _shows_the_queued_study(page, study)
+        _follows_the_list_with_the_long_poll(page, requests, study)
 
-            study_id = _starts_a_study_from_the_form(page)
-            study = api.get(f"/v1/studies/{study_id}").json()
-            assert [job["variant"] for job in study["jobs"]] == VARIANTS
-            assert study["request"]["base"]["population"] == 4
-            assert study["status"] == "queued"
-            _shows_the_queued_study(page, study)
-            _follows_the_list_with_the_long_poll(page, requests, study)
+        # A job's page links its study and names its variant; its button cancels the last.
+        last = study["jobs"][3]
+        page.get_by_role("link", name="mass study").click()
+        page.locator(f'#study-jobs-body tr[data-job-id="{last["job_id"]}"] a').click()
+        expect(page).to_have_url(re.compile(rf"#/jobs/{last['job_id']}$"))
+        expect(page.locator("#job-variant")).to_have_text("body.mass = 80, seed = 4")
+        page.get_by_role("button", name="Cancel job").click()
+        expect(page.locator("#job-status")).to_have_text("cancelled")
+        page.locator("#job-study-link").click()
+        expect(page).to_have_url(re.compile(rf"#/studies/{study_id}$"))
+        last_row = page.locator(f'#study-jobs-body tr[data-job-id="{last["job_id"]}"]')
+        expect(last_row.locator(".badge")).to_have_text("cancelled")
 
-            # A job's page links its study and names its variant; its button cancels the last.
-            last = study["jobs"][3]
-            page.get_by_role("link", name="mass study").click()
-            page.locator(f'#study-jobs-body tr[data-job-id="{last["job_id"]}"] a').click()
-            expect(page).to_have_url(re.compile(rf"#/jobs/{last['job_id']}$"))
-            expect(page.locator("#job-variant")).to_have_text("body.mass = 80, seed = 4")
-            page.get_by_role("button", name="Cancel job").click()
-            expect(page.locator("#job-status")).to_have_text("cancelled")
-            page.locator("#job-study-link").click()
-            expect(page).to_have_url(re.compile(rf"#/studies/{study_id}$"))
-            last_row = page.locator(f'#study-jobs-body tr[data-job-id="{last["job_id"]}"]')
-            expect(last_row.locator(".badge")).to_have_text("cancelled")
+        # A job worker runs the other three; the Studies list follows the study to its end.
+        worker = processes.start("worker", "--database-url", database_url, "--workers", "local")
+        page.get_by_role("link", name="All studies").click()
+        row = page.locator(f'tr[data-study-id="{study_id}"]')
+        expect(row.locator(".badge")).to_have_text(FINISHED, timeout=120_000)
+        study = api.get(f"/v1/studies/{study_id}").json()
+        assert study["status"] == "cancelled", (study, processes.output())
+        assert study["counts"]["succeeded"] == 3, study["counts"]
+        expect(row.locator(".counts")).to_have_text("3 succeeded · 1 cancelled")
+        expect(row.get_by_role("progressbar")).to_have_attribute(
+            "aria-valuenow", str(study["progress"]["generation"])
+        )
 
-            # A job worker runs the other three; the Studies list follows the study to its end.
-            worker = processes.start("worker", "--database-url", database_url, "--workers", "local")
-            page.get_by_role("link", name="All studies").click()
-            row = page.locator(f'tr[data-study-id="{study_id}"]')
-            expect(row.locator(".badge")).to_have_text(FINISHED, timeout=120_000)
-            study = api.get(f"/v1/studies/{study_id}").json()
-            assert study["status"] == "cancelled", (study, processes.output())
-            assert study["counts"]["succeeded"] == 3, study["counts"]
-            expect(row.locator(".counts")).to_have_text("3 succeeded · 1 cancelled")
-            expect(row.get_by_role("progressbar")).to_have_attribute(
-                "aria-valuenow", str(study["progress"]["generation"])
-            )
+        row.get_by_role("link").click()
+        _shows_the_summary_and_figures(page, api, study_id)
+        _compares_with_another_group(page, api, study_id, tmp_path)
 
-            row.get_by_role("link").click()
-            _shows_the_summary_and_figures(page, api, study_id)
-            _compares_with_another_group(page, api, study_id, tmp_path)
+        # A job's link and back.
+        first = study["jobs"][0]["job_id"]
+        page.locator(f'#study-jobs-body tr[data-job-id="{first}"] a').click()
+        expect(page.locator("#job-status")).to_have_text("succeeded")
+        link = page.locator("#job-study-link")
+        expect(link).to_have_attribute("href", f"#/studies/{study_id}")
+        expect(page.locator("#job-variant")).to_have_text("body.mass = 70, seed = 3")
+        page.go_back()
+        expect(page.locator("#study-title")).to_have_text("mass study")
+        expect(page.locator("#summary-success_rate tbody tr")).to_have_count(2)
+        # The jobs list links a study's job to its study.
+        page.get_by_role("link", name="Jobs", exact=True).click()
+        listed = page.locator(f'tr[data-job-id="{first}"]')
+        expect(listed.get_by_role("link", name="its study")).to_have_attribute(
+            "href", f"#/studies/{study_id}"
+        )
 
-            # A job's link and back.
-            first = study["jobs"][0]["job_id"]
-            page.locator(f'#study-jobs-body tr[data-job-id="{first}"] a').click()
-            expect(page.locator("#job-status")).to_have_text("succeeded")
-            link = page.locator("#job-study-link")
-            expect(link).to_have_attribute("href", f"#/studies/{study_id}")
-            expect(page.locator("#job-variant")).to_have_text("body.mass = 70, seed = 3")
-            page.go_back()
-            expect(page.locator("#study-title")).to_have_text("mass study")
-            expect(page.locator("#summary-success_rate tbody tr")).to_have_count(2)
-            # The jobs list links a study's job to its study.
-            page.get_by_role("link", name="Jobs", exact=True).click()
-            listed = page.locator(f'tr[data-job-id="{first}"]')
-            expect(listed.get_by_role("link", name="its study")).to_have_attribute(
-                "href", f"#/studies/{study_id}"
-            )
-
-            # Without a worker a study stays queued; its button cancels it.
-            worker.terminate()
-            worker.wait(30)
-            queued = api.post("/v1/studies", json=QUEUED_STUDY).json()["id"]
-            page.goto(f"{url}/#/studies/{queued}")
-            expect(page.locator("#study-status")).to_have_text("queued")
-            page.get_by_role("button", name="Cancel study").click()
-            expect(page.locator("#study-status")).to_have_text("cancelled")
-            expect(page.get_by_role("button", name="Cancel study")).to_be_hidden()
-            assert api.get(f"/v1/studies/{queued}").json()["status"] == "cancelled"
-            assert errors == []
-        finally:
-            browser.close()
-            api.close()
+        # Without a worker a study stays queued; its button cancels it.
+        worker.terminate()
+        worker.wait(30)
+        queued = api.post("/v1/studies", json=QUEUED_STUDY).json()["id"]
+        page.goto(f"{url}/#/studies/{queued}")
+        expect(page.locator("#study-status")).to_have_text("queued")
+        page.get_by_role("button", name="Cancel study").click()
+        expect(page.locator("#study-status")).to_have_text("cancelled")
+        expect(page.get_by_role("button", name="Cancel study")).to_be_hidden()
+        assert api.get(f"/v1/studies/{queued}").json()["status"] == "cancelled"
+    api.close()
 
 
 def _starts_a_study_from_the_form(page: Page) -> str:

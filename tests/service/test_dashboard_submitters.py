@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING, Any
 
 import httpx
 import pytest
-from dashboard_helpers import CHROMIUM_ARGS, FAST, TOKEN, chromium, healthy
+from dashboard_helpers import FAST, TOKEN, browser_page, chromium, healthy
 from subprocesses import Processes, free_port, upgraded, wait_for
 
 from service import db
@@ -84,7 +84,7 @@ def test_the_dashboard_shows_who_submitted_what(
     tmp_path: Path, processes: Processes, open_processes: Processes
 ) -> None:
     executable = chromium()
-    from playwright.sync_api import expect, sync_playwright
+    from playwright.sync_api import expect
 
     database_url = f"sqlite:///{tmp_path / 'data' / 'slipevo.db'}"
     url = serve(processes, database_url)
@@ -103,78 +103,67 @@ def test_the_dashboard_shows_who_submitted_what(
     open_url = serve(open_processes, f"sqlite:///{tmp_path / 'open' / 'open.db'}")
     nobodys = httpx.post(f"{open_url}/v1/jobs", json=JOB, timeout=10).json()["id"]
 
-    with sync_playwright() as playwright:
-        browser = playwright.chromium.launch(
-            executable_path=executable, headless=True, args=CHROMIUM_ARGS
-        )
-        try:
-            page = browser.new_page(viewport={"width": 1280, "height": 1000})
-            page.set_default_timeout(15_000)
-            errors: list[str] = []
-            page.on("pageerror", lambda error: errors.append(str(error)))
-            page.goto(f"{url}/")
-            expect(page.locator("#token-role")).to_be_hidden()  # refused: no one yet
-            page.get_by_label("Token", exact=True).fill(tokens["ada"])
-            page.get_by_role("button", name="Save token").click()
-            expect(page.locator("#token-role")).to_have_text("ada (submit)")
+    with browser_page(executable) as page:
+        page.goto(f"{url}/")
+        expect(page.locator("#token-role")).to_be_hidden()  # refused: no one yet
+        page.get_by_label("Token", exact=True).fill(tokens["ada"])
+        page.get_by_role("button", name="Save token").click()
+        expect(page.locator("#token-role")).to_have_text("ada (submit)")
 
-            # Everyone's jobs, each with who submitted it; a new one shows at once (the list is
-            # followed with its long-poll).
-            for job_id, name in ((first, "ada"), (second, "ada"), (bobs, "bob"),
-                                 (shared, "api-token")):  # fmt: skip
-                by = page.locator(f'tr[data-job-id="{job_id}"] td.by')
-                expect(by).to_have_text(name)
-                expect(by).to_be_visible()
-            expect(page.locator("#jobs-table th.by")).to_have_text("By")
-            later = post("bob", "/v1/jobs", JOB)
-            expect(page.locator(f'tr[data-job-id="{later}"] td.by')).to_have_text("bob")
-
-            # The filter: exactly ada's jobs, newest first; an empty one shows everyone's.
-            page.get_by_label("Submitted by", exact=True).fill("ada")
-            page.get_by_role("button", name="Filter").click()
-            expect(page).to_have_url(f"{url}/#/?submitted_by=ada")
-            expect(page.locator("#jobs-count")).to_have_text("2 jobs submitted by ada")
-            assert shown_jobs(page) == [second, first]
-            page.get_by_label("Submitted by", exact=True).fill("nobody")
-            page.get_by_role("button", name="Filter").click()
-            expect(page.locator("#jobs-empty")).to_have_text("No jobs submitted by nobody.")
-            page.get_by_label("Submitted by", exact=True).fill("")
-            page.get_by_role("button", name="Filter").click()
-            expect(page.locator("#jobs-count")).to_have_text("6 jobs")
-            # A name in the column filters by it.
-            page.locator(f'tr[data-job-id="{bobs}"]').get_by_role("button", name="bob").click()
-            expect(page.locator("#jobs-count")).to_have_text("2 jobs submitted by bob")
-            assert shown_jobs(page) == [later, bobs]
-            expect(page.get_by_label("Submitted by", exact=True)).to_have_value("bob")
-
-            # A job's page and a study's say who submitted it; the studies list has the column.
-            page.goto(f"{url}/#/jobs/{first}")
-            expect(page.locator("#job-submitter")).to_have_text("Submitted by ada")
-            page.goto(f"{url}/#/jobs/{shared}")
-            expect(page.locator("#job-submitter")).to_have_text("Submitted by api-token")
-            page.get_by_role("link", name="Studies", exact=True).click()
-            by = page.locator(f'tr[data-study-id="{study}"] td.by')
-            expect(by).to_have_text("cy")
+        # Everyone's jobs, each with who submitted it; a new one shows at once (the list is
+        # followed with its long-poll).
+        for job_id, name in ((first, "ada"), (second, "ada"), (bobs, "bob"),
+                             (shared, "api-token")):  # fmt: skip
+            by = page.locator(f'tr[data-job-id="{job_id}"] td.by')
+            expect(by).to_have_text(name)
             expect(by).to_be_visible()
-            page.goto(f"{url}/#/studies/{study}")
-            expect(page.locator("#study-submitter")).to_have_text("Submitted by cy")
+        expect(page.locator("#jobs-table th.by")).to_have_text("By")
+        later = post("bob", "/v1/jobs", JOB)
+        expect(page.locator(f'tr[data-job-id="{later}"] td.by')).to_have_text("bob")
 
-            # The shared token is the admin api-token.
-            page.get_by_role("button", name="Forget token").click()
-            page.get_by_label("Token", exact=True).fill(TOKEN)
-            page.get_by_role("button", name="Save token").click()
-            expect(page.locator("#token-role")).to_have_text("api-token (admin)")
+        # The filter: exactly ada's jobs, newest first; an empty one shows everyone's.
+        page.get_by_label("Submitted by", exact=True).fill("ada")
+        page.get_by_role("button", name="Filter").click()
+        expect(page).to_have_url(f"{url}/#/?submitted_by=ada")
+        expect(page.locator("#jobs-count")).to_have_text("2 jobs submitted by ada")
+        assert shown_jobs(page) == [second, first]
+        page.get_by_label("Submitted by", exact=True).fill("nobody")
+        page.get_by_role("button", name="Filter").click()
+        expect(page.locator("#jobs-empty")).to_have_text("No jobs submitted by nobody.")
+        page.get_by_label("Submitted by", exact=True).fill("")
+        page.get_by_role("button", name="Filter").click()
+        expect(page.locator("#jobs-count")).to_have_text("6 jobs")
+        # A name in the column filters by it.
+        page.locator(f'tr[data-job-id="{bobs}"]').get_by_role("button", name="bob").click()
+        expect(page.locator("#jobs-count")).to_have_text("2 jobs submitted by bob")
+        assert shown_jobs(page) == [later, bobs]
+        expect(page.get_by_label("Submitted by", exact=True)).to_have_value("bob")
 
-            # A service without tokens: everyone is an anonymous admin, and nothing records who
-            # submitted what (no "By" column; no "Submitted by" on a job's page).
-            page.goto(f"{open_url}/")
-            expect(page.locator("#token-role")).to_have_text("open service")
-            expect(page.locator(f'tr[data-job-id="{nobodys}"]')).to_be_visible()
-            expect(page.locator("#jobs-table th.by")).to_be_hidden()
-            expect(page.locator(f'tr[data-job-id="{nobodys}"] td.by')).to_be_hidden()
-            page.goto(f"{open_url}/#/jobs/{nobodys}")
-            expect(page.locator("#job-title")).to_have_text(f"Job {nobodys[:8]}")
-            expect(page.locator("#job-submitter")).to_be_hidden()
-            assert errors == []
-        finally:
-            browser.close()
+        # A job's page and a study's say who submitted it; the studies list has the column.
+        page.goto(f"{url}/#/jobs/{first}")
+        expect(page.locator("#job-submitter")).to_have_text("Submitted by ada")
+        page.goto(f"{url}/#/jobs/{shared}")
+        expect(page.locator("#job-submitter")).to_have_text("Submitted by api-token")
+        page.get_by_role("link", name="Studies", exact=True).click()
+        by = page.locator(f'tr[data-study-id="{study}"] td.by')
+        expect(by).to_have_text("cy")
+        expect(by).to_be_visible()
+        page.goto(f"{url}/#/studies/{study}")
+        expect(page.locator("#study-submitter")).to_have_text("Submitted by cy")
+
+        # The shared token is the admin api-token.
+        page.get_by_role("button", name="Forget token").click()
+        page.get_by_label("Token", exact=True).fill(TOKEN)
+        page.get_by_role("button", name="Save token").click()
+        expect(page.locator("#token-role")).to_have_text("api-token (admin)")
+
+        # A service without tokens: everyone is an anonymous admin, and nothing records who
+        # submitted what (no "By" column; no "Submitted by" on a job's page).
+        page.goto(f"{open_url}/")
+        expect(page.locator("#token-role")).to_have_text("open service")
+        expect(page.locator(f'tr[data-job-id="{nobodys}"]')).to_be_visible()
+        expect(page.locator("#jobs-table th.by")).to_be_hidden()
+        expect(page.locator(f'tr[data-job-id="{nobodys}"] td.by')).to_be_hidden()
+        page.goto(f"{open_url}/#/jobs/{nobodys}")
+        expect(page.locator("#job-title")).to_have_text(f"Job {nobodys[:8]}")
+        expect(page.locator("#job-submitter")).to_be_hidden()
