@@ -31,10 +31,11 @@ from service.api import (
     workers,
 )
 from service.api.dashboard import include_dashboard
-from service.api.deps import TokenDep
+from service.api.deps import Requires
 from service.api.health import WorkerProbe
 from service.api.polling import Renderings, SharedReads
 from service.api.requestid import App, declare
+from service.choices import Role
 from service.metrics import Metrics, RequestMetrics
 from service.queue import RetryStrategy
 from service.schemas.common import responses
@@ -75,7 +76,7 @@ def create_app(
     app.state.renderings = Renderings()
     app.state.shared_reads = SharedReads()
     app.state.metrics = Metrics(lambda: app.state.store, settings.metrics_cache_seconds)
-    v1 = APIRouter(prefix=API_PREFIX, dependencies=[TokenDep], responses=responses(401))
+    v1 = APIRouter(prefix=API_PREFIX, dependencies=[Requires(Role.READ)], responses=responses(401))
     v1.include_router(jobs.router)
     v1.include_router(plots.router)
     v1.include_router(analyses.router)

@@ -1,8 +1,9 @@
 """Dependencies of the routers, as ``Annotated`` aliases: ``SettingsDep``, ``StoreDep``,
 ``PrincipalDep`` (who the request's bearer token is, :func:`service.auth.resolve`) and the
-role a route needs, :func:`Requires` (``TokenDep``: the ``read`` role, what every ``/v1`` route
-needs at least). They are ``async``: the settings and the store never block, and the token's
-lookup (one indexed read) runs on the event loop on SQLite, in the thread pool on PostgreSQL.
+role a route needs, :func:`Requires` (``Requires(Role.READ)`` guards the whole ``/v1`` router
+and ``/metrics``; a route that needs more adds its own). They are ``async``: the settings and
+the store never block, and the token's lookup (one indexed read) runs on the event loop on
+SQLite, in the thread pool on PostgreSQL.
 
 401 (no token, an unknown or a revoked one) carries ``WWW-Authenticate: Bearer``; 403 (a known
 token without the role) names the role needed and the token's.
@@ -108,9 +109,3 @@ def Requires(needed: Role) -> Any:  # noqa: N802 (it reads as the dependency it 
 
     requires.__name__ = f"requires_{needed}"
     return Depends(requires)
-
-
-#: What every ``/v1`` route needs at least: the ``read`` role (routes other modules add under
-#: the API's router get it too).
-TokenDep = Requires(Role.READ)
-require_token = TokenDep.dependency

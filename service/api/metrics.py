@@ -8,7 +8,8 @@ from __future__ import annotations
 from fastapi import APIRouter, FastAPI, Request, Response
 from prometheus_client.exposition import choose_encoder
 
-from service.api.deps import TokenDep
+from service.api.deps import Requires
+from service.choices import Role
 from service.metrics import Metrics
 from service.schemas.common import responses
 from service.settings import ServiceSettings
@@ -39,4 +40,4 @@ def include_metrics(app: FastAPI, settings: ServiceSettings) -> None:
     if settings.metrics_open:
         app.include_router(router)
     else:
-        app.include_router(router, dependencies=[TokenDep], responses=responses(401))
+        app.include_router(router, dependencies=[Requires(Role.READ)], responses=responses(401))
