@@ -90,14 +90,21 @@ class Variant:
 
 
 @dataclass(frozen=True)
+class JobLimit:
+    """The largest work budget of one job, lane-steps, and what sets it (named in a 422): the
+    setting, or a token's quota (:func:`service.api.quotas.job_limit`)."""
+
+    lane_steps: float
+    source: str = JOB_LIMIT_SETTING
+
+
+@dataclass(frozen=True)
 class Limits:
     """What a study may ask for: variants, one job's lane-steps and all its jobs'."""
 
     max_variants: int
-    max_lane_steps: float
+    job: JobLimit
     max_study_lane_steps: float
-    #: What sets ``max_lane_steps`` (named in a refusal): the setting, or a token's quota.
-    lane_steps_source: str = JOB_LIMIT_SETTING
 
 
 @cache
@@ -277,7 +284,7 @@ def variant(study: StudyCreate, index: int, values: dict[str, Any], limits: Limi
             [_refusal(index, label, error) for error in exc.errors()[:MAX_REFUSALS]]
         ) from None
     budget = KINDS.of(settings).budget(settings)
-    max_lane_steps = limits.max_lane_steps
+    max_lane_steps = limits.job.lane_steps
     if budget.lane_steps > max_lane_steps:
         raise StudyRefusedError(
             [
@@ -285,7 +292,7 @@ def variant(study: StudyCreate, index: int, values: dict[str, Any], limits: Limi
                     ("body", "vary", index),
                     f"{label}: this needs up to {budget.lane_steps:.3g} lane-steps "
                     f"({budget.lanes:,} lanes × {budget.steps_per_lane:,} RK4 steps each); the "
-                    f"limit is {max_lane_steps:.3g} ({limits.lane_steps_source}): fewer "
+                    f"limit is {max_lane_steps:.3g} ({limits.job.source}): fewer "
                     "generations, genomes or starts, a shorter t_max or a larger dt",
                     ctx={
                         "variant": index,

@@ -28,7 +28,7 @@ from service.api.polling import (
     page_response,
     record_response,
 )
-from service.api.quotas import JobLimit, job_limit
+from service.api.quotas import job_limit
 from service.auth import Principal
 from service.choices import MAX_TOKEN_NAME, TOKEN_NAME_PATTERN, BestFormat, Role
 from service.records import EVOLUTION, Generation, Job, JobStatus
@@ -49,6 +49,7 @@ from service.schemas.jobs import (
 )
 from service.schemas.stored import EvolutionSettingsPublic
 from service.store import KINDS, JobNotFoundError, Store
+from service.studies import JobLimit
 from worker.analyses import AnalysisSpec
 from worker.fitness import Criterion
 from worker.run import best_record

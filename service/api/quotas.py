@@ -10,19 +10,9 @@ submitting token's quotas (a ``submit`` token's, set by an admin: ``slipevo toke
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 from service.auth import Principal
 from service.settings import ServiceSettings
-from service.studies import JOB_LIMIT_SETTING
-
-
-@dataclass(frozen=True)
-class JobLimit:
-    """The largest work budget of one job, lane-steps, and what sets it (named in a 422)."""
-
-    lane_steps: float
-    source: str = JOB_LIMIT_SETTING
+from service.studies import JobLimit
 
 
 def job_limit(settings: ServiceSettings, principal: Principal) -> JobLimit:

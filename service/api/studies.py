@@ -139,12 +139,10 @@ def create_study(
 
 def limits(settings: ServiceSettings, principal: Principal) -> Limits:
     """What the service's settings and the token's quota let one study ask for."""
-    job = job_limit(settings, principal)
     return Limits(
         max_variants=settings.max_study_variants,
-        max_lane_steps=job.lane_steps,
+        job=job_limit(settings, principal),
         max_study_lane_steps=settings.max_study_lane_steps,
-        lane_steps_source=job.source,
     )
 
 

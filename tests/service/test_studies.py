@@ -22,7 +22,7 @@ from service.records import JobStatus
 from service.schemas.studies import StudyCreate
 from service.settings import ServiceSettings
 from service.store import Store, StudyJob
-from service.studies import Limits, StudyRefusedError, expand
+from service.studies import JobLimit, Limits, StudyRefusedError, expand
 from worker.budget import evolution_budget
 from worker.settings import EvolutionSettings
 
@@ -39,7 +39,7 @@ BASE: dict[str, Any] = {
     "scenario": {"t_max": 2},
 }
 #: Limits no test study reaches unless it means to.
-ROOMY = Limits(max_variants=1000, max_lane_steps=1e14, max_study_lane_steps=1e16)
+ROOMY = Limits(max_variants=1000, job=JobLimit(1e14), max_study_lane_steps=1e16)
 
 
 def study(**fields: Any) -> dict[str, Any]:

@@ -14,7 +14,7 @@ from subprocesses import upgraded
 from service.app import create_app
 from service.schemas.studies import StudyCreate
 from service.settings import ServiceSettings
-from service.studies import Limits, expand
+from service.studies import JobLimit, Limits, expand
 
 BASE: dict[str, Any] = {
     "mode": "offline",
@@ -28,7 +28,7 @@ BASE: dict[str, Any] = {
     },
     "scenario": {"t_max": 2, "step_time": 1},
 }
-ROOMY = Limits(max_variants=1000, max_lane_steps=1e14, max_study_lane_steps=1e16)
+ROOMY = Limits(max_variants=1000, job=JobLimit(1e14), max_study_lane_steps=1e16)
 #: The shape of the paper's protocol: mode × criterion × seed, then a terrain set's runs.
 UNION = [
     {"mode": ["offline", "online"], "criterion": ["success_rate", "recovery_time"], "seed": [1, 2]},
