@@ -1,7 +1,7 @@
 """Settings of the SLIP model, the start grid and a scenario (SPEC §1, §2, §4).
 
-Every constant is SPEC.md's default; every one may be overridden. All are frozen dataclasses so
-that they can be hashed, compared and shipped to Ray workers as they are.
+Every constant is SPEC's default (docs/MODEL.md); every one may be overridden. All are frozen
+dataclasses so that they can be hashed, compared and shipped to Ray workers as they are.
 
 Each field is the one declaration of its setting: type, default and, in a
 :class:`sim.settings.Setting`, unit, meaning, the model's bounds (checked here) and a request's

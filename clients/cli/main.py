@@ -75,7 +75,7 @@ app = typer.Typer(
 
 @app.callback()
 def main() -> None:
-    """Evolve adaptation rules for the SLIP hopper (Walker & Hauser 2019; model: SPEC.md)."""
+    """Evolve adaptation rules for the SLIP hopper (Walker & Hauser 2019; model: docs/MODEL.md)."""
 
 
 for _module in COMMANDS:

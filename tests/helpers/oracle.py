@@ -1,5 +1,5 @@
 """Expectations that do not come from the kernel: the plain-Python reference of tests/sim
-(``reference.py``, written from SPEC.md alone) run lane by lane over a grid.
+(``reference.py``, written from docs/MODEL.md alone) run lane by lane over a grid.
 
 Tests of the CLI and the analyses compare their figures with these, so a wrong kernel, a wrong
 setting passed on, or a figure taken from the wrong lanes fails them (the kernel's own lanes

@@ -1,6 +1,6 @@
 """A plain-Python scalar reference of the SLIP model and its learners (SPEC §1, §3, §4).
 
-This is a *test oracle*: it is written from SPEC.md alone, independently of the vectorized kernel
+This is a *test oracle*: it is written from docs/MODEL.md alone, independently of the kernel
 in ``sim/``, and favours readability over speed. It runs one lane (one rule set from one start)
 at a time, with Python floats only. It has no periodic-gait shortcut (SPEC §6).
 

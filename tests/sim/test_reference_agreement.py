@@ -1,6 +1,6 @@
 """The vectorized kernel against the plain-Python reference (``reference.py``), lane by lane.
 
-The reference is written from SPEC.md alone (§1 model, §3 rules, §4 learners) and has no
+The reference is written from docs/MODEL.md alone (§1 model, §3 rules, §4 learners) and has no
 periodic shortcut, so every case is run through the kernel with ``shortcut`` True and False.
 
 Tolerances: success and episodes exact; offline recovery exact, online recovery to 1e-6 s;

@@ -1,6 +1,6 @@
 """The four analyses on a small grid, against independent expectations: the reference model of
-tests/sim (``oracle``, lane by lane from SPEC.md, not the kernel), ``sim.evaluate`` and the GA's
-fitness with the corresponding settings, and physical facts of the ablated rules."""
+tests/sim (``oracle``, lane by lane from docs/MODEL.md, not the kernel), ``sim.evaluate`` and the
+GA's fitness with the corresponding settings, and physical facts of the ablated rules."""
 
 from __future__ import annotations
 
