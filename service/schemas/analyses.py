@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING, Annotated, Any, ClassVar, Literal, Self
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, StrictBool, model_validator
 
 import sim
-from service.schemas.common import STRICT, Float, Line, PublicModel, json_number
+from service.schemas.common import BODY, Float, Line, PublicModel, json_number
 from service.schemas.jobs import (
     MAX_NAME,
     BodyIn,
@@ -107,7 +107,7 @@ CROSS_FIELD_RULES: dict[str, Any] = {
 class AnalysisCreate(BaseModel):
     """A request to analyse one rule set (see :mod:`worker.analyses` for the kinds)."""
 
-    model_config = ConfigDict(**STRICT, json_schema_extra=CROSS_FIELD_RULES)
+    model_config = ConfigDict(**BODY, json_schema_extra=CROSS_FIELD_RULES)
     #: Left out of the idempotency fingerprint at their defaults (:mod:`.fingerprint`).
     added_fields: ClassVar[tuple[str, ...]] = ("adapt", "body", "rules")
 

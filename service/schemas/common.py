@@ -25,6 +25,11 @@ from pydantic import BaseModel, ConfigDict, Field, StrictFloat, StrictInt
 DEFERRED = ConfigDict(defer_build=True)
 #: Request models: unknown fields and non-finite numbers are refused.
 STRICT = ConfigDict(**DEFERRED, extra="forbid", allow_inf_nan=False)
+#: A route's body (``JobCreate``, ``AnalysisCreate``, ``StudyCreate``): as strict, but built
+#: when it is declared. FastAPI builds a body's validator when its route is registered, under
+#: the alias it gives the body parameter (the parameter's name), and expects the build then;
+#: deferred, it would happen later, where pydantic warns that the alias has no effect.
+BODY = ConfigDict(**{**STRICT, "defer_build": False})
 #: The largest page offset (every backend's 32-bit integer; far beyond any real listing).
 MAX_OFFSET = 2**31 - 1
 #: One line of text: no C0 control character (NUL included) and no DEL.

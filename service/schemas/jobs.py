@@ -34,7 +34,7 @@ from pydantic import (
 
 import sim
 from service.records import AttemptOutcome, Generation, JobStatus
-from service.schemas.common import STRICT, Int, Line, PublicModel, SubmittedBy
+from service.schemas.common import BODY, STRICT, Int, Line, PublicModel, SubmittedBy
 from service.schemas.settings import SettingsIn, request_model
 from service.schemas.stored import EvolutionSettingsPublic
 from sim.settings import settings_of
@@ -55,6 +55,7 @@ Name = Annotated[Line | None, Field(max_length=MAX_NAME)]
 class JobCreateBase(SettingsIn):
     """A request to evolve rule sets (SPEC §5)."""
 
+    model_config = BODY
     #: Left out of the idempotency fingerprint at their defaults (:mod:`.fingerprint`).
     added_fields: ClassVar[tuple[str, ...]] = ("adapt", "body", "rules")
 

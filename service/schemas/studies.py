@@ -19,7 +19,6 @@ from typing import Annotated, Any
 
 from pydantic import (
     BaseModel,
-    ConfigDict,
     Field,
     SerializationInfo,
     SerializerFunctionWrapHandler,
@@ -30,7 +29,7 @@ from pydantic import (
 )
 
 from service.records import JobStatus, StudyStatus
-from service.schemas.common import STRICT, Int, Line, SubmittedBy
+from service.schemas.common import BODY, STRICT, Int, Line, SubmittedBy
 from service.schemas.jobs import (
     MAX_NAME,
     BestSoFarPublic,
@@ -79,7 +78,7 @@ class StudyCreate(BaseModel):
     paths of its own object.
     """
 
-    model_config = ConfigDict(**STRICT)
+    model_config = BODY
 
     name: StudyName = Field(description="the study's name; its jobs are named 'NAME #INDEX'")
     base: JobCreate = Field(description="the job request every variant starts from")
