@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+from percentile_bootstrap import scipy_interval
 from scipy import stats
 
 import sim
@@ -29,7 +30,6 @@ from service.summaries import (
     summary_csv,
 )
 from worker.fitness import Criterion
-from worker.replicates import bootstrap_difference
 
 #: Per (mass, seed): the final best's success rate and mean recovery.
 FIGURES = {
@@ -71,6 +71,11 @@ def figures_of(mass: float, k: int) -> np.ndarray:
     return np.array([f[k] for (m, _), f in FIGURES.items() if m == mass])
 
 
+def test_the_served_bootstrap_is_the_documented_one() -> None:
+    """Every summary's intervals: 10,000 resamples, seed 0, 95 % (README, API answers)."""
+    assert (BOOTSTRAP.resamples, BOOTSTRAP.seed, BOOTSTRAP.confidence) == (10_000, 0, 0.95)
+
+
 def test_groups_statistics_and_comparison() -> None:
     summary = summarise("study1", mass_study(), replicate_over="seed")
     assert (summary.complete, summary.note, summary.runs_finished, summary.runs_total) == (
@@ -93,8 +98,9 @@ def test_groups_statistics_and_comparison() -> None:
         a, b = figures_of(90.0, k), figures_of(70.0, k)
         assert compared.difference == pytest.approx(a.mean() - b.mean(), rel=1e-15)
         assert compared.p_value == stats.mannwhitneyu(a, b, alternative="two-sided").pvalue
-        interval = bootstrap_difference(a, b, resamples=BOOTSTRAP.resamples, seed=BOOTSTRAP.seed)
-        assert (compared.ci_low, compared.ci_high) == (interval.ci_low, interval.ci_high)
+        low, high = scipy_interval(a, b, resamples=BOOTSTRAP.resamples, seed=BOOTSTRAP.seed,
+                                   confidence=BOOTSTRAP.confidence)  # fmt: skip
+        assert (compared.ci_low, compared.ci_high) == pytest.approx((low, high), abs=1e-9)
         assert (compared.n, compared.n_reference) == (3, 3)
     # success rate: 93.75 is the best of the heavy group and of the study
     assert summary.groups[1].best is not None and summary.groups[1].best.job_id == "job5"
@@ -202,9 +208,10 @@ def test_the_bootstrap_is_reproducible_and_stated() -> None:
     assert first == again and first.bootstrap == small
     versus = first.groups[1].versus_reference
     assert versus is not None
-    interval = bootstrap_difference(figures_of(90.0, 0), figures_of(70.0, 0), resamples=500,
-                                    seed=5, confidence=0.9)  # fmt: skip
-    assert versus.success_rate.ci_low == interval.ci_low
+    low, high = scipy_interval(figures_of(90.0, 0), figures_of(70.0, 0), resamples=500, seed=5,
+                               confidence=0.9)  # fmt: skip
+    assert (versus.success_rate.ci_low, versus.success_rate.ci_high) == pytest.approx(
+        (low, high), abs=1e-9)  # fmt: skip
 
 
 def test_csv_one_row_per_group() -> None:

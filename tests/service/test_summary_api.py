@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 from fastapi.testclient import TestClient
 from matplotlib.image import imread
+from percentile_bootstrap import scipy_interval
 from scipy import stats
 from service_helpers import run_queue
 from subprocesses import upgraded
@@ -24,7 +25,6 @@ from service.records import JobStatus
 from service.settings import ServiceSettings
 from service.store import Store
 from service.summaries import BOOTSTRAP, CSV_COLUMNS
-from worker.replicates import bootstrap_difference
 
 #: A quick offline base job: 3 × 3 starts, 4 genomes, 2 generations.
 BASE: dict[str, Any] = {
@@ -109,10 +109,9 @@ def check_comparison(compared: dict[str, Any], values: np.ndarray, reference: np
     assert compared["difference"] == pytest.approx(values.mean() - reference.mean(), abs=1e-12)
     expected = stats.mannwhitneyu(values, reference, alternative="two-sided").pvalue
     assert compared["p_value"] == pytest.approx(float(expected), rel=1e-12)
-    interval = bootstrap_difference(
-        values, reference, resamples=BOOTSTRAP.resamples, seed=BOOTSTRAP.seed
-    )
-    assert (compared["ci_low"], compared["ci_high"]) == (interval.ci_low, interval.ci_high)
+    low, high = scipy_interval(values, reference, resamples=BOOTSTRAP.resamples,
+                               seed=BOOTSTRAP.seed, confidence=BOOTSTRAP.confidence)  # fmt: skip
+    assert (compared["ci_low"], compared["ci_high"]) == pytest.approx((low, high), abs=1e-9)
     assert compared["ci_low"] <= compared["difference"] <= compared["ci_high"]
 
 

@@ -3,10 +3,13 @@
 from __future__ import annotations
 
 import math
-from itertools import combinations
+from collections import Counter
+from fractions import Fraction
+from itertools import combinations, product
 
 import numpy as np
 import pytest
+from percentile_bootstrap import scipy_interval
 from scipy import stats
 
 from worker import replicates
@@ -125,39 +128,70 @@ def test_empty_samples_are_refused() -> None:
         bootstrap_difference([1.0], [], resamples=10, seed=0)
 
 
-def loop_bootstrap(
-    a: np.ndarray, b: np.ndarray, *, resamples: int, seed: int, confidence: float
-) -> tuple[float, float]:
-    """The percentile interval recomputed one resample at a time, drawing as documented: every
-    resample of ``a`` first, then every resample of ``b``."""
-    rng = np.random.default_rng(seed)
-    rows_a = [rng.integers(0, len(a), size=len(a)) for _ in range(resamples)]
-    rows_b = [rng.integers(0, len(b), size=len(b)) for _ in range(resamples)]
-    differences = sorted(
-        sum(a[i] for i in ra) / len(a) - sum(b[j] for j in rb) / len(b)
-        for ra, rb in zip(rows_a, rows_b, strict=True)
-    )
-
-    def quantile(q: float) -> float:  # linear interpolation between order statistics
-        position = q * (resamples - 1)
-        below = math.floor(position)
-        above = min(below + 1, resamples - 1)
-        weight = position - below
-        return differences[below] * (1 - weight) + differences[above] * weight
-
-    tail = (1 - confidence) / 2
-    return quantile(tail), quantile(1 - tail)
+#: Two irregular samples (few equal resample means) and a pair of the summary's sizes.
+SAMPLES = [
+    ([62.51, 68.77, 75.03, 56.29, 81.2, 70.4], [50.06, 56.21, 62.57, 43.7, 51.9]),
+    ([87.5, 75.0, 93.75], [62.5, 75.0, 50.0]),
+]
 
 
-def test_bootstrap_against_a_loop_and_reproducible() -> None:
-    a = np.array([62.51, 68.77, 75.03, 56.29, 81.2, 70.4])  # irregular: few equal resample means
-    b = np.array([50.06, 56.21, 62.57, 43.7, 51.9])
-    result = bootstrap_difference(a, b, resamples=2000, seed=11)
+@pytest.mark.parametrize(("a", "b"), SAMPLES)
+@pytest.mark.parametrize(
+    ("resamples", "seed", "confidence"), [(10_000, 0, 0.95), (2000, 11, 0.95), (3000, 3, 0.5)]
+)
+def test_bootstrap_equals_scipy(
+    a: list[float], b: list[float], resamples: int, seed: int, confidence: float
+) -> None:
+    """The interval is SciPy's percentile bootstrap drawn from the same generator: the same
+    resamples, the same quantiles (the summary's 10,000 resamples, seed 0, 95 % among them)."""
+    result = bootstrap_difference(a, b, resamples=resamples, seed=seed, confidence=confidence)
     assert result.difference == pytest.approx(np.mean(a) - np.mean(b), rel=1e-15)
-    low, high = loop_bootstrap(a, b, resamples=2000, seed=11, confidence=0.95)
+    low, high = scipy_interval(a, b, resamples=resamples, seed=seed, confidence=confidence)
     assert result.ci_low == pytest.approx(low, abs=1e-9)
     assert result.ci_high == pytest.approx(high, abs=1e-9)
     assert result.ci_low < result.difference < result.ci_high
+
+
+def exact_quantiles(a: list[float], b: list[float], levels: list[float]) -> list[Fraction]:
+    """The ``levels`` quantiles of the exact bootstrap distribution of mean(a*) − mean(b*),
+    by enumerating every resample of each sample (n^n · m^m equally likely pairs): the smallest
+    difference whose cumulative probability reaches the level."""
+    counts: Counter[Fraction] = Counter()
+    for ra in product(a, repeat=len(a)):
+        for rb in product(b, repeat=len(b)):
+            mean_a = sum(map(Fraction, ra)) / len(a)
+            counts[mean_a - sum(map(Fraction, rb)) / len(b)] += 1
+    total = sum(counts.values())
+    found = []
+    for level in levels:
+        cumulative = 0
+        for difference in sorted(counts):
+            cumulative += counts[difference]
+            if cumulative / total >= level:
+                found.append(difference)
+                break
+    return found
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+@pytest.mark.parametrize("confidence", [0.95, 0.6])
+def test_bootstrap_from_first_principles(seed: int, confidence: float) -> None:
+    """Resampling 3 and 2 values, the differences of means take 15 values with known
+    probabilities (1/108 each pair); each end of the interval lies where the cumulative
+    probability passes (1 ∓ confidence)/2 away from a step, so 10,000 resamples find it."""
+    a, b = [0.0, 1.0, 3.0], [0.0, 2.0]
+    tail = (1 - confidence) / 2
+    low, high = exact_quantiles(a, b, [tail, 1 - tail])
+    assert (low, high) == ((Fraction(-5, 3), Fraction(7, 3)) if confidence == 0.95 else
+                           (Fraction(-2, 3), Fraction(4, 3)))  # fmt: skip
+    result = bootstrap_difference(a, b, resamples=10_000, seed=seed, confidence=confidence)
+    assert result.ci_low == pytest.approx(float(low), abs=1e-12)
+    assert result.ci_high == pytest.approx(float(high), abs=1e-12)
+
+
+def test_bootstrap_is_reproducible() -> None:
+    a, b = SAMPLES[0]
+    result = bootstrap_difference(a, b, resamples=2000, seed=11)
     assert bootstrap_difference(a, b, resamples=2000, seed=11) == result
     assert bootstrap_difference(a, b, resamples=2000, seed=12) != result
 
@@ -167,8 +201,6 @@ def test_bootstrap_confidence_widens_the_interval() -> None:
     narrow = bootstrap_difference(a, b, resamples=4000, seed=3, confidence=0.5)
     wide = bootstrap_difference(a, b, resamples=4000, seed=3, confidence=0.99)
     assert wide.ci_low < narrow.ci_low < narrow.ci_high < wide.ci_high
-    low, high = loop_bootstrap(np.array(a), np.array(b), resamples=4000, seed=3, confidence=0.5)
-    assert (narrow.ci_low, narrow.ci_high) == pytest.approx((low, high), abs=1e-9)
 
 
 def test_bootstrap_of_single_values_is_the_difference() -> None:
@@ -219,12 +251,12 @@ def test_several_figures_share_one_draw_and_equal_each_alone() -> None:
 
 def test_drawing_in_chunks_is_the_same_stream(monkeypatch: pytest.MonkeyPatch) -> None:
     """Large samples draw their indices a chunk at a time: the interval is the one drawn in
-    one go (the loop re-computation)."""
+    one go (SciPy's)."""
     a = np.random.default_rng(5).normal(0.0, 1.0, size=13)
     b = np.random.default_rng(6).normal(0.5, 1.0, size=11)
     whole = bootstrap_difference(a, b, resamples=1000, seed=2)
     monkeypatch.setattr(replicates, "BOOTSTRAP_CHUNK", 50)  # 3 or 4 resamples a chunk
     chunked = bootstrap_difference(a, b, resamples=1000, seed=2)
     assert chunked == whole
-    low, high = loop_bootstrap(a, b, resamples=1000, seed=2, confidence=0.95)
+    low, high = scipy_interval(a, b, resamples=1000, seed=2)
     assert (chunked.ci_low, chunked.ci_high) == pytest.approx((low, high), abs=1e-12)
