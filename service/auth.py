@@ -24,7 +24,7 @@ from typing import TYPE_CHECKING, Protocol
 from service.choices import Role
 
 if TYPE_CHECKING:
-    from service.store.tokens import TokenRecord
+    from service.records import TokenRecord
 
 #: The principal ``SLIPEVO_API_TOKEN`` is (``slipevo token create api-token`` is refused).
 API_TOKEN_NAME = "api-token"
@@ -45,11 +45,6 @@ class Principal:
     def may(self, needed: Role) -> bool:
         """Whether this principal's role includes ``needed``."""
         return self.role.may(needed)
-
-    def owns(self, submitted_by: str | None) -> bool:
-        """Whether what ``submitted_by`` submitted is this principal's to cancel: an admin's
-        (everything), or its own (a name, never an anonymous submission's None)."""
-        return self.role == Role.ADMIN or (self.name is not None and submitted_by == self.name)
 
     @property
     def only_own(self) -> str | None:

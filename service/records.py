@@ -9,6 +9,7 @@ from typing import Any, NamedTuple
 
 from service.choices import JobStatus as JobStatus  # declared there for light processes
 from service.choices import Liveness as Liveness
+from service.choices import Role
 from service.choices import StudyStatus as StudyStatus
 from worker.analyses import AnalysisKind
 from worker.results import GenerationStats, TerrainFigures
@@ -276,3 +277,24 @@ class WorkerRecord:
     jobs_failed: int
     state: Liveness
     gone_at: datetime | None
+
+
+@dataclass(frozen=True)
+class TokenRecord:
+    """A person's API token as listed (:mod:`service.store.tokens`): never the token, nor its
+    hash. ``touch_due``: (lookups only) its ``last_used_at`` is older than
+    :data:`~service.store.tokens.TOUCH_SECONDS` by the database's clock, or unset."""
+
+    seq: int
+    name: str
+    role: Role
+    created_at: datetime
+    last_used_at: datetime | None
+    revoked_at: datetime | None
+    max_active_jobs: int | None
+    max_job_lane_steps: float | None
+    touch_due: bool = False
+
+    @property
+    def revoked(self) -> bool:
+        return self.revoked_at is not None

@@ -20,8 +20,9 @@ from starlette.concurrency import run_in_threadpool
 
 from service.auth import ForbiddenError, Principal, UnauthenticatedError, require, resolve
 from service.choices import Role
+from service.records import TokenRecord
 from service.settings import ServiceSettings
-from service.store import Store, TokenRecord
+from service.store import Store
 
 log = logging.getLogger("slipevo.auth")
 

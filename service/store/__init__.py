@@ -32,6 +32,7 @@ from __future__ import annotations
 
 from service import db
 from service.queue import RetryStrategy
+from service.records import TokenRecord
 from service.store import analyses, evolutions
 from service.store.base import (
     IdempotencyConflictError,
@@ -58,7 +59,6 @@ from service.store.tokens import (
     QuotaExceededError,
     TokenExistsError,
     TokenNotFoundError,
-    TokenRecord,
     TokensMixin,
 )
 from service.store.workers import WorkersMixin

@@ -22,8 +22,7 @@ from __future__ import annotations
 import math
 import re
 import secrets
-from dataclasses import dataclass
-from datetime import datetime, timedelta
+from datetime import timedelta
 from enum import Enum
 from typing import Any
 
@@ -34,7 +33,7 @@ from sqlalchemy.orm import Session
 from service.auth import API_TOKEN_NAME, matches, token_hash
 from service.choices import MAX_TOKEN_NAME, TOKEN_NAME_PATTERN, Role
 from service.models import JobRow, TokenRow
-from service.records import JobStatus
+from service.records import JobStatus, TokenRecord
 from service.store.base import DatabaseNow, StoreBase, StoreError
 
 #: ``last_used_at`` is written at most this often per token, seconds.
@@ -77,26 +76,6 @@ class Keep(Enum):
 
 
 KEEP = Keep.KEEP
-
-
-@dataclass(frozen=True)
-class TokenRecord:
-    """A token as listed: never the token, nor its hash. ``touch_due``: (lookups only) its
-    ``last_used_at`` is older than :data:`TOUCH_SECONDS` by the database's clock, or unset."""
-
-    seq: int
-    name: str
-    role: Role
-    created_at: datetime
-    last_used_at: datetime | None
-    revoked_at: datetime | None
-    max_active_jobs: int | None
-    max_job_lane_steps: float | None
-    touch_due: bool = False
-
-    @property
-    def revoked(self) -> bool:
-        return self.revoked_at is not None
 
 
 def check_name(name: str) -> None:

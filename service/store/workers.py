@@ -89,13 +89,6 @@ class WorkersMixin(StoreBase):
             )
             return rowcount(done) == 1
 
-    def get_worker(self, worker_id: str) -> WorkerRecord | None:
-        """The registry's record of ``worker_id`` (None: no such worker)."""
-        with self._reading() as tx:
-            now = self._now(tx)
-            row = tx.get(WorkerRow, worker_id)
-            return None if row is None else worker_of(row, now)
-
     def list_workers(self, gone_within_seconds: float = GONE_WITHIN_SECONDS) -> list[WorkerRecord]:
         """Every alive worker and those gone within the last ``gone_within_seconds`` (0: the
         alive ones only, and those gone this instant), as of the database's now: the alive ones

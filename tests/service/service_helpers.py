@@ -14,9 +14,13 @@ from fastapi.testclient import TestClient
 from sqlalchemy import create_engine, make_url, text
 
 from service.jobworker import JobWorker
+from service.records import WorkerRecord
 from service.settings import ServiceSettings
 from service.store import Store
 from worker.fitness import Fitness
+
+#: A window of gone workers longer than any test runs, s.
+EVER = 1e9
 
 POSTGRES_ENV = "SLIPEVO_TEST_POSTGRES_URL"
 
@@ -96,6 +100,12 @@ def open_live_store(kind: str, tmp_path: Path) -> Iterator[Store]:
 def url_of(store: Store) -> str:
     """The database URL of an :func:`open_live_store`."""
     return str(store.url)  # type: ignore[attr-defined]
+
+
+def listed_worker(store: Store, worker_id: str) -> WorkerRecord | None:
+    """The registry's record of ``worker_id`` as the listing has it, however long ago it went
+    (None: no such worker)."""
+    return next((w for w in store.list_workers(EVER) if w.id == worker_id), None)
 
 
 def run_queue(client: TestClient) -> None:

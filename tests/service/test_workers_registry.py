@@ -23,7 +23,7 @@ from importlib import metadata
 from pathlib import Path
 
 import pytest
-from service_helpers import Clock, open_live_store, url_of
+from service_helpers import Clock, listed_worker, open_live_store, url_of
 from small import slow_offline, small_settings
 from sqlalchemy import text
 from subprocesses import Processes, wait_for
@@ -87,7 +87,7 @@ def test_registry_times_are_the_databases(make_store: Callable[..., Store], cloc
     before = utcnow()
     worker.run(until_idle=True)
     assert reader.get_job(job.id).status == JobStatus.SUCCEEDED
-    row = reader.get_worker("w")
+    row = listed_worker(reader, "w")
     assert row is not None
     for moment in (row.started_at, row.heartbeat_at, row.stopped_at):
         assert moment is not None and moment - before > timedelta(hours=5, minutes=59)
@@ -120,14 +120,14 @@ def test_a_deleted_row_is_registered_again(store: Store) -> None:
     registration = Registration(store, "w", SERVICE, 3, "local", held=lambda: ["j"])
     with registration:
         registration.job_finished()
-        wait_for(lambda: (row := store.get_worker("w")) and row.jobs_finished == 1, 10)
+        wait_for(lambda: (row := listed_worker(store, "w")) and row.jobs_finished == 1, 10)
         with store.engine.begin() as connection:
             connection.execute(text("DELETE FROM workers"))
         registration.attempt_failed()
-        again = wait_for(lambda: (row := store.get_worker("w")) and row.jobs_failed and row, 10)
+        again = wait_for(lambda: (row := listed_worker(store, "w")) and row.jobs_failed and row, 10)
         assert (again.jobs, again.jobs_finished, again.jobs_failed) == (("j",), 1, 1)
         assert again.concurrency == 3 and again.state == Liveness.ALIVE
-    stopped = store.get_worker("w")
+    stopped = listed_worker(store, "w")
     assert stopped is not None and stopped.stopped_at is not None and stopped.jobs == ()
 
 
@@ -181,12 +181,12 @@ def test_a_worker_process_registers_beats_and_stops_on_sigterm(
     assert (first.concurrency, first.workers, first.ray_cpus) == (2, "local", None)
     assert first.lease_seconds == LEASE and first.started_at <= first.heartbeat_at
     assert live_store.get_job(job.id).attempts[-1].worker_id == first.id
-    beat = lambda: live_store.get_worker(first.id).heartbeat_at > first.heartbeat_at  # type: ignore[union-attr]  # noqa: E731
+    beat = lambda: listed_worker(live_store, first.id).heartbeat_at > first.heartbeat_at  # type: ignore[union-attr]  # noqa: E731
     wait_for(beat, 10, log)  # heart-beats on
 
     worker.send_signal(signal.SIGTERM)
     assert worker.wait(60) == 0, log()
-    stopped = live_store.get_worker(first.id)
+    stopped = listed_worker(live_store, first.id)
     assert stopped is not None and stopped.state == Liveness.GONE
     assert stopped.stopped_at is not None and stopped.gone_at == stopped.stopped_at
     assert stopped.jobs == () and (stopped.jobs_finished, stopped.jobs_failed) == (0, 0)
@@ -221,12 +221,12 @@ def test_a_killed_worker_is_gone_after_its_lease_and_its_job_resumes(
     held = wait_for(holding(live_store, killed.pid, job.id), PATIENCE, processes.output)
     killed.send_signal(signal.SIGKILL)
     killed.wait()
-    dead = live_store.get_worker(held.id)
+    dead = listed_worker(live_store, held.id)
     assert dead is not None and dead.state == Liveness.ALIVE  # within its lease still
     assert dead.jobs == (job.id,) and dead.stopped_at is None
     ahead = shifted(live_store, LEASE + 0.5)  # the database's clock after the lease
     try:
-        gone = ahead.get_worker(held.id)
+        gone = listed_worker(ahead, held.id)
     finally:
         ahead.close()
     assert gone is not None and gone.state == Liveness.GONE and gone.stopped_at is None

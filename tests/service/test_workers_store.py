@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from datetime import timedelta
 
-from service_helpers import Clock
+from service_helpers import Clock, listed_worker
 
 from service.records import Liveness
 from service.store import Store
@@ -28,7 +28,7 @@ def register(store: Store, worker_id: str, lease: float = LEASE) -> None:
 
 def test_a_registered_worker_is_alive_until_its_lease_ends(store: Store, clock: Clock) -> None:
     register(store, "w1")
-    first = store.get_worker("w1")
+    first = listed_worker(store, "w1")
     assert first is not None and first.state == Liveness.ALIVE and first.gone_at is None
     assert (first.host, first.pid, first.version, first.concurrency) == ("h", 42, "0.1.0", 2)
     assert (first.workers, first.ray_cpus, first.lease_seconds) == ("local", None, LEASE)
@@ -37,7 +37,7 @@ def test_a_registered_worker_is_alive_until_its_lease_ends(store: Store, clock: 
 
     clock.advance(3)
     assert store.beat_worker("w1", jobs=["b", "a"], jobs_finished=2, jobs_failed=1, ray_cpus=8)
-    beat = store.get_worker("w1")
+    beat = listed_worker(store, "w1")
     assert beat is not None
     assert beat.heartbeat_at - first.heartbeat_at >= timedelta(seconds=3)  # the shifted clock
     assert beat.started_at == first.started_at
@@ -45,9 +45,9 @@ def test_a_registered_worker_is_alive_until_its_lease_ends(store: Store, clock: 
     assert beat.ray_cpus == 8.0
 
     clock.advance(LEASE - 0.5)
-    assert store.get_worker("w1").state == Liveness.ALIVE  # type: ignore[union-attr]
+    assert listed_worker(store, "w1").state == Liveness.ALIVE  # type: ignore[union-attr]
     clock.advance(1)
-    gone = store.get_worker("w1")
+    gone = listed_worker(store, "w1")
     assert gone is not None and gone.state == Liveness.GONE
     assert gone.gone_at == beat.heartbeat_at + timedelta(seconds=LEASE)
     assert not store.beat_worker("nobody", jobs=[], jobs_finished=0, jobs_failed=0)
@@ -57,12 +57,12 @@ def test_a_clean_stop_is_gone_at_once(store: Store, clock: Clock) -> None:
     register(store, "w1")
     clock.advance(1)
     assert store.beat_worker("w1", jobs=[], jobs_finished=1, jobs_failed=0, stopped=True)
-    stopped = store.get_worker("w1")
+    stopped = listed_worker(store, "w1")
     assert stopped is not None and stopped.state == Liveness.GONE
     assert stopped.stopped_at is not None and stopped.gone_at == stopped.stopped_at
     assert stopped.stopped_at == stopped.heartbeat_at
     register(store, "w1")  # the same id started again (--worker-id): a fresh start
-    again = store.get_worker("w1")
+    again = listed_worker(store, "w1")
     assert again is not None and again.state == Liveness.ALIVE and again.stopped_at is None
     assert again.jobs_finished == 0 and again.started_at > stopped.started_at
 
