@@ -1,4 +1,11 @@
-"""What the store returns: status enums and frozen records (no ORM object leaves the store)."""
+"""What the store returns: status enums and frozen records (no ORM object leaves the store).
+
+A record the API serves as it is stored (:class:`Attempt`, :class:`BestSoFar`,
+:class:`WorkerRecord`) is a :class:`Record`, a frozen pydantic model whose fields carry the
+descriptions the OpenAPI document shows; its response model in :mod:`service.schemas` is a
+subclass that adds nothing (a component of the document's own name) and reads the record by
+its attributes. The other records are frozen dataclasses the routers derive their answers from.
+"""
 
 from __future__ import annotations
 
@@ -6,6 +13,8 @@ from dataclasses import dataclass
 from datetime import datetime
 from enum import StrEnum
 from typing import Any, NamedTuple
+
+from pydantic import BaseModel, ConfigDict, Field
 
 from service.choices import JobStatus as JobStatus  # declared there for light processes
 from service.choices import Liveness as Liveness
@@ -42,8 +51,14 @@ class AttemptOutcome(StrEnum):
 FAILURES = (AttemptOutcome.FAILED,)
 
 
-@dataclass(frozen=True)
-class Attempt:
+class Record(BaseModel):
+    """A stored record the API serves as it is: frozen; read by attributes (its response model
+    validates the record itself); its validator built when first used."""
+
+    model_config = ConfigDict(frozen=True, from_attributes=True, defer_build=True)
+
+
+class Attempt(Record):
     """One claim of a job by a worker."""
 
     number: int
@@ -56,8 +71,7 @@ class Attempt:
     error: str | None
 
 
-@dataclass(frozen=True)
-class BestSoFar:
+class BestSoFar(Record):
     """The best genome evaluated so far and its figures."""
 
     genome: list[float]
@@ -248,35 +262,35 @@ class GenomeResult:
     terrains: tuple[TerrainFigures, ...] = ()
 
 
-@dataclass(frozen=True)
-class WorkerRecord:
-    """A job worker process as the registry knows it (:mod:`service.store.workers`).
+class WorkerRecord(Record):
+    """A job worker process as the registry knows it (:mod:`service.store.workers`). Every
+    time is the database's; state and gone_at are as of the database's time of the read."""
 
-    workers: ``local`` or ``ray``; ray_cpus: the CPUs of the Ray cluster it sees (None for a
-    local worker, or before its Ray is up); lease_seconds: how long it counts as alive after a
-    heartbeat; jobs: the ids of the jobs it holds now; jobs_finished: jobs it ran to success;
-    jobs_failed: its attempts that failed (the run raised an error; the job may be retried).
-    Every time is the database's. state and gone_at are as of the database's time of the read:
-    gone at ``stopped_at`` (a clean stop) or at ``heartbeat_at + lease_seconds`` (not heard
-    from since), None while alive.
-    """
-
-    id: str
+    id: str = Field(description="the worker's id (the claims of the jobs it runs name it)")
+    state: Liveness = Field(
+        description="alive: not stopped and heard from within its lease; gone: it stopped "
+        "cleanly, or was not heard from for its lease (killed, its host or database away)"
+    )
+    gone_at: datetime | None = Field(
+        description="when it stopped, or heartbeat_at + lease_seconds (null while alive)"
+    )
     host: str
     pid: int
-    version: str
-    concurrency: int
-    workers: str
-    ray_cpus: float | None
-    lease_seconds: float
+    version: str = Field(description="its slipevo's version")
+    concurrency: int = Field(description="jobs it runs at once, at most")
+    workers: str = Field(description="where it evaluates: local (its own threads) or ray")
+    ray_cpus: float | None = Field(
+        description="CPUs of the Ray cluster it sees (null: a local worker, or Ray not up yet)"
+    )
+    lease_seconds: float = Field(description="how long it counts as alive after a heartbeat")
     started_at: datetime
-    heartbeat_at: datetime
-    stopped_at: datetime | None
-    jobs: tuple[str, ...]
-    jobs_finished: int
-    jobs_failed: int
-    state: Liveness
-    gone_at: datetime | None
+    heartbeat_at: datetime = Field(description="when it was last heard from")
+    stopped_at: datetime | None = Field(description="when it stopped cleanly (null: it did not)")
+    jobs: tuple[str, ...] = Field(description="ids of the jobs it holds now")
+    jobs_finished: int = Field(description="jobs it ran to success")
+    jobs_failed: int = Field(
+        description="its attempts that failed (the run raised an error; the job may be retried)"
+    )
 
 
 @dataclass(frozen=True)

@@ -14,7 +14,6 @@ from service.api.deps import PrincipalDep, SettingsDep, StoreDep
 from service.api.errors import unprocessable
 from service.api.jobs import (
     CANCEL_ERRORS,
-    CANCELS,
     CREATED,
     SUBMIT_ERRORS,
     SUBMITS,
@@ -39,7 +38,6 @@ from service.api.quotas import job_limit
 from service.records import ANALYSIS_KINDS, EVOLUTION, Job, JobStatus, is_analysis
 from service.schemas.analyses import AnalysesPublic, AnalysisCreate, AnalysisPublic, AnalysisSummary
 from service.schemas.common import responses
-from service.schemas.stored import AnalysisSpecPublic
 from service.store import JobNotFoundError, Store
 from worker.analyses import NON_ADAPTING, AnalysisKind, AnalysisSpec, analysis_result
 from worker.plots import PlotFormat, analysis_plot
@@ -115,7 +113,7 @@ async def get_analysis(
     "/{analysis_id}/cancel",
     response_model=AnalysisPublic,
     responses=CANCEL_ERRORS,
-    dependencies=CANCELS,
+    dependencies=SUBMITS,
 )
 def cancel_analysis(analysis_id: str, store: StoreDep, principal: PrincipalDep) -> AnalysisPublic:
     """Cancel a queued analysis (a running one finishes; 409 for a finished one; 403 for
@@ -200,13 +198,15 @@ def analysis_of(job: Job) -> Job:
 def analysis_summary(job: Job) -> AnalysisSummary:
     """An analysis's list row."""
     spec = AnalysisSpec.from_dict(job.settings)
-    return AnalysisSummary(
-        **queued_fields(job),
-        kind=spec.kind,
-        mode=spec.mode,
-        genome=None if spec.genome is None else list(spec.genome),
-        rendering=NON_ADAPTING if spec.genome is None else sim.genome.render(spec.genes[0]),
-        spec=AnalysisSpecPublic.model_validate(job.settings),
+    return AnalysisSummary.model_validate(
+        {
+            **queued_fields(job),
+            "kind": spec.kind,
+            "mode": spec.mode,
+            "genome": spec.genome,
+            "rendering": NON_ADAPTING if spec.genome is None else sim.genome.render(spec.genes[0]),
+            "spec": job.settings,
+        }
     )
 
 

@@ -36,9 +36,7 @@ from service.schemas.analyses import AnalysisCreate
 from service.schemas.common import KEY_PATTERN, MAX_OFFSET, Responses, responses
 from service.schemas.fingerprint import fingerprint
 from service.schemas.jobs import (
-    AttemptPublic,
     BestPublic,
-    BestSoFarPublic,
     BudgetPublic,
     GenerationPublic,
     GenerationsPublic,
@@ -47,11 +45,9 @@ from service.schemas.jobs import (
     JobsPublic,
     ProgressPublic,
 )
-from service.schemas.stored import EvolutionSettingsPublic
 from service.store import KINDS, JobNotFoundError, Store
 from service.studies import JobLimit
 from worker.analyses import AnalysisSpec
-from worker.fitness import Criterion
 from worker.run import best_record
 from worker.settings import EvolutionSettings
 
@@ -106,11 +102,11 @@ CSV_LIST_SEPARATOR = ";"
 
 LOCATION = {"description": "the new resource's path", "schema": {"type": "string"}}
 CREATED: Responses = {201: {"headers": {"Location": LOCATION}}}
-#: What a route that submits needs, and its errors beyond the request's own.
+#: What a route that submits or cancels needs (cancelling: one's own; an admin's: anyone's).
 SUBMITS = [Requires(Role.SUBMIT)]
+#: The errors of a route that submits, beyond the request's own.
 SUBMIT_ERRORS = responses(403, 429)
-#: What a route that cancels needs (one's own; an admin's: anyone's), and its errors.
-CANCELS = [Requires(Role.SUBMIT)]
+#: The errors of a route that cancels.
 CANCEL_ERRORS = responses(403, 404, 409)
 
 
@@ -245,7 +241,7 @@ async def get_job(
 
 
 @router.post(
-    "/{job_id}/cancel", response_model=JobPublic, responses=CANCEL_ERRORS, dependencies=CANCELS
+    "/{job_id}/cancel", response_model=JobPublic, responses=CANCEL_ERRORS, dependencies=SUBMITS
 )
 def cancel_job(job_id: str, store: StoreDep, principal: PrincipalDep) -> JobPublic:
     """Cancel a job: a queued one at once, a running one after its current generation
@@ -331,35 +327,14 @@ def evolution_public(job: Job) -> JobPublic:
 
 
 def job_public(job: Job) -> JobPublic:
-    return JobPublic(
-        **queued_fields(job),
-        priority=job.priority,
-        mode=sim.Mode(job.mode),
-        criterion=Criterion(job.criterion or ""),
-        progress=progress_public(job),
-        best=best_public(job),
-        settings=EvolutionSettingsPublic.model_validate(job.settings),
-        cancel_requested=job.cancel_requested,
-        study_id=job.study_id,
-        variant=job.variant,
-    )
+    """The public record of an evolution: the stored job as it is (:func:`queued_fields`) and
+    its progress."""
+    return JobPublic.model_validate({**queued_fields(job), "progress": progress_public(job)})
 
 
 def progress_public(job: Job) -> ProgressPublic:
     """An evolution's generations done and in all."""
     return ProgressPublic(generation=job.generations_done, total=job.generations_total)
-
-
-def best_public(job: Job) -> BestSoFarPublic | None:
-    """An evolution's best rule set so far (None before its first generation)."""
-    if job.best is None:
-        return None
-    return BestSoFarPublic(
-        genome=job.best.genome,
-        success_rate=job.best.success_rate,
-        mean_recovery=job.best.mean_recovery,
-        generation=job.best.generation,
-    )
 
 
 def budget_public(job: Job) -> BudgetPublic:
@@ -368,21 +343,11 @@ def budget_public(job: Job) -> BudgetPublic:
 
 
 def queued_fields(job: Job) -> dict[str, Any]:
-    """The :class:`QueuedPublic` fields of a stored job or analysis."""
-    return {
-        "id": job.id,
-        "name": job.name,
-        "status": job.status,
-        "error": job.error,
-        "created_at": job.created_at,
-        "started_at": job.started_at,
-        "finished_at": job.finished_at,
-        "updated_at": job.updated_at,
-        "attempts": [AttemptPublic(**vars(a)) for a in job.attempts],
-        "budget": budget_public(job),
-        "submitted_by": job.submitted_by,
-    }
+    """A stored job or analysis as its public model reads it: its fields and its kind's
+    (:class:`~service.records.Detail`), each under its own name, and its work budget (the
+    model keeps the fields it names, validated: the settings parsed into their typed model)."""
+    return {**vars(job), **vars(job.detail), "budget": budget_public(job)}
 
 
 def generation_public(generation: Generation) -> GenerationPublic:
-    return GenerationPublic(**dict(generation))
+    return GenerationPublic.model_validate(generation, from_attributes=True)

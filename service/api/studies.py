@@ -23,12 +23,10 @@ from service.api.deps import PrincipalDep, SettingsDep, StoreDep
 from service.api.errors import MAX_LOCATION, field_error, safe_text
 from service.api.jobs import (
     CANCEL_ERRORS,
-    CANCELS,
     CREATED,
     SUBMIT_ERRORS,
     SUBMITS,
     SubmittedByQuery,
-    best_public,
     progress_public,
 )
 from service.api.polling import (
@@ -48,12 +46,10 @@ from service.schemas.jobs import ProgressPublic
 from service.schemas.studies import (
     MAX_STUDY_NAME,
     StudiesPublic,
-    StudyBudgetPublic,
     StudyCreate,
     StudyJobPublic,
     StudyOverviewPublic,
     StudyPublic,
-    StudyRequestPublic,
 )
 from service.settings import ServiceSettings
 from service.store import StudyJob
@@ -210,7 +206,7 @@ async def get_study(
 
 
 @router.post(
-    "/{study_id}/cancel", response_model=StudyPublic, responses=CANCEL_ERRORS, dependencies=CANCELS
+    "/{study_id}/cancel", response_model=StudyPublic, responses=CANCEL_ERRORS, dependencies=SUBMITS
 )
 def cancel_study(study_id: str, store: StoreDep, principal: PrincipalDep) -> StudyPublic:
     """Cancel every job of the study not yet finished: queued ones at once, running ones after
@@ -220,40 +216,39 @@ def cancel_study(study_id: str, store: StoreDep, principal: PrincipalDep) -> Stu
 
 
 def overview_public(study: Study) -> StudyOverviewPublic:
-    """The public record of ``study`` without its jobs, derived from their totals."""
+    """The public record of ``study`` without its jobs: its stored fields as they are (its
+    budget: its lane-steps), and what its jobs' totals say of it."""
     totals = study.totals
     state = totals.status
-    return StudyOverviewPublic(
-        id=study.id,
-        name=study.name,
-        status=state,
-        counts=totals.counts,
-        variants=study.variants,
-        progress=ProgressPublic(generation=totals.generations_done, total=totals.generations_total),
-        created_at=study.created_at,
-        started_at=totals.started_at,
-        finished_at=totals.finished_at if state.finished else None,
-        updated_at=max(study.created_at, totals.updated_at),
-        eta_seconds=eta_seconds(totals),
-        replicate_over=study.replicate_over,
-        request=StudyRequestPublic.model_validate(study.request),
-        budget=StudyBudgetPublic(
-            lane_steps=study.lane_steps, max_job_lane_steps=study.max_job_lane_steps
-        ),
-        submitted_by=study.submitted_by,
+    progress = ProgressPublic(generation=totals.generations_done, total=totals.generations_total)
+    return StudyOverviewPublic.model_validate(
+        {
+            **vars(study),
+            "status": state,
+            "counts": totals.counts,
+            "progress": progress,
+            "started_at": totals.started_at,
+            "finished_at": totals.finished_at if state.finished else None,
+            "updated_at": max(study.created_at, totals.updated_at),
+            "eta_seconds": eta_seconds(totals),
+            "budget": study,
+        },
+        from_attributes=True,
     )
 
 
 def study_public(study: Study) -> StudyPublic:
     """The public record of ``study``: :func:`overview_public` and each of its jobs."""
     jobs = [
-        StudyJobPublic(
-            index=job.variant_index if job.variant_index is not None else i,
-            job_id=job.id,
-            variant=job.variant or {},
-            status=job.status,
-            progress=progress_public(job),
-            best=best_public(job),
+        StudyJobPublic.model_validate(
+            {
+                "index": job.variant_index if job.variant_index is not None else i,
+                "job_id": job.id,
+                "variant": job.variant or {},
+                "status": job.status,
+                "progress": progress_public(job),
+                "best": job.best,
+            }
         )
         for i, job in enumerate(study.jobs)
     ]

@@ -3,14 +3,13 @@ the database's clock: every alive one, and those gone within ``gone_within`` sec
 
 from __future__ import annotations
 
-from dataclasses import asdict
 from typing import Annotated
 
 from fastapi import APIRouter, Query
 
 from service.api.deps import StoreDep
 from service.choices import GONE_WITHIN_SECONDS
-from service.schemas.workers import WorkerPublic, WorkersPublic
+from service.schemas.workers import WorkersPublic
 
 router = APIRouter(prefix="/workers", tags=["workers"])
 #: The longest window of gone workers a listing asks for: a year, s.
@@ -34,4 +33,4 @@ def list_workers(
     (latest first): host, PID, version, concurrency, the Ray cluster's CPUs, last heartbeat,
     the jobs each holds and what it finished and failed."""
     found = store.list_workers(gone_within)
-    return WorkersPublic(data=[WorkerPublic(**asdict(w)) for w in found])
+    return WorkersPublic.model_validate({"data": found})

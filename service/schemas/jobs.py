@@ -33,7 +33,7 @@ from pydantic import (
 )
 
 import sim
-from service.records import AttemptOutcome, Generation, JobStatus
+from service.records import Attempt, BestSoFar, Generation, JobStatus
 from service.schemas.common import STRICT, Int, Line, PublicModel, SubmittedBy
 from service.schemas.settings import SettingsIn, request_model
 from service.schemas.stored import EvolutionSettingsPublic
@@ -179,15 +179,9 @@ else:
     )  # fmt: skip
 
 
-class AttemptPublic(PublicModel):
-    number: int
-    worker_id: str
-    outcome: AttemptOutcome
-    started_at: datetime
-    ended_at: datetime | None
-    start_generation: int
-    end_generation: int | None
-    error: str | None
+class AttemptPublic(Attempt):
+    # The record as it is (:class:`service.records.Attempt`).
+    pass
 
 
 class ProgressPublic(PublicModel):
@@ -195,11 +189,9 @@ class ProgressPublic(PublicModel):
     total: int = Field(description="generations the job evaluates in all")
 
 
-class BestSoFarPublic(PublicModel):
-    genome: list[float]
-    success_rate: float
-    mean_recovery: float
-    generation: int
+class BestSoFarPublic(BestSoFar):
+    # The record as it is (:class:`service.records.BestSoFar`).
+    pass
 
 
 class BudgetPublic(PublicModel):

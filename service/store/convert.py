@@ -5,23 +5,18 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
-from service.models import AttemptRow, GenerationRow, GenomeRow, JobRow
+from sqlalchemy import inspect
+
+from service.models import AttemptRow, Base, GenerationRow, GenomeRow, JobRow
 from service.records import Attempt, Detail, Generation, GenomeResult, Job
 from worker.results import TerrainFigures, single_terrain
 from worker.settings import EvolutionSettings
 
 
-def attempt_of(row: AttemptRow) -> Attempt:
-    return Attempt(
-        number=row.number,
-        worker_id=row.worker_id,
-        outcome=row.outcome,
-        started_at=row.started_at,
-        ended_at=row.ended_at,
-        start_generation=row.start_generation,
-        end_generation=row.end_generation,
-        error=row.error,
-    )
+def columns(row: Base) -> dict[str, Any]:
+    """The values of ``row``'s mapped columns, by attribute name (what a record whose fields
+    are named as the columns reads, with what it derives from them)."""
+    return {c.key: getattr(row, c.key) for c in inspect(row).mapper.column_attrs}
 
 
 def job_of(row: JobRow, attempts: Sequence[AttemptRow], detail: Detail) -> Job:
@@ -39,7 +34,7 @@ def job_of(row: JobRow, attempts: Sequence[AttemptRow], detail: Detail) -> Job:
         started_at=row.started_at,
         finished_at=row.finished_at,
         updated_at=row.updated_at,
-        attempts=tuple(attempt_of(a) for a in attempts),
+        attempts=tuple(Attempt.model_validate(a) for a in attempts),
         detail=detail,
         study_id=row.study_id,
         variant=None if row.variant is None else dict(row.variant),

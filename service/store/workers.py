@@ -26,6 +26,7 @@ from service.choices import GONE_WITHIN_SECONDS
 from service.models import WorkerRow
 from service.records import Liveness, WorkerRecord
 from service.store.base import StoreBase, rowcount
+from service.store.convert import columns
 
 
 class WorkersMixin(StoreBase):
@@ -128,21 +129,5 @@ def worker_of(row: WorkerRow, now: datetime) -> WorkerRecord:
     if gone_at is None:
         expires = row.heartbeat_at + timedelta(seconds=row.lease_seconds)
         gone_at = None if expires >= now else expires
-    return WorkerRecord(
-        id=row.id,
-        host=row.host,
-        pid=row.pid,
-        version=row.version,
-        concurrency=row.concurrency,
-        workers=row.workers,
-        ray_cpus=row.ray_cpus,
-        lease_seconds=row.lease_seconds,
-        started_at=row.started_at,
-        heartbeat_at=row.heartbeat_at,
-        stopped_at=row.stopped_at,
-        jobs=tuple(row.jobs),
-        jobs_finished=row.jobs_finished,
-        jobs_failed=row.jobs_failed,
-        state=Liveness.ALIVE if gone_at is None else Liveness.GONE,
-        gone_at=gone_at,
-    )
+    state = Liveness.ALIVE if gone_at is None else Liveness.GONE
+    return WorkerRecord.model_validate({**columns(row), "state": state, "gone_at": gone_at})
