@@ -44,7 +44,7 @@ from worker.replicates import (
     best_index,
     bootstrap_differences,
     describe,
-    mann_whitney,
+    mann_whitney_p,
 )
 from worker.results import GenerationStats
 
@@ -238,8 +238,8 @@ def group_public(
         criterion=group.criterion,
         recovery_unit=group.recovery_unit,
         runs=runs,
-        success_rate=described(group.figures("success_rate")),
-        mean_recovery=described(group.figures("mean_recovery")),
+        success_rate=describe(group.figures("success_rate")),
+        mean_recovery=describe(group.figures("mean_recovery")),
         best=best_run(runs, group.criterion),
         versus_reference=None if reference is None else versus(group, reference, bootstrap),
     )
@@ -257,11 +257,6 @@ def run_public(run: StudyRun, group: int, replicate_over: str) -> RunPublic:
         generation=run.best.generation,
         genome=list(run.best.genome),
     )
-
-
-def described(values: Sequence[float]) -> Described:
-    d = describe(values)
-    return Described(mean=d.mean, sd=d.sd, median=d.median, min=d.min, max=d.max)
 
 
 def best_run(runs: Sequence[RunPublic], criterion: Criterion) -> RunPublic | None:
@@ -311,7 +306,7 @@ def comparisons(
             difference=interval.difference,
             ci_low=interval.ci_low,
             ci_high=interval.ci_high,
-            p_value=mann_whitney(figure, reference).p_value,
+            p_value=mann_whitney_p(figure, reference),
             n=n,
             n_reference=n_reference,
         )

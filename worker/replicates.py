@@ -4,7 +4,7 @@ curve, and what a study's figures draw of its groups (:class:`GroupRuns`).
 
 Every function is pure and takes 1-D float arrays (a list converts); a sample is the figures of
 a group's runs, one per replicate (success rates in %, recoveries in the runs' unit). SciPy is
-imported inside :func:`mann_whitney`, so importing this module loads NumPy only.
+imported inside :func:`mann_whitney_p`: importing this module does not load it.
 """
 
 from __future__ import annotations
@@ -14,18 +14,21 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from pydantic import BaseModel, ConfigDict
 
 from worker.fitness import Criterion
 from worker.operators import rank
 from worker.results import GenerationStats
 
 
-@dataclass(frozen=True)
-class Described:
-    """A sample's mean, sample standard deviation (ddof = 1), median, min and max; every figure
-    None for an empty sample and ``sd`` None for fewer than two values."""
+class Described(BaseModel):
+    """One figure across a group's runs: null for a group with no finished run; ``sd`` (the
+    sample standard deviation, ddof = 1) null for fewer than two."""
 
-    n: int
+    # (Served as it is in a study's summary, service.schemas.summaries: its docstring is the
+    # OpenAPI document's description; a sample is the figure of a group's runs, see the module.)
+    model_config = ConfigDict(frozen=True)
+
     mean: float | None
     sd: float | None
     median: float | None
@@ -40,18 +43,6 @@ class Difference:
     difference: float
     ci_low: float
     ci_high: float
-
-
-@dataclass(frozen=True)
-class MannWhitney:
-    """A two-sided Mann–Whitney U test of ``values`` against ``reference``: ``u`` is the U
-    statistic of ``values`` (the pairs in which its value is the larger, ties counting ½),
-    ``n`` and ``n_reference`` the sample sizes."""
-
-    u: float
-    p_value: float
-    n: int
-    n_reference: int
 
 
 def sample(values: Any) -> np.ndarray:
@@ -69,9 +60,8 @@ def describe(values: Any) -> Described:
     array = sample(values)
     n = len(array)
     if n == 0:
-        return Described(n=0, mean=None, sd=None, median=None, min=None, max=None)
+        return Described(mean=None, sd=None, median=None, min=None, max=None)
     return Described(
-        n=n,
         mean=float(np.mean(array)),
         sd=float(np.std(array, ddof=1)) if n >= 2 else None,
         median=float(np.median(array)),
@@ -151,8 +141,8 @@ def _resampled_means(rng: np.random.Generator, figures: np.ndarray, resamples: i
     return means
 
 
-def mann_whitney(values: Any, reference: Any) -> MannWhitney:
-    """The two-sided Mann–Whitney U test of ``values`` against ``reference``
+def mann_whitney_p(values: Any, reference: Any) -> float:
+    """The p value of the two-sided Mann–Whitney U test of ``values`` against ``reference``
     (:func:`scipy.stats.mannwhitneyu`, its default method: the exact distribution for small
     samples without ties, the normal approximation with continuity correction otherwise).
     Two samples of one and the same value (nothing to tell apart) have p = 1. ValueError for
@@ -162,10 +152,7 @@ def mann_whitney(values: Any, reference: Any) -> MannWhitney:
     a, b = sample(values), sample(reference)
     if len(a) == 0 or len(b) == 0:
         raise ValueError("both samples need at least one value")
-    result = mannwhitneyu(a, b, alternative="two-sided")
-    return MannWhitney(
-        u=float(result.statistic), p_value=float(result.pvalue), n=len(a), n_reference=len(b)
-    )
+    return float(mannwhitneyu(a, b, alternative="two-sided").pvalue)
 
 
 def best_index(success_rate: Any, mean_recovery: Any, *, criterion: Criterion | str) -> int:

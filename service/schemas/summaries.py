@@ -17,6 +17,7 @@ from service.choices import SummaryFormat as SummaryFormat
 from service.schemas.jobs import VariantValue
 from sim.params import RecoveryUnit
 from worker.fitness import Criterion
+from worker.replicates import Described as Described  # one figure across a group's runs
 
 
 class RunPublic(BaseModel):
@@ -32,17 +33,6 @@ class RunPublic(BaseModel):
     mean_recovery: float = Field(description="of its best rule set, in the group's unit")
     generation: int = Field(description="the generation its best was found in")
     genome: list[float] = Field(description="its best rule set's ten genes")
-
-
-class Described(BaseModel):
-    """One figure across a group's runs: null for a group with no finished run; ``sd`` (the
-    sample standard deviation, ddof = 1) null for fewer than two."""
-
-    mean: float | None
-    sd: float | None
-    median: float | None
-    min: float | None
-    max: float | None
 
 
 class Comparison(BaseModel):

@@ -16,7 +16,7 @@ from worker.replicates import (
     bootstrap_difference,
     bootstrap_differences,
     describe,
-    mann_whitney,
+    mann_whitney_p,
 )
 
 
@@ -24,7 +24,6 @@ def test_describe_fixed_numbers() -> None:
     # 2, 4, 4, 4, 5, 5, 7, 9: mean 40/8 = 5; squared deviations 9+1+1+1+0+0+4+16 = 32, so the
     # sample variance is 32/7 and sd = sqrt(32/7) = 2.138...; median (4 + 5)/2 = 4.5.
     described = describe([2, 4, 4, 4, 5, 5, 7, 9])
-    assert described.n == 8
     assert described.mean == 5.0
     assert described.sd == pytest.approx(math.sqrt(32 / 7), rel=1e-15)
     assert described.median == 4.5
@@ -41,16 +40,9 @@ def test_describe_odd_count_median_and_two_values() -> None:
 
 def test_describe_small_samples() -> None:
     one = describe([42.0])
-    assert (one.n, one.mean, one.sd, one.median, one.min, one.max) == (
-        1,
-        42.0,
-        None,
-        42.0,
-        42.0,
-        42.0,
-    )
+    assert (one.mean, one.sd, one.median, one.min, one.max) == (42.0, None, 42.0, 42.0, 42.0)
     empty = describe([])
-    assert (empty.n, empty.mean, empty.sd, empty.median, empty.min, empty.max) == (0,) + (None,) * 5
+    assert (empty.mean, empty.sd, empty.median, empty.min, empty.max) == (None,) * 5
 
 
 def test_describe_refuses_nan_and_matrices() -> None:
@@ -76,27 +68,25 @@ def exact_two_sided_p(a: list[float], b: list[float]) -> float:
 
 
 @pytest.mark.parametrize(
-    ("a", "b", "u", "p"),
+    ("a", "b", "p"),
     [
         # n = 2 + 2: C(4, 2) = 6 equally likely splits. Every b above every a: U = 0, and only
         # one split of six has U = 0, so P(U <= 0) = 1/6 and p = 2/6.
-        ([1.0, 2.0], [3.0, 4.0], 0.0, 2 / 6),
+        ([1.0, 2.0], [3.0, 4.0], 2 / 6),
         # One pair in a's favour (3 > 2): U = 1. U over the six splits: 0, 1, 2, 2, 3, 4, so
         # P(U <= 1) = 2/6 and p = 4/6.
-        ([1.0, 3.0], [2.0, 4.0], 1.0, 4 / 6),
+        ([1.0, 3.0], [2.0, 4.0], 4 / 6),
         # n = 3 + 2: C(5, 2) = 10 splits; U = 1 (4 > 3). U counts: 0:1, 1:1, 2:2, 3:2, 4:2,
         # 5:1, 6:1, so P(U <= 1) = 2/10 and p = 0.4.
-        ([1.0, 2.0, 4.0], [3.0, 5.0], 1.0, 0.4),
+        ([1.0, 2.0, 4.0], [3.0, 5.0], 0.4),
         # 3 + 3, all of a above b: U = 9, P(U >= 9) = 1/C(6, 3) = 1/20, p = 0.1.
-        ([4.0, 5.0, 6.0], [1.0, 2.0, 3.0], 9.0, 0.1),
+        ([4.0, 5.0, 6.0], [1.0, 2.0, 3.0], 0.1),
     ],
 )
-def test_mann_whitney_worked_by_hand(a: list[float], b: list[float], u: float, p: float) -> None:
-    result = mann_whitney(a, b)
-    assert result.u == u
-    assert result.p_value == pytest.approx(p, rel=1e-12)
-    assert result.p_value == pytest.approx(exact_two_sided_p(a, b), rel=1e-12)
-    assert (result.n, result.n_reference) == (len(a), len(b))
+def test_mann_whitney_worked_by_hand(a: list[float], b: list[float], p: float) -> None:
+    found = mann_whitney_p(a, b)
+    assert found == pytest.approx(p, rel=1e-12)
+    assert found == pytest.approx(exact_two_sided_p(a, b), rel=1e-12)
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
@@ -105,22 +95,19 @@ def test_mann_whitney_equals_scipy(seed: int) -> None:
     a = np.round(rng.normal(60.0, 10.0, size=7), 1)  # ties possible after rounding
     b = np.round(rng.normal(65.0, 10.0, size=12), 1)
     expected = stats.mannwhitneyu(a, b, alternative="two-sided")
-    result = mann_whitney(a, b)
-    assert result.u == float(expected.statistic)
-    assert result.p_value == float(expected.pvalue)
-    assert (result.n, result.n_reference) == (7, 12)
+    assert mann_whitney_p(a, b) == float(expected.pvalue)
 
 
 def test_mann_whitney_with_ties_and_identical_samples() -> None:
     tied_a, tied_b = [50.0, 50.0, 75.0], [50.0, 100.0, 100.0]
     expected = stats.mannwhitneyu(tied_a, tied_b, alternative="two-sided")
-    assert mann_whitney(tied_a, tied_b).p_value == float(expected.pvalue)
-    assert mann_whitney([100.0, 100.0], [100.0, 100.0, 100.0]).p_value == 1.0
+    assert mann_whitney_p(tied_a, tied_b) == float(expected.pvalue)
+    assert mann_whitney_p([100.0, 100.0], [100.0, 100.0, 100.0]) == 1.0
 
 
 def test_empty_samples_are_refused() -> None:
     with pytest.raises(ValueError, match="at least one"):
-        mann_whitney([], [1.0])
+        mann_whitney_p([], [1.0])
     with pytest.raises(ValueError, match="at least one"):
         bootstrap_difference([1.0], [], resamples=10, seed=0)
 
