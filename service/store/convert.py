@@ -3,43 +3,40 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
+from dataclasses import fields
+from typing import TYPE_CHECKING, Any, TypeVar
 
-from sqlalchemy import inspect
+from pydantic import BaseModel
 
-from service.models import AttemptRow, Base, GenerationRow, GenomeRow, JobRow
+from service.models import AttemptRow, GenerationRow, GenomeRow, JobRow
 from service.records import Attempt, Detail, Generation, GenomeResult, Job
 from worker.results import TerrainFigures, single_terrain
 from worker.settings import EvolutionSettings
 
+if TYPE_CHECKING:
+    from _typeshed import DataclassInstance
 
-def columns(row: Base) -> dict[str, Any]:
-    """The values of ``row``'s mapped columns, by attribute name (what a record whose fields
-    are named as the columns reads, with what it derives from them)."""
-    return {c.key: getattr(row, c.key) for c in inspect(row).mapper.column_attrs}
+#: A record type: a dataclass or a pydantic model.
+R = TypeVar("R", bound="DataclassInstance | BaseModel")
+
+
+def record_of(cls: type[R], row: object, **derived: Any) -> R:
+    """The record ``cls`` (a dataclass or a pydantic model) of a row: each of its fields the
+    row's attribute of the same name, but those ``derived`` gives (what the record makes of
+    the row's columns, or holds besides them)."""
+    names = cls.model_fields if issubclass(cls, BaseModel) else [f.name for f in fields(cls)]
+    return cls(**{name: getattr(row, name) for name in names if name not in derived}, **derived)
 
 
 def job_of(row: JobRow, attempts: Sequence[AttemptRow], detail: Detail) -> Job:
     """The record of the queue's row ``row``, its attempts and its kind's ``detail``."""
-    return Job(
-        id=row.id,
-        kind=row.kind,
-        name=row.name,
-        status=row.status,
-        priority=row.priority,
+    return record_of(
+        Job,
+        row,
         settings=dict(row.payload),
-        cancel_requested=row.cancel_requested,
-        error=row.error,
-        created_at=row.created_at,
-        started_at=row.started_at,
-        finished_at=row.finished_at,
-        updated_at=row.updated_at,
         attempts=tuple(Attempt.model_validate(a) for a in attempts),
         detail=detail,
-        study_id=row.study_id,
         variant=None if row.variant is None else dict(row.variant),
-        variant_index=row.variant_index,
-        submitted_by=row.submitted_by,
     )
 
 
@@ -73,13 +70,5 @@ def generation_of(row: GenerationRow, settings: dict[str, Any]) -> Generation:
 
 def genome_of(row: GenomeRow, mode: str, settings: dict[str, Any]) -> GenomeResult:
     """The record of a genome row of a job of ``mode`` whose settings are ``settings``."""
-    terrains = terrains_of(row.terrains, settings, row.success_rate, row.mean_recovery)
-    return GenomeResult(
-        job_id=row.job_id,
-        mode=mode,
-        genome=list(row.genome),
-        success_rate=row.success_rate,
-        mean_recovery=row.mean_recovery,
-        generation=row.generation,
-        terrains=tuple(terrains),
-    )
+    terrains = tuple(terrains_of(row.terrains, settings, row.success_rate, row.mean_recovery))
+    return record_of(GenomeResult, row, mode=mode, genome=list(row.genome), terrains=terrains)

@@ -32,6 +32,7 @@ from service.store.base import (
     is_job_id,
     new_job_id,
 )
+from service.store.convert import record_of
 from service.store.jobs import cancel, new_job_row
 from service.store.kinds import Payload
 from service.store.tokens import hold_quota
@@ -293,16 +294,4 @@ class StudiesMixin(StoreBase):
 
 
 def _study_of(row: StudyRow, totals: StudyTotals, jobs: tuple[Job, ...] = ()) -> Study:
-    return Study(
-        id=row.id,
-        name=row.name,
-        request=dict(row.request),
-        replicate_over=row.replicate_over,
-        variants=row.variants,
-        lane_steps=row.lane_steps,
-        max_job_lane_steps=row.max_job_lane_steps,
-        created_at=row.created_at,
-        totals=totals,
-        jobs=jobs,
-        submitted_by=row.submitted_by,
-    )
+    return record_of(Study, row, request=dict(row.request), totals=totals, jobs=jobs)

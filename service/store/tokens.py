@@ -35,6 +35,7 @@ from service.choices import MAX_TOKEN_NAME, TOKEN_NAME_PATTERN, Role
 from service.models import JobRow, TokenRow
 from service.records import JobStatus, TokenRecord
 from service.store.base import DatabaseNow, StoreBase, StoreError
+from service.store.convert import record_of
 
 #: ``last_used_at`` is written at most this often per token, seconds.
 TOUCH_SECONDS = 60.0
@@ -246,14 +247,4 @@ def hold_quota(tx: Session, submitted_by: str | None, quota: int | None, adding:
 
 def _record(row: TokenRow | Row[Any], *, touch_due: bool = False) -> TokenRecord:
     """The record of a token's row (an ORM row, or its columns as a lookup reads them)."""
-    return TokenRecord(
-        seq=row.seq,
-        name=row.name,
-        role=Role(row.role),
-        created_at=row.created_at,
-        last_used_at=row.last_used_at,
-        revoked_at=row.revoked_at,
-        max_active_jobs=row.max_active_jobs,
-        max_job_lane_steps=row.max_job_lane_steps,
-        touch_due=touch_due,
-    )
+    return record_of(TokenRecord, row, role=Role(row.role), touch_due=touch_due)

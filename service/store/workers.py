@@ -26,7 +26,7 @@ from service.choices import GONE_WITHIN_SECONDS
 from service.models import WorkerRow
 from service.records import Liveness, WorkerRecord
 from service.store.base import StoreBase, rowcount
-from service.store.convert import columns
+from service.store.convert import record_of
 
 
 class WorkersMixin(StoreBase):
@@ -130,4 +130,4 @@ def worker_of(row: WorkerRow, now: datetime) -> WorkerRecord:
         expires = row.heartbeat_at + timedelta(seconds=row.lease_seconds)
         gone_at = None if expires >= now else expires
     state = Liveness.ALIVE if gone_at is None else Liveness.GONE
-    return WorkerRecord.model_validate({**columns(row), "state": state, "gone_at": gone_at})
+    return record_of(WorkerRecord, row, state=state, gone_at=gone_at)

@@ -118,7 +118,11 @@ def run(index: int, terrain: list[float] | None, seed: int, figures: tuple[float
         ) -> StudyRun:  # fmt: skip
     """A run of the robustness study: succeeded with these (success %, recovery s), or still
     running (None)."""
-    best = None if figures is None else BestSoFar([0.5] * 10, figures[0], figures[1], 1)
+    best = None
+    if figures is not None:
+        success, recovery = figures
+        best = BestSoFar(genome=[0.5] * 10, success_rate=success, mean_recovery=recovery,
+                         generation=1)  # fmt: skip
     status = JobStatus.RUNNING if figures is None else JobStatus.SUCCEEDED
     return StudyRun(index, f"job{index}", {"scenario.step_heights": terrain, "seed": seed},
                     status, sim.Mode.ONLINE, Criterion.SUCCESS_RATE, best)  # fmt: skip
