@@ -24,16 +24,12 @@ def best_genomes(
     """The best rule sets evaluated by any job (of ``mode``), best first by ``criterion``."""
     found = store.best_genomes(mode=mode, criterion=criterion, limit=limit)
     data = [
-        GenomePublic(
-            job_id=g.job_id,
-            mode=sim.Mode(g.mode),
-            genome=g.genome,
-            rendering=sim.genome.render(g.genome),
-            success_rate=g.success_rate,
-            mean_recovery=g.mean_recovery,
-            recovery_unit=sim.Mode(g.mode).recovery_unit,
-            generation=g.generation,
-            terrains=list(g.terrains),
+        GenomePublic.model_validate(
+            {
+                **vars(g),
+                "rendering": sim.genome.render(g.genome),
+                "recovery_unit": sim.Mode(g.mode).recovery_unit,
+            }
         )
         for g in found
     ]

@@ -13,9 +13,4 @@ router = APIRouter(tags=["me"])
 @router.get("/me", response_model=MePublic)
 async def get_me(principal: PrincipalDep) -> MePublic:
     """The token's name, role and quotas (on an open service: no name, the admin role)."""
-    return MePublic(
-        name=principal.name,
-        role=principal.role,
-        max_active_jobs=principal.max_active_jobs,
-        max_job_lane_steps=principal.max_job_lane_steps,
-    )
+    return MePublic.model_validate(principal, from_attributes=True)
