@@ -3,6 +3,7 @@ as the API answers): every alive one and those gone within ``--gone-within`` sec
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from datetime import datetime
 from typing import TYPE_CHECKING, Annotated
 
@@ -17,9 +18,6 @@ from service.choices import GONE_WITHIN_SECONDS, Liveness
 if TYPE_CHECKING:
     from service.schemas.workers import WorkerPublic, WorkersPublic
 
-COLUMNS = ("id", "state", "host", "pid", "version", "workers", "jobs", "finished", "failed",
-           "started", "last heard", "gone at")  # fmt: skip
-
 
 def _time(moment: datetime | None) -> str:
     return "" if moment is None else f"{moment:%Y-%m-%d %H:%M:%S}"
@@ -32,6 +30,28 @@ def _kind(worker: WorkerPublic) -> str:
     return f"{worker.workers} ({worker.ray_cpus:g} CPUs)"
 
 
+def _held(worker: WorkerPublic) -> str:
+    """The jobs it holds of its concurrency, then their ids, one a line."""
+    return "\n".join([f"{len(worker.jobs)}/{worker.concurrency}", *worker.jobs])
+
+
+#: The table's columns, each its header and a worker's cell (the database's times, UTC).
+COLUMNS: tuple[tuple[str, Callable[[WorkerPublic], str]], ...] = (
+    ("id", lambda w: w.id),
+    ("state", lambda w: str(w.state)),
+    ("host", lambda w: w.host),
+    ("pid", lambda w: str(w.pid)),
+    ("version", lambda w: w.version),
+    ("workers", _kind),
+    ("jobs", _held),
+    ("finished", lambda w: str(w.jobs_finished)),
+    ("failed", lambda w: str(w.jobs_failed)),
+    ("started", lambda w: _time(w.started_at)),
+    ("last heard", lambda w: _time(w.heartbeat_at)),
+    ("gone at", lambda w: _time(w.gone_at)),
+)
+
+
 def workers_table(page: WorkersPublic) -> Table:
     """One row per worker: its id, state, host, PID, version, kind, jobs held of its
     concurrency (and their ids), counts and times (the database's, UTC)."""
@@ -40,24 +60,10 @@ def workers_table(page: WorkersPublic) -> Table:
         title=f"workers: {alive} alive, {len(page.data) - alive} gone",
         caption="times: the database's clock, UTC",
     )
-    for column in COLUMNS:
-        table.add_column(column, no_wrap=column in ("id", "state"))
+    for header, _ in COLUMNS:
+        table.add_column(header, no_wrap=header in ("id", "state"))
     for worker in page.data:
-        held = f"{len(worker.jobs)}/{worker.concurrency}"
-        table.add_row(
-            worker.id,
-            str(worker.state),
-            worker.host,
-            str(worker.pid),
-            worker.version,
-            _kind(worker),
-            "\n".join([held, *worker.jobs]),
-            str(worker.jobs_finished),
-            str(worker.jobs_failed),
-            _time(worker.started_at),
-            _time(worker.heartbeat_at),
-            _time(worker.gone_at),
-        )
+        table.add_row(*(cell(worker) for _, cell in COLUMNS))
     return table
 
 

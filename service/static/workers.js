@@ -17,6 +17,7 @@ export const REFRESH_MS = 3000;
 /** Show the workers page and refresh it until `signal` aborts (the next route). */
 export async function showWorkersPage(signal) {
   showView("workers");
+  showHeader();
   document.title = "Workers · slipevo";
   while (!signal.aborted) {
     if (document.visibilityState === "visible") {
@@ -45,7 +46,7 @@ function renderWorkers(page) {
       el(
         "tr",
         { id: "workers-empty" },
-        el("td", { colspan: 7, class: "muted" }, "No worker alive or gone within the hour: start one with slipevo worker."),
+        el("td", { colspan: COLUMNS.length, class: "muted" }, "No worker alive or gone within the hour: start one with slipevo worker."),
       ),
   });
   const alive = page.data.filter((worker) => worker.state === "alive").length;
@@ -61,23 +62,41 @@ function jobsCell(worker) {
   return cell;
 }
 
-function fillRow(row, worker) {
-  row.dataset.workerId = worker.id;
-  row.dataset.state = worker.state;
-  const title = el(
+/** "worker-id", then "host · pid 123 · slipevo 0.1.0" under it. */
+const titleCell = (worker) =>
+  el(
     "td",
     {},
     el("div", { class: "mono small" }, worker.id),
     el("div", { class: "muted small" }, `${worker.host} · pid ${worker.pid} · slipevo ${worker.version}`),
   );
+
+function stateCell(worker) {
   const gone = worker.gone_at ? el("div", { class: "muted small" }, "gone ", timeCell(worker.gone_at)) : null;
-  row.replaceChildren(
-    title,
-    el("td", {}, badge(worker.state), gone),
-    el("td", {}, kindText(worker)),
-    jobsCell(worker),
-    el("td", { class: "num" }, String(worker.jobs_finished)),
-    el("td", { class: "num" }, String(worker.jobs_failed)),
-    el("td", {}, timeCell(worker.heartbeat_at), el("div", { class: "muted small" }, "started ", timeCell(worker.started_at))),
-  );
+  return el("td", {}, badge(worker.state), gone);
+}
+
+/** The table's columns, each its header and a worker's cell (the header row is made from them). */
+export const COLUMNS = [
+  ["Worker", titleCell],
+  ["State", stateCell],
+  ["Evaluates on", (worker) => el("td", {}, kindText(worker))],
+  ["Jobs held", jobsCell],
+  ["Finished", (worker) => el("td", { class: "num" }, String(worker.jobs_finished))],
+  ["Failed attempts", (worker) => el("td", { class: "num" }, String(worker.jobs_failed))],
+  [
+    "Last heard",
+    (worker) => el("td", {}, timeCell(worker.heartbeat_at), el("div", { class: "muted small" }, "started ", timeCell(worker.started_at))),
+  ],
+];
+
+/** The header row of the workers' table, from {@link COLUMNS}. */
+function showHeader() {
+  $("workers-head").replaceChildren(...COLUMNS.map(([header]) => el("th", { scope: "col" }, header)));
+}
+
+function fillRow(row, worker) {
+  row.dataset.workerId = worker.id;
+  row.dataset.state = worker.state;
+  row.replaceChildren(...COLUMNS.map(([, cell]) => cell(worker)));
 }
