@@ -26,6 +26,7 @@ from service.choices import GONE_WITHIN_SECONDS
 from service.models import WorkerRow
 from service.records import Liveness, WorkerRecord
 from service.store.base import StoreBase, rowcount
+from service.store.convert import record_of
 
 
 class WorkersMixin(StoreBase):
@@ -89,13 +90,6 @@ class WorkersMixin(StoreBase):
             )
             return rowcount(done) == 1
 
-    def get_worker(self, worker_id: str) -> WorkerRecord | None:
-        """The registry's record of ``worker_id`` (None: no such worker)."""
-        with self._reading() as tx:
-            now = self._now(tx)
-            row = tx.get(WorkerRow, worker_id)
-            return None if row is None else worker_of(row, now)
-
     def list_workers(self, gone_within_seconds: float = GONE_WITHIN_SECONDS) -> list[WorkerRecord]:
         """Every alive worker and those gone within the last ``gone_within_seconds`` (0: the
         alive ones only, and those gone this instant), as of the database's now: the alive ones
@@ -135,21 +129,5 @@ def worker_of(row: WorkerRow, now: datetime) -> WorkerRecord:
     if gone_at is None:
         expires = row.heartbeat_at + timedelta(seconds=row.lease_seconds)
         gone_at = None if expires >= now else expires
-    return WorkerRecord(
-        id=row.id,
-        host=row.host,
-        pid=row.pid,
-        version=row.version,
-        concurrency=row.concurrency,
-        workers=row.workers,
-        ray_cpus=row.ray_cpus,
-        lease_seconds=row.lease_seconds,
-        started_at=row.started_at,
-        heartbeat_at=row.heartbeat_at,
-        stopped_at=row.stopped_at,
-        jobs=tuple(row.jobs),
-        jobs_finished=row.jobs_finished,
-        jobs_failed=row.jobs_failed,
-        state=Liveness.ALIVE if gone_at is None else Liveness.GONE,
-        gone_at=gone_at,
-    )
+    state = Liveness.ALIVE if gone_at is None else Liveness.GONE
+    return record_of(WorkerRecord, row, state=state, gone_at=gone_at)
