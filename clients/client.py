@@ -21,7 +21,8 @@ service answers as soon as the job changed (or 304 after ``poll`` seconds), so t
 learns of every change at once with one request per change.
 
 Importing the module loads httpx and the client alone: the schemas (and pydantic) are imported
-when a call first needs them (:mod:`clients.deferred`), a script pays for the kinds it uses.
+when a call first needs them (:func:`sim.lazy.deferred_names`), a script pays for the kinds it
+uses.
 """
 
 from __future__ import annotations
@@ -45,6 +46,7 @@ from service.choices import (
     StudyStatus,
     SummaryFormat,
 )
+from sim.lazy import deferred_names
 
 if TYPE_CHECKING:
     from pydantic import BaseModel
@@ -63,29 +65,8 @@ if TYPE_CHECKING:
     from service.schemas.summaries import StudySummaryPublic
     from service.schemas.workers import WorkersPublic
     from worker.plots import PlotFormat
-else:  # the same names, imported on first use (clients.deferred): an import loads no schema
-    from clients.deferred import deferred
-
-    (BaseModel,) = deferred("pydantic", "BaseModel")
-    (to_jsonable_python,) = deferred("pydantic_core", "to_jsonable_python")
-    AnalysesPublic, AnalysisCreate, AnalysisPublic = deferred(
-        "service.schemas.analyses", "AnalysesPublic", "AnalysisCreate", "AnalysisPublic"
-    )
-    (GenomesPublic,) = deferred("service.schemas.genomes", "GenomesPublic")
-    BestPublic, GenerationsPublic, JobCreate, JobPublic, JobsPublic = deferred(
-        "service.schemas.jobs",
-        "BestPublic",
-        "GenerationsPublic",
-        "JobCreate",
-        "JobPublic",
-        "JobsPublic",
-    )
-    StudiesPublic, StudyCreate, StudyPublic = deferred(
-        "service.schemas.studies", "StudiesPublic", "StudyCreate", "StudyPublic"
-    )
-    (StudySummaryPublic,) = deferred("service.schemas.summaries", "StudySummaryPublic")
-    (WorkersPublic,) = deferred("service.schemas.workers", "WorkersPublic")
-    (PlotFormat,) = deferred("worker.plots", "PlotFormat")
+else:  # the same names, imported on first use (sim.lazy): an import loads no schema
+    globals().update(deferred_names(__name__))
 
 __all__ = ["DEFAULT_URL", "SlipevoClient", "SlipevoError"]
 

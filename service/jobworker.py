@@ -363,7 +363,7 @@ def best_map_spec(settings: EvolutionSettings, genome: np.ndarray) -> AnalysisSp
     """The stability map of ``genome`` under an evolution's own settings (mode, grid, scenario
     — a terrain set's first terrain —, adapt, body and rules)."""
     return AnalysisSpec(
-        kind=AnalysisKind.STABILITY_MAP,
+        kind=AnalysisKind("stability_map"),
         mode=settings.mode,
         genome=tuple(float(g) for g in genome),
         grid=settings.grid,

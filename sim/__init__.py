@@ -13,10 +13,11 @@ Imports nothing from the other slipevo packages. Public API:
   default, bounds and a request's limits); :class:`Problem`, :func:`make_problem`
 - rule sets: :mod:`sim.genome` (validate, parse, render)
 
-Importing ``sim`` (or any of its declarations: :mod:`sim.params`, :mod:`sim.settings`,
-:mod:`sim.genome`, :mod:`sim.problem`) loads no kernel: the names that run it
-(:data:`KERNEL_NAMES`) are imported from their modules when first used (PEP 562), and only
-then is Numba loaded (and the compiled code taken from its cache). The declarations import
+Importing ``sim`` loads none of its modules: every name below is imported from its module when
+first used (PEP 562, :func:`sim.lazy.lazy_names`). Its declarations (:mod:`sim.params`,
+:mod:`sim.settings`, :mod:`sim.genome`, :mod:`sim.problem`) load no kernel; the names that run
+it (:mod:`sim.evaluation`, :mod:`sim.jit`, :mod:`sim.kernel`, :mod:`sim.trajectory`) load Numba
+(and take the compiled code from its cache). The declarations import
 NumPy in the functions that compute with it (an axis's values, a genome's validation, the
 lanes), so importing them loads no NumPy either. So the client, the CLI's ``--help`` and the
 API stay light; the processes that evaluate load the kernel on first use.
@@ -26,65 +27,32 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-from sim import genome
 from sim.lazy import lazy_names
-from sim.params import Adapt, Axis, Body, Grid, Mode, Rules, Scenario
-from sim.problem import (
-    LANES_PER_CALL,
-    Lanes,
-    Problem,
-    lane_count,
-    lane_range,
-    lanes,
-    make_problem,
-)
 
-if TYPE_CHECKING:
-    from sim.evaluation import Evaluation, assemble, evaluate, evaluate_lanes
-    from sim.jit import set_threads, threads
-    from sim.kernel import Outcome
-    from sim.trajectory import Trajectory, trace
-
-#: The names that load the kernel when first used: name -> the module that defines it.
-KERNEL_NAMES = {
-    "Evaluation": "sim.evaluation",
-    "assemble": "sim.evaluation",
-    "evaluate": "sim.evaluation",
-    "evaluate_lanes": "sim.evaluation",
-    "set_threads": "sim.jit",
-    "threads": "sim.jit",
-    "Outcome": "sim.kernel",
-    "Trajectory": "sim.trajectory",
-    "trace": "sim.trajectory",
-}
-
-if not TYPE_CHECKING:  # hidden from mypy, which would otherwise type every unknown name
-    __getattr__, __dir__ = lazy_names(__name__, KERNEL_NAMES)
-
-
-__all__ = [
-    "LANES_PER_CALL",
-    "Adapt",
-    "Axis",
-    "Body",
-    "Evaluation",
-    "Grid",
-    "Lanes",
-    "Mode",
-    "Outcome",
-    "Problem",
-    "Rules",
-    "Scenario",
-    "Trajectory",
-    "assemble",
-    "evaluate",
-    "evaluate_lanes",
-    "genome",
-    "lane_count",
-    "lane_range",
-    "lanes",
-    "make_problem",
-    "set_threads",
-    "threads",
-    "trace",
-]
+if TYPE_CHECKING:  # the names of the package (name as name), each imported when first used
+    from sim import genome as genome
+    from sim.evaluation import Evaluation as Evaluation
+    from sim.evaluation import assemble as assemble
+    from sim.evaluation import evaluate as evaluate
+    from sim.evaluation import evaluate_lanes as evaluate_lanes
+    from sim.jit import set_threads as set_threads
+    from sim.jit import threads as threads
+    from sim.kernel import Outcome as Outcome
+    from sim.params import Adapt as Adapt
+    from sim.params import Axis as Axis
+    from sim.params import Body as Body
+    from sim.params import Grid as Grid
+    from sim.params import Mode as Mode
+    from sim.params import Rules as Rules
+    from sim.params import Scenario as Scenario
+    from sim.problem import LANES_PER_CALL as LANES_PER_CALL
+    from sim.problem import Lanes as Lanes
+    from sim.problem import Problem as Problem
+    from sim.problem import lane_count as lane_count
+    from sim.problem import lane_range as lane_range
+    from sim.problem import lanes as lanes
+    from sim.problem import make_problem as make_problem
+    from sim.trajectory import Trajectory as Trajectory
+    from sim.trajectory import trace as trace
+else:
+    __getattr__, __dir__ = lazy_names(__name__)

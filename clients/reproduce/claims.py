@@ -19,7 +19,8 @@ from clients.reproduce.results import (
 )
 from clients.reproduce.robustness_report import robustness_claims
 from clients.reproduce.text import claim, duration, link, percent, verdict
-from worker.analyses import StabilityMapResult, TrajectoryRun
+from worker.analyses.stability_map import StabilityMapResult
+from worker.analyses.trajectory import TrajectoryRun
 from worker.fitness import Criterion
 
 

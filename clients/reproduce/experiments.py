@@ -49,12 +49,8 @@ from clients.reproduce.results import (
 )
 from clients.reproduce.runs import RunSpec, run_name
 from worker import plots
-from worker.analyses import (
-    AnalysisKind,
-    AnalysisResult,
-    AnalysisSpec,
-    StabilityMapResult,
-)
+from worker.analyses import AnalysisKind, AnalysisResult, AnalysisSpec
+from worker.analyses.stability_map import StabilityMapResult
 from worker.fitness import Aggregate, Criterion
 from worker.settings import EvolutionSettings, from_json_dict
 
@@ -208,12 +204,12 @@ def figure(
 def baseline_part(config: Config, analyse: Analyse, out: Output) -> BaselinePart:
     """The non-adapting map on the config's grid, in offline units (recovery in episodes, as the
     paper's 97), and its figures on SPEC's grid at 100 s (``paper_grid``) when asked."""
-    kind = AnalysisKind.STABILITY_MAP
+    kind = AnalysisKind("stability_map")
     result = figure(
         BaselinePart, config, analyse, out, "baseline_map.png", kind, mode=sim.Mode.OFFLINE
     )
     if config.paper_baseline and not config.is_paper_scale:
-        paper = analysis(analyse, AnalysisKind.STABILITY_MAP, mode=sim.Mode.OFFLINE)
+        paper = analysis(analyse, AnalysisKind("stability_map"), mode=sim.Mode.OFFLINE)
         assert isinstance(paper, StabilityMapResult)
         grid = PaperGrid(
             success_rate=paper.success_rate, mean_recovery=paper.mean_recovery, grid=paper.grid
@@ -237,7 +233,7 @@ def run_specs(config: Config) -> list[RunSpec]:
 def maps_part(config: Config, analyse: Analyse, top: dict[str, list[GARun]], out: Output) -> Maps:
     """The stability map (with the non-adapting region) of each mode's top rule sets, figures
     map_MODE_topN."""
-    kind, maps = AnalysisKind.STABILITY_MAP, {}
+    kind, maps = AnalysisKind("stability_map"), {}
     for mode, runs in top.items():
         maps[mode] = [
             figure(MapPart, config, analyse, out, f"map_{mode}_top{rank}.png", kind,
@@ -252,7 +248,7 @@ def ablation_part(
 ) -> AblationPart:
     """The best online rule set with both halves, α only, k only and neither."""
     online = {"mode": sim.Mode.ONLINE, "genome": genome}
-    kind = AnalysisKind.ABLATION
+    kind = AnalysisKind("ablation")
     return figure(AblationPart, config, analyse, out, "ablation_online.png", kind, **online)
 
 
@@ -278,7 +274,7 @@ def trajectory_part(
     """α–k paths of the best online rule set from :func:`trajectory_starts` (flat ground)."""
     starts = tuple(trajectory_starts(best_map))
     online = {"mode": sim.Mode.ONLINE, "genome": genome, "starts": starts}
-    kind, name = AnalysisKind.TRAJECTORY, "trajectory_online.png"
+    kind, name = AnalysisKind("trajectory"), "trajectory_online.png"
     return figure(TrajectoryPart, config, analyse, out, name, kind, **online)
 
 
@@ -291,7 +287,7 @@ def step_part(
     for mode in MODES:
         parts[str(mode)] = figure(
             TrajectoryPart, config, analyse, out, f"step_2_5_{mode}.png",
-            AnalysisKind.TRAJECTORY, mode=mode, genome=genomes[str(mode)],
+            AnalysisKind("trajectory"), mode=mode, genome=genomes[str(mode)],
             scenario=config.scenario(PAPER_STEP), starts=(PAPER_START,),
         )  # fmt: skip
     stacked = out.stack("step_2_5_offline_vs_online.png", [p.figure for p in parts.values()])
@@ -303,7 +299,7 @@ def sweep_part(
 ) -> SweepPart:
     """Success rate and mean recovery per step height, an online rule set vs none."""
     online = {"mode": sim.Mode.ONLINE, "genome": genome, "step_heights": config.step_heights}
-    return figure(SweepPart, config, analyse, out, name, AnalysisKind.STEP_SWEEP, **online)
+    return figure(SweepPart, config, analyse, out, name, AnalysisKind("step_sweep"), **online)
 
 
 def sweeps_part(config: Config, analyse: Analyse, top: list[GARun], out: Output) -> Sweeps:

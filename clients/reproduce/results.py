@@ -14,13 +14,11 @@ from pydantic import Field
 
 import sim
 from sim.params import RecoveryUnit
-from worker.analyses import (
-    AblationResult,
-    GridValues,
-    StabilityMapResult,
-    StepSweepResult,
-    TrajectoryResult,
-)
+from worker.analyses import GridValues
+from worker.analyses.ablation import AblationResult
+from worker.analyses.stability_map import StabilityMapResult
+from worker.analyses.step_sweep import StepSweepResult
+from worker.analyses.trajectory import TrajectoryResult
 from worker.fitness import Criterion
 from worker.results import BestRuleSet, GenerationStats, Result
 

@@ -164,13 +164,13 @@ def test_a_fresh_client_imports_the_schemas_on_first_use(
     api: SlipevoClient, service_url: str
 ) -> None:
     """In a new interpreter, ``import clients.client`` loads no schema and no pydantic model
-    (clients.deferred); a submit and a cancel there build a :class:`JobCreate`, send it and
+    (sim.lazy.deferred_names); a submit and a cancel there build a :class:`JobCreate`, send it and
     return the service's own :class:`JobPublic`."""
     long = {**TINY_JOB, "generations": 200, "seed": 12}
     code = (
         "import json, sys\n"
         "from clients.client import JobCreate, SlipevoClient\n"
-        "lazy = ('pydantic.main', 'service.schemas', 'service.schemas.jobs', 'sim')\n"
+        "lazy = ('pydantic.main', 'service.schemas', 'service.schemas.jobs', 'sim.params')\n"
         "loaded = [m for m in lazy if m in sys.modules]\n"
         f"with SlipevoClient({service_url!r}) as client:\n"
         f"    job_in = JobCreate(**{long!r})\n"

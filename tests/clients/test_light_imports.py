@@ -114,9 +114,12 @@ def test_the_client_loads_no_numpy_and_no_runs() -> None:
 
 def test_the_client_imports_no_schema() -> None:
     """``import clients.client`` costs httpx and the client: the schemas, pydantic's models
-    and sim's declarations come with the first call that needs them (:mod:`clients.deferred`;
-    tests/clients/test_client.py makes that call in a fresh interpreter)."""
-    lazy = ("pydantic", "pydantic_core", "service.schemas", "sim", "worker.plots")
+    and sim's declarations come with the first call that needs them
+    (:func:`sim.lazy.deferred_names`; tests/clients/test_client.py makes that call in a fresh
+    interpreter). Of ``sim`` the client loads only :mod:`sim.lazy` (and the package, which
+    imports none of its modules)."""
+    lazy = ("pydantic", "pydantic_core", "service.schemas", "sim.params", "sim.settings",
+            "worker.plots")  # fmt: skip
     assert heavy_modules("import clients.client", lazy) == []
 
 

@@ -1,6 +1,6 @@
 """The registry of job kinds: every registered kind has all its parts (a payload type, a store
 handler, a work budget, a run of the job worker; an analysis kind also its module, result model,
-run, batches, figure and options, and its options' rules in the request's schema), a name that
+run, batches and options, and its options' rules in the request's schema), a name that
 fits the ``jobs.kind`` column, and its data in its own table (the queue's ``jobs`` row holds
 none of it); a payload of no kind is refused before anything is written."""
 
@@ -81,8 +81,8 @@ def test_every_analysis_kind_has_all_its_parts() -> None:
     assert sorted(options) == sorted(empty) and set(options) <= set(OPTION_EXAMPLES)
     for kind, analysis in ANALYSES.items():
         assert analysis.kind == kind
-        assert analysis.result.model_fields["kind"].annotation == Literal[kind]
-        assert callable(analysis.run) and callable(analysis.figure)
+        assert analysis.result.model_fields["kind"].annotation == Literal[kind.value]
+        assert callable(analysis.run)
         spec = example(KINDS[kind.value])
         batches = analysis.batches(spec)
         assert batches and all(lanes > 0 for lanes in batches)
@@ -99,7 +99,7 @@ def test_each_analysis_kind_is_one_module() -> None:
     for kind, analysis in ANALYSES.items():
         module = sys.modules[f"worker.analyses.{kind.value}"]
         assert module.ANALYSIS is analysis
-        parts = (analysis.result, analysis.run, analysis.batches, analysis.figure)
+        parts = (analysis.result, analysis.run, analysis.batches)
         assert {part.__module__ for part in parts} == {module.__name__}
         assert all(check.__module__ == module.__name__ for check in analysis.options.values())
 

@@ -27,13 +27,10 @@ from matplotlib.image import imread
 
 import sim
 from worker import plots
-from worker.analyses import (
-    AnalysisResult,
-    StabilityMapResult,
-    StepSweepResult,
-    TrajectoryResult,
-    analysis_result,
-)
+from worker.analyses import AnalysisResult, analysis_result
+from worker.analyses.stability_map import StabilityMapResult
+from worker.analyses.step_sweep import StepSweepResult
+from worker.analyses.trajectory import TrajectoryResult
 from worker.fitness import Fitness
 from worker.results import GenerationStats
 

@@ -16,16 +16,11 @@ import numpy as np
 import pytest
 
 from worker import plots
-from worker.analyses import (
-    AblationResult,
-    AnalysisKind,
-    AnalysisSpec,
-    StabilityMapResult,
-    StepSweepResult,
-    TrajectoryResult,
-    analysis_result,
-    run_analysis,
-)
+from worker.analyses import AnalysisKind, AnalysisSpec, analysis_result, run_analysis
+from worker.analyses.ablation import AblationResult
+from worker.analyses.stability_map import StabilityMapResult
+from worker.analyses.step_sweep import StepSweepResult
+from worker.analyses.trajectory import TrajectoryResult
 from worker.fitness import Fitness
 from worker.results import GenerationStats
 from worker.runners import LocalRunner

@@ -8,7 +8,6 @@ from typing import TYPE_CHECKING, Literal
 from pydantic import Field
 
 import sim
-from worker.analyses import AnalysisKind
 from worker.analyses.spec import (
     Analysis,
     AnalysisResultBase,
@@ -20,8 +19,6 @@ from worker.analyses.spec import (
 from worker.results import BoolMap, FloatMap, Result
 
 if TYPE_CHECKING:
-    from matplotlib.figure import Figure
-
     from worker.runners import LaneRunner
 
 ABLATION_VARIANTS = (sim.Adapt.BOTH, sim.Adapt.ANGLE, sim.Adapt.STIFFNESS, sim.Adapt.NONE)
@@ -40,7 +37,7 @@ class AblationVariant(Result):
 class AblationResult(AnalysisResultBase):
     """One variant per ``adapt``: both halves, angle only, stiffness only, none."""
 
-    kind: Literal[AnalysisKind.ABLATION]
+    kind: Literal["ablation"]
     variants: list[AblationVariant]
 
 
@@ -61,17 +58,8 @@ def batches(spec: AnalysisSpec) -> list[int]:
     return [spec.grid.size] * len(ABLATION_VARIANTS)
 
 
-def figure(result: AblationResult) -> Figure:
-    """:func:`worker.plots.maps.ablation_figure` (Matplotlib imported here)."""
-    from worker.plots.maps import ablation_figure
-
-    return ablation_figure(result)
-
-
 ANALYSIS = Analysis(
-    AnalysisKind.ABLATION,
     result=AblationResult,
     run=run,
     batches=batches,
-    figure=figure,
 )

@@ -1,42 +1,47 @@
-"""The one registry of the analysis kinds: each kind's module (its ``ANALYSIS``, an
-:class:`~worker.analyses.spec.Analysis`, and its result model), beside its name in
-:class:`worker.analyses.AnalysisKind`. The runs, budgets, figures, the spec's options and the
-service's job kinds read :data:`ANALYSES`; the service's responses and stored results parse
-with :data:`AnalysisResult`.
+"""The one registry of the analysis kinds: each kind's module's ``ANALYSIS`` (an
+:class:`~worker.analyses.spec.Analysis`), by its :class:`~worker.analyses.kinds.AnalysisKind`.
+The runs, budgets, the spec's options and the service's job kinds read :data:`ANALYSES`; the
+service's responses and stored results parse with :data:`AnalysisResult`, the union of the
+kinds' result models.
 """
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Annotated, Any
+import importlib
+from typing import TYPE_CHECKING, Annotated, Any, Union
 
 from pydantic import ConfigDict, Field, TypeAdapter
 
-from worker.analyses import AnalysisKind, ablation, stability_map, step_sweep, trajectory
-from worker.analyses.ablation import AblationResult
-from worker.analyses.spec import Analysis, AnalysisSpec
-from worker.analyses.stability_map import StabilityMapResult
-from worker.analyses.step_sweep import StepSweepResult
-from worker.analyses.trajectory import TrajectoryResult
+from worker.analyses.kinds import AnalysisKind
+from worker.analyses.spec import Analysis, AnalysisResultBase, AnalysisSpec
 
 if TYPE_CHECKING:
     from worker.runners import LaneRunner
 
-#: The result of one analysis, by its ``kind``.
-AnalysisResult = Annotated[
-    StabilityMapResult | StepSweepResult | AblationResult | TrajectoryResult,
-    Field(discriminator="kind"),
-]
+
+def _analysis(kind: AnalysisKind) -> Analysis[Any]:
+    """The ``ANALYSIS`` of ``kind``'s module; TypeError when its result is of another kind."""
+    analysis: Analysis[Any] = importlib.import_module(f"{__package__}.{kind}").ANALYSIS
+    if analysis.kind != kind:
+        raise TypeError(f"the result of module {kind!r} is of kind {analysis.kind!r}")
+    return analysis
+
+
+#: Every analysis kind, declared once in its module, in :class:`AnalysisKind`'s order.
+ANALYSES: dict[AnalysisKind, Analysis[Any]] = {kind: _analysis(kind) for kind in AnalysisKind}
+
+if TYPE_CHECKING:  # a union made at run time; the type checker knows its members' base
+    AnalysisResult = AnalysisResultBase
+else:
+    #: The result of one analysis, by its ``kind``: one of the kinds' result models.
+    AnalysisResult = Annotated[
+        Union[tuple(analysis.result for analysis in ANALYSES.values())],  # noqa: UP007
+        Field(discriminator="kind"),
+    ]
 #: Parses and dumps :data:`AnalysisResult` (e.g. ``ANALYSIS_RESULT.validate_python(stored)``).
 ANALYSIS_RESULT: TypeAdapter[AnalysisResult] = TypeAdapter(
     AnalysisResult, config=ConfigDict(defer_build=True)
 )
-
-#: Every analysis kind, declared once in its module: one entry per :class:`AnalysisKind`, in
-#: its order.
-ANALYSES: dict[AnalysisKind, Analysis[Any]] = {
-    module.ANALYSIS.kind: module.ANALYSIS
-    for module in (stability_map, step_sweep, ablation, trajectory)
-}
 
 
 def analysis_result(data: Any) -> AnalysisResult:

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, Generic, TypeVar
+from typing import TYPE_CHECKING, Any, Generic, TypeVar, get_args
 
 from pydantic import Field, SerializerFunctionWrapHandler, field_serializer
 
@@ -25,13 +25,12 @@ import sim
 from sim import genome as gn
 from sim.params import RecoveryUnit
 from sim.settings import CONFIG, omit_defaults
-from worker.analyses import AnalysisKind
+from worker.analyses.kinds import AnalysisKind
 from worker.results import Genes, Result
 from worker.settings import from_json_dict, to_json_dict
 
 if TYPE_CHECKING:
     import numpy as np
-    from matplotlib.figure import Figure
 
     from worker.runners import LaneRunner
 
@@ -82,7 +81,7 @@ class AnalysisSpec:
         self._check_options()
 
     def _check_options(self) -> None:
-        from worker.analyses import ANALYSES  # the registry, which imports this module
+        from worker.analyses.registry import ANALYSES  # which imports this module
 
         if self.scenario.is_terrain_set:
             raise ValueError(
@@ -141,7 +140,7 @@ class GridValues(Result):
 class AnalysisResultBase(Result):
     """The fields of every analysis result: which analysis of which rule set, and how."""
 
-    kind: AnalysisKind
+    kind: str  # each kind's model narrows it to Literal["<its module's name>"]
     mode: sim.Mode
     genome: Genes | None = Field(description="the rule set's genes; null: the non-adapting model")
     rendering: str = Field(description="the rule set in words")
@@ -165,20 +164,25 @@ class Analysis(Generic[R]):
     """One analysis kind: everything of it that is not shared by all (its module's
     ``ANALYSIS``, registered in :data:`worker.analyses.ANALYSES`).
 
-    result: its result model (a member of the ``AnalysisResult`` union). run: computes it with
-    a lane runner. batches: the lanes of each runner batch the run makes, the kind's work budget
-    (:func:`worker.budget.analysis_budget`). figure: draws a result (Matplotlib imported only
-    when it is called). options: the :class:`AnalysisSpec` fields only this kind takes, each
-    with the check of its value (every other kind refuses a non-empty one; the request's rules,
-    :mod:`service.schemas.analyses`, follow).
+    result: its result model (a member of the ``AnalysisResult`` union), whose ``kind`` is
+    ``Literal["<the module's name>"]`` (:attr:`kind`). run: computes it with a lane runner.
+    batches: the lanes of each runner batch the run makes, the kind's work budget
+    (:func:`worker.budget.analysis_budget`). options: the :class:`AnalysisSpec` fields only this
+    kind takes, each with the check of its value (every other kind refuses a non-empty one; the
+    request's rules, :mod:`service.schemas.analyses`, follow). Its figure, if it has one, is
+    drawn by :mod:`worker.plots` (:data:`worker.plots.figures.ANALYSIS_FIGURES`).
     """
 
-    kind: AnalysisKind
     result: type[R]
     run: Callable[[AnalysisSpec, LaneRunner], R]
     batches: Callable[[AnalysisSpec], list[int]]
-    figure: Callable[[R], Figure]
     options: Mapping[str, Callable[[Any], None]] = field(default_factory=dict)
+
+    @property
+    def kind(self) -> AnalysisKind:
+        """The kind: the value of its result's ``kind`` literal."""
+        (value,) = get_args(self.result.model_fields["kind"].annotation)
+        return AnalysisKind(value)
 
 
 def common_fields(spec: AnalysisSpec) -> dict[str, Any]:

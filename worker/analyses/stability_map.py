@@ -8,7 +8,6 @@ from typing import TYPE_CHECKING, Literal
 from pydantic import Field
 
 import sim
-from worker.analyses import AnalysisKind
 from worker.analyses.spec import (
     Analysis,
     AnalysisResultBase,
@@ -21,15 +20,13 @@ from worker.analyses.spec import (
 from worker.results import BoolMap, FloatMap
 
 if TYPE_CHECKING:
-    from matplotlib.figure import Figure
-
     from worker.runners import LaneRunner
 
 
 class StabilityMapResult(AnalysisResultBase):
     """Per start: success, recovery, final α and k; the non-adapting model on the same grid."""
 
-    kind: Literal[AnalysisKind.STABILITY_MAP]
+    kind: Literal["stability_map"]
     success: BoolMap
     recovery: FloatMap
     success_rate: float = Field(description="%")
@@ -71,17 +68,8 @@ def batches(spec: AnalysisSpec) -> list[int]:
     return map_batches(spec.grid, spec.genome is not None)
 
 
-def figure(result: StabilityMapResult) -> Figure:
-    """:func:`worker.plots.maps.stability_map_figure` (Matplotlib imported here)."""
-    from worker.plots.maps import stability_map_figure
-
-    return stability_map_figure(result)
-
-
 ANALYSIS = Analysis(
-    AnalysisKind.STABILITY_MAP,
     result=StabilityMapResult,
     run=run,
     batches=batches,
-    figure=figure,
 )

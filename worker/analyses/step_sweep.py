@@ -9,7 +9,6 @@ from typing import TYPE_CHECKING, Literal
 
 from pydantic import Field
 
-from worker.analyses import AnalysisKind
 from worker.analyses.spec import (
     Analysis,
     AnalysisResultBase,
@@ -20,8 +19,6 @@ from worker.analyses.spec import (
 )
 
 if TYPE_CHECKING:
-    from matplotlib.figure import Figure
-
     from worker.runners import LaneRunner
 
 MAX_STEP_HEIGHTS = 40
@@ -30,7 +27,7 @@ MAX_STEP_HEIGHTS = 40
 class StepSweepResult(AnalysisResultBase):
     """Per step height (at ``step_time``): the rule set's and the non-adapting model's figures."""
 
-    kind: Literal[AnalysisKind.STEP_SWEEP]
+    kind: Literal["step_sweep"]
     step_heights: list[float] = Field(description="m, negative = down")
     step_time: float = Field(description="s")
     success_rate: list[float] = Field(description="% per step height")
@@ -63,13 +60,6 @@ def batches(spec: AnalysisSpec) -> list[int]:
     return [spec.grid.size] * (2 * len(spec.step_heights))
 
 
-def figure(result: StepSweepResult) -> Figure:
-    """:func:`worker.plots.curves.step_sweep_figure` (Matplotlib imported here)."""
-    from worker.plots.curves import step_sweep_figure
-
-    return step_sweep_figure(result)
-
-
 def check_step_heights(heights: tuple[float, ...]) -> None:
     """The option ``step_heights``: 1 to :data:`MAX_STEP_HEIGHTS` finite heights."""
     if not 1 <= len(heights) <= MAX_STEP_HEIGHTS:
@@ -79,10 +69,8 @@ def check_step_heights(heights: tuple[float, ...]) -> None:
 
 
 ANALYSIS = Analysis(
-    AnalysisKind.STEP_SWEEP,
     result=StepSweepResult,
     run=run,
     batches=batches,
-    figure=figure,
     options={"step_heights": check_step_heights},
 )

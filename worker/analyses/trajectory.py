@@ -14,7 +14,6 @@ from pydantic import Field
 
 import sim
 from sim.settings import interval_text, settings_of, within
-from worker.analyses import AnalysisKind
 from worker.analyses.spec import (
     Analysis,
     AnalysisResultBase,
@@ -27,7 +26,6 @@ from worker.results import BoolMap, Result
 
 if TYPE_CHECKING:
     import numpy as np
-    from matplotlib.figure import Figure
 
     from worker.runners import LaneRunner
 
@@ -63,7 +61,7 @@ class TrajectoryRun(Result):
 class TrajectoryResult(AnalysisResultBase):
     """Traced starts over the non-adapting model's flat-ground map."""
 
-    kind: Literal[AnalysisKind.TRAJECTORY]
+    kind: Literal["trajectory"]
     runs: list[TrajectoryRun]
     baseline_success: BoolMap = Field(description="the non-adapting model's success (flat)")
 
@@ -131,13 +129,6 @@ def batches(spec: AnalysisSpec) -> list[int]:
     return [spec.grid.size] + [1] * (TRACE_RUNS * len(spec.starts))
 
 
-def figure(result: TrajectoryResult) -> Figure:
-    """:func:`worker.plots.trajectories.trajectory_figure` (Matplotlib imported here)."""
-    from worker.plots.trajectories import trajectory_figure
-
-    return trajectory_figure(result)
-
-
 _SINGULAR = {"angles": "angle"}
 
 
@@ -161,10 +152,8 @@ def check_starts(starts: tuple[tuple[float, float], ...]) -> None:
 
 
 ANALYSIS = Analysis(
-    AnalysisKind.TRAJECTORY,
     result=TrajectoryResult,
     run=run,
     batches=batches,
-    figure=figure,
     options={"starts": check_starts},
 )

@@ -12,10 +12,15 @@ Modules, one per family of figures: :mod:`~worker.plots.maps` (stability map, ab
 study's runs by group); :mod:`~worker.plots.common` holds the
 size, colours and helpers they share.
 
+Each analysis kind's figure is registered by its result model in
+:data:`worker.plots.figures.ANALYSIS_FIGURES` (this package imports :mod:`worker.analyses`,
+never the other way round).
+
 Importing this package loads no Matplotlib (nor the results it draws): :class:`PlotFormat` is
 declared here, the ``*_plot`` functions import the drawing modules when called, and the figure
-builders and constants of the modules are imported on first use (PEP 562). So the API process
-loads Matplotlib only for its first figure request.
+builders and constants of the modules are imported on first use (PEP 562,
+:func:`sim.lazy.lazy_names`). So the API process loads Matplotlib only for its first figure
+request.
 """
 
 from __future__ import annotations
@@ -26,30 +31,35 @@ from typing import TYPE_CHECKING
 
 from sim.lazy import lazy_names
 
-if TYPE_CHECKING:
-    from matplotlib.figure import Figure
-
+if TYPE_CHECKING:  # the names of the drawing modules (name as name), imported when first used
     from sim.params import RecoveryUnit
-    from worker.analyses import AnalysisResult, StepSweepResult
+    from worker.analyses import AnalysisResultBase
+    from worker.analyses.step_sweep import StepSweepResult
     from worker.fitness import Criterion
-    from worker.plots.common import (
-        BASELINE_EDGE_COLOR,
-        DPI,
-        FAILED_COLOR,
-        FIGSIZE,
-        HEIGHT_PX,
-        STABLE_COLOR,
-        UNSTABLE_COLOR,
-        WIDTH_PX,
-        new_figure,
-        render,
-    )
-    from worker.plots.curves import fitness_figure, step_sweep_figure, step_sweeps_figure
-    from worker.plots.maps import ablation_figure, stability_map_figure
-    from worker.plots.studies import study_boxes_figure, study_curves_figure
-    from worker.plots.trajectories import trajectory_figure
+    from worker.plots.common import BASELINE_EDGE_COLOR as BASELINE_EDGE_COLOR
+    from worker.plots.common import DPI as DPI
+    from worker.plots.common import FAILED_COLOR as FAILED_COLOR
+    from worker.plots.common import FIGSIZE as FIGSIZE
+    from worker.plots.common import HEIGHT_PX as HEIGHT_PX
+    from worker.plots.common import STABLE_COLOR as STABLE_COLOR
+    from worker.plots.common import UNSTABLE_COLOR as UNSTABLE_COLOR
+    from worker.plots.common import WIDTH_PX as WIDTH_PX
+    from worker.plots.common import new_figure as new_figure
+    from worker.plots.common import render as render
+    from worker.plots.curves import fitness_figure as fitness_figure
+    from worker.plots.curves import step_sweep_figure as step_sweep_figure
+    from worker.plots.curves import step_sweeps_figure as step_sweeps_figure
+    from worker.plots.figures import ANALYSIS_FIGURES as ANALYSIS_FIGURES
+    from worker.plots.figures import analysis_figure as analysis_figure
+    from worker.plots.maps import ablation_figure as ablation_figure
+    from worker.plots.maps import stability_map_figure as stability_map_figure
+    from worker.plots.studies import study_boxes_figure as study_boxes_figure
+    from worker.plots.studies import study_curves_figure as study_curves_figure
+    from worker.plots.trajectories import trajectory_figure as trajectory_figure
     from worker.replicates import GroupRuns
     from worker.results import GenerationStats
+else:
+    __getattr__, __dir__ = lazy_names(__name__)
 
 
 class PlotFormat(StrEnum):
@@ -59,63 +69,10 @@ class PlotFormat(StrEnum):
     SVG = "svg"
 
 
-#: The names of the drawing modules, imported (with Matplotlib) when first used: module -> names.
-_DRAWING = {
-    "worker.plots.common": (
-        "BASELINE_EDGE_COLOR", "DPI", "FAILED_COLOR", "FIGSIZE", "HEIGHT_PX", "STABLE_COLOR",
-        "UNSTABLE_COLOR", "WIDTH_PX", "new_figure", "render",
-    ),
-    "worker.plots.curves": ("fitness_figure", "step_sweep_figure", "step_sweeps_figure"),
-    "worker.plots.maps": ("ablation_figure", "stability_map_figure"),
-    "worker.plots.studies": ("study_boxes_figure", "study_curves_figure"),
-    "worker.plots.trajectories": ("trajectory_figure",),
-}  # fmt: skip
-#: name -> the drawing module that defines it.
-DRAWING_NAMES = {name: module for module, names in _DRAWING.items() for name in names}
-
-if not TYPE_CHECKING:  # hidden from mypy, which would otherwise type every unknown name
-    __getattr__, __dir__ = lazy_names(__name__, DRAWING_NAMES)
-
-
-__all__ = [
-    "BASELINE_EDGE_COLOR",
-    "DPI",
-    "FAILED_COLOR",
-    "FIGSIZE",
-    "HEIGHT_PX",
-    "STABLE_COLOR",
-    "UNSTABLE_COLOR",
-    "WIDTH_PX",
-    "PlotFormat",
-    "ablation_figure",
-    "analysis_figure",
-    "analysis_plot",
-    "fitness_figure",
-    "fitness_plot",
-    "new_figure",
-    "render",
-    "stability_map_figure",
-    "step_sweep_figure",
-    "step_sweeps_figure",
-    "step_sweeps_plot",
-    "study_boxes_figure",
-    "study_curves_figure",
-    "study_plot",
-    "trajectory_figure",
-]
-
-
-def analysis_figure(result: AnalysisResult) -> Figure:
-    """The figure of an analysis result: its kind's (:data:`worker.analyses.ANALYSES`)."""
-    from worker.analyses import ANALYSES
-
-    figure: Figure = ANALYSES[result.kind].figure(result)
-    return figure
-
-
-def analysis_plot(result: AnalysisResult, fmt: PlotFormat | str = PlotFormat.PNG) -> bytes:
+def analysis_plot(result: AnalysisResultBase, fmt: PlotFormat | str = PlotFormat.PNG) -> bytes:
     """:func:`analysis_figure` of ``result``, rendered."""
     from worker.plots.common import render
+    from worker.plots.figures import analysis_figure
 
     return render(analysis_figure(result), fmt)
 

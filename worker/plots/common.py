@@ -19,7 +19,7 @@ from matplotlib.colors import Colormap, ListedColormap, Normalize
 from matplotlib.figure import Figure
 
 import sim
-from worker.analyses import AnalysisResultBase
+from worker.analyses.spec import AnalysisResultBase
 from worker.plots import PlotFormat
 
 WIDTH_PX, HEIGHT_PX = 900, 600

@@ -1,8 +1,9 @@
 """Curves: figures against step height and against generation.
 
-- **Step sweep** (:class:`~worker.analyses.StepSweepResult`, Fig. 15–16): left, success rate (%)
-  against step height (m, negative = down) for the rule set and the non-adapting model; right,
-  mean recovery (failed starts counted at the cap) against step height.
+- **Step sweep** (:class:`~worker.analyses.step_sweep.StepSweepResult`, Fig. 15–16): left,
+  success rate (%) against step height (m, negative = down) for the rule set and the
+  non-adapting model; right, mean recovery (failed starts counted at the cap) against step
+  height.
   :func:`step_sweeps_figure` draws several rule sets' sweeps (of the same heights and grid) on
   one figure, each labelled, with the non-adapting model once.
 - **Fitness** (:func:`fitness_figure`, of :class:`~worker.results.GenerationStats`): per
@@ -23,7 +24,7 @@ from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
 from sim.params import RecoveryUnit
-from worker.analyses import StepSweepResult
+from worker.analyses.step_sweep import StepSweepResult
 from worker.fitness import Criterion
 from worker.plots.common import (
     BASELINE_COLOR,

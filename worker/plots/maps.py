@@ -1,11 +1,11 @@
 """Stability maps: one cell per start (x: start angle, y: start stiffness).
 
-- **Stability map** (:class:`~worker.analyses.StabilityMapResult`, paper Fig. 2 and 10):
-  succeeded starts are shaded by recovery, darker = quicker, on a colour bar from 0 to the
+- **Stability map** (:class:`~worker.analyses.stability_map.StabilityMapResult`, paper Fig. 2
+  and 10): succeeded starts are shaded by recovery, darker = quicker, on a colour bar from 0 to the
   recovery cap; failed starts are grey. The non-adapting model's stable region on the same grid
   and scenario (the 'J' curve) is outlined in red.
-- **Ablation** (:class:`~worker.analyses.AblationResult`, Fig. 12): one small stability map per
-  variant (both parameters adapt, only α, only k, none), on one shared colour scale.
+- **Ablation** (:class:`~worker.analyses.ablation.AblationResult`, Fig. 12): one small stability
+  map per variant (both parameters adapt, only α, only k, none), on one shared colour scale.
 """
 
 from __future__ import annotations
@@ -22,7 +22,8 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
-from worker.analyses import AblationResult, StabilityMapResult
+from worker.analyses.ablation import AblationResult
+from worker.analyses.stability_map import StabilityMapResult
 from worker.plots.common import (
     BASELINE_EDGE_COLOR,
     FAILED_COLOR,

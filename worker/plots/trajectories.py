@@ -1,4 +1,4 @@
-"""Trajectories (:class:`~worker.analyses.TrajectoryResult`, paper Fig. 9, 13, 14, 17).
+"""Trajectories (:class:`~worker.analyses.trajectory.TrajectoryResult`, paper Fig. 9, 13, 14, 17).
 
 Left, each run's path through (α, k) — the start, then the parameters after every apex update —
 over the non-adapting stability map (stable starts yellow, unstable light grey); circle = start,
@@ -22,7 +22,7 @@ from matplotlib.patches import Patch
 from matplotlib.ticker import MaxNLocator
 
 import sim
-from worker.analyses import TrajectoryResult, TrajectoryRun
+from worker.analyses.trajectory import TrajectoryResult, TrajectoryRun
 from worker.plots.common import (
     STABLE_COLOR,
     UNSTABLE_COLOR,
