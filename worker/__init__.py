@@ -17,8 +17,8 @@ Matplotlib only by :mod:`worker.plots`):
 - :mod:`worker.runners` — lane runners (``LocalRunner``, ``RayRunner``) that run batches of
   lanes here or as Ray tasks, for the evaluators and the analyses;
 - :mod:`worker.analyses` — ``AnalysisSpec`` and ``run_analysis``: stability map, step sweep,
-  ablation, trajectory, one module each (its result model, run, budget, figure and options),
-  registered in ``ANALYSES``;
+  ablation, trajectory, one module each (its result model, run, budget and options), read into
+  ``ANALYSES``;
 - :mod:`worker.results` — the typed results of generations and runs (their JSON is what the
   service stores);
 - :mod:`worker.budget` — the work budget of an evolution or an analysis, from its settings;

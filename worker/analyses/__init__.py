@@ -5,14 +5,14 @@ shares); :func:`run_analysis` runs it and returns its typed result (:data:`Analy
 JSON, ``model_dump(mode="json")``, is what the service stores and serves, and
 :func:`analysis_result` parses it back).
 
-Each kind is one module of this package, named as the kind (``stability_map``, paper Fig. 2
-and 10; ``step_sweep``, Fig. 15 and 16; ``ablation``, Fig. 12; ``trajectory``, Fig. 9, 13, 14
-and 17; its docstring says what it computes). The module declares all of it: its result model
-(a subclass of :class:`AnalysisResultBase` whose ``kind`` is ``Literal["<module name>"]``), its
-run, its work budget (the lanes of its runner batches) and the spec options only it takes, as
-its ``ANALYSIS`` (an :class:`~worker.analyses.spec.Analysis`). Everything else follows from the
-modules: :class:`AnalysisKind` lists them (:mod:`worker.analyses.kinds`), :data:`ANALYSES` holds
-their ``ANALYSIS`` and :data:`AnalysisResult` is the union of their results
+Each kind is one module of this package, named as the kind (e.g. :mod:`~.stability_map`,
+paper Fig. 2 and 10; its docstring says what it computes and which figures of the paper it
+makes). The module declares all of it: its result model (a subclass of
+:class:`AnalysisResultBase` whose ``kind`` is ``Literal["<module name>"]``), its run, its work
+budget (the lanes of its runner batches) and the spec options only it takes, as its
+``ANALYSIS`` (an :class:`~worker.analyses.spec.Analysis`). Everything else follows from the
+modules: :class:`AnalysisKind` lists them (:mod:`worker.analyses.kinds`), :data:`ANALYSES`
+holds their ``ANALYSIS`` and :data:`AnalysisResult` is the union of their results
 (:mod:`worker.analyses.registry`); the service makes one job kind of each
 (:mod:`service.store.analyses`) and its request's option rules follow the options
 (:mod:`service.schemas.analyses`); a kind's figure is drawn by :mod:`worker.plots` (which
