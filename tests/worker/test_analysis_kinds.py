@@ -58,11 +58,12 @@ def test_a_kind_is_its_module() -> None:
     kinds = sorted(path.stem for path in Path(worker.analyses.__file__).parent.glob("*.py"))
     real = [kind for kind in kinds if kind not in ("__init__", "kinds", "registry", "spec")]
     alone = seen()
-    assert alone["kinds"] == alone["enum"] == real and "wobble" not in alone["job_kinds"]
-    assert "Input should be 'ablation'" in str(alone["refused"])  # no such kind
+    assert sorted(alone["kinds"]) == real and alone["enum"] == alone["kinds"]
+    assert "wobble" not in alone["job_kinds"]
+    assert "Input should be 'stability_map'" in str(alone["refused"])  # no such kind
 
     added = seen(str(EXTRA_KINDS))
-    assert added["kinds"] == added["enum"] == sorted([*real, "wobble"])
+    assert added["kinds"] == added["enum"] == [*alone["kinds"], "wobble"]
     assert added["job_kinds"] == [*alone["job_kinds"], "wobble"]
     assert added["model"] == "worker.analyses.wobble.WobbleResult"
     result = added["result"]
