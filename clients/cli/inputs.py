@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING, Annotated, Any
 import typer
 
 import sim
-from clients.cli.errors import UsageError
+from service.cli.errors import UsageError
 
 if TYPE_CHECKING:
     import numpy as np

@@ -2,7 +2,7 @@
 
 Each command lives in its own module of :mod:`clients.cli` with a ``register(app)`` function;
 to add one, write the module and append it to :data:`COMMANDS`. Usage errors of every command
-are one line on stderr with exit status 2 (:class:`clients.cli.errors.OneLineErrors`).
+are one line on stderr with exit status 2 (:class:`service.cli.errors.OneLineErrors`).
 
 Every command module is imported to build the app, so a module imports at its top only what its
 options need; the heavy stacks are imported by the command that uses them: Matplotlib when a
@@ -22,23 +22,20 @@ from clients.cli import (
     analyze,
     best,
     cancel,
-    database,
     evaluate,
     evolve,
     genomes,
     jobs,
-    jobworker,
     plot,
     reproduce,
-    serve,
     status,
     study,
     submit,
-    tokens,
     watch,
     workers,
 )
-from clients.cli.errors import OneLineErrors
+from service.cli import database, jobworker, serve, tokens
+from service.cli.errors import OneLineErrors
 
 #: Command modules, in the order of ``slipevo --help``.
 COMMANDS: tuple[ModuleType, ...] = (

@@ -5,7 +5,7 @@ and of a terrain set, and the scenario of the scenario options, checked.
 The grid and scenario options themselves are derived from their declarations in
 :mod:`clients.cli.scenario`, the body and rules options in :mod:`clients.cli.model`. Bad values
 become ``typer.BadParameter`` naming the option (one line, exit status 2, see
-:mod:`clients.cli.errors`).
+:mod:`service.cli.errors`).
 """
 
 import math

@@ -15,10 +15,10 @@ from typing import Annotated, Any
 
 import typer
 
-from clients.cli.errors import fail
 from clients.cli.remote import JobIdArgument, TokenOption, UrlOption, connect
 from clients.defaults import DEFAULT_URL
 from service.choices import JobPlot, StudyPlot
+from service.cli.errors import fail
 
 plot_app = typer.Typer(
     name="plot", help="Write a figure (PNG or SVG) of a job, an analysis, a study or a file.",

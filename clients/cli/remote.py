@@ -16,8 +16,8 @@ from typing import TYPE_CHECKING, Annotated
 
 import typer
 
-from clients.cli.errors import USAGE_ERROR, fail
 from clients.defaults import DEFAULT_URL
+from service.cli.errors import USAGE_ERROR, fail
 
 if TYPE_CHECKING:
     from clients.client import SlipevoClient, SlipevoError

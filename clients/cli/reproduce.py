@@ -20,8 +20,8 @@ from typing import TYPE_CHECKING, Annotated
 
 import typer
 
-from clients.cli.errors import fail
 from clients.cli.remote import API_ERROR, SERVER_PANEL, TokenOption, connect
+from service.cli.errors import fail
 from worker.run import Workers
 
 if TYPE_CHECKING:

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from clients.cli.serve import is_loopback
+from service.cli.serve import is_loopback
 
 #: An address of no interface here (RFC 5737): binding it fails, it is never served.
 REMOTE = "192.0.2.1"

@@ -12,9 +12,9 @@ import time
 
 from subprocesses import wait_for
 
-from clients.cli import supervisor
-from clients.cli.supervisor import Supervisor
 from service.api.health import WorkerState
+from service.cli import supervisor
+from service.cli.supervisor import Supervisor
 
 
 def sleeper() -> subprocess.Popen[bytes]:

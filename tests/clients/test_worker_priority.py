@@ -15,7 +15,7 @@ from service.settings import ServiceSettings
 #: thread's nice values (Linux keeps one per thread; a new thread inherits its creator's).
 PROBE = """
 import os, threading
-from clients.cli.jobworker import lower_priority
+from service.cli.jobworker import lower_priority
 lower_priority(7)
 seen = []
 thread = threading.Thread(target=lambda: seen.append(os.getpriority(os.PRIO_PROCESS, 0)))

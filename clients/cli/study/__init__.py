@@ -18,8 +18,8 @@ from types import ModuleType
 
 import typer
 
-from clients.cli.errors import OneLineErrors
 from clients.cli.study import follow, show, submit, summary
+from service.cli.errors import OneLineErrors
 
 #: Command modules, in the order of ``slipevo study --help``.
 COMMANDS: tuple[ModuleType, ...] = (submit, follow, show, summary)

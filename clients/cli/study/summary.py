@@ -17,11 +17,11 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
-from clients.cli.errors import fail
 from clients.cli.remote import TokenOption, UrlOption, connect
 from clients.cli.study.follow import StudyIdArgument
 from clients.cli.study.show import TABLE_WIDTH, values_text
 from clients.defaults import DEFAULT_URL
+from service.cli.errors import fail
 
 if TYPE_CHECKING:
     from service.schemas.summaries import (

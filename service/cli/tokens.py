@@ -25,10 +25,10 @@ from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
-from clients.cli.errors import fail
-from clients.cli.jobworker import DatabaseUrlOption, DataDirOption, service_settings
-from clients.cli.schema import engine_for, require_schema
 from service.choices import Role
+from service.cli.errors import fail
+from service.cli.jobworker import DatabaseUrlOption, DataDirOption, service_settings
+from service.cli.schema import engine_for, require_schema
 
 if TYPE_CHECKING:
     from service.store import Store, TokenRecord

@@ -1,15 +1,15 @@
 """``slipevo db``: the database's schema version. ``db upgrade`` runs the Alembic migrations
 (:mod:`service.migrations`) up to this slipevo's revision; ``db current`` prints the revision
 the database is at. ``serve`` and ``worker`` never upgrade: they refuse to start on a database
-that is not at this slipevo's revision (:func:`clients.cli.schema.require_schema`).
+that is not at this slipevo's revision (:func:`service.cli.schema.require_schema`).
 """
 
 from __future__ import annotations
 
 import typer
 
-from clients.cli.jobworker import DatabaseUrlOption, DataDirOption, service_settings
-from clients.cli.schema import UPGRADE, engine_for
+from service.cli.jobworker import DatabaseUrlOption, DataDirOption, service_settings
+from service.cli.schema import UPGRADE, engine_for
 
 app = typer.Typer(
     name="db", help="The database's schema: upgrade it, or show its revision.", no_args_is_help=True

@@ -21,9 +21,9 @@ from typing import TYPE_CHECKING, Annotated, Any
 import typer
 from pydantic import ValidationError
 
-from clients.cli.errors import fail
-from clients.cli.schema import require_schema
 from service.choices import MAX_WORKER_CONCURRENCY, WORKER_CONCURRENCY, LogFormat
+from service.cli.errors import fail
+from service.cli.schema import require_schema
 from worker.run import Workers
 
 if TYPE_CHECKING:

@@ -7,7 +7,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from typing import TYPE_CHECKING
 
-from clients.cli.errors import fail
+from service.cli.errors import fail
 
 if TYPE_CHECKING:
     from sqlalchemy import Engine

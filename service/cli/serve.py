@@ -3,7 +3,7 @@
 The worker is a child process (``slipevo worker``, running up to ``--concurrency`` jobs at
 once) on the same database; it stops when the server stops (within seconds: every running job
 goes back to the queue at its last checkpoint) or when the server process is gone. When it
-dies, ``serve`` logs it and starts a new one (:mod:`clients.cli.supervisor`, with a backoff
+dies, ``serve`` logs it and starts a new one (:mod:`service.cli.supervisor`, with a backoff
 while it keeps dying); ``/healthz`` answers 503 while it is down. The database must be at this
 slipevo's schema revision (``slipevo db upgrade``): ``serve`` refuses to start otherwise.
 
@@ -27,8 +27,8 @@ from typing import TYPE_CHECKING, Annotated
 
 import typer
 
-from clients.cli.errors import fail
-from clients.cli.jobworker import (
+from service.cli.errors import fail
+from service.cli.jobworker import (
     ConcurrencyOption,
     DatabaseUrlOption,
     DataDirOption,
@@ -37,7 +37,7 @@ from clients.cli.jobworker import (
     WorkersOption,
     service_settings,
 )
-from clients.cli.schema import engine_for, require_schema
+from service.cli.schema import engine_for, require_schema
 
 if TYPE_CHECKING:
     from service.settings import ServiceSettings
@@ -137,7 +137,7 @@ def serve(
     from service import logs
 
     logs.configure(settings.log_format)
-    from clients.cli.supervisor import Supervisor  # the web stack: only for this command
+    from service.cli.supervisor import Supervisor  # the web stack: only for this command
 
     supervisor = Supervisor(lambda: start_worker(settings)) if worker else None
     signals: list[int] = []
