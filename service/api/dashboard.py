@@ -1,4 +1,4 @@
-"""The web dashboard: ``GET /`` serves ``service/static/index.html`` and ``/static`` the
+"""The web dashboard: ``GET /`` serves ``service/dashboard/index.html`` and ``/static`` the
 folder's files (ES modules, ``main.js`` first, and the style sheet). Neither needs the API token:
 the page is public, and the API calls it makes carry the token the user enters (kept in the
 browser's localStorage)."""
@@ -15,7 +15,7 @@ from starlette.responses import Response
 from starlette.types import Scope
 
 #: The dashboard's files, inside the ``service`` package (installed as its package data).
-STATIC_DIR = Path(__file__).resolve().parent.parent / "static"
+STATIC_DIR = Path(__file__).resolve().parent.parent / "dashboard"
 STATIC_PATH = "/static"
 #: The content types of the dashboard's files by suffix, whatever the system's MIME table says
 #: (a browser runs an ES module only when served as JavaScript).

@@ -55,7 +55,7 @@ if TYPE_CHECKING:
     from playwright.sync_api import Page, Request, Route
 
 ROOT = Path(__file__).resolve().parents[2]
-STATIC = ROOT / "service" / "static"
+STATIC = ROOT / "service" / "dashboard"
 #: What a module may import: another module of the folder, by a relative path.
 IMPORT = re.compile(r'^import [^;]*? from "([^"]+)";$', re.MULTILINE | re.DOTALL)
 #: A tiny job, as the form's fields: a 4 × 4 grid, 6 genomes, 2 generations, 10 s runs.
@@ -129,7 +129,7 @@ def test_the_page_and_its_files_need_no_token(tmp_path: Path) -> None:
 
 
 def test_the_modules_import_only_each_other_and_are_package_data() -> None:
-    """Every module main.js imports (and theirs) is a file of service/static, named by a relative
+    """Every module main.js imports (and theirs) is a file of service/dashboard, named by a relative
     path (the browser loads it: nothing to install or build); every module is imported; the
     package data (pyproject.toml) holds every file of the folder."""
     modules = {path.name: path.read_text() for path in STATIC.glob("*.js")}

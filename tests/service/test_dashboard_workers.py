@@ -24,7 +24,7 @@ from service.store import Store
 if TYPE_CHECKING:
     from playwright.sync_api import Request
 
-#: The page's refresh period (service/static/workers.js REFRESH_MS), s.
+#: The page's refresh period (service/dashboard/workers.js REFRESH_MS), s.
 REFRESH = 3.0
 
 
