@@ -40,14 +40,8 @@ class Supervisor:
         self._started = time.monotonic()
         self._backoff = 0.0
         self._down: str | None = None
-        self.restarts = 0
         self._thread = threading.Thread(target=self._watch, name="supervisor", daemon=True)
         self._thread.start()
-
-    @property
-    def child(self) -> subprocess.Popen[bytes]:
-        """The worker process now (the last one started)."""
-        return self._child
 
     def report(self) -> WorkerReport:
         """The worker's state for ``/healthz``."""
@@ -88,7 +82,6 @@ class Supervisor:
                 return
             self._child = self._start()
             self._started = time.monotonic()
-            self.restarts += 1
             self._down = None
         log.info("embedded worker restarted (pid %d)", self._child.pid)
 
