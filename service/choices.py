@@ -33,8 +33,13 @@ class JobStatus(StrEnum):
 
     @property
     def finished(self) -> bool:
-        """True for the three final states."""
-        return self in (JobStatus.SUCCEEDED, JobStatus.FAILED, JobStatus.CANCELLED)
+        """True for the three final states (:data:`FINISHED`)."""
+        return self in FINISHED
+
+
+#: The final states of a job, and of a study (:class:`StudyStatus`, the same words): nothing
+#: changes after them. The dashboard has them from ``GET /v1/defaults`` (``statuses``).
+FINISHED: tuple[str, ...] = (JobStatus.SUCCEEDED, JobStatus.FAILED, JobStatus.CANCELLED)
 
 
 class LogFormat(StrEnum):
@@ -78,8 +83,8 @@ class StudyStatus(StrEnum):
 
     @property
     def finished(self) -> bool:
-        """True for the three final states."""
-        return self in (StudyStatus.SUCCEEDED, StudyStatus.FAILED, StudyStatus.CANCELLED)
+        """True for the three final states (:data:`FINISHED`)."""
+        return self in FINISHED
 
     @classmethod
     def of(cls, counts: Mapping[JobStatus, int]) -> StudyStatus:

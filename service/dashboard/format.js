@@ -1,6 +1,7 @@
 // How the pages show numbers, times, statuses and progress.
 
 import { el } from "./dom.js";
+import { isFinished } from "./statuses.js";
 
 export function fixed(value, digits) {
   return typeof value === "number" && Number.isFinite(value) ? value.toFixed(digits) : "—";
@@ -22,8 +23,6 @@ export function when(iso) {
 export function timeCell(iso) {
   return el("time", { datetime: iso, title: iso }, when(iso));
 }
-
-export const isFinished = (status) => ["succeeded", "failed", "cancelled"].includes(status);
 
 export function badge(status, cancelRequested) {
   const text = cancelRequested && !isFinished(status) ? `${status} (cancelling)` : status;

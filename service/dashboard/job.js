@@ -11,6 +11,7 @@ import { badge, progressBar, variantText, when } from "./format.js";
 import { loadImage } from "./images.js";
 import { studyHash } from "./routes.js";
 import { renderSettings } from "./settings.js";
+import { isFinished } from "./statuses.js";
 import { showSubmitter } from "./submitters.js";
 
 /** The job shown: its id and the signal that ends its page; null before the first. */
@@ -83,7 +84,7 @@ function renderJob(job) {
     progressBar(job.progress.generation, job.progress.total),
     el("p", { class: "muted" }, `Created ${when(job.created_at)}${started}${finished}.`),
   );
-  const cancellable = job.status === "queued" || job.status === "running";
+  const cancellable = !isFinished(job.status);
   $("job-cancel").hidden = !cancellable || job.cancel_requested;
   $("job-cancel-note").hidden = !(cancellable && job.cancel_requested);
   const error = $("job-error");

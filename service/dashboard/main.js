@@ -11,6 +11,7 @@ import { setUpJobPage, showJobPage } from "./job.js";
 import { showListPage } from "./list.js";
 import { showRole } from "./role.js";
 import { currentRoute } from "./routes.js";
+import { loadStatuses } from "./statuses.js";
 import { showStudiesPage } from "./studies.js";
 import { setUpStudyPage, showStudyPage } from "./study.js";
 import { setUpSubmitterFilter } from "./submitters.js";
@@ -31,18 +32,20 @@ const SECTIONS = { jobs: "jobs", job: "jobs", studies: "studies", study: "studie
 /** The shown page's lifetime: aborted on every route change (its requests too). */
 let view = null;
 
-function route() {
+async function route() {
   if (view) view.abort();
-  view = new AbortController();
+  const shown = new AbortController();
+  view = shown;
   globalMessage("");
   releaseImages();
   const { page, id } = currentRoute();
-  PAGES[page](id, view.signal);
   for (const link of document.querySelectorAll("nav [data-section]")) {
     const here = link.dataset.section === SECTIONS[page];
     if (here) link.setAttribute("aria-current", "page");
     else link.removeAttribute("aria-current");
   }
+  await loadStatuses(); // the pages tell finished jobs and studies by the service's words
+  if (!shown.signal.aborted) PAGES[page](id, shown.signal);
 }
 
 setUpToken(() => {

@@ -6,10 +6,11 @@ import { api, isStatus, studyPath } from "./api.js";
 import { $, el, globalMessage, showView } from "./dom.js";
 import { showError } from "./errors.js";
 import { follow, newest } from "./follow.js";
-import { badge, duration, flatten, isFinished, progressBar, valueText, variantText, when } from "./format.js";
+import { badge, duration, flatten, progressBar, valueText, variantText, when } from "./format.js";
 import { loadImage } from "./images.js";
 import { countsText } from "./studies.js";
 import { renderStudyJobs } from "./studyjobs.js";
+import { isFinished } from "./statuses.js";
 import { showSubmitter } from "./submitters.js";
 import { loadSummary, resetSummary, setUpSummary } from "./summary.js";
 

@@ -1,5 +1,6 @@
 """Schema of ``GET /v1/defaults``: a job request's defaults and every field's bounds, derived
-from the request models (and so from the settings' one declaration, :mod:`sim.settings`)."""
+from the request models (and so from the settings' one declaration, :mod:`sim.settings`); and
+the statuses' words (:mod:`service.choices`), so that the dashboard copies none of them."""
 
 from __future__ import annotations
 
@@ -9,6 +10,7 @@ from typing import Any
 import annotated_types
 from pydantic import BaseModel, Field, TypeAdapter
 
+from service.choices import JobStatus
 from service.schemas.jobs import JobCreate
 from service.schemas.settings import SettingsIn
 from sim.settings import Setting, settings_of
@@ -30,6 +32,13 @@ class FieldPublic(BaseModel):
     max_count: int | None = None
 
 
+class StatusesPublic(BaseModel):
+    """The states of a job, and of a study (the same words)."""
+
+    all: list[JobStatus] = Field(description="every state, in the queue's order")
+    finished: list[JobStatus] = Field(description="the final states: nothing changes after them")
+
+
 class DefaultsPublic(BaseModel):
     """What a form needs to propose a job request."""
 
@@ -41,6 +50,7 @@ class DefaultsPublic(BaseModel):
         description="every number (or list of numbers) field of JobCreate by its dotted path, "
         "e.g. grid.angles.min"
     )
+    statuses: StatusesPublic = Field(description="the words of a job's and a study's status")
 
 
 @functools.cache
@@ -50,7 +60,12 @@ def job_defaults() -> DefaultsPublic:
     required = {"mode": settings.mode, "criterion": settings.criterion}
     job = JobCreate.model_validate({**required, "generations": settings.generations})
     body = _every_field(type(job), job.model_dump(mode="json"))
-    return DefaultsPublic(job=job, fields=dict(_fields(type(job), body, "")))
+    return DefaultsPublic(job=job, fields=dict(_fields(type(job), body, "")), statuses=_statuses())
+
+
+def _statuses() -> StatusesPublic:
+    """Every status and the finished ones, in the enum's order."""
+    return StatusesPublic(all=list(JobStatus), finished=[s for s in JobStatus if s.finished])
 
 
 def _every_field(model: type[BaseModel], body: dict[str, Any]) -> dict[str, Any]:

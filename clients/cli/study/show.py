@@ -13,7 +13,7 @@ from clients.cli.best import BestFormatOption, BestOutOption
 from clients.cli.remote import SubmittedByOption, TokenOption, UrlOption, connect
 from clients.cli.study.follow import StudyIdArgument, counts_text, finished_jobs
 from clients.defaults import DEFAULT_URL
-from service.choices import BestFormat
+from service.choices import BestFormat, StudyStatus
 
 if TYPE_CHECKING:
     from service.schemas.studies import StudiesPublic, StudyPublic
@@ -111,7 +111,7 @@ def list_studies(
         str | None,
         typer.Option(
             "--status",
-            metavar="[queued|running|succeeded|failed|cancelled]",
+            metavar=f"[{'|'.join(StudyStatus)}]",
             help="Only these.",
         ),
     ] = None,
