@@ -9,5 +9,9 @@ module that knows SQL) ← :mod:`service.jobworker` → :mod:`worker` → :mod:`
 - :mod:`service.records` — the frozen records and the status enums the store returns;
 - :mod:`service.queue` — the retry strategy; :mod:`service.store` — every query (a package);
 - :mod:`service.jobworker` — claims jobs and runs them with :func:`worker.ga.evolve`;
-- :mod:`service.app`, :mod:`service.api`, :mod:`service.schemas` — the FastAPI app.
+- :mod:`service.app`, :mod:`service.api`, :mod:`service.schemas` — the FastAPI app;
+- :mod:`service.cli` — the commands of whoever runs the service (``serve``, ``worker``, ``db``,
+  ``token``);
+- ``service/dashboard/`` — the web dashboard's files (no Python; :mod:`service.api.dashboard`
+  serves them).
 """

@@ -1,8 +1,10 @@
 """The ``slipevo`` app (console script ``slipevo = "clients.cli.main:app"``).
 
-Each command lives in its own module of :mod:`clients.cli` with a ``register(app)`` function;
-to add one, write the module and append it to :data:`COMMANDS`. Usage errors of every command
-are one line on stderr with exit status 2 (:class:`service.cli.errors.OneLineErrors`).
+Each command lives in its own module with a ``register(app)`` function: a user's in
+:mod:`clients.cli` (on this machine, or on a service), the service's own — ``serve``, ``worker``,
+``db``, ``token``, run by whoever runs the service — in :mod:`service.cli`; to add one, write the
+module and append it to :data:`COMMANDS`. Usage errors of every command are one line on stderr
+with exit status 2 (:class:`service.cli.errors.OneLineErrors`).
 
 Every command module is imported to build the app, so a module imports at its top only what its
 options need; the heavy stacks are imported by the command that uses them: Matplotlib when a
