@@ -16,7 +16,6 @@ import pytest
 import typer
 from rich.console import Console
 from small import TINY_GRID
-from test_cli_options import parameters, parameters_of
 from test_cli_service import one_error_line, slipevo
 
 import sim
@@ -39,8 +38,57 @@ STUDY_OWN = {"name", "mode", "priority", "idempotency_key", "wait", "poll"}
 STUDY_ADDED = ["vary", "vary_file", "replicates", "replicate_over"]
 
 
+def _text(value: Any) -> Any:
+    """A JSON form of a parameter's attribute (``repr`` without module paths otherwise)."""
+    if value is None or isinstance(value, bool | int | float | str):
+        return value
+    if isinstance(value, list | tuple):
+        return [_text(v) for v in value]
+    return re.sub(r"\b(?:[A-Za-z_]\w*\.)+([A-Za-z_]\w*)", r"\1", repr(value))
+
+
+def parameters(command: str) -> list[dict[str, Any]]:
+    """Every parameter of ``slipevo COMMAND`` (see :func:`parameters_of`)."""
+    return parameters_of(typer.main.get_command(app).commands[command])  # type: ignore[attr-defined]
+
+
+def parameters_of(click_command: Any) -> list[dict[str, Any]]:
+    """Every parameter of a click command as click sees it: flags, type, default, bounds, help."""
+    found = []
+    for p in click_command.params:
+        descriptor = getattr(p, "type_descriptor", None)
+        info = getattr(descriptor, "parameter_info", None)
+        found.append(
+            {
+                "name": p.name,
+                "opts": list(p.opts),
+                "secondary_opts": list(p.secondary_opts),
+                "kind": type(p).__name__,
+                "annotation": _text(getattr(descriptor, "annotation", None)),
+                "parser": getattr(getattr(info, "parser", None), "__name__", None),
+                "case_sensitive": getattr(info, "case_sensitive", None),
+                "dir_okay": getattr(info, "dir_okay", None),
+                "exists": getattr(info, "exists", None),
+                "min": _text(getattr(p, "min", None)),
+                "max": _text(getattr(p, "max", None)),
+                "default": _text(p.default),
+                "required": p.required,
+                "help": getattr(p, "help", None),
+                "metavar": p.metavar,
+                "show_default": _text(getattr(p, "show_default", None)),
+                "rich_help_panel": getattr(p, "rich_help_panel", None),
+                "is_flag": getattr(p, "is_flag", None),
+                "multiple": p.multiple,
+                "nargs": p.nargs,
+                "envvar": _text(p.envvar),
+            }
+        )
+    return found
+
+
 def study_parameters(command: str) -> list[dict[str, Any]]:
-    """The click parameters of ``slipevo study COMMAND`` (as test_cli_options describes them)."""
+    """The click parameters of ``slipevo study COMMAND`` (as :func:`parameters_of` describes
+    them)."""
     group = typer.main.get_command(app).commands["study"]  # type: ignore[attr-defined]
     return parameters_of(group.commands[command])
 
