@@ -185,14 +185,19 @@ def graph() -> Graph:
 
 
 def test_the_graph_sees_every_kind_of_import(graph: Graph) -> None:
-    """Known imports of each form are found (the reader is not blind to one of them)."""
-    assert "sim.params" in graph["sim"]  # from sim.params import … (a package's __init__)
-    assert "sim.evaluation" in graph["sim"]  # under TYPE_CHECKING
-    assert "worker.ga" in graph["clients.cli.evolve"]  # inside a function
-    assert "sim.genome" in graph["sim"]  # from sim import genome: the module, not the package
-    assert "service.store" in graph["service.app"] or any(
-        name.startswith("service.store") for name in graph["service.app"]
+    """Imports under TYPE_CHECKING, inside functions and by a literal name all count; a name
+    imported from a package is the package, a submodule imported from it the submodule."""
+    modules = {"a", "a.b", "a.c", "a.d", "a.e", "a.f"}
+    tree = ast.parse(
+        "from typing import TYPE_CHECKING\n"
+        "if TYPE_CHECKING:\n    from a.b import Thing\n"
+        "def f():\n    import a.c\n    from a import d\n"
+        "class K:\n    def g(self):\n        importlib.import_module('a.e')\n"
+        "import numpy\n"
     )
+    assert imported(tree, "a.f", False, modules) == {"a.b", "a.c", "a.d", "a.e"}
+    assert {"sim", "worker", "service", "clients"} <= set(graph)
+    assert sum(map(len, graph.values())) > 100  # the project's own imports were read
 
 
 def test_relative_imports_resolve() -> None:

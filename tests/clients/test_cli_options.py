@@ -128,7 +128,7 @@ def run(monkeypatch: pytest.MonkeyPatch) -> Callable[..., tuple[Any, Any]]:
 
     def settings_of_request(body: dict[str, Any]) -> EvolutionSettings:
         kept = {k: v for k, v in body.items() if k not in ("priority", "name")}
-        return from_json_dict(EvolutionSettings, typer_json(kept))
+        return from_json_dict(EvolutionSettings, as_sent(kept))
 
     def caught(store: Callable[..., Any]) -> Callable[..., Any]:
         def stop(*args: Any, **kwargs: Any) -> Any:
@@ -159,12 +159,12 @@ def run(monkeypatch: pytest.MonkeyPatch) -> Callable[..., tuple[Any, Any]]:
     return run_command
 
 
-def typer_json(value: Any) -> Any:
+def as_sent(value: Any) -> Any:
     """Enums of a request body as their values (what the client sends as JSON)."""
     if isinstance(value, dict):
-        return {k: typer_json(v) for k, v in value.items()}
+        return {k: as_sent(v) for k, v in value.items()}
     if isinstance(value, list | tuple):
-        return [typer_json(v) for v in value]
+        return [as_sent(v) for v in value]
     return value.value if isinstance(value, StrEnum) else value
 
 
