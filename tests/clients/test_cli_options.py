@@ -45,13 +45,14 @@ PARTS: dict[str, type] = {"grid": sim.Grid, "scenario": sim.Scenario, "body": si
 #: The GA's settings: the evolution's own, neither a part nor the mode or adapt.
 GA = tuple(n for n in settings_of(EvolutionSettings) if n not in (*PARTS, "mode", "adapt"))
 
-Path = tuple[str, ...]
+#: A setting's place in the settings: ("population",), ("body", "mass").
+SettingPath = tuple[str, ...]
 
 
-def paths(*, ga: bool, scenario_without: tuple[str, ...] = ()) -> list[Path]:
+def paths(*, ga: bool, scenario_without: tuple[str, ...] = ()) -> list[SettingPath]:
     """The settings a command takes: the grid, scenario (but ``scenario_without``), body and
     rules settings, ``adapt``, and with ``ga`` the GA's."""
-    found: list[Path] = [(name,) for name in GA] if ga else []
+    found: list[SettingPath] = [(name,) for name in GA] if ga else []
     for part, cls in PARTS.items():
         excluded = scenario_without if part == "scenario" else ()
         found += [(part, name) for name in settings_of(cls) if name not in excluded]
@@ -64,7 +65,7 @@ class Command:
     checks a request's bounds (``analyze``) rather than the model's."""
 
     argv: tuple[str, ...]
-    takes: tuple[Path, ...]
+    takes: tuple[SettingPath, ...]
     request_bounds: bool = False
 
 
@@ -93,12 +94,12 @@ def invoke(argv: list[str]) -> Any:
     return CliRunner().invoke(slipevo(), argv, env=TERMINAL, terminal_width=200)
 
 
-def flag(path: Path) -> str:
+def flag(path: SettingPath) -> str:
     """``("body", "mass")`` → ``--mass``."""
     return f"--{path[-1].replace('_', '-')}"
 
 
-def declared(path: Path) -> tuple[Any, Setting, Any]:
+def declared(path: SettingPath) -> tuple[Any, Setting, Any]:
     """The type, declaration and default of the setting at ``path`` (from its dataclass)."""
     cls, owner = (EvolutionSettings, EvolutionSettings()) if len(path) == 1 else (
         PARTS[path[0]], PARTS[path[0]]())  # fmt: skip
@@ -106,7 +107,7 @@ def declared(path: Path) -> tuple[Any, Setting, Any]:
     return kind, setting, getattr(owner, path[-1])
 
 
-def value_at(settings: Any, path: Path) -> Any:
+def value_at(settings: Any, path: SettingPath) -> Any:
     for name in path:
         settings = getattr(settings, name)
     return settings
@@ -168,7 +169,7 @@ def as_sent(value: Any) -> Any:
     return value.value if isinstance(value, StrEnum) else value
 
 
-def cases(predicate: Callable[[str, Path], bool] = lambda c, p: True) -> Iterator[Any]:
+def cases(predicate: Callable[[str, SettingPath], bool] = lambda c, p: True) -> Iterator[Any]:
     for command, spec in COMMANDS.items():
         for path in spec.takes:
             if predicate(command, path):
@@ -262,7 +263,7 @@ def same_default(shown: str, default: Any) -> bool:
 
 
 @pytest.mark.parametrize(("command", "path"), cases(lambda c, p: p[-1] != "step_heights"))
-def test_the_help_shows_the_unit_and_default(command: str, path: Path) -> None:
+def test_the_help_shows_the_unit_and_default(command: str, path: SettingPath) -> None:
     text = help_blocks(command)[flag(path)]
     _, setting, default = declared(path)
     if setting.unit:
@@ -274,7 +275,7 @@ def test_the_help_shows_the_unit_and_default(command: str, path: Path) -> None:
 # -- bounds ------------------------------------------------------------------------------------
 
 
-def enforced(command: str, path: Path) -> Interval:
+def enforced(command: str, path: SettingPath) -> Interval:
     """The bounds ``command`` checks itself: a request's for analyze, else the model's (a run
     evaluates at least one generation: the request's lower bound of ``generations``)."""
     _, setting, _ = declared(path)
@@ -302,14 +303,14 @@ def outside_and_edge(kind: type, bounds: Interval) -> Iterator[tuple[Any, Any]]:
         yield near(bounds.le, +1), bounds.le
 
 
-def numeric(command: str, path: Path) -> bool:
+def numeric(command: str, path: SettingPath) -> bool:
     kind, setting, _ = declared(path)
     return kind in (int, float) and setting.count is None
 
 
 @pytest.mark.parametrize(("command", "path"), cases(numeric))
 def test_values_outside_the_bounds_are_refused_naming_the_option(
-    run: Callable[..., tuple[Any, Any]], command: str, path: Path
+    run: Callable[..., tuple[Any, Any]], command: str, path: SettingPath
 ) -> None:
     kind, _, _ = declared(path)
     named = [f"'{flag(path)}'"]  # analyze: the field, past the model's bounds (as the service)
@@ -342,7 +343,7 @@ def test_a_terrain_set_has_the_request_bounds(
 
 # -- enums -------------------------------------------------------------------------------------
 
-ENUMS: dict[Path, type[StrEnum]] = {
+ENUMS: dict[SettingPath, type[StrEnum]] = {
     ("mode",): sim.Mode,
     ("adapt",): sim.Adapt,
     ("criterion",): Criterion,
@@ -359,7 +360,7 @@ def enum_cases() -> Iterator[Any]:
 
 @pytest.mark.parametrize(("command", "path"), enum_cases())
 def test_an_enum_option_takes_exactly_its_values(
-    run: Callable[..., tuple[Any, Any]], command: str, path: Path
+    run: Callable[..., tuple[Any, Any]], command: str, path: SettingPath
 ) -> None:
     enum = ENUMS[path]
     text = help_blocks(command)[flag(path)]
