@@ -191,9 +191,10 @@ class SlipevoClient:
         idempotency_key: str | None = None,
         **fields: Any,
     ) -> JobPublic:
-        """Queue a job (a :class:`JobCreate`, a mapping of its fields, or keyword fields: mode,
-        criterion, generations, population, seed, aggregate, priority, name, grid, scenario,
-        adapt, body, rules; ``scenario.step_heights`` for a terrain set). A nested field may be
+        """Queue a job (a :class:`JobCreate`, a mapping of its fields, or its fields as keywords:
+        every setting of :class:`worker.settings.EvolutionSettings` — mode, criterion,
+        generations, grid, scenario, body, … — and the queue's priority and name; ``GET
+        /v1/defaults`` lists each with its default and bounds). A nested field may be
         given as its JSON form or as its settings dataclass (``body=sim.Body(mass=70)``,
         ``adapt=sim.Adapt.ANGLE``); a field not given takes the service's default (SPEC's).
 

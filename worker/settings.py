@@ -39,7 +39,11 @@ class EvolutionSettings:
     __pydantic_config__ = CONFIG
 
     mode: Annotated[sim.Mode, Setting("", "when the rules learn")] = sim.Mode.ONLINE
-    criterion: Annotated[Criterion, Setting("", "what is optimised")] = Criterion.SUCCESS_RATE
+    criterion: Annotated[
+        Criterion,
+        Setting("", "what is optimised", help="success_rate (ties: lower mean recovery) or "
+                "recovery_time (ties: higher success)"),
+    ] = Criterion.SUCCESS_RATE  # fmt: skip
     generations: Annotated[
         int,
         Setting("", "populations to evaluate (generation 0 is the random one)", ge=0,

@@ -17,6 +17,7 @@ import typer
 from rich.console import Console
 
 from clients.cli import options
+from clients.cli.ga import NO_GA, GAOptions, ga_options
 from clients.cli.model import (
     GA_KEYS,
     MODEL_KEYS,
@@ -28,8 +29,6 @@ from clients.cli.model import (
 from clients.cli.model import model_options as with_model_options
 from clients.cli.progress import GenerationProgress, figures_text
 from clients.cli.scenario import NO_GRID_SCENARIO, GridScenario, grid_scenario_options
-from sim.settings import Interval, settings_of
-from worker.fitness import Aggregate, Criterion
 from worker.run import Workers
 from worker.settings import EvolutionSettings
 
@@ -37,58 +36,6 @@ if TYPE_CHECKING:  # the run's modules are imported by the command (the options 
     from worker.results import BestRuleSet
     from worker.state import GAState
 
-GA_PANEL = "Genetic algorithm (SPEC §5)"
-#: The defaults of the GA options (the settings' own, :class:`EvolutionSettings`).
-DEFAULTS = EvolutionSettings()
-_GA = settings_of(EvolutionSettings)
-_MIN_GENERATIONS = _GA["generations"][1].request.ge  # a run evaluates at least one
-
-CriterionOption = Annotated[
-    Criterion,
-    typer.Option(
-        "--criterion",
-        case_sensitive=False,
-        help="success_rate (ties: lower mean recovery) or recovery_time (ties: higher success).",
-        rich_help_panel=GA_PANEL,
-    ),
-]
-AggregateOption = Annotated[
-    Aggregate,
-    typer.Option(
-        "--aggregate",
-        case_sensitive=False,
-        help=options.help_of(EvolutionSettings, "aggregate", tail=" (with --step-heights)"),
-        rich_help_panel=GA_PANEL,
-    ),
-]
-GenerationsOption = Annotated[
-    int | None,
-    typer.Option(
-        "--generations",
-        min=_MIN_GENERATIONS,
-        show_default=str(DEFAULTS.generations),
-        help=options.help_of(EvolutionSettings, "generations", Interval(ge=_MIN_GENERATIONS)),
-        rich_help_panel=GA_PANEL,
-    ),
-]
-PopulationOption = Annotated[
-    int,
-    typer.Option(
-        "--population",
-        min=_GA["population"][1].ge,
-        help=options.help_of(EvolutionSettings, "population"),
-        rich_help_panel=GA_PANEL,
-    ),
-]
-SeedOption = Annotated[
-    int,
-    typer.Option(
-        "--seed",
-        min=_GA["seed"][1].ge,
-        help=options.help_of(EvolutionSettings, "seed"),
-        rich_help_panel=GA_PANEL,
-    ),
-]
 WorkersOption = Annotated[
     Workers,
     typer.Option(
@@ -119,16 +66,13 @@ ResumeOption = Annotated[
 
 
 @with_model_options(MODEL_KEYS + GA_KEYS)
+@ga_options()
 @grid_scenario_options()
 def evolve(
     ctx: typer.Context,
     mode: options.Mode,
-    criterion: CriterionOption = DEFAULTS.criterion,
-    generations: GenerationsOption = None,
-    population: PopulationOption = DEFAULTS.population,
-    seed: SeedOption = DEFAULTS.seed,
+    ga: GAOptions = NO_GA,
     grid_scenario: GridScenario = NO_GRID_SCENARIO,
-    aggregate: AggregateOption = DEFAULTS.aggregate,
     workers: WorkersOption = Workers.LOCAL,
     ray_cpus: RayCpusOption = None,
     out: OutOption = None,
@@ -149,15 +93,11 @@ def evolve(
                 param_hint="'--resume'",
             )
         settings, state = _load(resume)
-        if generations is not None:
-            settings = _replace_generations(settings, generations)
+        if ga.values["generations"] is not None:
+            settings = _replace_generations(settings, ga.values["generations"])
         checkpoint = checkpoint or resume
     else:
-        given = command_line(
-            ctx, criterion=criterion, population=population, seed=seed,
-            generations=DEFAULTS.generations if generations is None else generations,
-            **grid_scenario.command_values(), aggregate=aggregate,
-        )  # fmt: skip
+        given = command_line(ctx, **ga.command_values(), **grid_scenario.command_values())
         settings = build_settings({**model.merged(given), "mode": mode.value})
     report = _Report(settings)
 

@@ -9,7 +9,7 @@ from rich.console import Console
 from rich.table import Table
 
 import sim
-from clients.cli.evolve import CriterionOption
+from clients.cli.ga import CriterionOption
 from clients.cli.remote import TokenOption, UrlOption, connect
 from clients.defaults import DEFAULT_URL
 from worker.fitness import Criterion

@@ -8,9 +8,9 @@ command, which receives them gathered in one :class:`ModelOptions` argument name
 
 ``--settings FILE`` is a JSON object of the shape of a job request's settings (and of the
 ``settings`` of a checkpoint or a best rule set): ``grid``, ``scenario``, ``adapt``, ``body``,
-``rules`` and, for evolve and submit, ``criterion``, ``generations``, ``population``, ``seed``
-(the mode is always ``--mode``). Each part is optional (SPEC's, or the job's, where it is not
-given); an option given on the command line overrides the file's value
+``rules`` and, for evolve and submit, the GA's settings (:data:`GA_KEYS`: ``criterion``,
+``generations``, …; the mode is always ``--mode``). Each part is optional (SPEC's, or the
+job's, where it is not given); an option given on the command line overrides the file's value
 (:meth:`ModelOptions.merged`). A bad file is one line naming the option, the file and the field.
 """
 
@@ -37,9 +37,17 @@ from sim.settings import settings_of
 from worker.settings import EvolutionSettings, from_json_dict
 
 MODEL_PANEL = "Model (SPEC §1, §3, §4)"
-#: What every command's settings file may hold; evolve and submit take the GA's too.
+#: What every command's settings file may hold; evolve and submit take the GA's too: every
+#: other setting of the evolution settings but the mode (in declaration order).
 MODEL_KEYS = ("grid", "scenario", "adapt", "body", "rules")
-GA_KEYS = ("criterion", "generations", "population", "seed", "aggregate")
+
+
+def ga_keys(settings_class: type = EvolutionSettings) -> tuple[str, ...]:
+    """The GA's settings of the evolution settings ``settings_class`` (see :data:`GA_KEYS`)."""
+    return tuple(k for k in settings_of(settings_class) if k not in (*MODEL_KEYS, "mode"))
+
+
+GA_KEYS = ga_keys()
 #: The parts of the model the options set, with their dataclasses.
 PARTS: dict[str, type] = {"body": sim.Body, "rules": sim.Rules}
 SETTINGS_HINT = "'--settings'"

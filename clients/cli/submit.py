@@ -12,14 +12,7 @@ from typing import Annotated, Any
 import typer
 
 from clients.cli import options
-from clients.cli.evolve import (
-    DEFAULTS,
-    AggregateOption,
-    CriterionOption,
-    GenerationsOption,
-    PopulationOption,
-    SeedOption,
-)
+from clients.cli.ga import NO_GA, GAOptions, ga_options
 from clients.cli.model import (
     GA_KEYS,
     MODEL_KEYS,
@@ -37,16 +30,13 @@ JOB_PANEL = "Job"
 
 
 @with_model_options(MODEL_KEYS + GA_KEYS)
+@ga_options()
 @grid_scenario_options(exclude=("shortcut",))  # the service's choice (SPEC §6: exact)
 def submit(
     ctx: typer.Context,
     mode: options.Mode,
-    criterion: CriterionOption = DEFAULTS.criterion,
-    generations: GenerationsOption = None,
-    population: PopulationOption = DEFAULTS.population,
-    seed: SeedOption = DEFAULTS.seed,
+    ga: GAOptions = NO_GA,
     grid_scenario: GridScenario = NO_GRID_SCENARIO,
-    aggregate: AggregateOption = DEFAULTS.aggregate,
     priority: Annotated[
         int, typer.Option("--priority", help="Higher runs first.", rich_help_panel=JOB_PANEL)
     ] = 0,
@@ -70,11 +60,7 @@ def submit(
     model: ModelOptions = NO_MODEL_OPTIONS,
 ) -> None:
     """Queue a job that evolves rule sets on the service; print its id."""
-    given = command_line(
-        ctx, criterion=criterion, population=population, seed=seed,
-        generations=DEFAULTS.generations if generations is None else generations,
-        **grid_scenario.command_values(), aggregate=aggregate,
-    )  # fmt: skip
+    given = command_line(ctx, **ga.command_values(), **grid_scenario.command_values())
     settings = model.merged(given)
     body: dict[str, Any] = {"mode": mode, **settings, "priority": priority, "name": name}
     with connect(url, token) as client:

@@ -123,6 +123,24 @@ def _axis_model(name: str, field: str, doc: str) -> type[SettingsIn]:
     return request_model(sim.Axis, name, doc=doc, parent=setting, defaults=default)
 
 
+def job_model(settings_class: type) -> type[SettingsIn]:
+    """The request model ``JobCreate`` of the evolution settings ``settings_class`` (one field
+    per setting, and the queue's priority and name, in the order of the first release's
+    fingerprints): a setting declared later comes last (the ``...`` of the order; declared
+    ``omit_default``, it leaves the JSON form of a request that does not set it as it was)."""
+    return request_model(
+        settings_class,
+        "JobCreate",
+        doc="A request to evolve rule sets (SPEC §5).",
+        base=JobCreateBase,
+        required=("mode", "criterion", "generations"),
+        nested={"grid": GridIn, "scenario": ScenarioIn, "body": BodyIn, "rules": RulesIn},
+        extra={"priority": (Priority, 0), "name": (Name, None)},
+        order=("mode", "criterion", "generations", "population", "seed", "priority", "name",
+               "grid", "scenario", "aggregate", "adapt", "body", "rules", ...),
+    )  # fmt: skip
+
+
 if TYPE_CHECKING:
 
     class GridIn(GridInBase): ...
@@ -166,17 +184,7 @@ else:
         doc="The rule update's scales and the online threshold (SPEC §3, §4); SPEC's by default.",
         base=RulesInBase,
     )
-    JobCreate = request_model(
-        EvolutionSettings,
-        "JobCreate",
-        doc="A request to evolve rule sets (SPEC §5).",
-        base=JobCreateBase,
-        required=("mode", "criterion", "generations"),
-        nested={"grid": GridIn, "scenario": ScenarioIn, "body": BodyIn, "rules": RulesIn},
-        extra={"priority": (Priority, 0), "name": (Name, None)},
-        order=("mode", "criterion", "generations", "population", "seed", "priority", "name",
-               "grid", "scenario", "aggregate", "adapt", "body", "rules"),
-    )  # fmt: skip
+    JobCreate = job_model(EvolutionSettings)
 
 
 class AttemptPublic(PublicModel):

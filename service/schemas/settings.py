@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import enum
+from types import EllipsisType
 from typing import Annotated, Any, ClassVar, Self
 
 from annotated_types import Interval
@@ -24,6 +25,9 @@ class SettingsIn(BaseModel):
 
     model_config = STRICT
     settings_class: ClassVar[type]
+    #: Field name → its setting as the request sees it (with the unit and limits it
+    #: ``inherit``\ s); the fields that are not settings are not in it.
+    declared: ClassVar[dict[str, Setting]] = {}
     #: Fields added after requests were first fingerprinted, left out of the idempotency
     #: fingerprint at their defaults (:mod:`service.schemas.fingerprint`): a base's own, and
     #: those whose setting is declared ``omit_default`` (added to the settings later).
@@ -65,16 +69,20 @@ def request_model(
     parent: Setting | None = None,
     defaults: object | None = None,
     extra: dict[str, Any] | None = None,
-    order: tuple[str, ...] = (),
+    order: tuple[str | EllipsisType, ...] = (...,),
 ) -> type[SettingsIn]:
     """The request model ``name`` of the settings dataclass ``cls``: one field per setting but
     ``exclude`` (those take the dataclass's defaults), ``required`` ones without a default,
     ``nested`` request models for dataclass-valued fields; ``parent``: the setting of the field
     that holds ``cls``, whose unit and limits the ``inherit`` settings take; ``defaults``: an
     instance whose values are the defaults (else the dataclass's own); ``extra``: fields that
-    are not settings (name → (annotation, default)); ``order``: the fields' order, where it is
-    not the dataclass's (a request's JSON form, e.g. an idempotency fingerprint, keeps it)."""
+    are not settings (name → (annotation, default)); ``order``: the fields' order (a request's
+    JSON form, e.g. an idempotency fingerprint, keeps it), where ``...`` stands for every field
+    it does not name, in declaration order (the settings', then ``extra``'s); by default the
+    declaration order. ``TypeError`` when ``order`` names a field twice or one the model does
+    not have, or leaves one out without a ``...``: no declared setting is silently dropped."""
     fields: dict[str, Any] = {}
+    declared: dict[str, Setting] = {}
     for field_name, (kind, setting) in settings_of(cls).items():
         if field_name in exclude:
             continue
@@ -85,19 +93,39 @@ def request_model(
         own = setting
         if setting.inherit and parent is not None:
             own = dataclasses.replace(setting, unit=parent.unit, limits=parent.limits)
+        declared[field_name] = own
         default = _default(cls, field_name, defaults, field_name in required)
         if own.count is not None:
             fields[field_name] = (list_annotation(own), request_field(own, default, each=True))
             continue
         fields[field_name] = (_annotation(kind), request_field(own, default))
     fields.update(extra or {})
-    if order:
-        fields = {name: fields[name] for name in order}
+    fields = {field_name: fields[field_name] for field_name in ordered(name, list(fields), order)}
     model = create_model(name, __base__=base, __doc__=doc or cls.__doc__, **fields)
     model.settings_class = cls
+    model.declared = declared
     later = tuple(f for f, (_, setting) in settings_of(cls).items() if setting.omit_default)
     model.added_fields = (*base.added_fields, *(f for f in later if f in fields))
     return model
+
+
+def ordered(model: str, names: list[str], order: tuple[str | EllipsisType, ...]) -> list[str]:
+    """``names`` (the fields of the request model ``model``) in ``order``, where ``...`` stands
+    for those it does not name; ``TypeError`` for a name twice, an unknown one, or one left out
+    without a ``...``."""
+    named = [name for name in order if name is not ...]
+    twice = sorted({name for name in named if named.count(name) > 1})
+    unknown = [name for name in named if name not in names]
+    rest = [name for name in names if name not in named]
+    missing = [] if ... in order else rest
+    if twice or unknown or missing:
+        found = (("named twice", twice), ("unknown", unknown), ("missing", missing))
+        problems = [f"{what}: {', '.join(names)}" for what, names in found if names]
+        raise TypeError(f"the order of {model}'s fields is wrong ({'; '.join(problems)})")
+    out: list[str] = []
+    for name in order:
+        out.extend(rest if name is ... else [name])
+    return out
 
 
 def request_field(setting: Setting, default: Any = ..., *, each: bool = False) -> Any:

@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Annotated, Any
 
 import pytest
+import typer
 from annotated_types import Interval
 from fastapi.testclient import TestClient
 from pydantic import ValidationError
@@ -16,12 +17,15 @@ from typer.testing import CliRunner
 
 import sim
 from clients.cli import options
+from clients.cli.ga import NO_GA, GAOptions, ga_options
 from clients.cli.main import app as cli
 from service.schemas.analyses import AnalysisCreate
+from service.schemas.defaults import default_job, fields_of
 from service.schemas.fingerprint import request_json
-from service.schemas.jobs import GridIn, JobCreate, ScenarioIn
+from service.schemas.jobs import GridIn, JobCreate, ScenarioIn, job_model
 from service.schemas.settings import request_model
 from sim.settings import SMALLEST, Setting, check, describe, settings_of
+from worker.fitness import Aggregate, Criterion
 from worker.settings import EvolutionSettings
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -55,11 +59,23 @@ def test_defaults_are_the_settings_own_with_every_fields_bounds(sqlite_client: T
     assert JobCreate.model_validate(body["job"]).to_settings() == EvolutionSettings()
     assert body["job"]["generations"] == EvolutionSettings().generations == 100
     declared = _declared()
-    assert set(body["fields"]) == set(declared) | {"priority"}  # the queue's own setting
+    choices = {"mode": sim.Mode, "criterion": Criterion, "aggregate": Aggregate, "adapt": sim.Adapt}
+    # the queue's own fields, and the enum settings (a choice of their members' values)
+    assert set(body["fields"]) == set(declared) | {"priority", "name"} | set(choices)
+    for path, cls in choices.items():
+        field = body["fields"][path]
+        assert (field["kind"], field["choices"]) == ("choice", [m.value for m in cls]), path
+        assert field["default"] == body["job"][path] == getattr(EvolutionSettings(), path).value
+        assert field["required"] == (path in ("mode", "criterion")), path
+    assert [body["fields"][k]["kind"] for k in ("priority", "name")] == ["integer", "text"]
     for path, (default, setting) in declared.items():
         field = body["fields"][path]
         bounds = setting.request
         assert field["default"] == default, path
+        assert field["unit"] == (setting.unit or None), path
+        assert field["help"] == setting.doc, path
+        kind = "list" if setting.count else "integer" if isinstance(default, int) else "number"
+        assert field["kind"] == kind, path
         expected = {"gt": bounds.gt, "ge": bounds.ge, "lt": bounds.lt, "le": bounds.le}
         assert {k: field[k] for k in expected} == expected, path
         if setting.count is not None:  # a list of numbers: the bounds are each value's
@@ -206,3 +222,72 @@ def test_a_request_model_builds_its_settings_once(monkeypatch: pytest.MonkeyPatc
     settings = job.to_settings()
     assert sorted(built) == once
     assert settings.grid is job.grid.to_grid()
+
+
+@dataclasses.dataclass(frozen=True)
+class WithElites(EvolutionSettings):
+    """The evolution settings and one made-up setting, declared here alone."""
+
+    elites: Annotated[
+        int,
+        Setting("", "genomes kept unchanged", ge=0, limits=Interval(le=10), omit_default=True),
+    ] = 0
+
+
+def test_a_setting_declared_in_one_place_reaches_the_request_the_cli_and_the_defaults() -> None:
+    """A setting added to the evolution settings (here a subclass's, in this file only) is a
+    field of the job request, an option of the commands that take the GA's settings and a
+    field of ``GET /v1/defaults``, each with its meaning, bounds and default."""
+    model = job_model(WithElites)
+    assert list(model.model_fields)[-1] == "elites"  # after the first release's fields
+    required = {"mode": "online", "criterion": "success_rate", "generations": 3}
+    assert model.model_validate({**required, "elites": 4}).to_settings().elites == 4
+    with pytest.raises(ValidationError, match="less than or equal to 10"):
+        model.model_validate({**required, "elites": 11})
+    # omit_default: a request that leaves it out keeps its JSON form (and fingerprint)
+    same = model.model_validate(required)
+    assert request_json(same) == request_json(JobCreate.model_validate(required))
+
+    field = fields_of(model, default_job(model))["elites"]
+    assert (field.kind, field.default, field.ge, field.le) == ("integer", 0, 0, 10)
+    assert (field.description, field.help) == (
+        "genomes kept unchanged; in [0, 10]",
+        "genomes kept unchanged",
+    )
+
+    got: list[GAOptions] = []
+
+    @ga_options(settings_class=WithElites)
+    def command(ga: GAOptions = NO_GA) -> None:
+        got.append(ga)
+
+    app = typer.Typer()
+    app.command()(command)
+    page = CliRunner().invoke(app, ["--help"], env={"COLUMNS": "200", "NO_COLOR": "1"})
+    assert "--elites" in page.output and "Genomes kept unchanged; >= 0." in page.output
+    assert CliRunner().invoke(app, ["--elites", "2", "--seed", "7"]).exit_code == 0
+    assert got[-1].command_values()["elites"] == 2 and got[-1].values["seed"] == 7
+    assert CliRunner().invoke(app, ["--elites", "-1"]).exit_code == 2  # its bound
+    assert CliRunner().invoke(app, []).exit_code == 0
+    assert got[-1].command_values()["elites"] == 0  # its default
+
+
+def test_a_request_models_order_names_every_field_once() -> None:
+    """``request_model``'s order fails at creation when it names a field twice, an unknown
+    one, or leaves a declared one out without ``...`` (which stands for the rest)."""
+
+    @dataclasses.dataclass(frozen=True)
+    class Two:
+        a: Annotated[int, Setting("", "one")] = 1
+        b: Annotated[int, Setting("", "another")] = 2
+
+    assert list(request_model(Two, "TwoIn", order=("b", "a")).model_fields) == ["b", "a"]
+    assert list(request_model(Two, "TwoIn", order=("b", ...)).model_fields) == ["b", "a"]
+    assert list(request_model(Two, "TwoIn").model_fields) == ["a", "b"]
+    for order, problem in (
+        (("a",), "missing: b"),
+        (("a", "b", "c"), "unknown: c"),
+        (("a", "b", "a"), "named twice: a"),
+    ):
+        with pytest.raises(TypeError, match=problem):
+            request_model(Two, "TwoIn", order=order)

@@ -17,14 +17,7 @@ from typing import Annotated, Any
 import typer
 
 import sim
-from clients.cli.evolve import (
-    DEFAULTS,
-    AggregateOption,
-    CriterionOption,
-    GenerationsOption,
-    PopulationOption,
-    SeedOption,
-)
+from clients.cli.ga import NO_GA, GAOptions, ga_options
 from clients.cli.model import (
     GA_KEYS,
     MODEL_KEYS,
@@ -112,17 +105,14 @@ ModeOption = Annotated[
 
 
 @with_model_options(MODEL_KEYS + GA_KEYS)
+@ga_options()
 @grid_scenario_options(exclude=("shortcut",))  # the service's choice (SPEC §6: exact)
 def submit(
     ctx: typer.Context,
     name: StudyNameOption,
     mode: ModeOption = None,
-    criterion: CriterionOption = DEFAULTS.criterion,
-    generations: GenerationsOption = None,
-    population: PopulationOption = DEFAULTS.population,
-    seed: SeedOption = DEFAULTS.seed,
+    ga: GAOptions = NO_GA,
     grid_scenario: GridScenario = NO_GRID_SCENARIO,
-    aggregate: AggregateOption = DEFAULTS.aggregate,
     priority: Annotated[
         int,
         typer.Option(
@@ -151,11 +141,7 @@ def submit(
 ) -> None:
     """Create a study: a job per variant of the base job's options; print its id."""
     varied = varied_of(vary or [], vary_file)
-    given = command_line(
-        ctx, criterion=criterion, population=population, seed=seed,
-        generations=DEFAULTS.generations if generations is None else generations,
-        **grid_scenario.command_values(), aggregate=aggregate,
-    )  # fmt: skip
+    given = command_line(ctx, **ga.command_values(), **grid_scenario.command_values())
     step_height_given = explicit(ctx, "step_height") or "step_height" in model.file.get(
         "scenario", {}
     )
