@@ -1,6 +1,8 @@
-// The submit form: its defaults, bounds and model inputs come from GET /v1/defaults; a 422 is
-// shown next to the fields it names. "Submit job" posts one job; "Start study" posts a study
-// whose base is the job the form describes (and its name, replicates and varied fields).
+// The submit form: its job fields are built from GET /v1/defaults (one control per field of
+// `fields`, by its dotted path, grouped as the request nests them; each control's kind,
+// choices, unit, default, bounds and help are the field's, so the page names none of them); a
+// 422 is shown next to the fields it names. "Submit job" posts one job; "Start study" posts a
+// study whose base is the job the form describes (and its name, replicates and varied fields).
 
 import { api, detailText, isStatus, STUDIES_PATH } from "./api.js";
 import { $, el, setMessage } from "./dom.js";
@@ -9,6 +11,9 @@ import { setUpVary, varyRequest, wireVary } from "./vary.js";
 
 const form = $("job-form");
 
+/** The form's defaults and fields come from the service (GET /v1/defaults), once. */
+let formDefaults = null;
+
 function numberField(name) {
   const text = form.elements.namedItem(name).value.trim();
   if (text === "") return null; // the service says what is missing
@@ -16,61 +21,10 @@ function numberField(name) {
   return Number.isFinite(value) ? value : text;
 }
 
-function jobRequest() {
-  const request = {
-    mode: form.elements.namedItem("mode").value,
-    criterion: form.elements.namedItem("criterion").value,
-    generations: numberField("generations"),
-    population: numberField("population"),
-    seed: numberField("seed"),
-    grid: {
-      angles: {
-        min: numberField("angles.min"),
-        max: numberField("angles.max"),
-        count: numberField("angles.count"),
-      },
-      stiffness: {
-        min: numberField("stiffness.min"),
-        max: numberField("stiffness.max"),
-        count: numberField("stiffness.count"),
-      },
-    },
-    scenario: { t_max: numberField("t_max"), step_time: numberField("step_time") },
-    aggregate: form.elements.namedItem("aggregate").value,
-  };
-  const heights = stepHeights();
-  if (heights) request.scenario.step_heights = heights;
-  const name = form.elements.namedItem("name").value.trim();
-  if (name) request.name = name;
-  request.adapt = form.elements.namedItem("adapt").value;
-  for (const input of $("model-inputs").querySelectorAll("input[data-loc]")) {
-    const [part, key] = input.dataset.loc.split(".");
-    (request[part] ||= {})[key] = numberField(input.name);
-  }
-  return request;
-}
-
-/** One number input per body and rules setting that GET /v1/defaults lists (by its dotted
- *  path, e.g. body.mass): the page names none of them; their defaults, bounds and
- *  descriptions are filled in with the others'. */
-function addModelInputs(fields) {
-  const box = $("model-inputs");
-  if (box.childElementCount > 0) return;
-  for (const loc of Object.keys(fields)) {
-    const [part, key] = loc.split(".");
-    if (part !== "body" && part !== "rules") continue;
-    const id = `f-${loc.replace(/[._]/g, "-")}`;
-    const input = el("input", { id, name: loc, "data-loc": loc, type: "number", step: "any" });
-    const text = `${part === "body" ? "Body" : "Rules"}: ${key.replace(/_/g, " ")}`;
-    const label = el("label", { for: id }, text);
-    box.append(el("div", { class: "field" }, label, input));
-  }
-}
-
-/** The terrain set of the form: comma-separated metres (null when empty; a value that is not
- * a number is sent as it is, for the service to name it). */
-function stepHeights() {
-  const text = form.elements.namedItem("step_heights").value.trim();
+/** A list field's numbers: comma-separated (null when empty; a value that is not a number is
+ * sent as it is, for the service to name it). */
+function listField(name) {
+  const text = form.elements.namedItem(name).value.trim();
   if (text === "") return null;
   return text.split(",").map((part) => {
     const value = Number(part.trim());
@@ -78,8 +32,80 @@ function stepHeights() {
   });
 }
 
-/** The form's defaults and bounds come from the service (GET /v1/defaults), once. */
-let formDefaults = null;
+/** The value of the control of `path`, as the request takes it (undefined: left out). */
+function valueOf(path, field) {
+  const control = form.elements.namedItem(path);
+  if (field.kind === "choice") return control.value;
+  if (field.kind === "boolean") return control.checked;
+  if (field.kind === "list") return listField(path);
+  if (field.kind === "text") return control.value.trim() || undefined;
+  return numberField(path);
+}
+
+/** The job the form describes: every field the user set (a field left at its default is left
+ * out, the service's default, unless the request must give it), nested as its path says. */
+function jobRequest() {
+  const request = {};
+  for (const [path, field] of Object.entries(formDefaults.fields)) {
+    const value = valueOf(path, field);
+    if (value === undefined) continue;
+    if (!field.required && JSON.stringify(value) === JSON.stringify(field.default)) continue;
+    const keys = path.split(".");
+    const last = keys.pop();
+    keys.reduce((node, key) => (node[key] ||= {}), request)[last] = value;
+  }
+  return request;
+}
+
+const capital = (text) => text.charAt(0).toUpperCase() + text.slice(1);
+
+/** "Body: mass (kg)", "Generations": a field's label from its path and unit. */
+function labelText(path, field) {
+  const parts = path.split(".").map((part) => part.replace(/_/g, " "));
+  const name = parts.pop();
+  const text = parts.length > 0 ? `${capital(parts.join(" "))}: ${name}` : capital(name);
+  return field.unit ? `${text} (${field.unit})` : text;
+}
+
+/** The control of one field, by its kind. */
+function control(path, field) {
+  const attrs = { id: `f-${path.replace(/[._]/g, "-")}`, name: path, "data-loc": path };
+  if (field.kind === "choice") {
+    return el("select", attrs, ...field.choices.map((choice) => el("option", { value: choice }, choice)));
+  }
+  if (field.kind === "boolean") return el("input", { ...attrs, type: "checkbox" });
+  if (field.kind === "list") {
+    const count = `${field.min_count ?? 0} to ${field.max_count ?? "any"}`;
+    return el("input", { ...attrs, type: "text", placeholder: `optional: ${count} values, comma-separated` });
+  }
+  if (field.kind === "text") return el("input", { ...attrs, type: "text" });
+  return el("input", { ...attrs, type: "number", step: field.kind === "integer" ? "1" : "any" });
+}
+
+/** One labelled control per field of GET /v1/defaults, in the request's order: the top-level
+ * fields in grids of their own, a nested part's (e.g. body, grid.angles) in its fieldset. */
+function addFields(fields) {
+  const box = $("job-fields");
+  if (box.childElementCount > 0) return;
+  let grid = null;
+  let group = null;
+  for (const [path, field] of Object.entries(fields)) {
+    const parent = path.split(".").slice(0, -1).join(".");
+    if (grid === null || parent !== group) {
+      group = parent;
+      grid = el("div", { class: "form-grid" });
+      if (parent === "") {
+        box.append(grid);
+      } else {
+        const legend = el("legend", {}, capital(parent.replace(/[._]/g, " ")));
+        box.append(el("fieldset", { "data-loc": parent }, legend, grid));
+      }
+    }
+    const input = control(path, field);
+    const label = el("label", { for: input.id }, labelText(path, field));
+    grid.append(el("div", { class: "field" }, label, input));
+  }
+}
 
 export async function loadFormDefaults() {
   if (formDefaults) return;
@@ -88,22 +114,23 @@ export async function loadFormDefaults() {
   } catch {
     return; // asked again on the next visit of the list (e.g. once the token is given)
   }
-  addModelInputs(formDefaults.fields);
-  for (const control of form.querySelectorAll("input[data-loc], select[data-loc]")) {
-    const loc = control.dataset.loc;
-    const value = loc
-      .split(".")
-      .reduce((node, key) => (node == null ? node : node[key]), formDefaults.job);
+  addFields(formDefaults.fields);
+  for (const [loc, field] of Object.entries(formDefaults.fields)) {
+    const control = form.elements.namedItem(loc);
+    const value = field.default;
+    if (field.description || field.help) control.title = field.description || field.help;
     if (control.tagName === "SELECT") {
       for (const option of control.options) option.defaultSelected = option.value === value;
       continue;
     }
-    if (value !== undefined) control.defaultValue = value === null ? "" : String(value);
-    const field = formDefaults.fields[loc];
-    if (!field) continue;
+    if (field.kind === "boolean") {
+      control.defaultChecked = value === true;
+      continue;
+    }
+    control.defaultValue = value === null || value === undefined ? "" : String(value);
+    if (field.kind === "list") continue; // the bounds are each value's
     if (field.ge !== null && field.ge !== undefined) control.min = String(field.ge);
     if (field.le !== null && field.le !== undefined) control.max = String(field.le);
-    if (field.description) control.title = field.description;
   }
   setUpVary(formDefaults);
   form.dataset.defaults = "loaded";

@@ -1,7 +1,7 @@
 // The form's varied fields (for a study): rows of a path of a job request and its values.
 // The paths are those of GET /v1/defaults' job (every field, name aside); how a path's values
-// are typed follows its default and field bounds: numbers, words (e.g. modes) or, for a list
-// field such as the terrain set, lists.
+// are typed follows its field's kind: numbers, words (the choices of e.g. modes) or, for a
+// list field such as the terrain set, lists.
 
 import { $, el } from "./dom.js";
 import { flatten } from "./format.js";
@@ -13,13 +13,13 @@ let rowCount = 0;
 /** Whether `path` takes a list (a list-valued field varies over lists). */
 function isList(path) {
   const field = defaults.fields[path];
-  return Boolean(field && (field.min_count != null || Array.isArray(field.default)));
+  return Boolean(field && field.kind === "list");
 }
 
-/** The choices of a path that the form offers as a select (e.g. mode), else null. */
+/** The choices of a path (e.g. mode's), else null. */
 function choices(path) {
-  const select = document.querySelector(`#job-form select[data-loc="${CSS.escape(path)}"]`);
-  return select ? [...select.options].map((option) => option.value) : null;
+  const field = defaults.fields[path];
+  return field && field.choices ? field.choices : null;
 }
 
 function example(path) {

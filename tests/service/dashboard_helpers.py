@@ -38,12 +38,12 @@ CHROMIUM_ARGS = [
 PLOT_WIDTH = 900
 #: A 4 × 4 grid of starts (tests/helpers/small.py's SMALL_GRID) as the form's inputs.
 TINY_GRID = {
-    "#f-angles-min": "60",
-    "#f-angles-max": "80",
-    "#f-angles-count": "4",
-    "#f-stiffness-min": "10000",
-    "#f-stiffness-max": "40000",
-    "#f-stiffness-count": "4",
+    "#f-grid-angles-min": "60",
+    "#f-grid-angles-max": "80",
+    "#f-grid-angles-count": "4",
+    "#f-grid-stiffness-min": "10000",
+    "#f-grid-stiffness-max": "40000",
+    "#f-grid-stiffness-count": "4",
 }
 #: Whether an <img> (by id) shows a loaded image.
 IMAGE_SHOWN = """(id) => {

@@ -25,7 +25,7 @@ import time
 import tomllib
 from collections.abc import Iterator
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 from urllib.parse import parse_qs, urlsplit
 
 import httpx
@@ -63,10 +63,10 @@ TINY_FORM = {
     "Generations": "2",
     "Population": "6",
     "Seed": "3",
-    "Name (optional)": "dashboard test",
-    "Time limit t_max (s)": "10",
-    "Step time (s)": "4",
-    "Terrain set: step heights (m) (optional, comma-separated)": "0, -0.5",
+    "Name": "dashboard test",
+    "Scenario: t max (s)": "10",
+    "Scenario: step time (s)": "4",
+    "Scenario: step heights (m)": "0, -0.5",
 }
 #: A tiny job as a request body (for the jobs no worker runs).
 QUEUED_JOB = {
@@ -154,22 +154,19 @@ def test_the_modules_import_only_each_other_and_are_package_data() -> None:
             assert any(relative.match(pattern) for pattern in patterns), relative
 
 
-def test_the_form_takes_its_defaults_and_bounds_from_the_api(tmp_path: Path) -> None:
-    """The page states no default or bound of its own: form.js fills the form from
-    ``GET /v1/defaults`` (JobCreate's defaults, generations those of the evolution settings),
-    whose every field the form has."""
+def test_the_form_takes_its_fields_defaults_and_bounds_from_the_api(tmp_path: Path) -> None:
+    """The page states no field, default or bound of its own: form.js builds the job's controls
+    from ``GET /v1/defaults`` (every field of JobCreate with its kind, choices, default and
+    bounds; generations those of the evolution settings); the page's own controls are the
+    study's (StudyCreate's name and replicates)."""
     html = (STATIC / "index.html").read_text()
-    every = {
-        loc: tag for tag in re.findall(r"<input [^>]*>", html)
-        if (loc := _attribute(tag, "data-loc")) is not None
-    }  # fmt: skip
+    controls = re.findall(r"<(?:input|select) [^>]*>", html)
+    every = {loc: tag for tag in controls if (loc := _attribute(tag, "data-loc")) is not None}
+    assert set(every) == {"study.name", "study.replicates"}
     for loc, tag in every.items():
         assert _attribute(tag, "value") in (None, ""), loc
         assert _attribute(tag, "min") is None and _attribute(tag, "max") is None, loc
-    # The job's inputs (a study's own, "study.*", are StudyCreate's name and replicates).
-    inputs = {loc: tag for loc, tag in every.items() if not loc.startswith("study.")}
-    assert set(every) - set(inputs) == {"study.name", "study.replicates"}
-    assert " selected" not in html
+    assert " selected" not in html and "<option" not in html
     script = (STATIC / "form.js").read_text()
     assert 'api("/v1/defaults")' in script and "control.defaultValue" in script
     database_url = upgraded(f"sqlite:///{tmp_path / 'slipevo.db'}")
@@ -177,15 +174,9 @@ def test_the_form_takes_its_defaults_and_bounds_from_the_api(tmp_path: Path) -> 
         defaults = client.get("/v1/defaults").json()
     job = defaults["job"]
     assert JobCreate.model_validate(job).to_settings() == EvolutionSettings()
-    for loc in inputs:
-        value: Any = job
-        for part in loc.split("."):
-            value = value[part]
-        assert loc == "name" or loc in defaults["fields"], loc
-    grid = {f"grid.{axis}.{key}" for axis in ("angles", "stiffness") for key in ("min", "max")}
-    assert {"generations", "population", "seed", "name", "scenario.t_max"} | grid <= set(inputs)
-    for loc in ("mode", "criterion"):
-        assert f'data-loc="{loc}"' in html and isinstance(job[loc], str)
+    assert set(defaults["fields"]) >= {"mode", "criterion", "generations", "name", "body.mass"}
+    for path in defaults["fields"]:  # named by the API alone, not by the page or its script
+        assert f'"{path}"' not in script and f'"{path}"' not in html, path
 
 
 def _attribute(tag: str, name: str) -> str | None:
@@ -251,7 +242,7 @@ def test_a_job_from_the_form_to_its_results(tmp_path: Path, processes: Processes
         expect(page.locator("#f-population + .field-error")).to_be_visible()
 
         # The model's settings: one input per body and rules setting of GET /v1/defaults.
-        mass = page.get_by_label("Body: mass", exact=True)
+        mass = page.get_by_label("Body: mass (kg)", exact=True)
         expect(mass).to_have_value(f"{sim.Body().mass:g}")
         expect(mass).to_have_attribute("min", f"{settings_of(sim.Body)['mass'][1].request.ge:g}")
         expect(page.get_by_label("Rules: max episodes", exact=True)).to_have_value(

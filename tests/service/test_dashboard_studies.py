@@ -42,7 +42,7 @@ TINY_FORM = {
     "Generations": "2",
     "Population": "4",
     "Seed": "3",
-    "Time limit t_max (s)": "5",
+    "Scenario: t max (s)": "5",
     "Study name": "mass study",
 }
 #: The same study as a request body (for the study no worker runs).
