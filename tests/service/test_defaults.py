@@ -24,6 +24,7 @@ from service.schemas.defaults import default_job, fields_of
 from service.schemas.fingerprint import request_json
 from service.schemas.jobs import GridIn, JobCreate, ScenarioIn, job_model
 from service.schemas.settings import request_model
+from service.schemas.table import table
 from sim.settings import SMALLEST, Setting, check, describe, settings_of
 from worker.fitness import Aggregate, Criterion
 from worker.settings import EvolutionSettings
@@ -254,6 +255,8 @@ def test_a_setting_declared_in_one_place_reaches_the_request_the_cli_and_the_def
         "genomes kept unchanged; in [0, 10]",
         "genomes kept unchanged",
     )
+
+    assert "| `elites` | integer |  | `0` | in [0, 10] | genomes kept unchanged |" in table(model)
 
     got: list[GAOptions] = []
 
