@@ -38,7 +38,11 @@ class EvolutionSettings:
 
     __pydantic_config__ = CONFIG
 
-    mode: Annotated[sim.Mode, Setting("", "when the rules learn")] = sim.Mode.ONLINE
+    mode: Annotated[
+        sim.Mode,
+        Setting("", "when the rules learn", help="When the rules learn: offline (between "
+                "episodes) or online (at every apex)"),
+    ] = sim.Mode.ONLINE  # fmt: skip
     criterion: Annotated[
         Criterion,
         Setting("", "what is optimised", help="success_rate (ties: lower mean recovery) or "

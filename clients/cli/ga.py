@@ -33,7 +33,7 @@ from typing import Annotated, Any
 import typer
 
 from clients.cli.model import ga_keys
-from clients.cli.options import help_of
+from clients.cli.options import choice_help, help_of
 from clients.cli.scenario import option_parameters
 from sim.settings import Interval, settings_of
 from worker.settings import EvolutionSettings
@@ -81,19 +81,13 @@ def ga_options(
     def decorate(command: Callable[..., Any]) -> Callable[..., Any]:
         own = inspect.signature(command, eval_str=True)
         names = [p.name for p in (*before, *after)]
-        start = {p.name for p in option_parameters()}
-        listed = list(own.parameters.values())
-        last = max((i for i, p in enumerate(listed) if p.name in start), default=None)
-        parameters: list[inspect.Parameter] = []
-        for i, parameter in enumerate(listed):
-            if parameter.name == "ga":
-                parameters.extend(p.replace(kind=parameter.kind) for p in before)
-                if last is None:
-                    parameters.extend(p.replace(kind=parameter.kind) for p in after)
-            else:
-                parameters.append(parameter)
-            if i == last:
-                parameters.extend(p.replace(kind=parameter.kind) for p in after)
+        kind = own.parameters["ga"].kind
+        at = list(own.parameters).index("ga")
+        kept = [p for name, p in own.parameters.items() if name != "ga"]
+        start = {p.name for p in option_parameters()}  # the grid and scenario options
+        behind = max((i + 1 for i, p in enumerate(kept) if p.name in start), default=at)
+        placed = [p.replace(kind=kind) for p in before], [p.replace(kind=kind) for p in after]
+        parameters = [*kept[:at], *placed[0], *kept[at:behind], *placed[1], *kept[behind:]]
 
         @functools.wraps(command)
         def wrapper(**kwargs: Any) -> Any:
@@ -132,8 +126,11 @@ def option(
     tail = NOTES.get(name, "")
     if isinstance(kind, type) and issubclass(kind, enum.Enum):
         declared["case_sensitive"] = False
-        text = f"{setting.help}{tail}." if setting.help else ""  # as written: names a choice
-        help_text = text or help_of(settings_class, name, tail=tail)
+        help_text = (
+            choice_help(settings_class, name, tail)
+            if setting.help
+            else help_of(settings_class, name, tail=tail)
+        )
     elif kind is bool:
         flag = f"{flag}/--no-{flag[2:]}"
         help_text = help_of(settings_class, name, tail=tail)

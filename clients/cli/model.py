@@ -31,7 +31,7 @@ from typer._click.core import ParameterSource
 
 import sim
 from clients.cli.inputs import read_json
-from clients.cli.options import help_of
+from clients.cli.options import choice_help, help_of
 from clients.cli.scenario import PARTS as START_PARTS
 from sim.settings import settings_of
 from worker.settings import EvolutionSettings, from_json_dict
@@ -220,8 +220,9 @@ def _parameters() -> list[inspect.Parameter]:
         typer.Option(
             "--adapt",
             case_sensitive=False,
-            help=f"Which parameters the rules change: both, angle, stiffness or none "
-            f"[default: {EvolutionSettings().adapt.value}].",
+            help=choice_help(
+                EvolutionSettings, "adapt", f" [default: {EvolutionSettings().adapt.value}]"
+            ),
             rich_help_panel=MODEL_PANEL,
         ),
     ]

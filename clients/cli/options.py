@@ -16,6 +16,7 @@ from typer._click.globals import get_current_context
 
 import sim
 from sim.settings import Interval, describe, interval_text, settings_of, within
+from worker.settings import EvolutionSettings
 
 DEFAULT_GRID = sim.Grid()
 DEFAULT_SCENARIO = sim.Scenario()
@@ -26,6 +27,17 @@ def help_of(cls: type, name: str, bounds: Interval | None = None, tail: str = ""
     (the model's, or ``bounds``), from its one declaration (:mod:`sim.settings`)."""
     text = describe(settings_of(cls)[name][1], bounds)
     return f"{text[:1].upper()}{text[1:]}{tail}."
+
+
+def choice_help(cls: type, name: str, tail: str = "") -> str:
+    """The help of the choice setting ``name`` of the dataclass ``cls``: its declared ``help``
+    as written (it names the choices), else its meaning and the choices (``a, b or c``)."""
+    kind, setting = settings_of(cls)[name]
+    if setting.help:
+        return f"{setting.help}{tail}."
+    values = [member.value for member in kind]
+    choices = f"{', '.join(values[:-1])} or {values[-1]}" if len(values) > 1 else values[0]
+    return f"{setting.doc[:1].upper()}{setting.doc[1:]}: {choices}{tail}."
 
 
 GRID_PANEL = "Start grid (SPEC §2)"
@@ -48,7 +60,7 @@ Mode = Annotated[
     sim.Mode,
     typer.Option(
         "--mode",
-        help="When the rules learn: offline (between episodes) or online (at every apex).",
+        help=choice_help(EvolutionSettings, "mode"),
         case_sensitive=False,
     ),
 ]

@@ -27,12 +27,14 @@ from clients.cli.model import (
     explicit,
 )
 from clients.cli.model import model_options as with_model_options
+from clients.cli.options import choice_help
 from clients.cli.remote import TokenOption, UrlOption, connect
 from clients.cli.scenario import NO_GRID_SCENARIO, GridScenario, grid_scenario_options
 from clients.cli.study.follow import PollOption, follow
 from clients.cli.submit import JOB_PANEL
 from clients.cli.vary import VARY_METAVAR, parse_vary
 from clients.defaults import DEFAULT_URL, WAIT_SECONDS
+from worker.settings import EvolutionSettings
 
 STUDY_PANEL = "Study"
 #: The path of the terrain set (exclusive with scenario.step_height in a job request).
@@ -98,8 +100,7 @@ ModeOption = Annotated[
         "--mode",
         case_sensitive=False,
         show_default=False,
-        help="When the rules learn: offline (between episodes) or online (at every apex); may "
-        "be left out with --vary mode=….",
+        help=choice_help(EvolutionSettings, "mode", "; may be left out with --vary mode=…"),
     ),
 ]
 
