@@ -17,14 +17,7 @@ from typing import Annotated, Any
 import typer
 
 import sim
-from clients.cli.evolve import (
-    DEFAULTS,
-    AggregateOption,
-    CriterionOption,
-    GenerationsOption,
-    PopulationOption,
-    SeedOption,
-)
+from clients.cli.ga import NO_GA, GAOptions, ga_options
 from clients.cli.model import (
     GA_KEYS,
     MODEL_KEYS,
@@ -34,12 +27,14 @@ from clients.cli.model import (
     explicit,
 )
 from clients.cli.model import model_options as with_model_options
+from clients.cli.options import choice_help
 from clients.cli.remote import TokenOption, UrlOption, connect
 from clients.cli.scenario import NO_GRID_SCENARIO, GridScenario, grid_scenario_options
 from clients.cli.study.follow import PollOption, follow
 from clients.cli.submit import JOB_PANEL
 from clients.cli.vary import VARY_METAVAR, parse_vary
 from clients.defaults import DEFAULT_URL, WAIT_SECONDS
+from worker.settings import EvolutionSettings
 
 STUDY_PANEL = "Study"
 #: The path of the terrain set (exclusive with scenario.step_height in a job request).
@@ -105,24 +100,20 @@ ModeOption = Annotated[
         "--mode",
         case_sensitive=False,
         show_default=False,
-        help="When the rules learn: offline (between episodes) or online (at every apex); may "
-        "be left out with --vary mode=….",
+        help=choice_help(EvolutionSettings, "mode", "; may be left out with --vary mode=…"),
     ),
 ]
 
 
 @with_model_options(MODEL_KEYS + GA_KEYS)
+@ga_options()
 @grid_scenario_options(exclude=("shortcut",))  # the service's choice (SPEC §6: exact)
 def submit(
     ctx: typer.Context,
     name: StudyNameOption,
     mode: ModeOption = None,
-    criterion: CriterionOption = DEFAULTS.criterion,
-    generations: GenerationsOption = None,
-    population: PopulationOption = DEFAULTS.population,
-    seed: SeedOption = DEFAULTS.seed,
+    ga: GAOptions = NO_GA,
     grid_scenario: GridScenario = NO_GRID_SCENARIO,
-    aggregate: AggregateOption = DEFAULTS.aggregate,
     priority: Annotated[
         int,
         typer.Option(
@@ -151,11 +142,7 @@ def submit(
 ) -> None:
     """Create a study: a job per variant of the base job's options; print its id."""
     varied = varied_of(vary or [], vary_file)
-    given = command_line(
-        ctx, criterion=criterion, population=population, seed=seed,
-        generations=DEFAULTS.generations if generations is None else generations,
-        **grid_scenario.command_values(), aggregate=aggregate,
-    )  # fmt: skip
+    given = command_line(ctx, **ga.command_values(), **grid_scenario.command_values())
     step_height_given = explicit(ctx, "step_height") or "step_height" in model.file.get(
         "scenario", {}
     )
