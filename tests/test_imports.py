@@ -34,14 +34,7 @@ LAYERS = ("sim", "worker", "service", "clients", "benchmarks")
 #: (kinds: a figure registry) remove; the lead empties this list once their branches are merged.
 #: Each entry names modules or packages (a package: every module in it); a circle found is known
 #: when every module of it lies in one entry.
-KNOWN_CIRCLES: list[frozenset[str]] = [
-    # service.auth imports the store's tokens for TokenRecord's type, which import service.auth
-    frozenset({"service.auth", "service.store.tokens"}),
-    # each analysis imports its figure, the figures import the analyses' results; inside each
-    # package its __init__ names its modules (lazily, under TYPE_CHECKING) while they import the
-    # kinds' enum from the __init__
-    frozenset({"worker.analyses", "worker.plots"}),
-]
+KNOWN_CIRCLES: list[frozenset[str]] = []
 
 Graph = dict[str, set[str]]
 
