@@ -34,8 +34,7 @@ from service.schemas.stored import AnalysisSpecPublic
 from sim import genome as gn
 from sim.settings import settings_of
 from worker.analyses import ANALYSES, AnalysisKind, AnalysisResult, AnalysisSpec, analysed_scenario
-from worker.analyses.step_sweep import MAX_STEP_HEIGHTS
-from worker.analyses.trajectory import MAX_STARTS
+from worker.analyses.spec import MAX_STARTS, MAX_STEP_HEIGHTS
 from worker.settings import EvolutionSettings
 
 #: A binary gene (direction, rise and fall mode): 0 or 1.

@@ -80,9 +80,9 @@ def job_defaults() -> DefaultsPublic:
     """The defaults and bounds of a job request (derived from the declarations once)."""
     job = default_job(JobCreate)
     return DefaultsPublic(
-        job=job,
+        job=job,  # type: ignore[arg-type]
         fields=fields_of(JobCreate, job),
-        statuses=_statuses(),  # type: ignore[arg-type]
+        statuses=_statuses(),
     )
 
 

@@ -95,13 +95,13 @@ def test_every_analysis_kind_has_all_its_parts() -> None:
 
 def test_each_analysis_kind_is_one_module() -> None:
     """An analysis kind's parts are all declared in its own module, ``worker.analyses.NAME``,
-    whose ``ANALYSIS`` is its registered descriptor."""
+    whose ``ANALYSIS`` is its registered descriptor (the spec options it takes are declared
+    beside the spec's fields, :data:`worker.analyses.spec.OPTIONS`)."""
     for kind, analysis in ANALYSES.items():
         module = sys.modules[f"worker.analyses.{kind.value}"]
         assert module.ANALYSIS is analysis
         parts = (analysis.result, analysis.run, analysis.batches)
         assert {part.__module__ for part in parts} == {module.__name__}
-        assert all(check.__module__ == module.__name__ for check in analysis.options.values())
 
 
 def test_the_requests_option_rules_follow_the_analysis_options() -> None:

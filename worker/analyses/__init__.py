@@ -9,8 +9,9 @@ Each kind is one module of this package, named as the kind (e.g. :mod:`~.stabili
 paper Fig. 2 and 10; its docstring says what it computes and which figures of the paper it
 makes). The module declares all of it: its result model (a subclass of
 :class:`AnalysisResultBase` whose ``kind`` is ``Literal["<module name>"]``), its run, its work
-budget (the lanes of its runner batches) and the spec options only it takes, as its
-``ANALYSIS`` (an :class:`~worker.analyses.spec.Analysis`). Everything else follows from the
+budget (the lanes of its runner batches), as its ``ANALYSIS`` (an
+:class:`~worker.analyses.spec.Analysis`); a spec option only it takes is declared beside the
+spec's fields (:data:`~worker.analyses.spec.OPTIONS`). Everything else follows from the
 modules: :class:`AnalysisKind` lists them (:mod:`worker.analyses.kinds`), :data:`ANALYSES`
 holds their ``ANALYSIS`` and :data:`AnalysisResult` is the union of their results
 (:mod:`worker.analyses.registry`); the service makes one job kind of each

@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, Annotated, Any, Union
 from pydantic import ConfigDict, Field, TypeAdapter
 
 from worker.analyses.kinds import AnalysisKind
-from worker.analyses.spec import Analysis, AnalysisResultBase, AnalysisSpec
+from worker.analyses.spec import OPTIONS, Analysis, AnalysisResultBase, AnalysisSpec
 
 if TYPE_CHECKING:
     from worker.runners import LaneRunner
@@ -29,6 +29,9 @@ def _analysis(kind: AnalysisKind) -> Analysis[Any]:
 
 #: Every analysis kind, declared once in its module, in :class:`AnalysisKind`'s order.
 ANALYSES: dict[AnalysisKind, Analysis[Any]] = {kind: _analysis(kind) for kind in AnalysisKind}
+_OWNERLESS = sorted(o.kind for o in OPTIONS.values() if o.kind not in ANALYSES)
+if _OWNERLESS:
+    raise TypeError(f"spec options of no analysis kind: {_OWNERLESS}")
 
 if TYPE_CHECKING:  # a union made at run time; the type checker knows its members' base
     AnalysisResult = AnalysisResultBase

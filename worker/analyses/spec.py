@@ -15,6 +15,7 @@ of shape A × K (row i = ``grid.angles[i]``).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Generic, TypeVar, get_args
@@ -24,7 +25,7 @@ from pydantic import Field, SerializerFunctionWrapHandler, field_serializer
 import sim
 from sim import genome as gn
 from sim.params import RecoveryUnit
-from sim.settings import CONFIG, omit_defaults
+from sim.settings import CONFIG, interval_text, omit_defaults, settings_of, within
 from worker.analyses.kinds import AnalysisKind
 from worker.results import Genes, Result
 from worker.settings import from_json_dict, to_json_dict
@@ -35,6 +36,8 @@ if TYPE_CHECKING:
     from worker.runners import LaneRunner
 
 NON_ADAPTING = gn.NON_ADAPTING
+MAX_STEP_HEIGHTS = 40  # the most steps a step_sweep takes
+MAX_STARTS = 12  # the most starts a trajectory takes
 
 
 @dataclass(frozen=True)
@@ -81,20 +84,17 @@ class AnalysisSpec:
         self._check_options()
 
     def _check_options(self) -> None:
-        from worker.analyses.registry import ANALYSES  # which imports this module
-
         if self.scenario.is_terrain_set:
             raise ValueError(
                 "an analysis runs on one terrain: give scenario.step_height, not "
                 "scenario.step_heights (a step sweep takes its heights in step_heights)"
             )
-        for owner in ANALYSES.values():  # each option is checked by the kind that takes it
-            for option, check in owner.options.items():
-                value = getattr(self, option)
-                if owner.kind == self.kind:
-                    check(value)
-                elif value:
-                    raise ValueError(f"{option} is an option of {owner.kind}, not of {self.kind}")
+        for name, option in OPTIONS.items():  # each option is checked by the kind that takes it
+            value = getattr(self, name)
+            if option.kind == self.kind:
+                option.check(value)
+            elif value:
+                raise ValueError(f"{name} is an option of {option.kind}, not of {self.kind}")
 
     @property
     def genes(self) -> np.ndarray:
@@ -122,6 +122,53 @@ class AnalysisSpec:
         """The inverse of :meth:`to_dict`; missing keys take their defaults (a spec stored
         before adapt, body and rules were part of it: the defaults it ran with)."""
         return from_json_dict(cls, data)
+
+
+def check_step_heights(heights: tuple[float, ...]) -> None:
+    """The option ``step_heights``: 1 to :data:`MAX_STEP_HEIGHTS` finite heights."""
+    if not 1 <= len(heights) <= MAX_STEP_HEIGHTS:
+        raise ValueError(f"step_sweep needs 1 to {MAX_STEP_HEIGHTS} step heights")
+    if not all(math.isfinite(h) for h in heights):
+        raise ValueError("step heights must be finite")
+
+
+_SINGULAR = {"angles": "angle"}
+
+
+def _check_start(start: tuple[float, float]) -> None:
+    """A trajectory start within the limits of the grid's axes (:class:`sim.Grid`)."""
+    for (name, (_, setting)), value in zip(settings_of(sim.Grid).items(), start, strict=True):
+        bounds = setting.request
+        if not within(value, bounds):
+            raise ValueError(
+                f"start ({start[0]}, {start[1]}): the {_SINGULAR.get(name, name)} must be "
+                f"{interval_text(bounds)} {setting.unit}"
+            )
+
+
+def check_starts(starts: tuple[tuple[float, float], ...]) -> None:
+    """The option ``starts``: 1 to :data:`MAX_STARTS` starts within the grid's limits."""
+    if not 1 <= len(starts) <= MAX_STARTS:
+        raise ValueError(f"trajectory needs 1 to {MAX_STARTS} starts")
+    for start in starts:
+        _check_start(start)
+
+
+@dataclass(frozen=True)
+class Option:
+    """An :class:`AnalysisSpec` field that only one kind takes: that kind's name, and the check
+    of the value it is given (every other kind refuses a non-empty one)."""
+
+    kind: str
+    check: Callable[[Any], None]
+
+
+#: The spec's options, declared beside its fields (a kind that takes a new option adds its field
+#: and its entry here; the kind's module and the registry read them, so the spec imports neither).
+OPTIONS: dict[str, Option] = {
+    "step_heights": Option("step_sweep", check_step_heights),
+    "starts": Option("trajectory", check_starts),
+}
 
 
 def analysed_scenario(scenario: sim.Scenario) -> sim.Scenario:
@@ -167,22 +214,26 @@ class Analysis(Generic[R]):
     result: its result model (a member of the ``AnalysisResult`` union), whose ``kind`` is
     ``Literal["<the module's name>"]`` (:attr:`kind`). run: computes it with a lane runner.
     batches: the lanes of each runner batch the run makes, the kind's work budget
-    (:func:`worker.budget.analysis_budget`). options: the :class:`AnalysisSpec` fields only this
-    kind takes, each with the check of its value (every other kind refuses a non-empty one; the
-    request's rules, :mod:`service.schemas.analyses`, follow). Its figure, if it has one, is
+    (:func:`worker.budget.analysis_budget`). :attr:`options`: the :class:`AnalysisSpec` fields
+    only this kind takes (:data:`OPTIONS`; the request's rules, :mod:`service.schemas.analyses`,
+    follow). Its figure, if it has one, is
     drawn by :mod:`worker.plots` (:data:`worker.plots.figures.ANALYSIS_FIGURES`).
     """
 
     result: type[R]
     run: Callable[[AnalysisSpec, LaneRunner], R]
     batches: Callable[[AnalysisSpec], list[int]]
-    options: Mapping[str, Callable[[Any], None]] = field(default_factory=dict)
 
     @property
     def kind(self) -> AnalysisKind:
         """The kind: the value of its result's ``kind`` literal."""
         (value,) = get_args(self.result.model_fields["kind"].annotation)
         return AnalysisKind(value)
+
+    @property
+    def options(self) -> Mapping[str, Callable[[Any], None]]:
+        """The spec options this kind takes (name → the check of its value)."""
+        return {name: o.check for name, o in OPTIONS.items() if o.kind == self.kind}
 
 
 def common_fields(spec: AnalysisSpec) -> dict[str, Any]:

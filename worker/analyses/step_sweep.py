@@ -3,7 +3,6 @@
 
 from __future__ import annotations
 
-import math
 from dataclasses import replace
 from typing import TYPE_CHECKING, Literal
 
@@ -20,8 +19,6 @@ from worker.analyses.spec import (
 
 if TYPE_CHECKING:
     from worker.runners import LaneRunner
-
-MAX_STEP_HEIGHTS = 40
 
 
 class StepSweepResult(AnalysisResultBase):
@@ -60,17 +57,8 @@ def batches(spec: AnalysisSpec) -> list[int]:
     return [spec.grid.size] * (2 * len(spec.step_heights))
 
 
-def check_step_heights(heights: tuple[float, ...]) -> None:
-    """The option ``step_heights``: 1 to :data:`MAX_STEP_HEIGHTS` finite heights."""
-    if not 1 <= len(heights) <= MAX_STEP_HEIGHTS:
-        raise ValueError(f"step_sweep needs 1 to {MAX_STEP_HEIGHTS} step heights")
-    if not all(math.isfinite(h) for h in heights):
-        raise ValueError("step heights must be finite")
-
-
 ANALYSIS = Analysis(
     result=StepSweepResult,
     run=run,
     batches=batches,
-    options={"step_heights": check_step_heights},
 )

@@ -13,7 +13,6 @@ from typing import TYPE_CHECKING, Literal
 from pydantic import Field
 
 import sim
-from sim.settings import interval_text, settings_of, within
 from worker.analyses.spec import (
     Analysis,
     AnalysisResultBase,
@@ -29,7 +28,6 @@ if TYPE_CHECKING:
 
     from worker.runners import LaneRunner
 
-MAX_STARTS = 12
 MAX_APEX_POINTS = 5_000  # per run: longer apex series are thinned evenly (ends kept)
 MAX_PATH_POINTS = 2_000  # per run: the same for the body path
 #: The most runs a trajectory start costs: :func:`sim.trace` runs its lane again, with room
@@ -129,31 +127,8 @@ def batches(spec: AnalysisSpec) -> list[int]:
     return [spec.grid.size] + [1] * (TRACE_RUNS * len(spec.starts))
 
 
-_SINGULAR = {"angles": "angle"}
-
-
-def _check_start(start: tuple[float, float]) -> None:
-    """A trajectory start within the limits of the grid's axes (:class:`sim.Grid`)."""
-    for (name, (_, setting)), value in zip(settings_of(sim.Grid).items(), start, strict=True):
-        bounds = setting.request
-        if not within(value, bounds):
-            raise ValueError(
-                f"start ({start[0]}, {start[1]}): the {_SINGULAR.get(name, name)} must be "
-                f"{interval_text(bounds)} {setting.unit}"
-            )
-
-
-def check_starts(starts: tuple[tuple[float, float], ...]) -> None:
-    """The option ``starts``: 1 to :data:`MAX_STARTS` starts within the grid's limits."""
-    if not 1 <= len(starts) <= MAX_STARTS:
-        raise ValueError(f"trajectory needs 1 to {MAX_STARTS} starts")
-    for start in starts:
-        _check_start(start)
-
-
 ANALYSIS = Analysis(
     result=TrajectoryResult,
     run=run,
     batches=batches,
-    options={"starts": check_starts},
 )

@@ -17,7 +17,8 @@ Each analysis kind's figure is registered by its result model in
 never the other way round).
 
 Importing this package loads no Matplotlib (nor the results it draws): :class:`PlotFormat` is
-declared here, the ``*_plot`` functions import the drawing modules when called, and the figure
+declared in :mod:`worker.plots.formats` (which imports nothing), the ``*_plot`` functions
+import the drawing modules when called, and the figure
 builders and constants of the modules are imported on first use (PEP 562,
 :func:`sim.lazy.lazy_names`). So the API process loads Matplotlib only for its first figure
 request.
@@ -26,10 +27,10 @@ request.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from enum import StrEnum
 from typing import TYPE_CHECKING
 
 from sim.lazy import lazy_names
+from worker.plots.formats import PlotFormat as PlotFormat
 
 if TYPE_CHECKING:  # the names of the drawing modules (name as name), imported when first used
     from sim.params import RecoveryUnit
@@ -60,13 +61,6 @@ if TYPE_CHECKING:  # the names of the drawing modules (name as name), imported w
     from worker.results import GenerationStats
 else:
     __getattr__, __dir__ = lazy_names(__name__)
-
-
-class PlotFormat(StrEnum):
-    """Output formats of :func:`render`."""
-
-    PNG = "png"
-    SVG = "svg"
 
 
 def analysis_plot(result: AnalysisResultBase, fmt: PlotFormat | str = PlotFormat.PNG) -> bytes:

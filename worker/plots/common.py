@@ -20,7 +20,7 @@ from matplotlib.figure import Figure
 
 import sim
 from worker.analyses.spec import AnalysisResultBase
-from worker.plots import PlotFormat
+from worker.plots.formats import PlotFormat
 
 WIDTH_PX, HEIGHT_PX = 900, 600
 DPI = 100
