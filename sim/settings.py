@@ -16,9 +16,9 @@ bounds::
   (an :class:`sim.params.Axis`'s ``min`` and ``max`` take the unit and limits of the grid axis);
 - a setting of several numbers (``tuple[float, ...]``, or ``None``): the bounds apply to each
   value and ``count`` bounds how many there are;
-- ``help``: a fuller help than ``doc`` for the command line and the dashboard's form, where the
-  meaning alone says too little (e.g. what each choice of an enum does); ``doc`` stays the API's
-  description;
+- ``help``: a fuller help than ``doc`` for the command line (shown as written) and the
+  dashboard's form, where the meaning alone says too little (e.g. what each choice of an enum
+  does); ``doc`` stays the API's description;
 - ``omit_default`` marks a setting added after documents were written: the JSON form leaves it
   out while it is at its default (:func:`omit_defaults`), so that an older document re-dumps as
   it was, and reading one without it takes the default.

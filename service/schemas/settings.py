@@ -120,7 +120,7 @@ def ordered(model: str, names: list[str], order: tuple[str | EllipsisType, ...])
     missing = [] if ... in order else rest
     if twice or unknown or missing:
         found = (("named twice", twice), ("unknown", unknown), ("missing", missing))
-        problems = [f"{what}: {', '.join(names)}" for what, names in found if names]
+        problems = [f"{what}: {', '.join(which)}" for what, which in found if which]
         raise TypeError(f"the order of {model}'s fields is wrong ({'; '.join(problems)})")
     out: list[str] = []
     for name in order:
