@@ -89,8 +89,9 @@ def test_every_spec_citation_is_a_section_of_model_md() -> None:
         numbers = cited(read(path))
         if numbers:
             citations[str(path.relative_to(ROOT))] = numbers
-    # the walk found the code's, the dashboard's and the docs' citations
-    assert {Path(name).suffix for name in citations} >= {".py", ".html", ".md"}, citations
+    # the walk found the code's and the docs' citations (the dashboard's form, built from
+    # /v1/defaults, cites none of its own)
+    assert {Path(name).suffix for name in citations} >= {".py", ".md"}, citations
     assert len(citations) > 20, citations
     unknown = {name: sorted(numbers - known) for name, numbers in citations.items()}
     assert not {name: numbers for name, numbers in unknown.items() if numbers}

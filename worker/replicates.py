@@ -14,26 +14,11 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict
 
+from worker.described import Described
 from worker.fitness import Criterion
 from worker.operators import rank
 from worker.results import GenerationStats
-
-
-class Described(BaseModel):
-    """One figure across a group's runs: null for a group with no finished run; ``sd`` (the
-    sample standard deviation, ddof = 1) null for fewer than two."""
-
-    # (Served as it is in a study's summary, service.schemas.summaries: its docstring is the
-    # OpenAPI document's description; a sample is the figure of a group's runs, see the module.)
-    model_config = ConfigDict(frozen=True)
-
-    mean: float | None
-    sd: float | None
-    median: float | None
-    min: float | None
-    max: float | None
 
 
 @dataclass(frozen=True)

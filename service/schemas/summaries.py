@@ -16,8 +16,8 @@ from service.choices import StudyPlot as StudyPlot  # declared there for light p
 from service.choices import SummaryFormat as SummaryFormat
 from service.schemas.jobs import VariantValue
 from sim.params import RecoveryUnit
+from worker.described import Described as Described  # one figure across a group's runs
 from worker.fitness import Criterion
-from worker.replicates import Described as Described  # one figure across a group's runs
 
 
 class RunPublic(BaseModel):

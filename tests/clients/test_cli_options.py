@@ -262,7 +262,7 @@ def same_default(shown: str, default: Any) -> bool:
     return float(shown) == float(default)
 
 
-@pytest.mark.parametrize(("command", "path"), cases(lambda c, p: p[-1] != "step_heights"))
+@pytest.mark.parametrize(("command", "path"), list(cases(lambda c, p: p[-1] != "step_heights")))
 def test_the_help_shows_the_unit_and_default(command: str, path: SettingPath) -> None:
     text = help_blocks(command)[flag(path)]
     _, setting, default = declared(path)
@@ -308,7 +308,7 @@ def numeric(command: str, path: SettingPath) -> bool:
     return kind in (int, float) and setting.count is None
 
 
-@pytest.mark.parametrize(("command", "path"), cases(numeric))
+@pytest.mark.parametrize(("command", "path"), list(cases(numeric)))
 def test_values_outside_the_bounds_are_refused_naming_the_option(
     run: Callable[..., tuple[Any, Any]], command: str, path: SettingPath
 ) -> None:
@@ -358,7 +358,7 @@ def enum_cases() -> Iterator[Any]:
                 yield pytest.param(command, path, id=f"{command}:{path[0]}")
 
 
-@pytest.mark.parametrize(("command", "path"), enum_cases())
+@pytest.mark.parametrize(("command", "path"), list(enum_cases()))
 def test_an_enum_option_takes_exactly_its_values(
     run: Callable[..., tuple[Any, Any]], command: str, path: SettingPath
 ) -> None:

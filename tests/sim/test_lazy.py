@@ -40,6 +40,8 @@ def test_a_name_imported_only_for_the_type_checker_is_no_attribute(
 
 
 def test_importing_a_package_imports_none_of_its_modules() -> None:
+    """None of its lazily named modules: the plots' one eager import is the formats' enum,
+    a module that imports nothing (so that the drawing modules need not import the package)."""
     code = (
         "import json, sys, sim, worker.analyses, worker.plots\n"
         "print(json.dumps(sorted(m for m in sys.modules if m.startswith(('sim', 'worker')))))"
@@ -47,7 +49,7 @@ def test_importing_a_package_imports_none_of_its_modules() -> None:
     child = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert child.returncode == 0, child.stderr
     assert json.loads(child.stdout) == ["sim", "sim.lazy", "worker", "worker.analyses",
-                                        "worker.plots"]  # fmt: skip
+                                        "worker.plots", "worker.plots.formats"]  # fmt: skip
 
 
 def test_deferred_names_resolve_on_use() -> None:

@@ -415,7 +415,8 @@ def test_the_package_never_imports_pyplot(module: Path) -> None:
         if isinstance(node, ast.ImportFrom)
         for alias in node.names
     ]
-    assert module.name == "__init__.py" or any(name.startswith("matplotlib") for name in modules)
+    declarations = ("__init__.py", "formats.py")  # the package's light parts: no figure
+    assert module.name in declarations or any(name.startswith("matplotlib") for name in modules)
     assert not [name for name in modules if "pyplot" in name]
 
 
