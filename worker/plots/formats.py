@@ -1,5 +1,5 @@
-"""The output formats of a figure (declared apart from the drawing modules, which import
-Matplotlib, so that the API and the client name them for free)."""
+"""The output formats of a figure (:func:`worker.plots.common.render`), declared apart from the
+drawing modules, which import Matplotlib, so that the API and the client name them for free."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ from enum import StrEnum
 
 
 class PlotFormat(StrEnum):
-    """Output formats of :func:`worker.plots.common.render`."""
+    """Output formats of :func:`render`."""
 
     PNG = "png"
     SVG = "svg"
